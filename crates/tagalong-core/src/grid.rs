@@ -1,0 +1,353 @@
+//! The occupancy grid (ROS `nav_msgs/OccupancyGrid` semantics) and the two pure queries every
+//! layer needs from it: ray casting and the Euclidean distance field.
+//!
+//! Cell `(ix, iy)` covers `[ix, ix+1) × [iy, iy+1)` cells from the grid origin; `iy = 0` is the
+//! row nearest the origin (the *bottom* row of a map_server image, which the loader flips).
+//! `origin` is the map-frame pose of the corner of cell (0, 0), as in map_server's YAML.
+
+use crate::geometry::{Point2, Pose2};
+use serde::{Deserialize, Serialize};
+
+/// What a cell holds, after map_server's thresholds were applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum OccupancyState {
+    Free,
+    Occupied,
+    Unknown,
+}
+
+/// Integer cell coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct CellIndex {
+    pub ix: usize,
+    pub iy: usize,
+}
+
+/// A 2D occupancy grid in the map frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OccupancyGrid {
+    /// m per cell, > 0
+    pub resolution: f64,
+    /// Map-frame pose of the outer corner of cell (0, 0).
+    pub origin: Pose2,
+    pub width: usize,
+    pub height: usize,
+    /// Row-major from the bottom row, `cells[iy * width + ix]`.
+    pub cells: Vec<OccupancyState>,
+}
+
+impl OccupancyGrid {
+    /// A grid of `width × height` cells, all in `fill` state.
+    pub fn new(
+        width: usize,
+        height: usize,
+        resolution: f64,
+        origin: Pose2,
+        fill: OccupancyState,
+    ) -> Self {
+        Self { resolution, origin, width, height, cells: vec![fill; width * height] }
+    }
+
+    /// Size in metres along the grid axes.
+    pub fn extent(&self) -> (f64, f64) {
+        (self.width as f64 * self.resolution, self.height as f64 * self.resolution)
+    }
+
+    /// The cell containing map-frame point `p`, if inside the grid.
+    pub fn cell_of(&self, p: Point2) -> Option<CellIndex> {
+        let q = self.origin.inverse() * p;
+        let fx = q.x / self.resolution;
+        let fy = q.y / self.resolution;
+        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        (ix < self.width && iy < self.height).then_some(CellIndex { ix, iy })
+    }
+
+    /// Map-frame centre of a cell.
+    pub fn cell_center(&self, c: CellIndex) -> Point2 {
+        self.origin
+            * Point2::new(
+                (c.ix as f64 + 0.5) * self.resolution,
+                (c.iy as f64 + 0.5) * self.resolution,
+            )
+    }
+
+    pub fn get(&self, c: CellIndex) -> OccupancyState {
+        self.cells[c.iy * self.width + c.ix]
+    }
+
+    pub fn set(&mut self, c: CellIndex, s: OccupancyState) {
+        let w = self.width;
+        self.cells[c.iy * w + c.ix] = s;
+    }
+
+    /// State at a map-frame point; outside the grid counts as `Unknown`.
+    pub fn state_at(&self, p: Point2) -> OccupancyState {
+        self.cell_of(p).map_or(OccupancyState::Unknown, |c| self.get(c))
+    }
+
+    /// Whether the point lies in an occupied cell.
+    pub fn is_occupied(&self, p: Point2) -> bool {
+        self.state_at(p) == OccupancyState::Occupied
+    }
+
+    /// Whether the point lies in a free cell.
+    pub fn is_free(&self, p: Point2) -> bool {
+        self.state_at(p) == OccupancyState::Free
+    }
+
+    /// Cast a ray from `from` along `angle` (map frame, rad) and return the distance (m) to
+    /// the first occupied cell, or `None` if nothing is hit within `max_range` (or the ray
+    /// leaves the grid). Amanatides–Woo grid traversal: exact cell boundaries, no step size.
+    pub fn raycast(&self, from: Point2, angle: f64, max_range: f64) -> Option<f64> {
+        let local = self.origin.inverse() * from;
+        let dir = Point2::from_angle(angle - self.origin.theta);
+        let res = self.resolution;
+        let (mut gx, mut gy) = (local.x / res, local.y / res);
+        if !(gx.is_finite() && gy.is_finite() && max_range.is_finite()) {
+            return None;
+        }
+        let max_t = max_range / res;
+        let mut t = 0.0;
+        // Enter the grid if the origin lies outside it.
+        if gx < 0.0 || gy < 0.0 || gx >= self.width as f64 || gy >= self.height as f64 {
+            let t_enter = enter_box(gx, gy, dir, self.width as f64, self.height as f64)?;
+            if t_enter > max_t {
+                return None;
+            }
+            t = t_enter + 1e-9;
+            gx += dir.x * t;
+            gy += dir.y * t;
+        }
+        let mut ix = (gx.floor() as isize).clamp(0, self.width as isize - 1);
+        let mut iy = (gy.floor() as isize).clamp(0, self.height as isize - 1);
+        let step_x: isize = if dir.x > 0.0 { 1 } else { -1 };
+        let step_y: isize = if dir.y > 0.0 { 1 } else { -1 };
+        let t_delta_x = if dir.x != 0.0 { (1.0 / dir.x).abs() } else { f64::INFINITY };
+        let t_delta_y = if dir.y != 0.0 { (1.0 / dir.y).abs() } else { f64::INFINITY };
+        let next_bx = if dir.x > 0.0 { ix as f64 + 1.0 } else { ix as f64 };
+        let next_by = if dir.y > 0.0 { iy as f64 + 1.0 } else { iy as f64 };
+        let mut t_max_x =
+            if dir.x != 0.0 { t + (next_bx - gx) / dir.x } else { f64::INFINITY };
+        let mut t_max_y =
+            if dir.y != 0.0 { t + (next_by - gy) / dir.y } else { f64::INFINITY };
+        loop {
+            if t > max_t {
+                return None;
+            }
+            let idx = iy as usize * self.width + ix as usize;
+            if self.cells[idx] == OccupancyState::Occupied {
+                return Some(t * res);
+            }
+            if t_max_x < t_max_y {
+                ix += step_x;
+                t = t_max_x;
+                t_max_x += t_delta_x;
+            } else {
+                iy += step_y;
+                t = t_max_y;
+                t_max_y += t_delta_y;
+            }
+            if ix < 0 || iy < 0 || ix >= self.width as isize || iy >= self.height as isize {
+                return None;
+            }
+        }
+    }
+
+    /// Whether the straight segment `a`–`b` crosses no occupied cell.
+    pub fn line_of_sight(&self, a: Point2, b: Point2) -> bool {
+        let d = b - a;
+        let len = d.norm();
+        if len < 1e-9 {
+            return !self.is_occupied(a);
+        }
+        self.raycast(a, d.angle(), len).is_none()
+    }
+
+    /// The Euclidean distance (m) from every cell centre to the nearest occupied cell centre.
+    pub fn distance_field(&self) -> DistanceField {
+        DistanceField::from_grid(self)
+    }
+}
+
+/// Parameter along `dir` (grid units) where a ray from (gx, gy) enters [0,w)×[0,h).
+fn enter_box(gx: f64, gy: f64, dir: Point2, w: f64, h: f64) -> Option<f64> {
+    let mut t0: f64 = 0.0;
+    let mut t1 = f64::INFINITY;
+    for (p, d, hi) in [(gx, dir.x, w), (gy, dir.y, h)] {
+        if d.abs() < 1e-15 {
+            if p < 0.0 || p >= hi {
+                return None;
+            }
+        } else {
+            let (a, b) = ((0.0 - p) / d, (hi - p) / d);
+            t0 = t0.max(a.min(b));
+            t1 = t1.min(a.max(b));
+        }
+    }
+    (t0 <= t1).then_some(t0)
+}
+
+/// Distance to the nearest occupied cell, per cell (metres), computed exactly with the
+/// Felzenszwalb–Huttenlocher separable squared-distance transform. Used by AMCL's likelihood
+/// field and by the planner's static-map clearance. Cells with no obstacle anywhere hold
+/// `f32::INFINITY`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistanceField {
+    pub resolution: f64,
+    pub origin: Pose2,
+    pub width: usize,
+    pub height: usize,
+    /// metres, row-major from the bottom row
+    pub distances: Vec<f32>,
+}
+
+impl DistanceField {
+    pub fn from_grid(grid: &OccupancyGrid) -> Self {
+        let (w, h) = (grid.width, grid.height);
+        let inf = 1e20f64;
+        let mut f: Vec<f64> = grid
+            .cells
+            .iter()
+            .map(|&c| if c == OccupancyState::Occupied { 0.0 } else { inf })
+            .collect();
+        let n = w.max(h);
+        let mut buf_in = vec![0.0; n];
+        let mut buf_out = vec![0.0; n];
+        let mut v = vec![0usize; n];
+        let mut z = vec![0.0; n + 1];
+        for iy in 0..h {
+            buf_in[..w].copy_from_slice(&f[iy * w..(iy + 1) * w]);
+            edt_1d(&buf_in[..w], &mut buf_out[..w], &mut v, &mut z);
+            f[iy * w..(iy + 1) * w].copy_from_slice(&buf_out[..w]);
+        }
+        for ix in 0..w {
+            for iy in 0..h {
+                buf_in[iy] = f[iy * w + ix];
+            }
+            edt_1d(&buf_in[..h], &mut buf_out[..h], &mut v, &mut z);
+            for iy in 0..h {
+                f[iy * w + ix] = buf_out[iy];
+            }
+        }
+        let res = grid.resolution;
+        let distances = f
+            .iter()
+            .map(|&d2| if d2 >= inf * 0.5 { f32::INFINITY } else { (d2.sqrt() * res) as f32 })
+            .collect();
+        Self { resolution: res, origin: grid.origin, width: w, height: h, distances }
+    }
+
+    /// Distance (m) to the nearest obstacle from the cell containing `p`; outside the grid,
+    /// `None`.
+    pub fn distance_at(&self, p: Point2) -> Option<f64> {
+        let q = self.origin.inverse() * p;
+        let fx = q.x / self.resolution;
+        let fy = q.y / self.resolution;
+        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        (ix < self.width && iy < self.height).then(|| self.distances[iy * self.width + ix] as f64)
+    }
+}
+
+/// 1D squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012, Alg. 1).
+fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    if n == 0 {
+        return;
+    }
+    let mut k = 0usize;
+    v[0] = 0;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    for q in 1..n {
+        loop {
+            let p = v[k];
+            let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
+            if s <= z[k] && k > 0 {
+                k -= 1;
+                continue;
+            }
+            if s <= z[k] {
+                // k == 0 and the new parabola dominates from -inf.
+                v[0] = q;
+                z[0] = f64::NEG_INFINITY;
+                z[1] = f64::INFINITY;
+            } else {
+                k += 1;
+                v[k] = q;
+                z[k] = s;
+                z[k + 1] = f64::INFINITY;
+            }
+            break;
+        }
+    }
+    k = 0;
+    for (q, dq) in d.iter_mut().enumerate().take(n) {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        let diff = q as f64 - p as f64;
+        *dq = diff * diff + f[p];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corridor() -> OccupancyGrid {
+        // 10 m × 2 m corridor at 0.05 m, walls on the top and bottom rows and both ends.
+        let mut g = OccupancyGrid::new(200, 40, 0.05, Pose2::IDENTITY, OccupancyState::Free);
+        for ix in 0..200 {
+            g.set(CellIndex { ix, iy: 0 }, OccupancyState::Occupied);
+            g.set(CellIndex { ix, iy: 39 }, OccupancyState::Occupied);
+        }
+        for iy in 0..40 {
+            g.set(CellIndex { ix: 0, iy }, OccupancyState::Occupied);
+            g.set(CellIndex { ix: 199, iy }, OccupancyState::Occupied);
+        }
+        g
+    }
+
+    #[test]
+    fn ray_down_the_corridor_hits_the_end_wall() {
+        let g = corridor();
+        let r = g.raycast(Point2::new(1.0, 1.0), 0.0, 30.0).unwrap();
+        assert!((r - 8.95).abs() < 1e-9, "range {r}");
+        let up = g.raycast(Point2::new(1.0, 1.0), std::f64::consts::FRAC_PI_2, 30.0).unwrap();
+        assert!((up - 0.95).abs() < 1e-9, "range {up}");
+        assert!(g.raycast(Point2::new(1.0, 1.0), 0.0, 5.0).is_none());
+    }
+
+    #[test]
+    fn ray_from_outside_enters_grid() {
+        let g = corridor();
+        let r = g.raycast(Point2::new(-2.0, 1.0), 0.0, 30.0).unwrap();
+        assert!((r - 2.0).abs() < 1e-6, "range {r}");
+    }
+
+    #[test]
+    fn distance_field_matches_brute_force() {
+        let g = corridor();
+        let df = g.distance_field();
+        let occ: Vec<CellIndex> = (0..g.height)
+            .flat_map(|iy| (0..g.width).map(move |ix| CellIndex { ix, iy }))
+            .filter(|&c| g.get(c) == OccupancyState::Occupied)
+            .collect();
+        for &(ix, iy) in &[(5usize, 5usize), (100, 20), (150, 33), (1, 1)] {
+            let c = g.cell_center(CellIndex { ix, iy });
+            let brute = occ
+                .iter()
+                .map(|&o| g.cell_center(o).distance(c))
+                .fold(f64::INFINITY, f64::min);
+            let got = df.distance_at(c).unwrap();
+            assert!((got - brute).abs() < 1e-4, "({ix},{iy}) {got} vs {brute}");
+        }
+    }
+}

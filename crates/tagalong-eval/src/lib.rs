@@ -1,0 +1,1 @@
+//! tagalong-eval (work in progress).

@@ -1,0 +1,1 @@
+//! tagalong-localization (work in progress).

@@ -1,0 +1,1 @@
+//! tagalong-maps (work in progress).

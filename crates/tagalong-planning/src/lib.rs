@@ -1,0 +1,1 @@
+//! tagalong-planning (work in progress).

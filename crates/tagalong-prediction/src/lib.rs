@@ -1,0 +1,1 @@
+//! tagalong-prediction (work in progress).

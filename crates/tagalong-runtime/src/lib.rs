@@ -1,0 +1,1 @@
+//! tagalong-runtime (work in progress).

@@ -1,0 +1,1 @@
+//! tagalong-sim (work in progress).

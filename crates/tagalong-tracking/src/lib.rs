@@ -1,0 +1,1 @@
+//! tagalong-tracking (work in progress).
