@@ -1,1 +1,52 @@
-fn main() {}
+//! `tagalong`: the command-line program. Thin: it parses arguments, reads and writes files,
+//! shows progress, and calls the library crates.
+
+mod bench;
+mod commands;
+mod picture;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// tagalong — a person-following robot stack that keeps its tagged person through occlusions.
+///
+/// Run without arguments for the default demo: a simulated pursuit on the built-in `paper`
+/// world, written to ./out/demo.
+#[derive(Parser)]
+#[command(name = "tagalong", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one closed-loop simulated pursuit and write metrics.json, trace.json and run.svg.
+    Sim(commands::SimArgs),
+    /// Run a suite of scenarios × seeds × predictors in parallel and write a report.
+    Bench(bench::BenchArgs),
+    /// List the built-in scenarios, or write one out as a TOML file to copy and edit.
+    Scenario(commands::ScenarioArgs),
+    /// List, write, generate or check worlds (ROS map_server grid + topological lane map).
+    World(commands::WorldArgs),
+    /// Print the stack's full default configuration as TOML.
+    Config,
+    /// Run the DeepSORT image tracker on MOTChallenge-format detections.
+    Track(commands::TrackArgs),
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => commands::demo(),
+        Some(Command::Sim(a)) => commands::sim(&a),
+        Some(Command::Bench(a)) => bench::run(&a),
+        Some(Command::Scenario(a)) => commands::scenario(&a),
+        Some(Command::World(a)) => commands::world(&a),
+        Some(Command::Config) => {
+            print!("{}", tagalong_runtime::StackConfig::default().to_toml_string());
+            Ok(())
+        }
+        Some(Command::Track(a)) => commands::track(&a),
+    }
+}

@@ -1,1 +1,36 @@
-//! tagalong-sim (work in progress).
+//! # tagalong-sim
+//!
+//! The deterministic closed-loop simulator of the paper's world (§IV-A–C): a differential-drive
+//! robot, a crowd walking the topological lanes under a social force, a target with erratic
+//! manoeuvres, sensor scheduling (rates, phases, latency) and ground truth (collisions,
+//! clearance, whether the target could be seen). The simulator knows nothing of the stack it
+//! drives: commands come in, sensor messages and truth go out, and every random choice comes
+//! from the seed.
+//!
+//! ```no_run
+//! use tagalong_sim::{Scenario, Simulator};
+//! let scenario = Scenario::builtin("paper-11").unwrap();
+//! let world = scenario.resolve_world().unwrap();
+//! let mut sim = Simulator::new(&scenario, world, 7).unwrap();
+//! while !sim.is_done() {
+//!     let _messages = sim.step(tagalong_core::Twist::STOP);
+//! }
+//! ```
+
+mod follower;
+mod observe;
+mod people;
+mod robot;
+mod scenario;
+mod simulator;
+mod walls;
+mod world;
+
+pub use follower::TruthFollower;
+pub use observe::{lidar_beams_on, target_observability, TargetObservability, MIN_LIDAR_BEAMS};
+pub use scenario::{
+    CrowdSpec, ErraticSpec, PhysicsConfig, RobotSpec, RobotStart, Route, Scenario, ScenarioError,
+    TargetSpec, WorldRef,
+};
+pub use simulator::{CollisionCounters, SensorMessage, SensorPayload, Simulator, TruthFrame};
+pub use world::corridor_world;

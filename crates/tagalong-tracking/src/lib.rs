@@ -1,1 +1,17 @@
-//! tagalong-tracking (work in progress).
+//! # tagalong-tracking
+//!
+//! This crate knows nothing of the runtime, the simulator, files or clocks: it turns camera
+//! boxes and LiDAR scans (with the poses and stamps the caller hands in) into a stable, tagged
+//! target in the map frame (paper §III-A, §III-B).
+//!
+//! Units, each a module: [`deepsort`] (image-space identities), [`tagging`], [`homography`]
+//! (pixel → ground seed), [`cloud_to_scan`] (3D cloud → planar scan), [`clustering`] (scan →
+//! person-like clusters), [`person_ekf`] (the paper's 4-state EKF), [`people`] (one EKF per
+//! person), [`target`] (the target's state machine and re-acquisition), [`perception`] (the
+//! top-level struct the runtime calls) and [`motchallenge`] (MOTChallenge text in and out).
+
+pub mod assignment;
+pub mod deepsort;
+pub mod homography;
+pub mod cloud_to_scan;
+pub mod person_ekf;

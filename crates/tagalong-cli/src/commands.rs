@@ -1,0 +1,361 @@
+//! The simple subcommands: demo, sim, scenario, world, track.
+
+use crate::picture;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use tagalong_prediction::PredictorKind;
+use tagalong_runtime::{run_scenario, Driver, RunOptions, RunOutput, StackConfig};
+use tagalong_sim::Scenario;
+
+#[derive(Args, Clone)]
+pub struct SimArgs {
+    /// A built-in scenario name (see `tagalong scenario list`) or a scenario TOML file.
+    #[arg(long, default_value = "paper-6")]
+    pub scenario: String,
+    /// Seed of the simulated world (crowd, sensors' noise). Same seed, same run.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Lost-target predictor: none, cv, map or belief.
+    #[arg(long, default_value = "belief")]
+    pub predictor: PredictorKind,
+    /// Who drives: the stack, or a placeholder following the true target (`truth`).
+    #[arg(long, value_enum, default_value = "stack")]
+    pub driver: DriverArg,
+    /// Override the scenario's duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// A stack configuration TOML that overrides the defaults (see `tagalong config`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "out/sim")]
+    pub out: PathBuf,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy)]
+pub enum DriverArg {
+    Stack,
+    Truth,
+}
+
+impl From<DriverArg> for Driver {
+    fn from(d: DriverArg) -> Self {
+        match d {
+            DriverArg::Stack => Driver::Stack,
+            DriverArg::Truth => Driver::Truth,
+        }
+    }
+}
+
+/// A built-in name or a TOML file.
+pub fn load_scenario(spec: &str) -> Result<Scenario> {
+    let path = Path::new(spec);
+    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
+        return Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"));
+    }
+    match Scenario::builtin(spec) {
+        Some(s) => Ok(s),
+        None => bail!(
+            "unknown scenario {spec:?}: not a file, and not one of the built-ins ({})",
+            Scenario::builtin_names().join(", ")
+        ),
+    }
+}
+
+pub fn load_stack_config(path: Option<&Path>) -> Result<StackConfig> {
+    match path {
+        None => Ok(StackConfig::default()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("reading stack configuration {}", p.display()))?;
+            StackConfig::from_toml_str(&text, &p.display().to_string())
+                .map_err(|e| anyhow::anyhow!("{e}"))
+        }
+    }
+}
+
+pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
+    let mut opts = RunOptions::new(a.seed, a.predictor);
+    opts.stack = load_stack_config(a.config.as_deref())?;
+    opts.stack.predictor = a.predictor;
+    opts.driver = a.driver.into();
+    opts.duration_s = a.duration;
+    Ok(opts)
+}
+
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed}, eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(what.to_string());
+    pb
+}
+
+/// Write a run's files: metrics.json, trace.json, events.json and run.svg.
+pub fn write_run(out: &Path, scenario: &Scenario, run: &RunOutput) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let w = |name: &str, text: String| -> Result<()> {
+        let p = out.join(name);
+        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
+    };
+    w("metrics.json", serde_json::to_string_pretty(&run.metrics)? + "\n")?;
+    w("trace.json", serde_json::to_string(&run.trace)? + "\n")?;
+    w("events.json", serde_json::to_string_pretty(&run.timeline_score)? + "\n")?;
+    let world = scenario.resolve_world().map_err(|e| anyhow::anyhow!("{e}"))?;
+    w("run.svg", picture::run_picture(&world, run, &run_title(run)))?;
+    Ok(())
+}
+
+fn run_title(run: &RunOutput) -> String {
+    let m = &run.metrics;
+    format!(
+        "{} seed {} predictor {} ({} driver): {} events, {} re-acquired",
+        m.scenario,
+        m.seed,
+        m.predictor,
+        match m.driver {
+            Driver::Stack => "stack",
+            Driver::Truth => "placeholder truth",
+        },
+        m.occlusions.events,
+        m.reacquisition.successes
+    )
+}
+
+pub fn sim(a: &SimArgs) -> Result<()> {
+    let scenario = load_scenario(&a.scenario)?;
+    let opts = run_options(a)?;
+    if opts.driver == Driver::Truth {
+        eprintln!(
+            "note: the robot is driven by a placeholder that follows the TRUE target; the stack \
+             runs and is evaluated, but its commands are not used"
+        );
+    }
+    let duration = opts.duration_s.unwrap_or(scenario.duration_s);
+    let pb = progress_bar(duration.ceil() as u64, &format!("sim {}", scenario.name));
+    pb.set_message("sim s");
+    let run = run_scenario(&scenario, &opts, &mut |f| pb.set_position((f * duration) as u64))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    pb.finish_and_clear();
+    write_run(&a.out, &scenario, &run)?;
+    print_summary(&run);
+    println!("wrote {}/{{metrics.json,trace.json,events.json,run.svg}}", a.out.display());
+    Ok(())
+}
+
+fn print_summary(run: &RunOutput) {
+    let m = &run.metrics;
+    let rate = m.reacquisition.rate.map_or("n/a".to_string(), |r| format!("{:.1} %", 100.0 * r));
+    println!(
+        "{} seed {} predictor {}: {:.0} s simulated",
+        m.scenario, m.seed, m.predictor, m.sim_seconds
+    );
+    println!(
+        "  occlusions {} (censored {}), re-acquired {} ({rate}), ID switches {}, re-tag failures {}",
+        m.occlusions.events,
+        m.occlusions.censored,
+        m.reacquisition.successes,
+        m.id_switches,
+        m.retag_failures
+    );
+    println!(
+        "  collisions: people {} walls {}; min clearance {:.2} m; following mean {} m, in range {}",
+        m.collisions.people,
+        m.collisions.walls,
+        m.min_clearance_m,
+        m.following.mean_distance_m.map_or("n/a".into(), |d| format!("{d:.2}")),
+        m.following.time_in_range.map_or("n/a".into(), |d| format!("{:.0} %", 100.0 * d)),
+    );
+    println!(
+        "  localisation ATE {:.3} m / {:.2}°; tick latency p50 {:.0} µs, p99 {:.0} µs",
+        m.localization.ate_rmse_m,
+        m.localization.ate_rmse_deg,
+        m.tick_latency_us.p50,
+        m.tick_latency_us.p99
+    );
+}
+
+/// `tagalong` with no arguments.
+pub fn demo() -> Result<()> {
+    println!(
+        "tagalong demo: the robot follows a tagged person through the built-in `paper` world \
+         among 5 other people (scenario paper-6, predictor belief). See `tagalong --help`."
+    );
+    let a = SimArgs {
+        scenario: "paper-6".into(),
+        seed: 1,
+        predictor: PredictorKind::Belief,
+        driver: DriverArg::Stack,
+        duration: None,
+        config: None,
+        out: PathBuf::from("out/demo"),
+    };
+    sim(&a)
+}
+
+#[derive(Args)]
+pub struct ScenarioArgs {
+    #[command(subcommand)]
+    pub action: ScenarioAction,
+}
+
+#[derive(clap::Subcommand)]
+pub enum ScenarioAction {
+    /// List the built-in scenarios.
+    List,
+    /// Print a built-in scenario (or a file, normalised) as TOML; `--out FILE` writes it.
+    Show {
+        name: String,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+pub fn scenario(a: &ScenarioArgs) -> Result<()> {
+    match &a.action {
+        ScenarioAction::List => {
+            for n in Scenario::builtin_names() {
+                let s = Scenario::builtin(n).expect("listed built-in exists");
+                println!("{n:<16} {}", s.description);
+            }
+        }
+        ScenarioAction::Show { name, out } => {
+            let s = load_scenario(name)?;
+            let text = s.to_toml_string();
+            match out {
+                Some(p) => std::fs::write(p, text)
+                    .with_context(|| format!("writing {}", p.display()))?,
+                None => print!("{text}"),
+            }
+        }
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct WorldArgs {
+    #[command(subcommand)]
+    pub action: WorldAction,
+}
+
+#[derive(clap::Subcommand)]
+pub enum WorldAction {
+    /// List the built-in worlds.
+    List,
+    /// Write a built-in world (map YAML + PGM + topo YAML) into a folder.
+    Write { name: String, out: PathBuf },
+    /// Generate a procedural corridor building from a seed.
+    Generate {
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// `grid` (junction lattice with loops) or `tree` (no loops).
+        #[arg(long, default_value = "grid")]
+        style: String,
+        #[arg(long, default_value_t = 5)]
+        cols: usize,
+        #[arg(long, default_value_t = 4)]
+        rows: usize,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Load and validate a map YAML and a topological map; print a summary.
+    Check { map: PathBuf, topo: PathBuf },
+    /// Draw a world (map + lanes) as SVG.
+    Draw { name: String, out: PathBuf },
+}
+
+pub fn world(a: &WorldArgs) -> Result<()> {
+    use tagalong_maps as maps;
+    match &a.action {
+        WorldAction::List => {
+            for n in maps::builtin_world_names() {
+                println!("{n}");
+            }
+        }
+        WorldAction::Write { name, out } => {
+            let w = maps::builtin_world(name).map_err(|e| anyhow::anyhow!("{e}"))?;
+            maps::save_world(&w, out).map_err(|e| anyhow::anyhow!("{e}"))?;
+            println!("wrote world {name} to {}", out.display());
+        }
+        WorldAction::Generate { seed, style, cols, rows, out } => {
+            let style = match style.as_str() {
+                "grid" => maps::generator::BuildingStyle::Grid,
+                "tree" => maps::generator::BuildingStyle::Tree,
+                s => bail!("--style: unknown style {s:?} (expected grid or tree)"),
+            };
+            let params = maps::generator::BuildingParams {
+                seed: *seed,
+                style,
+                cols: *cols,
+                rows: *rows,
+                ..Default::default()
+            };
+            let w = maps::generator::generate_building(&params);
+            maps::save_world(&w, out).map_err(|e| anyhow::anyhow!("{e}"))?;
+            println!(
+                "generated {} ({} nodes, {} lanes) into {}",
+                w.name,
+                w.topo.nodes.len(),
+                w.topo.lanes.len(),
+                out.display()
+            );
+        }
+        WorldAction::Check { map, topo } => {
+            let w = maps::load_world(map, topo).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let (wm, hm) = w.grid.extent();
+            println!(
+                "ok: grid {}×{} cells at {} m ({wm:.1} × {hm:.1} m); {} nodes, {} lanes, walking side {:?}",
+                w.grid.width,
+                w.grid.height,
+                w.grid.resolution,
+                w.topo.nodes.len(),
+                w.topo.lanes.len(),
+                w.topo.walking_side
+            );
+        }
+        WorldAction::Draw { name, out } => {
+            let w = maps::builtin_world(name).map_err(|e| anyhow::anyhow!("{e}"))?;
+            std::fs::write(out, picture::world_picture(&w))
+                .with_context(|| format!("writing {}", out.display()))?;
+        }
+    }
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct TrackArgs {
+    /// Detections in MOTChallenge text format (`frame,id,x,y,w,h,conf,...`).
+    #[arg(long)]
+    pub detections: PathBuf,
+    /// Optional side file of embeddings: one comma-separated row per detection line.
+    #[arg(long)]
+    pub embeddings: Option<PathBuf>,
+    /// Output tracks, MOTChallenge format.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn track(a: &TrackArgs) -> Result<()> {
+    let det_text = std::fs::read_to_string(&a.detections)
+        .with_context(|| format!("reading {}", a.detections.display()))?;
+    let emb_text = match &a.embeddings {
+        Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?),
+        None => None,
+    };
+    let origin = a.detections.display().to_string();
+    let rows = tagalong_tracking::motchallenge::track_text(
+        &det_text,
+        &origin,
+        emb_text.as_deref(),
+        &tagalong_tracking::DeepSortConfig::default(),
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    std::fs::write(&a.out, rows).with_context(|| format!("writing {}", a.out.display()))?;
+    println!("wrote tracks to {}", a.out.display());
+    Ok(())
+}

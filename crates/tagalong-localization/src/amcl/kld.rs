@@ -1,0 +1,235 @@
+//! Histogram bins over (x, y, θ): KLD-sampling's particle bound (Fox, "Adapting the sample
+//! size in particle filters through KLD-sampling", IJRR 2003, eq. 12) and the clustering of
+//! occupied bins Nav2 AMCL uses to report the pose of the heaviest hypothesis.
+
+use super::Particle;
+use std::collections::HashSet;
+use tagalong_core::{wrap_angle, Pose2};
+
+/// A bin's integer coordinates `(ix, iy, iθ)`.
+pub(crate) type BinKey = (i32, i32, i32);
+
+/// Bin sizes: `xy` metres, `theta` radians; the θ axis wraps around.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BinSpec {
+    xy: f64,
+    theta: f64,
+    n_theta: i32,
+}
+
+impl BinSpec {
+    pub(crate) fn new(xy: f64, theta: f64) -> Self {
+        let xy = if xy.is_finite() && xy > 0.0 { xy } else { 0.5 };
+        let theta = if theta.is_finite() && theta > 0.0 { theta } else { 10f64.to_radians() };
+        let n_theta = (std::f64::consts::TAU / theta).ceil().max(1.0) as i32;
+        Self { xy, theta, n_theta }
+    }
+
+    pub(crate) fn key(&self, p: Pose2) -> BinKey {
+        let a = ((wrap_angle(p.theta) + std::f64::consts::PI) / self.theta).floor() as i32;
+        (
+            (p.x / self.xy).floor() as i32,
+            (p.y / self.xy).floor() as i32,
+            a.rem_euclid(self.n_theta),
+        )
+    }
+}
+
+/// KLD-sampling's number of particles for `k` occupied bins, so that with probability
+/// `1 - δ` the KL divergence between the sample and the true posterior stays below `err`.
+/// `z` is the standard-normal upper quantile `z_{1-δ}`; like Nav2 (`pf_resample_limit`) the
+/// configured `pf_z` is used as that quantile directly. Clamped to `[min, max]`.
+pub(crate) fn kld_particle_bound(k: usize, err: f64, z: f64, min: usize, max: usize) -> usize {
+    if k <= 1 {
+        return min.min(max);
+    }
+    let k1 = (k - 1) as f64;
+    let b = 2.0 / (9.0 * k1);
+    let x = 1.0 - b + b.sqrt() * z;
+    let n = (k1 / (2.0 * err) * x * x * x).ceil();
+    if !n.is_finite() {
+        return max;
+    }
+    (n as usize).clamp(min.min(max), max)
+}
+
+/// Incremental count of occupied bins while particles are drawn (KLD-sampling's `k`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct BinCounter {
+    occupied: HashSet<BinKey>,
+}
+
+impl BinCounter {
+    pub(crate) fn clear(&mut self) {
+        self.occupied.clear();
+    }
+
+    /// Insert the pose's bin; returns the number of distinct bins so far. Only the count is
+    /// read, so the set's iteration order never matters.
+    pub(crate) fn insert(&mut self, spec: &BinSpec, p: Pose2) -> usize {
+        self.occupied.insert(spec.key(p));
+        self.occupied.len()
+    }
+}
+
+/// The mean and covariance of one cluster of particles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ClusterStats {
+    pub(crate) mean: Pose2,
+    /// `[x, y, θ]` covariance, m² / m·rad / rad².
+    pub(crate) cov: [[f64; 3]; 3],
+    /// Total (normalised) weight of the cluster.
+    pub(crate) weight: f64,
+}
+
+/// Reusable buffers for [`Clusterer::heaviest`].
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Clusterer {
+    keyed: Vec<(BinKey, u32)>,
+    bins: Vec<BinKey>,
+    parent: Vec<u32>,
+    bin_of: Vec<u32>,
+    sums: Vec<[f64; 4]>,
+}
+
+impl Clusterer {
+    /// Group particles whose bins touch (26-neighbourhood, θ wrapping) and return the
+    /// statistics of the heaviest group, as Nav2 AMCL reports its estimate. Deterministic:
+    /// bins are sorted, never hashed, and ties go to the lowest bin.
+    pub(crate) fn heaviest(&mut self, particles: &[Particle], spec: &BinSpec) -> Option<ClusterStats> {
+        if particles.is_empty() {
+            return None;
+        }
+        self.keyed.clear();
+        self.keyed.extend(particles.iter().enumerate().map(|(i, p)| (spec.key(p.map_from_base), i as u32)));
+        self.keyed.sort_unstable();
+        self.bins.clear();
+        self.bin_of.clear();
+        self.bin_of.resize(particles.len(), 0);
+        for &(key, i) in &self.keyed {
+            if self.bins.last() != Some(&key) {
+                self.bins.push(key);
+            }
+            self.bin_of[i as usize] = (self.bins.len() - 1) as u32;
+        }
+        self.parent.clear();
+        self.parent.extend(0..self.bins.len() as u32);
+        for b in 0..self.bins.len() {
+            let (x, y, a) = self.bins[b];
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for da in -1..=1 {
+                        let n = (x + dx, y + dy, (a + da).rem_euclid(spec.n_theta));
+                        if let Ok(j) = self.bins.binary_search(&n) {
+                            union(&mut self.parent, b as u32, j as u32);
+                        }
+                    }
+                }
+            }
+        }
+        // Σw, Σw·x, Σw·y per root; the heading mean needs Σw·cos, Σw·sin: two passes keep the
+        // accumulator small.
+        self.sums.clear();
+        self.sums.resize(self.bins.len(), [0.0; 4]);
+        for (i, p) in particles.iter().enumerate() {
+            let r = find(&mut self.parent, self.bin_of[i]) as usize;
+            let s = &mut self.sums[r];
+            s[0] += p.weight;
+            s[1] += p.weight * p.map_from_base.x;
+            s[2] += p.weight * p.map_from_base.y;
+        }
+        let (best, total) = self
+            .sums
+            .iter()
+            .enumerate()
+            .fold((0usize, f64::NEG_INFINITY), |acc, (i, s)| if s[0] > acc.1 { (i, s[0]) } else { acc });
+        if !(total > 0.0) {
+            return None;
+        }
+        let (mx, my) = (self.sums[best][1] / total, self.sums[best][2] / total);
+        let (mut sc, mut ss) = (0.0, 0.0);
+        for (i, p) in particles.iter().enumerate() {
+            if find(&mut self.parent, self.bin_of[i]) as usize == best {
+                sc += p.weight * p.map_from_base.theta.cos();
+                ss += p.weight * p.map_from_base.theta.sin();
+            }
+        }
+        let mt = ss.atan2(sc);
+        let mut cov = [[0.0; 3]; 3];
+        for (i, p) in particles.iter().enumerate() {
+            if find(&mut self.parent, self.bin_of[i]) as usize != best {
+                continue;
+            }
+            let d = [p.map_from_base.x - mx, p.map_from_base.y - my, wrap_angle(p.map_from_base.theta - mt)];
+            for r in 0..3 {
+                for c in 0..3 {
+                    cov[r][c] += p.weight * d[r] * d[c];
+                }
+            }
+        }
+        for row in &mut cov {
+            for v in row.iter_mut() {
+                *v /= total;
+            }
+        }
+        Some(ClusterStats { mean: Pose2::new(mx, my, mt), cov, weight: total })
+    }
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let g = parent[parent[i as usize] as usize];
+        parent[i as usize] = g;
+        i = g;
+    }
+    i
+}
+
+fn union(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    // The lower index becomes the root, so roots do not depend on visiting order.
+    if ra < rb {
+        parent[rb as usize] = ra;
+    } else if rb < ra {
+        parent[ra as usize] = rb;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kld_bound_grows_with_occupied_bins_and_is_clamped() {
+        let a = kld_particle_bound(10, 0.05, 0.99, 0, usize::MAX);
+        let b = kld_particle_bound(100, 0.05, 0.99, 0, usize::MAX);
+        assert!(b > a && a > 0);
+        assert_eq!(kld_particle_bound(1, 0.05, 0.99, 500, 2000), 500);
+        assert_eq!(kld_particle_bound(100_000, 0.05, 0.99, 500, 2000), 2000);
+    }
+
+    #[test]
+    fn heaviest_cluster_wins_over_a_lighter_far_one() {
+        let spec = BinSpec::new(0.5, 10f64.to_radians());
+        let mut ps: Vec<Particle> = (0..30)
+            .map(|i| Particle { map_from_base: Pose2::new(1.0 + 0.01 * i as f64, 1.0, 0.1), weight: 0.025 })
+            .collect();
+        ps.extend((0..10).map(|_| Particle { map_from_base: Pose2::new(8.0, 8.0, 3.0), weight: 0.025 }));
+        let s = Clusterer::default().heaviest(&ps, &spec).unwrap();
+        assert!((s.mean.x - 1.145).abs() < 1e-9 && (s.mean.y - 1.0).abs() < 1e-9);
+        assert!((s.weight - 0.75).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clusters_wrap_across_plus_minus_pi() {
+        let spec = BinSpec::new(0.5, 10f64.to_radians());
+        let pi = std::f64::consts::PI;
+        let ps = [
+            Particle { map_from_base: Pose2::new(1.0, 1.0, pi - 0.01), weight: 0.5 },
+            Particle { map_from_base: Pose2::new(1.0, 1.0, -pi + 0.01), weight: 0.5 },
+        ];
+        let s = Clusterer::default().heaviest(&ps, &spec).unwrap();
+        assert!((s.weight - 1.0).abs() < 1e-12);
+        assert!(wrap_angle(s.mean.theta - pi).abs() < 1e-9);
+    }
+}

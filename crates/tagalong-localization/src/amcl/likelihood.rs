@@ -1,0 +1,118 @@
+//! The likelihood-field laser model (Thrun et al., *Probabilistic Robotics*, Table 6.3) as
+//! Nav2 AMCL evaluates it (`LikelihoodFieldModel`): each beam end point is looked up in a
+//! precomputed field of distances to the nearest obstacle, clamped at
+//! `laser_likelihood_max_dist`; the beam's probability is
+//! `pz = z_hit · exp(-d² / 2σ_hit²) + z_rand / max_range`, and a particle's likelihood is
+//! Nav2's `p = 1 + Σ pz³` over the used beams (an ad-hoc product replacement that keeps a few
+//! unexplained beams — people in front of the LiDAR — from zeroing a good particle).
+
+use tagalong_core::{OccupancyGrid, Point2, Pose2};
+
+/// `exp(-d² / 2σ²)` per grid cell, with `d` the distance to the nearest occupied cell
+/// clamped at `max_dist`. Built once per map in [`super::Amcl::new`].
+#[derive(Debug, Clone)]
+pub(crate) struct LikelihoodField {
+    /// Grid-corner frame from the map frame, scaled lookups use cells = metres / resolution.
+    grid_from_map: Pose2,
+    inv_resolution: f64,
+    width: usize,
+    height: usize,
+    gauss: Vec<f32>,
+    /// The value for end points outside the grid: as far as `max_dist` from everything.
+    gauss_outside: f32,
+}
+
+impl LikelihoodField {
+    pub(crate) fn new(grid: &OccupancyGrid, sigma_hit: f64, max_dist: f64) -> Self {
+        let df = grid.distance_field();
+        let two_s2 = 2.0 * sigma_hit * sigma_hit;
+        let g = |d: f64| (-(d * d) / two_s2).exp() as f32;
+        let max_dist = max_dist.max(0.0);
+        let gauss = df.distances.iter().map(|&d| g((d as f64).min(max_dist))).collect();
+        Self {
+            grid_from_map: grid.origin.inverse(),
+            inv_resolution: 1.0 / grid.resolution,
+            width: grid.width,
+            height: grid.height,
+            gauss,
+            gauss_outside: g(max_dist),
+        }
+    }
+
+    /// Each beam's `pz` at `map_from_base`, into `out` (cleared first).
+    pub(crate) fn beam_probabilities(
+        &self,
+        map_from_base: Pose2,
+        ends_in_base: &[Point2],
+        z_hit: f64,
+        z_rand_term: f64,
+        out: &mut Vec<f64>,
+    ) {
+        out.clear();
+        out.extend(ends_in_base.iter().map(|&e| {
+            let g = self.gauss_at(map_from_base * e);
+            z_hit * g as f64 + z_rand_term
+        }));
+    }
+
+    fn gauss_at(&self, p_in_map: Point2) -> f32 {
+        let q = self.grid_from_map * p_in_map;
+        let (gx, gy) = (q.x * self.inv_resolution, q.y * self.inv_resolution);
+        if gx >= 0.0 && gy >= 0.0 && gx < self.width as f64 && gy < self.height as f64 {
+            self.gauss[gy as usize * self.width + gx as usize]
+        } else {
+            self.gauss_outside
+        }
+    }
+
+    /// Nav2's particle likelihood `1 + Σ pz³` for beam end points `ends_in_base` (m, base
+    /// frame) seen from `map_from_base`. `z_rand_term = z_rand / max_range`.
+    #[inline]
+    pub(crate) fn particle_likelihood(
+        &self,
+        map_from_base: Pose2,
+        ends_in_base: &[Point2],
+        z_hit: f64,
+        z_rand_term: f64,
+    ) -> f64 {
+        let grid_from_base = self.grid_from_map * map_from_base;
+        let k = self.inv_resolution;
+        let (s, c) = grid_from_base.theta.sin_cos();
+        let (s, c, tx, ty) = (s * k, c * k, grid_from_base.x * k, grid_from_base.y * k);
+        let (w, h) = (self.width as f64, self.height as f64);
+        let mut p = 1.0;
+        for e in ends_in_base {
+            let gx = tx + c * e.x - s * e.y;
+            let gy = ty + s * e.x + c * e.y;
+            let g = if gx >= 0.0 && gy >= 0.0 && gx < w && gy < h {
+                self.gauss[gy as usize * self.width + gx as usize]
+            } else {
+                self.gauss_outside
+            };
+            let pz = z_hit * g as f64 + z_rand_term;
+            p += pz * pz * pz;
+        }
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tagalong_core::{CellIndex, OccupancyState};
+
+    #[test]
+    fn end_point_on_a_wall_scores_higher_than_one_in_free_space() {
+        let mut g = OccupancyGrid::new(100, 100, 0.05, Pose2::new(-1.0, -1.0, 0.0), OccupancyState::Free);
+        for iy in 0..100 {
+            g.set(CellIndex { ix: 60, iy }, OccupancyState::Occupied);
+        }
+        let f = LikelihoodField::new(&g, 0.2, 2.0);
+        let wall_x = g.cell_center(CellIndex { ix: 60, iy: 0 }).x;
+        let on_wall = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x, 0.0)], 0.5, 0.0);
+        let off = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x - 0.5, 0.0)], 0.5, 0.0);
+        let outside = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(50.0, 0.0)], 0.5, 0.0);
+        assert!((on_wall - (1.0 + 0.125)).abs() < 1e-6, "{on_wall}");
+        assert!(on_wall > off && off > outside);
+    }
+}

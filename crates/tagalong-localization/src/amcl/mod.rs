@@ -1,0 +1,519 @@
+//! Adaptive Monte Carlo localisation on an occupancy grid (paper §III), following Nav2 AMCL
+//! and Thrun, Burgard & Fox, *Probabilistic Robotics* (ch. 5 motion models, ch. 6
+//! likelihood field, ch. 8 MCL / Augmented MCL, and Fox 2003 for KLD-sampling).
+//!
+//! One [`Amcl::update`] is the textbook loop, gated on motion like Nav2:
+//! 1. moved less than `update_min_d` / `update_min_a` since the last filter update → nothing
+//!    but re-anchoring the output on the new odometry;
+//! 2. move every particle with `sample_motion_model_odometry`;
+//! 3. weight by the likelihood field over ≤ `max_beams` valid beams, normalise;
+//! 4. estimate = mean and covariance of the heaviest particle cluster; `map_from_odom`
+//!    follows from it;
+//! 5. track the short- and long-term averages (`w_fast`, `w_slow`) of the scan's fit;
+//! 6. low-variance resampling with KLD-adaptive size, replacing particles with uniformly
+//!    drawn free-space poses at rate `max(0, 1 - w_fast / w_slow)`.
+
+mod kld;
+mod likelihood;
+mod motion;
+
+use kld::{kld_particle_bound, BinCounter, BinSpec, Clusterer};
+use likelihood::LikelihoodField;
+use motion::OdomMotion;
+use rand::seq::SliceRandom;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use tagalong_core::{wrap_angle, CellIndex, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2};
+
+/// AMCL parameters. Names and defaults are Nav2 AMCL's (`nav2_amcl` parameter list) unless
+/// a comment says otherwise.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AmclConfig {
+    /// Fewest particles KLD-sampling may keep. Default 500.
+    pub min_particles: usize,
+    /// Most particles; also the size of a fresh (pose or global) initialisation. Default 2000.
+    pub max_particles: usize,
+    /// KLD-sampling's bound on the KL divergence (`pf_err`). Default 0.05.
+    pub pf_err: f64,
+    /// KLD-sampling's standard-normal quantile (`pf_z`, used as the quantile itself, as Nav2
+    /// does). Default 0.99.
+    pub pf_z: f64,
+    /// KLD histogram bin size in x and y, m. Default 0.5 (Nav2's kd-tree leaf size).
+    pub kld_bin_xy: f64,
+    /// KLD histogram bin size in heading, rad. Default 10° (Nav2's kd-tree leaf size).
+    pub kld_bin_theta: f64,
+    /// Rotation noise from rotation (Thrun's α1), dimensionless. Default 0.2.
+    pub alpha1: f64,
+    /// Rotation noise from translation (α2), rad²/m². Default 0.2.
+    pub alpha2: f64,
+    /// Translation noise from translation (α3), dimensionless. Default 0.2.
+    pub alpha3: f64,
+    /// Translation noise from rotation (α4), m²/rad². Default 0.2.
+    pub alpha4: f64,
+    /// Weight of the Gaussian hit component. Default 0.5.
+    pub z_hit: f64,
+    /// Weight of the uniform random component (absorbs people and other unmapped
+    /// obstacles). Default 0.5.
+    pub z_rand: f64,
+    /// Std. dev. of the hit component, m. Default 0.2.
+    pub sigma_hit: f64,
+    /// Distance to the nearest obstacle beyond which the field is flat, m. Default 2.0.
+    pub laser_likelihood_max_dist: f64,
+    /// Longest range used, m; readings at or beyond it are treated as no-return and
+    /// skipped. `z_rand` is spread uniformly over it. ≤ 0 uses the scan's `range_max`.
+    /// Default 100.0.
+    pub laser_max_range: f64,
+    /// Shortest range used, m; ≤ 0 uses the scan's `range_min`. Default -1.0.
+    pub laser_min_range: f64,
+    /// Most beams evaluated per particle, spread evenly over the valid beams. Default 60.
+    pub max_beams: usize,
+    /// Translation that triggers a filter update, m. Default 0.25.
+    pub update_min_d: f64,
+    /// Rotation that triggers a filter update, rad. Default 0.2.
+    pub update_min_a: f64,
+    /// Filter updates between resamplings. Default 1.
+    pub resample_interval: usize,
+    /// Smoothing rate of the long-term likelihood average `w_slow`. Default 0.001
+    /// (Nav2's default 0.0 disables recovery; 0.001 is the value its docs suggest).
+    pub recovery_alpha_slow: f64,
+    /// Smoothing rate of the short-term average `w_fast`. Default 0.1. Either rate ≤ 0
+    /// disables random injection (Nav2's default of 0.0 for both).
+    pub recovery_alpha_fast: f64,
+    /// Fraction of the worst-fitting beams left out of the fit that drives recovery, so that
+    /// people occluding part of the scan do not trigger injection. Default 0.3. (Not a Nav2
+    /// parameter: Nav2 averages the particle likelihoods.)
+    pub recovery_outlier_fraction: f64,
+    /// Pose of the LiDAR in the base frame. Default identity.
+    pub base_from_laser: Pose2,
+}
+
+impl Default for AmclConfig {
+    fn default() -> Self {
+        Self {
+            min_particles: 500,
+            max_particles: 2000,
+            pf_err: 0.05,
+            pf_z: 0.99,
+            kld_bin_xy: 0.5,
+            kld_bin_theta: 10f64.to_radians(),
+            alpha1: 0.2,
+            alpha2: 0.2,
+            alpha3: 0.2,
+            alpha4: 0.2,
+            z_hit: 0.5,
+            z_rand: 0.5,
+            sigma_hit: 0.2,
+            laser_likelihood_max_dist: 2.0,
+            laser_max_range: 100.0,
+            laser_min_range: -1.0,
+            max_beams: 60,
+            update_min_d: 0.25,
+            update_min_a: 0.2,
+            resample_interval: 1,
+            recovery_alpha_slow: 0.001,
+            recovery_alpha_fast: 0.1,
+            recovery_outlier_fraction: 0.3,
+            base_from_laser: Pose2::IDENTITY,
+        }
+    }
+}
+
+/// One pose hypothesis with its normalised weight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Particle {
+    pub map_from_base: Pose2,
+    /// Normalised: the set's weights sum to 1.
+    pub weight: f64,
+}
+
+/// What AMCL tells the rest of the stack. `map_from_base = map_from_odom * odom_from_base`
+/// for the most recent `odom_from_base` passed to [`Amcl::update`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LocalizationEstimate {
+    pub map_from_base: Pose2,
+    /// The correction AMCL publishes (the `map → odom` transform).
+    pub map_from_odom: Pose2,
+    /// Covariance of `map_from_base` as `[x, y, θ]`, m² / m·rad / rad², of the heaviest
+    /// particle cluster at the last filter update. Infinite diagonal before initialisation.
+    pub covariance: [[f64; 3]; 3],
+    /// Particles in the filter; 0 before initialisation.
+    pub particles: usize,
+}
+
+/// Adaptive Monte Carlo localisation. Holds the particle set and reusable buffers; all
+/// randomness comes from the `rng` arguments.
+#[derive(Debug, Clone)]
+pub struct Amcl {
+    cfg: AmclConfig,
+    bins: BinSpec,
+    field: LikelihoodField,
+    /// Map-frame centres of the free cells (uniform global init and recovery draws).
+    free_cells: Vec<Point2>,
+    resolution: f64,
+    particles: Vec<Particle>,
+    // Scratch buffers reused on every update (hot path).
+    next: Vec<Particle>,
+    candidates: Vec<usize>,
+    ends_in_base: Vec<Point2>,
+    valid_beams: Vec<usize>,
+    beam_pz: Vec<f64>,
+    counter: BinCounter,
+    clusterer: Clusterer,
+    /// Odometry at the last filter update, the reference of the next motion.
+    odom_at_update: Option<Pose2>,
+    /// Most recent odometry seen (the output's anchor), and whether any was seen.
+    odom_latest: Pose2,
+    odom_seen: bool,
+    /// The map-frame pose estimate at `odom_at_update` (or at the init).
+    mean_at_update: Pose2,
+    /// Run the sensor update on the next valid scan even without motion (after init).
+    force_update: bool,
+    w_slow: f64,
+    w_fast: f64,
+    updates_since_resample: usize,
+    map_from_odom: Pose2,
+    covariance: [[f64; 3]; 3],
+    sensor_updates: u64,
+}
+
+impl Amcl {
+    /// Build the filter for `grid`: precompute the likelihood field and the free cells. The
+    /// filter starts uninitialised; call [`Amcl::init_pose`] or [`Amcl::init_global`].
+    pub fn new(cfg: AmclConfig, grid: &OccupancyGrid) -> Self {
+        let free_cells = (0..grid.height)
+            .flat_map(|iy| (0..grid.width).map(move |ix| CellIndex { ix, iy }))
+            .filter(|&c| grid.get(c) == OccupancyState::Free)
+            .map(|c| grid.cell_center(c))
+            .collect();
+        let inf = f64::INFINITY;
+        Self {
+            bins: BinSpec::new(cfg.kld_bin_xy, cfg.kld_bin_theta),
+            field: LikelihoodField::new(grid, cfg.sigma_hit, cfg.laser_likelihood_max_dist),
+            free_cells,
+            resolution: grid.resolution,
+            particles: Vec::with_capacity(cfg.max_particles),
+            next: Vec::with_capacity(cfg.max_particles),
+            candidates: Vec::with_capacity(cfg.max_particles),
+            ends_in_base: Vec::with_capacity(cfg.max_beams),
+            valid_beams: Vec::new(),
+            beam_pz: Vec::with_capacity(cfg.max_beams),
+            counter: BinCounter::default(),
+            clusterer: Clusterer::default(),
+            odom_at_update: None,
+            odom_latest: Pose2::IDENTITY,
+            odom_seen: false,
+            mean_at_update: Pose2::IDENTITY,
+            force_update: false,
+            w_slow: 0.0,
+            w_fast: 0.0,
+            updates_since_resample: 0,
+            map_from_odom: Pose2::IDENTITY,
+            covariance: [[inf, 0.0, 0.0], [0.0, inf, 0.0], [0.0, 0.0, inf]],
+            sensor_updates: 0,
+            cfg,
+        }
+    }
+
+    pub fn config(&self) -> &AmclConfig {
+        &self.cfg
+    }
+
+    /// Initialise `max_particles` particles around `map_from_base` with independent Gaussian
+    /// noise of variances `cov_xx_yy_tt` (m², m², rad²), like Nav2's `initialpose`. The
+    /// pose is taken to hold at the most recent odometry passed to `update`. Non-finite
+    /// inputs are ignored.
+    pub fn init_pose(&mut self, map_from_base: Pose2, cov_xx_yy_tt: [f64; 3], rng: &mut impl Rng) {
+        if !map_from_base.is_finite() || !cov_xx_yy_tt.iter().all(|v| v.is_finite()) {
+            return;
+        }
+        let sd = cov_xx_yy_tt.map(|v| v.max(0.0).sqrt());
+        let n = self.cfg.max_particles.max(1);
+        let w = 1.0 / n as f64;
+        self.particles.clear();
+        for _ in 0..n {
+            let (a, b, c): (f64, f64, f64) =
+                (rng.sample(StandardNormal), rng.sample(StandardNormal), rng.sample(StandardNormal));
+            let pose = Pose2::new(
+                map_from_base.x + sd[0] * a,
+                map_from_base.y + sd[1] * b,
+                wrap_angle(map_from_base.theta + sd[2] * c),
+            );
+            self.particles.push(Particle { map_from_base: pose, weight: w });
+        }
+        self.covariance = [
+            [cov_xx_yy_tt[0].max(0.0), 0.0, 0.0],
+            [0.0, cov_xx_yy_tt[1].max(0.0), 0.0],
+            [0.0, 0.0, cov_xx_yy_tt[2].max(0.0)],
+        ];
+        self.mean_at_update = map_from_base;
+        self.map_from_odom = map_from_base * self.odom_latest.inverse();
+        self.after_init();
+    }
+
+    /// Initialise `max_particles` particles uniformly over the free cells with uniform
+    /// headings (Nav2's global localisation). A map without free cells leaves the filter as
+    /// it was.
+    pub fn init_global(&mut self, rng: &mut impl Rng) {
+        if self.free_cells.is_empty() {
+            return;
+        }
+        let n = self.cfg.max_particles.max(1);
+        let w = 1.0 / n as f64;
+        self.particles.clear();
+        for _ in 0..n {
+            let pose = self.random_free_pose(rng);
+            self.particles.push(Particle { map_from_base: pose, weight: w });
+        }
+        self.refresh_estimate();
+        self.after_init();
+    }
+
+    fn after_init(&mut self) {
+        // The next motion is measured from the odometry at which the init holds; the next
+        // valid scan updates the weights even if the robot has not moved (as Nav2 does).
+        self.odom_at_update = self.odom_seen.then_some(self.odom_latest);
+        self.force_update = true;
+        self.w_slow = 0.0;
+        self.w_fast = 0.0;
+        self.updates_since_resample = 0;
+    }
+
+    /// One AMCL step: motion update from the odometry change since the last filter update
+    /// and, once the robot moved `update_min_d` / `update_min_a` (or right after an init),
+    /// a sensor update and resampling. A scan without valid beams (or with a broken header)
+    /// means a motion-only update; non-finite odometry is ignored.
+    pub fn update(&mut self, odom_from_base: Pose2, scan: &LaserScan, rng: &mut impl Rng) -> LocalizationEstimate {
+        if !odom_from_base.is_finite() {
+            return self.estimate();
+        }
+        self.odom_latest = odom_from_base;
+        self.odom_seen = true;
+        if self.particles.is_empty() {
+            return self.estimate();
+        }
+        let Some(odom_prev) = self.odom_at_update else {
+            // First odometry after init: the reference of all later motion.
+            self.odom_at_update = Some(odom_from_base);
+            self.map_from_odom = self.mean_at_update * odom_from_base.inverse();
+            if self.force_update {
+                self.sensor_step(scan, rng);
+            }
+            return self.estimate();
+        };
+        let delta = odom_prev.between(odom_from_base);
+        let moved = delta.translation().norm() >= self.cfg.update_min_d
+            || delta.theta.abs() >= self.cfg.update_min_a;
+        if !moved && !self.force_update {
+            return self.estimate();
+        }
+        let motion = OdomMotion::new(
+            odom_prev,
+            odom_from_base,
+            [self.cfg.alpha1, self.cfg.alpha2, self.cfg.alpha3, self.cfg.alpha4],
+        );
+        for p in &mut self.particles {
+            p.map_from_base = motion.sample(p.map_from_base, rng);
+        }
+        self.odom_at_update = Some(odom_from_base);
+        self.sensor_step(scan, rng);
+        self.estimate()
+    }
+
+    /// Weight, estimate and resample if the scan has valid beams; otherwise only re-estimate
+    /// from the moved particles.
+    fn sensor_step(&mut self, scan: &LaserScan, rng: &mut impl Rng) {
+        let z_rand_term = self.collect_beams(scan);
+        if self.ends_in_base.is_empty() {
+            self.refresh_estimate();
+            return;
+        }
+        self.force_update = false;
+        self.sensor_updates += 1;
+        let (z_hit, ends) = (self.cfg.z_hit, &self.ends_in_base);
+        let mut total = 0.0;
+        for p in &mut self.particles {
+            p.weight *= self.field.particle_likelihood(p.map_from_base, ends, z_hit, z_rand_term);
+            total += p.weight;
+        }
+        if !(total.is_finite() && total > 0.0) {
+            // Degenerate weights (cannot happen with p ≥ 1, but data is hostile): restart
+            // from uniform rather than divide by zero.
+            let w = 1.0 / self.particles.len() as f64;
+            self.particles.iter_mut().for_each(|p| p.weight = w);
+        } else {
+            self.particles.iter_mut().for_each(|p| p.weight /= total);
+        }
+        debug_assert_weights_normalised(&self.particles);
+        self.refresh_estimate();
+        self.track_fit(z_rand_term);
+        self.updates_since_resample += 1;
+        if self.updates_since_resample >= self.cfg.resample_interval.max(1) {
+            self.updates_since_resample = 0;
+            self.resample(rng);
+        }
+    }
+
+    /// Feed Augmented MCL's averages (Prob. Rob. Table 8.3) with how well the scan fits the
+    /// estimate: Nav2's `1 + Σ pz³` at the estimated pose over the best-fitting
+    /// `1 - recovery_outlier_fraction` of the beams. Two deliberate departures from the
+    /// textbook's particle-average `w_avg`: (1) the average over particles falls whenever
+    /// the cloud spreads, and injection spreads it, a feedback loop that turns a dip into
+    /// lasting injection; the fit of the estimate does not depend on the spread. (2) People
+    /// occluding part of the scan lower every pose's likelihood alike; leaving out the
+    /// worst-fitting beams keeps a crowd from looking like a kidnapping, while a kidnapped
+    /// robot's estimate misfits most beams.
+    fn track_fit(&mut self, z_rand_term: f64) {
+        let pose = self.mean_at_update;
+        self.field.beam_probabilities(pose, &self.ends_in_base, self.cfg.z_hit, z_rand_term, &mut self.beam_pz);
+        self.beam_pz.sort_unstable_by(|a, b| b.total_cmp(a));
+        let keep_fraction = (1.0 - self.cfg.recovery_outlier_fraction).clamp(0.0, 1.0);
+        let keep = ((self.beam_pz.len() as f64 * keep_fraction).ceil() as usize).max(1);
+        let fit = 1.0 + self.beam_pz.iter().take(keep).map(|pz| pz * pz * pz).sum::<f64>();
+        let (slow, fast) = (self.cfg.recovery_alpha_slow, self.cfg.recovery_alpha_fast);
+        self.w_slow = if self.w_slow == 0.0 { fit } else { self.w_slow + slow * (fit - self.w_slow) };
+        self.w_fast = if self.w_fast == 0.0 { fit } else { self.w_fast + fast * (fit - self.w_fast) };
+    }
+
+    /// Fill `ends_in_base` with up to `max_beams` beam end points (base frame), spread evenly
+    /// over the valid beams; returns `z_rand / max_range`.
+    fn collect_beams(&mut self, scan: &LaserScan) -> f64 {
+        self.ends_in_base.clear();
+        self.valid_beams.clear();
+        if !scan.header_is_sane() || self.cfg.max_beams == 0 {
+            return 0.0;
+        }
+        let max_range = if self.cfg.laser_max_range > 0.0 {
+            self.cfg.laser_max_range.min(scan.range_max)
+        } else {
+            scan.range_max
+        };
+        let min_range = if self.cfg.laser_min_range > 0.0 { self.cfg.laser_min_range } else { scan.range_min };
+        let uniform_over = if self.cfg.laser_max_range > 0.0 { self.cfg.laser_max_range } else { scan.range_max };
+        self.valid_beams.extend((0..scan.ranges.len()).filter(|&i| {
+            let r = scan.ranges[i] as f64;
+            r.is_finite() && r >= min_range && r < max_range
+        }));
+        let n = self.valid_beams.len();
+        let m = self.cfg.max_beams.min(n);
+        for j in 0..m {
+            // Evenly spaced picks over the valid beams, first and last included.
+            let i = if m == 1 { 0 } else { j * (n - 1) / (m - 1) };
+            let beam = self.valid_beams[i];
+            let (r, a) = (scan.ranges[beam] as f64, scan.beam_angle(beam));
+            self.ends_in_base.push(self.cfg.base_from_laser * Point2::new(r * a.cos(), r * a.sin()));
+        }
+        self.cfg.z_rand / uniform_over
+    }
+
+    /// Low-variance resampling (Prob. Rob. Table 4.4) of `max_particles` candidates, admitted
+    /// in random order until KLD-sampling's bound for the bins occupied so far is met (a
+    /// random subset of a systematic sample is still an unbiased draw). Each admitted
+    /// particle is replaced by a uniform free-space pose with probability
+    /// `max(0, 1 - w_fast / w_slow)` (Augmented MCL, Prob. Rob. Table 8.3).
+    fn resample(&mut self, rng: &mut impl Rng) {
+        let m = self.cfg.max_particles.max(1);
+        let min = self.cfg.min_particles.clamp(1, m);
+        self.candidates.clear();
+        let step = 1.0 / m as f64;
+        let mut u = rng.gen::<f64>() * step;
+        let mut i = 0usize;
+        let mut c = self.particles[0].weight;
+        let last = self.particles.len() - 1;
+        for _ in 0..m {
+            while u > c && i < last {
+                i += 1;
+                c += self.particles[i].weight;
+            }
+            self.candidates.push(i);
+            u += step;
+        }
+        self.candidates.shuffle(rng);
+        let recovery = self.cfg.recovery_alpha_slow > 0.0 && self.cfg.recovery_alpha_fast > 0.0;
+        let inject = if recovery && self.w_slow > 0.0 && !self.free_cells.is_empty() {
+            (1.0 - self.w_fast / self.w_slow).max(0.0)
+        } else {
+            0.0
+        };
+        // Unlike ROS AMCL the averages are not reset after an injection (Table 8.3 does
+        // not): injection goes on until the short-term fit recovers.
+        self.next.clear();
+        self.counter.clear();
+        for ci in 0..self.candidates.len() {
+            let pose = if inject > 0.0 && rng.gen::<f64>() < inject {
+                self.random_free_pose(rng)
+            } else {
+                self.particles[self.candidates[ci]].map_from_base
+            };
+            let k = self.counter.insert(&self.bins, pose);
+            self.next.push(Particle { map_from_base: pose, weight: 0.0 });
+            let n = self.next.len();
+            if n >= min && n >= kld_particle_bound(k, self.cfg.pf_err, self.cfg.pf_z, min, m) {
+                break;
+            }
+        }
+        let w = 1.0 / self.next.len() as f64;
+        self.next.iter_mut().for_each(|p| p.weight = w);
+        std::mem::swap(&mut self.particles, &mut self.next);
+        debug_assert_weights_normalised(&self.particles);
+    }
+
+    fn random_free_pose(&self, rng: &mut impl Rng) -> Pose2 {
+        let c = self.free_cells[rng.gen_range(0..self.free_cells.len())];
+        let h = 0.5 * self.resolution;
+        let mut jitter = || if h > 0.0 && h.is_finite() { rng.gen_range(-h..h) } else { 0.0 };
+        let (dx, dy) = (jitter(), jitter());
+        Pose2::new(
+            c.x + dx,
+            c.y + dy,
+            rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI),
+        )
+    }
+
+    /// Recompute the estimate from the heaviest cluster and re-anchor `map_from_odom` on the
+    /// odometry of this update.
+    fn refresh_estimate(&mut self) {
+        if let Some(s) = self.clusterer.heaviest(&self.particles, &self.bins) {
+            self.covariance = s.cov;
+            self.mean_at_update = s.mean;
+            let odom = self.odom_at_update.unwrap_or(self.odom_latest);
+            self.map_from_odom = s.mean * odom.inverse();
+        }
+    }
+
+    /// The current estimate: the last filter update's correction applied to the most
+    /// recent odometry.
+    pub fn estimate(&self) -> LocalizationEstimate {
+        LocalizationEstimate {
+            map_from_base: self.map_from_odom * self.odom_latest,
+            map_from_odom: self.map_from_odom,
+            covariance: self.covariance,
+            particles: self.particles.len(),
+        }
+    }
+
+    /// The particle set (weights sum to 1).
+    pub fn particles(&self) -> &[Particle] {
+        &self.particles
+    }
+
+    /// How many sensor updates (weightings) have run: lets callers and tests see the
+    /// `update_min_d` / `update_min_a` gate.
+    pub fn sensor_updates(&self) -> u64 {
+        self.sensor_updates
+    }
+
+    /// The long- and short-term averages `(w_slow, w_fast)` of the scan's fit to the
+    /// estimate (Augmented MCL; see `recovery_outlier_fraction`).
+    pub fn likelihood_averages(&self) -> (f64, f64) {
+        (self.w_slow, self.w_fast)
+    }
+}
+
+fn debug_assert_weights_normalised(ps: &[Particle]) {
+    debug_assert!(
+        ps.is_empty() || (ps.iter().map(|p| p.weight).sum::<f64>() - 1.0).abs() < 1e-9,
+        "particle weights do not sum to 1"
+    );
+}

@@ -1,0 +1,376 @@
+//! Planar odometry EKF over wheel odometry and IMU yaw rate (paper §III, the job
+//! `robot_localization`'s `ekf_node` does on the robot).
+//!
+//! State `[x, y, θ, v, ω]` of the base in the odom frame (m, m, rad, m/s, rad/s). Both sensors
+//! measure body velocities only, so the pose is the integral of the fused velocities: smooth
+//! and continuous, drifting slowly, exactly what the `odom` frame promises (REP 105). AMCL
+//! corrects the drift through `map_from_odom`.
+//!
+//! The filter is a step function: [`OdomEkf`] holds only parameters, [`OdomBelief`] goes in and
+//! out. [`OdomFusion`] is the small stateful wrapper that orders stamped messages.
+
+use nalgebra::{SMatrix, SVector};
+use serde::{Deserialize, Serialize};
+use tagalong_core::{wrap_angle, ImuSample, Pose2, Stamp, WheelOdometry};
+
+/// State dimension.
+const N: usize = 5;
+const IX: usize = 0;
+const IY: usize = 1;
+const ITH: usize = 2;
+const IV: usize = 3;
+const IW: usize = 4;
+
+pub type StateVector = SVector<f64, N>;
+pub type StateMatrix = SMatrix<f64, N, N>;
+
+/// Why a measurement or message was not fused. The belief is left unchanged in every case.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum OdomError {
+    /// A measured value or stamp was NaN or infinite.
+    #[error("non-finite measurement")]
+    NonFinite,
+    /// The stamp is older than the newest one already fused (out of order, or time went back).
+    #[error("stamp {stamp} s is older than the last fused stamp {last} s")]
+    StaleStamp { stamp: f64, last: f64 },
+    /// The innovation covariance could not be inverted (degenerate noise parameters).
+    #[error("singular innovation covariance")]
+    SingularInnovation,
+}
+
+/// Noise parameters of the odometry EKF. Process noise follows `robot_localization`'s
+/// convention: a diagonal spectral density multiplied by `dt` at every prediction.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OdomEkfConfig {
+    /// Process noise density of x and y, m²/s. Default 0.05 (`robot_localization` default
+    /// `process_noise_covariance`).
+    pub process_xy: f64,
+    /// Process noise density of θ, rad²/s. Default 0.06 (`robot_localization` yaw).
+    pub process_theta: f64,
+    /// Process noise density of v, (m/s)²/s. Default 0.025 (`robot_localization` vx).
+    pub process_v: f64,
+    /// Process noise density of ω, (rad/s)²/s. Default 0.02 (`robot_localization` vyaw).
+    pub process_omega: f64,
+    /// Wheel forward-speed noise, m/s (1σ). Default 0.05.
+    pub wheel_v_sigma: f64,
+    /// Wheel yaw-rate noise, rad/s (1σ). Default 0.1: a differential drive's encoder yaw rate
+    /// suffers from wheel slip and track-width error, so the IMU is trusted more.
+    pub wheel_omega_sigma: f64,
+    /// IMU gyro yaw-rate noise, rad/s (1σ). Default 0.02.
+    pub imu_yaw_rate_sigma: f64,
+    /// Initial variance of every state, in the state's units squared. Default 1e-9
+    /// (`robot_localization`'s `initial_estimate_covariance`): the odom frame starts exactly
+    /// at the robot.
+    pub initial_variance: f64,
+}
+
+impl Default for OdomEkfConfig {
+    fn default() -> Self {
+        Self {
+            process_xy: 0.05,
+            process_theta: 0.06,
+            process_v: 0.025,
+            process_omega: 0.02,
+            wheel_v_sigma: 0.05,
+            wheel_omega_sigma: 0.1,
+            imu_yaw_rate_sigma: 0.02,
+            initial_variance: 1e-9,
+        }
+    }
+}
+
+/// Gaussian belief over `[x, y, θ, v, ω]` in the odom frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OdomBelief {
+    /// `[x (m), y (m), θ (rad, wrapped), v (m/s), ω (rad/s)]`
+    pub mean: StateVector,
+    /// Covariance of `mean`, symmetric positive semi-definite.
+    pub cov: StateMatrix,
+}
+
+impl OdomBelief {
+    /// A robot at rest at `odom_from_base` with variance `variance` on every state.
+    pub fn at_rest(odom_from_base: Pose2, variance: f64) -> Self {
+        let mean = StateVector::from([odom_from_base.x, odom_from_base.y, odom_from_base.theta, 0.0, 0.0]);
+        Self { mean, cov: StateMatrix::identity() * variance }
+    }
+
+    /// The base pose in the odom frame.
+    pub fn odom_from_base(&self) -> Pose2 {
+        Pose2::new(self.mean[IX], self.mean[IY], self.mean[ITH])
+    }
+
+    /// Forward speed, m/s.
+    pub fn v(&self) -> f64 {
+        self.mean[IV]
+    }
+
+    /// Yaw rate, rad/s.
+    pub fn omega(&self) -> f64 {
+        self.mean[IW]
+    }
+}
+
+/// The EKF model: parameters only; beliefs are passed in and returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OdomEkf {
+    cfg: OdomEkfConfig,
+}
+
+impl OdomEkf {
+    pub fn new(cfg: OdomEkfConfig) -> Self {
+        Self { cfg }
+    }
+
+    pub fn config(&self) -> &OdomEkfConfig {
+        &self.cfg
+    }
+
+    /// The belief the filter starts from at `odom_from_base`.
+    pub fn initial_belief(&self, odom_from_base: Pose2) -> OdomBelief {
+        OdomBelief::at_rest(odom_from_base, self.cfg.initial_variance)
+    }
+
+    /// Propagate the belief `dt` seconds with the constant-velocity unicycle model, integrated
+    /// at the mid-point heading (exact for straight lines, second-order on arcs). A
+    /// non-positive or non-finite `dt` returns the prior.
+    pub fn predict(&self, b: &OdomBelief, dt: f64) -> OdomBelief {
+        if !(dt.is_finite() && dt > 0.0) {
+            return *b;
+        }
+        let m = &b.mean;
+        let (v, w) = (m[IV], m[IW]);
+        let th_mid = m[ITH] + 0.5 * w * dt;
+        let (s, c) = th_mid.sin_cos();
+        let mut mean = *m;
+        mean[IX] += v * c * dt;
+        mean[IY] += v * s * dt;
+        mean[ITH] = wrap_angle(m[ITH] + w * dt);
+
+        let mut f = StateMatrix::identity();
+        f[(IX, ITH)] = -v * s * dt;
+        f[(IX, IV)] = c * dt;
+        f[(IX, IW)] = -v * s * dt * dt * 0.5;
+        f[(IY, ITH)] = v * c * dt;
+        f[(IY, IV)] = s * dt;
+        f[(IY, IW)] = v * c * dt * dt * 0.5;
+        f[(ITH, IW)] = dt;
+
+        let q = StateMatrix::from_diagonal(&StateVector::from([
+            self.cfg.process_xy,
+            self.cfg.process_xy,
+            self.cfg.process_theta,
+            self.cfg.process_v,
+            self.cfg.process_omega,
+        ])) * dt;
+        let cov = symmetrize(f * b.cov * f.transpose() + q);
+        debug_assert_psd(&cov);
+        OdomBelief { mean, cov }
+    }
+
+    /// Fuse a wheel-encoder measurement of the body velocities `v` (m/s) and `omega` (rad/s).
+    pub fn update_wheel(&self, b: &OdomBelief, v: f64, omega: f64) -> Result<OdomBelief, OdomError> {
+        if !(v.is_finite() && omega.is_finite()) {
+            return Err(OdomError::NonFinite);
+        }
+        let mut h = SMatrix::<f64, 2, N>::zeros();
+        h[(0, IV)] = 1.0;
+        h[(1, IW)] = 1.0;
+        let r = SMatrix::<f64, 2, 2>::from_diagonal(&SVector::<f64, 2>::new(
+            self.cfg.wheel_v_sigma.powi(2),
+            self.cfg.wheel_omega_sigma.powi(2),
+        ));
+        kalman_update(b, SVector::<f64, 2>::new(v, omega), &h, &r)
+    }
+
+    /// Fuse a gyro measurement of the yaw rate (rad/s).
+    pub fn update_imu(&self, b: &OdomBelief, yaw_rate: f64) -> Result<OdomBelief, OdomError> {
+        if !yaw_rate.is_finite() {
+            return Err(OdomError::NonFinite);
+        }
+        let mut h = SMatrix::<f64, 1, N>::zeros();
+        h[(0, IW)] = 1.0;
+        let r = SMatrix::<f64, 1, 1>::new(self.cfg.imu_yaw_rate_sigma.powi(2));
+        kalman_update(b, SVector::<f64, 1>::new(yaw_rate), &h, &r)
+    }
+}
+
+/// Linear Kalman update with a Joseph-form covariance (keeps P PSD under rounding).
+fn kalman_update<const M: usize>(
+    b: &OdomBelief,
+    z: SVector<f64, M>,
+    h: &SMatrix<f64, M, N>,
+    r: &SMatrix<f64, M, M>,
+) -> Result<OdomBelief, OdomError> {
+    let innovation = z - h * b.mean;
+    let s = h * b.cov * h.transpose() + r;
+    let s_inv = s.try_inverse().ok_or(OdomError::SingularInnovation)?;
+    let k = b.cov * h.transpose() * s_inv;
+    let mut mean = b.mean + k * innovation;
+    mean[ITH] = wrap_angle(mean[ITH]);
+    if !mean.iter().all(|x| x.is_finite()) {
+        return Err(OdomError::SingularInnovation);
+    }
+    let i_kh = StateMatrix::identity() - k * h;
+    let cov = symmetrize(i_kh * b.cov * i_kh.transpose() + k * r * k.transpose());
+    debug_assert_psd(&cov);
+    Ok(OdomBelief { mean, cov })
+}
+
+fn symmetrize(p: StateMatrix) -> StateMatrix {
+    (p + p.transpose()) * 0.5
+}
+
+fn debug_assert_psd(p: &StateMatrix) {
+    debug_assert!(
+        (0..N).all(|i| p[(i, i)] >= 0.0) && (p - p.transpose()).abs().max() <= 1e-9 * (1.0 + p.abs().max()),
+        "odom covariance not symmetric PSD: {p}"
+    );
+}
+
+/// Orders stamped wheel and IMU messages into the EKF: predict to the message's stamp, then
+/// update. Messages older than the newest fused stamp, or carrying NaN, are rejected and the
+/// belief is unchanged, so a hostile stream can never make the pose jump back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OdomFusion {
+    ekf: OdomEkf,
+    belief: OdomBelief,
+    last_stamp: Option<Stamp>,
+}
+
+impl OdomFusion {
+    /// Start at the odom-frame origin (the odom frame is where the robot booted).
+    pub fn new(ekf: OdomEkf) -> Self {
+        Self::with_initial_pose(ekf, Pose2::IDENTITY)
+    }
+
+    pub fn with_initial_pose(ekf: OdomEkf, odom_from_base: Pose2) -> Self {
+        let belief = ekf.initial_belief(odom_from_base);
+        Self { ekf, belief, last_stamp: None }
+    }
+
+    /// Fuse the encoder velocities of a wheel odometry message (its integrated pose is ignored:
+    /// the EKF integrates the fused velocities itself).
+    pub fn push_wheel(&mut self, m: &WheelOdometry) -> Result<(), OdomError> {
+        let prior = self.predicted_to(m.stamp)?;
+        self.belief = self.ekf.update_wheel(&prior, m.v, m.omega)?;
+        self.last_stamp = Some(m.stamp);
+        Ok(())
+    }
+
+    /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used).
+    pub fn push_imu(&mut self, m: &ImuSample) -> Result<(), OdomError> {
+        let prior = self.predicted_to(m.stamp)?;
+        self.belief = self.ekf.update_imu(&prior, m.yaw_rate)?;
+        self.last_stamp = Some(m.stamp);
+        Ok(())
+    }
+
+    fn predicted_to(&self, stamp: Stamp) -> Result<OdomBelief, OdomError> {
+        if !stamp.is_finite() {
+            return Err(OdomError::NonFinite);
+        }
+        match self.last_stamp {
+            None => Ok(self.belief),
+            Some(last) if stamp < last => {
+                Err(OdomError::StaleStamp { stamp: stamp.secs(), last: last.secs() })
+            }
+            Some(last) => Ok(self.ekf.predict(&self.belief, stamp.since(last))),
+        }
+    }
+
+    /// The fused belief at the last fused stamp.
+    pub fn belief(&self) -> &OdomBelief {
+        &self.belief
+    }
+
+    /// The stamp of the newest fused message, if any.
+    pub fn stamp(&self) -> Option<Stamp> {
+        self.last_stamp
+    }
+
+    /// The fused, smooth base pose in the odom frame at the last fused stamp.
+    pub fn odom_from_base(&self) -> Pose2 {
+        self.belief.odom_from_base()
+    }
+
+    /// The pose extrapolated to `stamp` (e.g. a scan's capture time) without changing the
+    /// filter; stamps before the last fused one return the last fused pose.
+    pub fn odom_from_base_at(&self, stamp: Stamp) -> Pose2 {
+        self.predicted_to(stamp).unwrap_or(self.belief).odom_from_base()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn predict_with_zero_dt_returns_prior() {
+        let ekf = OdomEkf::new(OdomEkfConfig::default());
+        let b = ekf.initial_belief(Pose2::new(1.0, 2.0, 0.3));
+        assert_eq!(ekf.predict(&b, 0.0), b);
+        assert_eq!(ekf.predict(&b, f64::NAN), b);
+        assert_eq!(ekf.predict(&b, -1.0), b);
+    }
+
+    #[test]
+    fn prediction_grows_covariance() {
+        let ekf = OdomEkf::new(OdomEkfConfig::default());
+        let b = ekf.initial_belief(Pose2::IDENTITY);
+        let p = ekf.predict(&b, 0.1);
+        assert!(p.cov.trace() > b.cov.trace());
+    }
+
+    #[test]
+    fn update_shrinks_velocity_variance() {
+        let ekf = OdomEkf::new(OdomEkfConfig::default());
+        let b = ekf.predict(&ekf.initial_belief(Pose2::IDENTITY), 1.0);
+        let u = ekf.update_wheel(&b, 0.5, 0.0).unwrap();
+        assert!(u.cov[(IV, IV)] < b.cov[(IV, IV)]);
+        assert!(u.v() > 0.0);
+    }
+
+    #[test]
+    fn nan_measurement_is_a_typed_error() {
+        let ekf = OdomEkf::new(OdomEkfConfig::default());
+        let b = ekf.initial_belief(Pose2::IDENTITY);
+        assert_eq!(ekf.update_wheel(&b, f64::NAN, 0.0), Err(OdomError::NonFinite));
+        assert_eq!(ekf.update_imu(&b, f64::INFINITY), Err(OdomError::NonFinite));
+    }
+
+    #[test]
+    fn config_round_trips_and_rejects_unknown_fields() {
+        let cfg: OdomEkfConfig = serde_json::from_str(r#"{"wheel_v_sigma": 0.1}"#).unwrap();
+        assert_eq!(cfg.wheel_v_sigma, 0.1);
+        assert_eq!(cfg.imu_yaw_rate_sigma, OdomEkfConfig::default().imu_yaw_rate_sigma);
+        assert!(serde_json::from_str::<OdomEkfConfig>(r#"{"bogus": 1}"#).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn hostile_streams_never_panic_and_keep_covariance_psd(
+            msgs in proptest::collection::vec(
+                (any::<bool>(), -1.0..2.0f64, prop_oneof![Just(f64::NAN), Just(f64::INFINITY), -3.0..3.0f64], -2.0..2.0f64),
+                1..60)
+        ) {
+            let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+            let mut t = 0.0;
+            for (wheel, dt, a, b) in msgs {
+                t += dt;
+                let stamp = Stamp(t);
+                let _ = if wheel {
+                    f.push_wheel(&WheelOdometry { stamp, odom_from_base: Pose2::IDENTITY, v: a, omega: b })
+                } else {
+                    f.push_imu(&ImuSample { stamp, yaw_rate: a, accel_x: b })
+                };
+                let p = f.belief().cov;
+                prop_assert!(f.odom_from_base().is_finite());
+                prop_assert!((0..N).all(|i| p[(i, i)] >= 0.0));
+                prop_assert!(p.cholesky().is_some() || p.symmetric_eigenvalues().min() > -1e-9);
+            }
+        }
+    }
+}

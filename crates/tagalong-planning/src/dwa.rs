@@ -1,0 +1,456 @@
+//! The dynamic window approach (Fox, Burgard & Thrun 1997): the local planner of the paper's
+//! system (§III). Each cycle:
+//! 1. interpret the goal (hold? aim where?),
+//! 2. compute the window of (v, ω) reachable within one control period under the
+//!    acceleration limits, intersected with the velocity limits,
+//! 3. sample it (`v_samples × w_samples`, plus the current command, the slowest reachable
+//!    command and pure rotations),
+//! 4. roll out each sample as a constant arc over `horizon_s`,
+//! 5. let every critic score it (or reject it), and take the cheapest admissible one.
+//!
+//! A constant arc that stays clear over the whole horizon also stays clear while braking
+//! along it (braking shortens the arc, both v and ω scaled together), so an admissible
+//! candidate always leaves a safe way to stop as long as the horizon (1.7 s) exceeds the
+//! braking time v_max / accel_v (0.5 s with the defaults).
+
+use crate::critics::{
+    Critic, CriticResult, CriticsConfig, CycleInfo, GoalHeading, GoalProgress, ObstacleClearance,
+    PathAlignment, PeopleClearance, RejectReason, Rollout, Speed, StaticMapClearance,
+};
+use crate::follow::FollowConfig;
+use crate::goal::GoalView;
+use serde::{Deserialize, Serialize};
+use tagalong_core::{
+    DistanceField, Point2, Pose2, PursuitGoal, Stamp, TrackedPerson, Twist, VelocityLimits,
+};
+
+/// Everything one planning cycle reads. All positions are in the map frame.
+#[derive(Debug, Clone, Copy)]
+pub struct PlannerInput<'a> {
+    pub stamp: Stamp,
+    pub map_from_base: Pose2,
+    /// The base's current (measured or last commanded) velocity.
+    pub current: Twist,
+    pub goal: &'a PursuitGoal,
+    /// Scan points in the map frame.
+    pub obstacles_in_map: &'a [Point2],
+    /// The static map's distance field; the critic inflates it by the footprint radius.
+    pub static_map: Option<&'a DistanceField>,
+    pub people: &'a [TrackedPerson],
+}
+
+/// Parameters of the planner.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DwaConfig {
+    /// Velocity and acceleration limits (core defaults: 0.4 m/s, 1.5 rad/s, paper §IV-A).
+    pub limits: VelocityLimits,
+    /// Control period, s: the window is what the accelerations reach in this time.
+    /// Default 0.1 (10 Hz).
+    pub control_period_s: f64,
+    /// Linear-velocity samples across the window. Default 20.
+    pub v_samples: usize,
+    /// Angular-velocity samples across the window. Default 20.
+    pub w_samples: usize,
+    /// Rollout length, s. Default 1.7 (Nav2 DWB's `sim_time`).
+    pub horizon_s: f64,
+    /// Rollout step, s. Default 0.1.
+    pub rollout_dt_s: f64,
+    /// Radius of the circular footprint, m. Default 0.45 (paper §IV-A).
+    pub footprint_radius_m: f64,
+    /// An aim point closer than this counts as reached, m. Default 0.25.
+    pub goal_tolerance_m: f64,
+    /// A `Path` goal is pursued at the point due this long after the stamp, s. Default 1.0.
+    pub path_lookahead_s: f64,
+    pub follow: FollowConfig,
+    pub critics: CriticsConfig,
+}
+
+impl Default for DwaConfig {
+    fn default() -> Self {
+        Self {
+            limits: VelocityLimits::default(),
+            control_period_s: 0.1,
+            v_samples: 20,
+            w_samples: 20,
+            horizon_s: 1.7,
+            rollout_dt_s: 0.1,
+            footprint_radius_m: 0.45,
+            goal_tolerance_m: 0.25,
+            path_lookahead_s: 1.0,
+            follow: FollowConfig::default(),
+            critics: CriticsConfig::default(),
+        }
+    }
+}
+
+/// The (v, ω) box reachable within one control period, within the velocity limits.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DynamicWindow {
+    /// m/s
+    pub v_min: f64,
+    pub v_max: f64,
+    /// rad/s
+    pub omega_min: f64,
+    pub omega_max: f64,
+}
+
+impl DynamicWindow {
+    /// The window around `current` (clamped into the limits first).
+    pub fn around(current: Twist, limits: &VelocityLimits, period_s: f64) -> Self {
+        let c = limits.clamp(current);
+        let period = if period_s.is_finite() { period_s.max(0.0) } else { 0.0 };
+        let (dv, dw) = (limits.accel_v.max(0.0) * period, limits.accel_omega.max(0.0) * period);
+        Self {
+            v_min: (c.v - dv).max(-limits.v_reverse_max),
+            v_max: (c.v + dv).min(limits.v_max),
+            omega_min: (c.omega - dw).max(-limits.omega_max),
+            omega_max: (c.omega + dw).min(limits.omega_max),
+        }
+    }
+
+    /// Whether `t` lies in the window (1e-9 tolerance).
+    pub fn contains(&self, t: Twist) -> bool {
+        const EPS: f64 = 1e-9;
+        t.is_finite()
+            && t.v >= self.v_min - EPS
+            && t.v <= self.v_max + EPS
+            && t.omega >= self.omega_min - EPS
+            && t.omega <= self.omega_max + EPS
+    }
+
+    /// The point of the window nearest `t`.
+    pub fn clamp(&self, t: Twist) -> Twist {
+        Twist::new(t.v.clamp(self.v_min, self.v_max), t.omega.clamp(self.omega_min, self.omega_max))
+    }
+}
+
+/// One critic's contribution to a candidate, recorded for the dashboard.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CriticScore {
+    pub critic: &'static str,
+    /// The critic's raw cost (units per critic, see `docs/planning.md`).
+    pub raw: f64,
+    pub weight: f64,
+}
+
+/// Whether a candidate may be chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Verdict {
+    /// Every critic accepted; `total` = Σ weight × raw.
+    Admissible { total: f64 },
+    Rejected { critic: &'static str, reason: RejectReason },
+}
+
+/// One sampled (v, ω), its rollout and its scores.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    pub twist: Twist,
+    /// Map-frame poses every `rollout_dt_s` from now; `trajectory[0]` is the current pose.
+    pub trajectory: Vec<Pose2>,
+    /// Scores of the critics that ran, in order (a rejecting critic ends the list).
+    pub scores: Vec<CriticScore>,
+    pub verdict: Verdict,
+}
+
+/// What the cycle decided.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PlanOutcome {
+    /// Driving the chosen candidate.
+    Moving,
+    /// Goal reached or `Hold` (or an unusable goal): stopped.
+    Holding,
+    /// Every candidate was rejected (or the pose is unusable): stopped.
+    NoAdmissibleCommand,
+}
+
+/// The planner's answer: the command and, for the dashboard, every candidate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Plan {
+    pub command: Twist,
+    /// Index of the chosen candidate in `candidates`.
+    pub chosen: Option<usize>,
+    pub candidates: Vec<Candidate>,
+    pub outcome: PlanOutcome,
+    /// The dynamic window of this cycle.
+    pub window: DynamicWindow,
+}
+
+impl Default for Plan {
+    fn default() -> Self {
+        Self {
+            command: Twist::STOP,
+            chosen: None,
+            candidates: Vec::new(),
+            outcome: PlanOutcome::Holding,
+            window: DynamicWindow::default(),
+        }
+    }
+}
+
+impl Plan {
+    /// The chosen candidate, if any.
+    pub fn chosen_candidate(&self) -> Option<&Candidate> {
+        self.chosen.and_then(|i| self.candidates.get(i))
+    }
+
+    fn stop(&mut self, outcome: PlanOutcome) {
+        self.command = Twist::STOP;
+        self.chosen = None;
+        self.candidates.clear();
+        self.outcome = outcome;
+    }
+}
+
+/// The planner: its configuration, its critics and reused scratch buffers.
+pub struct Dwa {
+    cfg: DwaConfig,
+    critics: Vec<Box<dyn Critic + Send>>,
+    v_buf: Vec<f64>,
+    w_buf: Vec<f64>,
+    spare: Vec<Candidate>,
+}
+
+impl std::fmt::Debug for Dwa {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let names: Vec<&str> = self.critics.iter().map(|c| c.name()).collect();
+        f.debug_struct("Dwa").field("cfg", &self.cfg).field("critics", &names).finish()
+    }
+}
+
+impl Dwa {
+    /// The planner with the standard critics, rejecting critics first.
+    pub fn new(cfg: DwaConfig) -> Self {
+        let c = cfg.critics;
+        let critics: Vec<Box<dyn Critic + Send>> = vec![
+            Box::new(ObstacleClearance::new(c.obstacle)),
+            Box::new(StaticMapClearance::new(c.static_map)),
+            Box::new(PeopleClearance::new(c.people)),
+            Box::new(GoalProgress::new(c.progress)),
+            Box::new(GoalHeading::new(c.heading)),
+            Box::new(PathAlignment::new(c.path)),
+            Box::new(Speed::new(c.speed)),
+        ];
+        Self::with_critics(cfg, critics)
+    }
+
+    /// The planner with a custom critic list (scored in order).
+    pub fn with_critics(cfg: DwaConfig, critics: Vec<Box<dyn Critic + Send>>) -> Self {
+        Self { cfg, critics, v_buf: Vec::new(), w_buf: Vec::new(), spare: Vec::new() }
+    }
+
+    pub fn config(&self) -> &DwaConfig {
+        &self.cfg
+    }
+
+    /// One planning cycle.
+    pub fn plan(&mut self, input: &PlannerInput<'_>) -> Plan {
+        let mut plan = Plan { candidates: std::mem::take(&mut self.spare), ..Plan::default() };
+        self.plan_into(input, &mut plan);
+        plan
+    }
+
+    /// Hand a finished plan back so its buffers are reused by the next [`Dwa::plan`].
+    pub fn recycle(&mut self, plan: Plan) {
+        self.spare = plan.candidates;
+    }
+
+    /// One planning cycle into `out`, reusing its buffers.
+    pub fn plan_into(&mut self, input: &PlannerInput<'_>, out: &mut Plan) {
+        let cfg = self.cfg;
+        let limits = cfg.limits;
+        // Hostile current twist: NaN components count as 0.
+        let current = limits.clamp(input.current);
+        out.window = DynamicWindow::around(current, &limits, cfg.control_period_s);
+        let start = input.map_from_base;
+        if !start.is_finite() || !input.stamp.is_finite() {
+            out.stop(PlanOutcome::NoAdmissibleCommand);
+            return;
+        }
+        // 1. The goal.
+        let (goal, hold) = GoalView::interpret(
+            input.goal,
+            input.stamp,
+            start,
+            cfg.goal_tolerance_m,
+            cfg.path_lookahead_s,
+            &cfg.follow,
+        );
+        if hold {
+            out.stop(PlanOutcome::Holding);
+            return;
+        }
+        // 2.–3. The window and its samples.
+        let window = out.window;
+        sample_axis(window.v_min, window.v_max, cfg.v_samples, current.v, &mut self.v_buf);
+        sample_axis(window.omega_min, window.omega_max, cfg.w_samples, current.omega, &mut self.w_buf);
+        let dt = if cfg.rollout_dt_s.is_finite() && cfg.rollout_dt_s > 1e-3 {
+            cfg.rollout_dt_s
+        } else {
+            0.1
+        };
+        let horizon = if cfg.horizon_s.is_finite() { cfg.horizon_s.clamp(dt, 10.0) } else { 1.7 };
+        let steps = (horizon / dt).round().max(1.0) as usize;
+        let reach = window.v_min.abs().max(window.v_max.abs()) * steps as f64 * dt;
+        let cycle = CycleInfo {
+            goal,
+            start,
+            dt,
+            horizon_s: steps as f64 * dt,
+            reach_m: reach,
+            footprint_radius_m: cfg.footprint_radius_m.max(0.0),
+            limits,
+            goal_tolerance_m: cfg.goal_tolerance_m,
+            follow_min_distance_m: cfg.follow.min_distance_m,
+            fov_half_angle_rad: cfg.follow.fov_half_angle(),
+        };
+        for critic in &mut self.critics {
+            critic.prepare(input, &cycle);
+        }
+        // 4.–5. Roll out and score, reusing the candidates' buffers.
+        let n = self.v_buf.len() * self.w_buf.len();
+        out.candidates.truncate(n);
+        let mut idx = 0;
+        let mut best: Option<(usize, f64)> = None;
+        for &v in &self.v_buf {
+            for &w in &self.w_buf {
+                if idx == out.candidates.len() {
+                    out.candidates.push(Candidate {
+                        twist: Twist::STOP,
+                        trajectory: Vec::with_capacity(steps + 1),
+                        scores: Vec::with_capacity(self.critics.len()),
+                        verdict: Verdict::Admissible { total: 0.0 },
+                    });
+                }
+                let cand = &mut out.candidates[idx];
+                cand.twist = Twist::new(v, w);
+                roll_out(start, cand.twist, dt, steps, &mut cand.trajectory);
+                cand.verdict = score(&self.critics, cand.twist, &cand.trajectory, dt, &mut cand.scores);
+                if let Verdict::Admissible { total } = cand.verdict {
+                    if best.is_none_or(|(_, b)| total < b) {
+                        best = Some((idx, total));
+                    }
+                }
+                idx += 1;
+            }
+        }
+        match best {
+            Some((i, _)) => {
+                out.chosen = Some(i);
+                out.command = out.candidates[i].twist;
+                out.outcome = PlanOutcome::Moving;
+                debug_assert!(limits.admits(out.command), "command outside limits");
+                debug_assert!(window.contains(out.command), "command outside the window");
+            }
+            None => {
+                out.chosen = None;
+                out.command = Twist::STOP;
+                out.outcome = PlanOutcome::NoAdmissibleCommand;
+            }
+        }
+        for critic in &mut self.critics {
+            critic.debrief(out);
+        }
+    }
+}
+
+/// `n` evenly spaced values over [lo, hi], plus `current` and the value nearest 0 (so the
+/// current command's neighbourhood, braking and pure rotations are always candidates), sorted
+/// and deduplicated.
+fn sample_axis(lo: f64, hi: f64, n: usize, current: f64, out: &mut Vec<f64>) {
+    out.clear();
+    let n = n.max(1);
+    if n == 1 || hi - lo < 1e-9 {
+        out.push(0.5 * (lo + hi));
+    } else {
+        out.extend((0..n).map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64));
+    }
+    out.push(current.clamp(lo, hi));
+    out.push(0.0f64.clamp(lo, hi));
+    out.sort_by(f64::total_cmp);
+    out.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+}
+
+/// Poses along the constant arc (v, ω) from `start`, every `dt` for `steps` steps (exact arc
+/// integration of the unicycle).
+pub fn roll_out(start: Pose2, twist: Twist, dt: f64, steps: usize, out: &mut Vec<Pose2>) {
+    out.clear();
+    out.push(start);
+    let (v, w) = (twist.v, twist.omega);
+    let (s0, c0) = start.theta.sin_cos();
+    for k in 1..=steps {
+        let t = k as f64 * dt;
+        let th = start.theta + w * t;
+        let (dx, dy) = if w.abs() < 1e-9 {
+            (v * t * c0, v * t * s0)
+        } else {
+            let r = v / w;
+            let (s1, c1) = th.sin_cos();
+            (r * (s1 - s0), -r * (c1 - c0))
+        };
+        out.push(Pose2::new(start.x + dx, start.y + dy, tagalong_core::wrap_angle(th)));
+    }
+}
+
+/// Run every critic on one rollout; the first rejection ends scoring.
+fn score(
+    critics: &[Box<dyn Critic + Send>],
+    twist: Twist,
+    poses: &[Pose2],
+    dt: f64,
+    scores: &mut Vec<CriticScore>,
+) -> Verdict {
+    scores.clear();
+    let rollout = Rollout { twist, poses, dt };
+    let mut total = 0.0;
+    for critic in critics {
+        let name = critic.name();
+        match critic.score(&rollout) {
+            CriticResult::Reject(reason) => return Verdict::Rejected { critic: name, reason },
+            CriticResult::Cost(raw) => {
+                let weight = critic.weight();
+                let part = weight * raw;
+                if !part.is_finite() {
+                    return Verdict::Rejected { critic: name, reason: RejectReason::NonFiniteScore };
+                }
+                scores.push(CriticScore { critic: name, raw, weight });
+                total += part;
+            }
+        }
+    }
+    Verdict::Admissible { total }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn window_respects_acceleration_and_limits() {
+        let l = VelocityLimits::default();
+        let w = DynamicWindow::around(Twist::new(0.38, -1.45), &l, 0.1);
+        assert!((w.v_min - 0.30).abs() < 1e-12 && (w.v_max - 0.4).abs() < 1e-12);
+        assert!((w.omega_min + 1.5).abs() < 1e-12 && (w.omega_max + 1.15).abs() < 1e-12);
+    }
+
+    #[test]
+    fn samples_include_current_zero_and_are_sorted() {
+        let mut out = Vec::new();
+        sample_axis(-0.3, 0.3, 20, 0.123, &mut out);
+        assert!(out.contains(&0.0) && out.contains(&0.123));
+        assert!(out.windows(2).all(|w| w[0] < w[1]));
+        sample_axis(0.1, 0.3, 20, 0.2, &mut out);
+        assert!(out.contains(&0.1), "slowest reachable speed is a candidate");
+    }
+
+    #[test]
+    fn arc_rollout_matches_circle() {
+        let mut poses = Vec::new();
+        roll_out(Pose2::IDENTITY, Twist::new(0.4, 0.8), 0.1, 17, &mut poses);
+        let centre = Point2::new(0.0, 0.5);
+        for p in &poses {
+            assert!((p.translation().distance(centre) - 0.5).abs() < 1e-12);
+        }
+        assert!((poses[17].theta - tagalong_core::wrap_angle(0.8 * 1.7)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,263 @@
+//! A navigation function on a small local grid: the obstacle-aware path cost from every cell
+//! to the aim point (Dijkstra over 8-connected cells). DWA scoring only the straight-line
+//! distance stalls in front of an obstacle between the robot and its goal; scoring progress
+//! along a navigation function instead is the global dynamic window of Brock & Khatib (1999)
+//! and plays the role of Nav2 DWB's path-distance critics without a global planner.
+//!
+//! Cells near obstacles are not removed but made expensive, so every cell keeps a finite cost
+//! and a robot standing close to something can still measure progress away from it.
+
+use serde::Serialize;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+use tagalong_core::{DistanceField, Point2};
+
+/// Parameters of the local navigation function.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavParams {
+    /// Cell size, m.
+    pub resolution: f64,
+    /// Free space kept around the robot and the aim, m.
+    pub margin: f64,
+    /// Largest side of the grid, m (farther aims are pulled in along the line to them).
+    pub max_side: f64,
+    /// Cells closer than this to an obstacle are "inside" it, m (the footprint radius).
+    pub inflate: f64,
+    /// Band beyond `inflate` over which the step cost falls back to 1, m.
+    pub band: f64,
+}
+
+/// Step-cost factor inside an inflated obstacle.
+const INSIDE_FACTOR: f64 = 50.0;
+/// Extra step-cost factor at the inner edge of the band (falls linearly to 0).
+const BAND_FACTOR: f64 = 3.0;
+
+/// The local navigation function, rebuilt each cycle into reused buffers.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct NavField {
+    /// Map-frame position of the corner of cell (0, 0).
+    corner: Point2,
+    resolution: f64,
+    nx: usize,
+    ny: usize,
+    /// Distance to the nearest obstacle per cell, m (capped at inflate + band).
+    #[serde(skip)]
+    clearance: Vec<f64>,
+    /// Path cost to the aim per cell, m-equivalent.
+    cost: Vec<f64>,
+    /// The aim actually used (inside the grid).
+    aim: Point2,
+    valid: bool,
+    #[serde(skip)]
+    heap: BinaryHeap<Reverse<(u64, usize)>>,
+}
+
+impl NavField {
+    /// Whether the last rebuild produced a field.
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
+
+    /// The aim the field leads to (map frame).
+    pub fn aim(&self) -> Point2 {
+        self.aim
+    }
+
+    /// Rebuild around `start` and `aim` from scan points, people (centre, radius) and the
+    /// static map.
+    pub fn rebuild(
+        &mut self,
+        params: &NavParams,
+        start: Point2,
+        aim: Point2,
+        obstacles: &[Point2],
+        people: &[(Point2, f64)],
+        static_map: Option<&DistanceField>,
+    ) {
+        self.valid = false;
+        let res = params.resolution;
+        if !(start.is_finite() && aim.is_finite() && res > 0.0) {
+            return;
+        }
+        // Pull a far aim in so that the grid stays bounded.
+        let reach = (params.max_side - 2.0 * params.margin).max(res);
+        let mut aim_in = aim;
+        if (aim - start).norm() > reach {
+            aim_in = start + (aim - start) * (reach / (aim - start).norm());
+        }
+        self.aim = aim_in;
+        let lo = Point2::new(start.x.min(aim_in.x), start.y.min(aim_in.y)) - Point2::new(params.margin, params.margin);
+        let hi = Point2::new(start.x.max(aim_in.x), start.y.max(aim_in.y)) + Point2::new(params.margin, params.margin);
+        self.corner = lo;
+        self.resolution = res;
+        self.nx = (((hi.x - lo.x) / res).ceil() as usize).max(1);
+        self.ny = (((hi.y - lo.y) / res).ceil() as usize).max(1);
+        let n = self.nx * self.ny;
+        let cap = params.inflate + params.band;
+        self.clearance.clear();
+        self.clearance.resize(n, cap);
+        // Scan points and people: stamp their clearance into nearby cells.
+        let r_cells = (cap / res).ceil() as isize;
+        let mut stamp_disc = |c: Point2, radius: f64, clearance: &mut Vec<f64>| {
+            if !c.is_finite() {
+                return;
+            }
+            let cx = ((c.x - lo.x) / res).floor() as isize;
+            let cy = ((c.y - lo.y) / res).floor() as isize;
+            let extra = (radius / res).ceil() as isize;
+            let rr = r_cells + extra;
+            for iy in (cy - rr).max(0)..=(cy + rr).min(self.ny as isize - 1) {
+                for ix in (cx - rr).max(0)..=(cx + rr).min(self.nx as isize - 1) {
+                    let centre = Point2::new(
+                        lo.x + (ix as f64 + 0.5) * res,
+                        lo.y + (iy as f64 + 0.5) * res,
+                    );
+                    let d = (centre.distance(c) - radius).max(0.0);
+                    let slot = &mut clearance[iy as usize * self.nx + ix as usize];
+                    if d < *slot {
+                        *slot = d;
+                    }
+                }
+            }
+        };
+        for &p in obstacles {
+            // Points far outside the grid cannot touch it.
+            if p.is_finite() && p.x > lo.x - cap && p.x < hi.x + cap && p.y > lo.y - cap && p.y < hi.y + cap {
+                stamp_disc(p, 0.0, &mut self.clearance);
+            }
+        }
+        for &(c, radius) in people {
+            stamp_disc(c, radius.max(0.0), &mut self.clearance);
+        }
+        if let Some(field) = static_map {
+            for iy in 0..self.ny {
+                for ix in 0..self.nx {
+                    let centre =
+                        Point2::new(lo.x + (ix as f64 + 0.5) * res, lo.y + (iy as f64 + 0.5) * res);
+                    if let Some(d) = field.distance_at(centre) {
+                        let slot = &mut self.clearance[iy * self.nx + ix];
+                        *slot = slot.min(d);
+                    }
+                }
+            }
+        }
+        // Dijkstra from the aim.
+        self.cost.clear();
+        self.cost.resize(n, f64::INFINITY);
+        self.heap.clear();
+        let Some(goal) = self.cell_of(aim_in) else { return };
+        self.cost[goal] = 0.0;
+        self.heap.push(Reverse((0f64.to_bits(), goal)));
+        let factor = |clear: f64| {
+            if clear < params.inflate {
+                INSIDE_FACTOR
+            } else if params.band > 0.0 {
+                1.0 + BAND_FACTOR * (1.0 - (clear - params.inflate) / params.band).clamp(0.0, 1.0)
+            } else {
+                1.0
+            }
+        };
+        const STEPS: [(isize, isize, f64); 8] = [
+            (1, 0, 1.0),
+            (-1, 0, 1.0),
+            (0, 1, 1.0),
+            (0, -1, 1.0),
+            (1, 1, std::f64::consts::SQRT_2),
+            (1, -1, std::f64::consts::SQRT_2),
+            (-1, 1, std::f64::consts::SQRT_2),
+            (-1, -1, std::f64::consts::SQRT_2),
+        ];
+        while let Some(Reverse((bits, i))) = self.heap.pop() {
+            let c = f64::from_bits(bits);
+            if c > self.cost[i] {
+                continue;
+            }
+            let (ix, iy) = ((i % self.nx) as isize, (i / self.nx) as isize);
+            for (dx, dy, len) in STEPS {
+                let (jx, jy) = (ix + dx, iy + dy);
+                if jx < 0 || jy < 0 || jx >= self.nx as isize || jy >= self.ny as isize {
+                    continue;
+                }
+                let j = jy as usize * self.nx + jx as usize;
+                let f = 0.5 * (factor(self.clearance[i]) + factor(self.clearance[j]));
+                let nc = c + len * res * f;
+                if nc < self.cost[j] {
+                    self.cost[j] = nc;
+                    self.heap.push(Reverse((nc.to_bits(), j)));
+                }
+            }
+        }
+        self.valid = true;
+    }
+
+    fn cell_of(&self, p: Point2) -> Option<usize> {
+        let fx = ((p.x - self.corner.x) / self.resolution).floor();
+        let fy = ((p.y - self.corner.y) / self.resolution).floor();
+        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        (ix < self.nx && iy < self.ny).then_some(iy * self.nx + ix)
+    }
+
+    /// Path cost from `p` to the aim (bilinear between cell centres), m-equivalent. `None`
+    /// outside the grid or without a field.
+    pub fn cost_at(&self, p: Point2) -> Option<f64> {
+        if !self.valid || !p.is_finite() {
+            return None;
+        }
+        let gx = (p.x - self.corner.x) / self.resolution - 0.5;
+        let gy = (p.y - self.corner.y) / self.resolution - 0.5;
+        if gx < -0.5 || gy < -0.5 || gx > self.nx as f64 - 0.5 || gy > self.ny as f64 - 0.5 {
+            return None;
+        }
+        let x0 = gx.floor().clamp(0.0, (self.nx - 1) as f64);
+        let y0 = gy.floor().clamp(0.0, (self.ny - 1) as f64);
+        let (ix0, iy0) = (x0 as usize, y0 as usize);
+        let (ix1, iy1) = ((ix0 + 1).min(self.nx - 1), (iy0 + 1).min(self.ny - 1));
+        let (fx, fy) = ((gx - x0).clamp(0.0, 1.0), (gy - y0).clamp(0.0, 1.0));
+        let c = |ix: usize, iy: usize| self.cost[iy * self.nx + ix];
+        let v = (1.0 - fy) * ((1.0 - fx) * c(ix0, iy0) + fx * c(ix1, iy0))
+            + fy * ((1.0 - fx) * c(ix0, iy1) + fx * c(ix1, iy1));
+        v.is_finite().then_some(v)
+    }
+
+    /// Direction of steepest descent of the path cost at `p` (unit vector), if defined.
+    pub fn descent(&self, p: Point2) -> Option<Point2> {
+        let h = self.resolution;
+        let dx = self.cost_at(p + Point2::new(h, 0.0))? - self.cost_at(p - Point2::new(h, 0.0))?;
+        let dy = self.cost_at(p + Point2::new(0.0, h))? - self.cost_at(p - Point2::new(0.0, h))?;
+        Point2::new(-dx, -dy).normalized()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> NavParams {
+        NavParams { resolution: 0.1, margin: 1.5, max_side: 12.0, inflate: 0.45, band: 0.3 }
+    }
+
+    #[test]
+    fn free_space_cost_is_close_to_euclidean() {
+        let mut f = NavField::default();
+        f.rebuild(&params(), Point2::ZERO, Point2::new(3.0, 1.0), &[], &[], None);
+        let c = f.cost_at(Point2::ZERO).unwrap();
+        let e = Point2::new(3.0, 1.0).norm();
+        // 8-connected grids overestimate by at most ~8 %.
+        assert!(c >= e - 0.15 && c <= e * 1.09 + 0.15, "{c} vs {e}");
+        let d = f.descent(Point2::ZERO).unwrap();
+        assert!(d.dot(Point2::new(3.0, 1.0).normalized().unwrap()) > 0.9);
+    }
+
+    #[test]
+    fn blocked_straight_line_turns_the_descent_sideways() {
+        let mut f = NavField::default();
+        let people = [(Point2::new(1.5, 0.0), 0.25)];
+        f.rebuild(&params(), Point2::new(0.5, 0.0), Point2::new(3.5, 0.0), &[], &people, None);
+        let d = f.descent(Point2::new(0.6, 0.0)).unwrap();
+        assert!(f.cost_at(Point2::new(0.5, 0.0)).unwrap() > 3.0 + 0.3);
+        assert!(d.x > 0.0, "still heads forward-ish: {d:?}");
+    }
+}

@@ -1,0 +1,134 @@
+//! A small spatial hash of obstacle points around the robot, rebuilt once per cycle, so that a
+//! clearance query touches only the points near a rollout pose instead of the whole scan.
+
+use tagalong_core::Point2;
+
+/// Points bucketed into a square grid of `cell` metres centred on the robot (CSR layout:
+/// bucket `b` holds `items[starts[b]..starts[b + 1]]`). All buffers are reused across cycles.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PointBuckets {
+    corner: Point2,
+    cell: f64,
+    n: usize,
+    starts: Vec<u32>,
+    items: Vec<Point2>,
+    kept: Vec<(u32, Point2)>,
+}
+
+/// At most this many buckets along a side; a larger area just gets coarser buckets.
+const MAX_SIDE: usize = 96;
+
+impl PointBuckets {
+    /// Keep the finite points within `radius` of `center` (the prefilter: points no rollout
+    /// can reach don't matter) and bucket them.
+    pub(crate) fn rebuild(
+        &mut self,
+        points: &[Point2],
+        center: Point2,
+        radius: f64,
+        cell: f64,
+    ) {
+        self.kept.clear();
+        self.items.clear();
+        self.starts.clear();
+        let radius = if radius.is_finite() { radius.max(0.0) } else { 0.0 };
+        let mut cell = if cell.is_finite() && cell > 1e-3 { cell } else { 0.15 };
+        let mut n = ((2.0 * radius / cell).ceil() as usize).max(1);
+        if n > MAX_SIDE {
+            n = MAX_SIDE;
+            cell = 2.0 * radius / n as f64;
+        }
+        self.n = n;
+        self.cell = cell;
+        self.corner = Point2::new(center.x - radius, center.y - radius);
+        let r2 = radius * radius;
+        for &p in points {
+            if !p.is_finite() || (p - center).norm_squared() > r2 {
+                continue;
+            }
+            if let Some(b) = self.bucket_of(p) {
+                self.kept.push((b as u32, p));
+            }
+        }
+        // Counting sort by bucket keeps the order deterministic (stable within a bucket).
+        self.starts.resize(n * n + 1, 0);
+        for &(b, _) in &self.kept {
+            self.starts[b as usize + 1] += 1;
+        }
+        for i in 0..n * n {
+            self.starts[i + 1] += self.starts[i];
+        }
+        self.items.resize(self.kept.len(), Point2::ZERO);
+        let mut fill: Vec<u32> = self.starts[..n * n].to_vec();
+        for &(b, p) in &self.kept {
+            let slot = &mut fill[b as usize];
+            self.items[*slot as usize] = p;
+            *slot += 1;
+        }
+    }
+
+    fn bucket_of(&self, p: Point2) -> Option<usize> {
+        let fx = ((p.x - self.corner.x) / self.cell).floor();
+        let fy = ((p.y - self.corner.y) / self.cell).floor();
+        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        (ix < self.n && iy < self.n).then_some(iy * self.n + ix)
+    }
+
+    /// Number of points kept by the last rebuild.
+    pub(crate) fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    /// Distance (m) from `p` to the nearest kept point, capped at `cap` (points farther than
+    /// `cap` are not looked at).
+    pub(crate) fn nearest_distance(&self, p: Point2, cap: f64) -> f64 {
+        if self.items.is_empty() || !p.is_finite() {
+            return cap;
+        }
+        let span = |lo: f64| ((lo / self.cell).floor()).clamp(0.0, self.n as f64 - 1.0) as usize;
+        let (x0, x1) = (span(p.x - cap - self.corner.x), span(p.x + cap - self.corner.x));
+        let (y0, y1) = (span(p.y - cap - self.corner.y), span(p.y + cap - self.corner.y));
+        let mut best = cap * cap;
+        for iy in y0..=y1 {
+            let row = iy * self.n;
+            let (a, b) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
+            for q in &self.items[a..b] {
+                let d2 = (*q - p).norm_squared();
+                if d2 < best {
+                    best = d2;
+                }
+            }
+        }
+        best.sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_distance_matches_brute_force() {
+        let pts: Vec<Point2> = (0..200)
+            .map(|i| {
+                let a = i as f64 * 0.37;
+                Point2::new(2.0 * a.cos() + 0.01 * i as f64, 1.5 * (1.3 * a).sin())
+            })
+            .chain([Point2::new(f64::NAN, 0.0), Point2::new(f64::INFINITY, 1.0)])
+            .collect();
+        let mut b = PointBuckets::default();
+        b.rebuild(&pts, Point2::new(0.1, -0.2), 3.0, 0.15);
+        for q in [Point2::new(0.0, 0.0), Point2::new(1.0, 0.5), Point2::new(-1.2, 0.9)] {
+            let brute = pts
+                .iter()
+                .filter(|p| p.is_finite() && (**p - Point2::new(0.1, -0.2)).norm() <= 3.0)
+                .map(|p| p.distance(q))
+                .fold(0.75f64, f64::min);
+            let got = b.nearest_distance(q, 0.75);
+            assert!((got - brute).abs() < 1e-12, "{got} vs {brute}");
+        }
+    }
+}

@@ -1,0 +1,409 @@
+//! `belief` (ours, the default): the paper's BFS branches (§III-D) become a weighted belief
+//! instead of a rule.
+//!
+//! 1. Prior: heading agreement `exp(κ·min(1, v/v_typ)·(cos Δθ − 1))` (a slow person's heading
+//!    says little) × the turn priors of every node passed × the occlusion factor for a branch
+//!    that goes straight into the robot's view; plus a "stopped where last seen" hypothesis
+//!    and an `outside` mass for what the map does not explain.
+//! 2. Every update, negative information: a hypothesis whose predicted positions (over a
+//!    timing window) the robot sees clearly and empty is multiplied by `miss_factor`; what it
+//!    cannot see keeps its weight; normalise (the `outside` mass is never seen empty).
+//! 3. Goal: the viewpoint that brings the most belief into view soon, minus travel time;
+//!    when no viewpoint helps, the likeliest branch as a path.
+//! 4. Spent (the hypotheses hold less than `spent_floor`, or `pursue_timeout_s` passed): the
+//!    explicit search of [`crate::search`].
+
+use crate::baseline::{elapsed, mixture_prior};
+use crate::config::PredictionConfig;
+use crate::lanes::{map_candidates, Candidate};
+use crate::search::{junction_points, Search};
+use crate::visibility::{EmptinessTest, Sight};
+use crate::PursuitMode;
+use crate::{Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor};
+use tagalong_core::{NodeId, OccupancyGrid, Point2, PursuitGoal, Stamp, TimedPoint, TopoMap};
+
+/// The belief predictor.
+#[derive(Debug, Clone)]
+pub struct BeliefPredictor {
+    cfg: PredictionConfig,
+    lost: Option<LostTarget>,
+    hypotheses: Vec<Hypothesis>,
+    /// Belief mass per hypothesis; with `outside` it sums to 1.
+    mass: Vec<f64>,
+    outside: f64,
+    flagged: Vec<bool>,
+    seen_empty: Vec<bool>,
+    nodes: Vec<Vec<NodeId>>,
+    search: Option<Search>,
+    viewpoint: Option<Point2>,
+    now: Stamp,
+    last_evidence: Stamp,
+}
+
+impl BeliefPredictor {
+    pub fn new(cfg: PredictionConfig) -> Self {
+        Self {
+            cfg,
+            lost: None,
+            hypotheses: Vec::new(),
+            mass: Vec::new(),
+            outside: 0.0,
+            flagged: Vec::new(),
+            seen_empty: Vec::new(),
+            nodes: Vec::new(),
+            search: None,
+            viewpoint: None,
+            now: Stamp(f64::NEG_INFINITY),
+            last_evidence: Stamp(f64::NEG_INFINITY),
+        }
+    }
+
+    /// Share of the belief the hypotheses still hold (the rest is `outside`).
+    pub fn hypothesis_mass(&self) -> f64 {
+        self.mass.iter().sum()
+    }
+
+    /// The viewpoint pursued at the last update, if the goal was one.
+    pub fn viewpoint(&self) -> Option<Point2> {
+        self.viewpoint
+    }
+
+    fn prior_weight(&self, c: &Candidate, lost: &LostTarget) -> f64 {
+        let b = &self.cfg.belief;
+        let speed_share = if lost.speed.is_finite() && b.typical_speed_mps > 0.0 {
+            (lost.speed / b.typical_speed_mps).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let kappa = b.heading_kappa.max(0.0) * speed_share;
+        let heading = (kappa * (c.heading_cos - 1.0)).exp();
+        let occlusion = if c.in_sight_straight {
+            self.cfg.occlusion.belief_factor
+        } else {
+            1.0
+        };
+        let w = heading * c.turn_prior * occlusion;
+        if w.is_finite() {
+            w.max(0.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// Normalise `mass` and `outside` to sum to 1 and refresh the hypotheses' weights and
+    /// statuses.
+    fn normalise(&mut self) {
+        let total = self.hypothesis_mass() + self.outside;
+        if total > 0.0 && total.is_finite() {
+            self.mass.iter_mut().for_each(|m| *m /= total);
+            self.outside /= total;
+        }
+        let hyp_total = self.hypothesis_mass();
+        let floor = self.cfg.belief.hypothesis_floor;
+        let n = self.hypotheses.len().max(1) as f64;
+        for (i, h) in self.hypotheses.iter_mut().enumerate() {
+            h.weight = if hyp_total > 0.0 {
+                self.mass[i] / hyp_total
+            } else {
+                1.0 / n
+            };
+            h.status = if self.seen_empty[i] && h.weight < floor {
+                HypothesisStatus::SeenEmpty
+            } else if self.flagged[i] {
+                HypothesisStatus::Deprioritised
+            } else {
+                HypothesisStatus::Active
+            };
+        }
+        debug_assert!(
+            self.hypotheses.is_empty()
+                || (self.hypotheses.iter().map(|h| h.weight).sum::<f64>() - 1.0).abs() < 1e-9,
+            "hypothesis weights sum to 1"
+        );
+    }
+
+    /// Negative information from one observation (step 2).
+    fn apply_negative_information(&mut self, test: &EmptinessTest, lost: &LostTarget, now: Stamp) {
+        let b = &self.cfg.belief;
+        let window = b.timing_sigma_s.max(0.0) + b.timing_growth.max(0.0) * elapsed(lost, now);
+        let earliest = lost.stamp;
+        let times = [now.offset(-window), now, now.offset(window)].map(|t| {
+            if t < earliest {
+                earliest
+            } else {
+                t
+            }
+        });
+        for (i, h) in self.hypotheses.iter().enumerate() {
+            if self.mass[i] <= 0.0 {
+                continue;
+            }
+            let empty = times
+                .iter()
+                .all(|&t| h.position_at(t).is_some_and(|p| test.seen_empty(p)));
+            if empty {
+                self.mass[i] *= b.miss_factor.clamp(0.0, 1.0);
+                self.seen_empty[i] = true;
+            }
+        }
+        self.normalise();
+    }
+
+    fn spent(&self, lost: &LostTarget, now: Stamp) -> bool {
+        self.hypotheses.is_empty()
+            || self.hypothesis_mass() < self.cfg.belief.spent_floor
+            || elapsed(lost, now) >= self.cfg.search.pursue_timeout_s
+    }
+
+    /// Indices by weight, heaviest first (ties: lower id first).
+    fn by_weight(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..self.hypotheses.len()).collect();
+        order.sort_by(|&a, &b| {
+            self.hypotheses[b]
+                .weight
+                .total_cmp(&self.hypotheses[a].weight)
+                .then(a.cmp(&b))
+        });
+        order
+    }
+
+    /// Step 3: score candidate viewpoints by the belief they would bring into view within the
+    /// window (see [`crate::ViewpointConfig`]) minus travel time; pursue the best, or the
+    /// likeliest path when none reaches `min_gain`.
+    fn choose_goal(
+        &mut self,
+        map: &TopoMap,
+        grid: &OccupancyGrid,
+        robot: Point2,
+        range: f64,
+        now: Stamp,
+    ) -> PursuitGoal {
+        let vc = &self.cfg.viewpoint;
+        let order = self.by_weight();
+        let live: Vec<usize> = order
+            .iter()
+            .copied()
+            .filter(|&i| self.hypotheses[i].weight >= 1e-3)
+            .collect();
+        let Some(&top) = order.first() else {
+            return PursuitGoal::Hold;
+        };
+        let speed = vc.robot_speed_mps.max(0.05);
+        let window = vc.window_s.max(0.1);
+        let reach = speed * window / vc.detour_factor.max(1.0);
+        let cands = self.candidates(map, &live, robot, reach);
+        let n_t = vc.time_samples.max(1);
+        let discount = vc.discount_s.max(0.1);
+        let mut best: Option<(f64, Point2)> = None; // (score, viewpoint)
+        for v in cands {
+            let travel = v.distance(robot) * vc.detour_factor.max(1.0) / speed;
+            if travel > window {
+                continue;
+            }
+            let mut gain = 0.0;
+            for &i in &live {
+                let h = &self.hypotheses[i];
+                let mut vis: f64 = 0.0;
+                for k in 0..n_t {
+                    let frac = if n_t > 1 {
+                        k as f64 / (n_t - 1) as f64
+                    } else {
+                        0.0
+                    };
+                    let wait = travel + (window - travel) * frac;
+                    let Some(p) = h.position_at(now.offset(wait)) else {
+                        continue;
+                    };
+                    let d = v.distance(p);
+                    let value = (1.0 - d / range) * (-wait / discount).exp();
+                    if value > vis && grid.line_of_sight(v, p) {
+                        vis = value;
+                    }
+                }
+                gain += h.weight * vis;
+            }
+            let sticky = if self.viewpoint == Some(v) {
+                vc.stickiness
+            } else {
+                0.0
+            };
+            let score = gain - vc.travel_weight * travel / window + sticky;
+            if best.is_none_or(|(s, _)| score > s) {
+                best = Some((score, v));
+            }
+        }
+        match best {
+            Some((score, v)) if score >= vc.min_gain => {
+                self.viewpoint = Some(v);
+                PursuitGoal::Point { position: v }
+            }
+            _ => {
+                self.viewpoint = None;
+                PursuitGoal::Path {
+                    points: self.hypotheses[top].points.clone(),
+                }
+            }
+        }
+    }
+
+    /// Candidate viewpoints: the previous viewpoint, the nodes the live hypotheses pass, then points every `candidate_spacing_m` along their paths (thinned
+    /// evenly to `max_candidates`), all within `reach` of the robot.
+    fn candidates(&self, map: &TopoMap, live: &[usize], robot: Point2, reach: f64) -> Vec<Point2> {
+        let vc = &self.cfg.viewpoint;
+        let near = |p: &Point2| p.is_finite() && p.distance(robot) <= reach;
+        let mut out: Vec<Point2> = self.viewpoint.iter().copied().filter(near).collect();
+        let mut seen_nodes: Vec<NodeId> = Vec::new();
+        for &i in live {
+            for &n in &self.nodes[i] {
+                if !seen_nodes.contains(&n) {
+                    seen_nodes.push(n);
+                    let p = map.nodes[n].position;
+                    if near(&p) {
+                        out.push(p);
+                    }
+                }
+            }
+        }
+        let stride = (vc.candidate_spacing_m / self.cfg.lanes.point_spacing_m.max(1e-3))
+            .round()
+            .max(1.0);
+        let along: Vec<Point2> = live
+            .iter()
+            .flat_map(|&i| {
+                self.hypotheses[i]
+                    .points
+                    .iter()
+                    .step_by(stride as usize)
+                    .map(|p| p.position)
+            })
+            .filter(near)
+            .collect();
+        let room = vc.max_candidates.saturating_sub(out.len());
+        if along.len() <= room {
+            out.extend(along);
+        } else if room > 0 {
+            let step = along.len() as f64 / room as f64;
+            out.extend((0..room).map(|k| along[(k as f64 * step) as usize]));
+        }
+        out
+    }
+}
+
+impl Predictor for BeliefPredictor {
+    fn name(&self) -> &'static str {
+        "belief"
+    }
+
+    fn on_lost(
+        &mut self,
+        lost: &LostTarget,
+        map: &TopoMap,
+        grid: &OccupancyGrid,
+        obs: &Observation,
+    ) {
+        let sight = Sight::from_observation(obs);
+        let cands = map_candidates(lost, map, grid, sight.as_ref(), &self.cfg, true);
+        let b = &self.cfg.belief;
+        let mut raw: Vec<f64> = cands.iter().map(|c| self.prior_weight(c, lost)).collect();
+        let total: f64 = raw.iter().sum();
+        if total > 0.0 {
+            raw.iter_mut().for_each(|w| *w /= total);
+        } else {
+            let n = raw.len().max(1) as f64;
+            raw.iter_mut().for_each(|w| *w = 1.0 / n);
+        }
+        self.hypotheses.clear();
+        self.mass.clear();
+        self.flagged.clear();
+        self.nodes.clear();
+        let stop = if lost.position.is_finite() && lost.stamp.is_finite() && !cands.is_empty() {
+            b.stop_prior.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let outside = b.outside_prior.clamp(0.0, 1.0);
+        for (c, w) in cands.into_iter().zip(raw) {
+            self.mass.push(w * (1.0 - stop) * (1.0 - outside));
+            self.flagged.push(c.in_sight_straight);
+            self.nodes.push(c.nodes);
+            self.hypotheses.push(c.hypothesis);
+        }
+        if stop > 0.0 {
+            self.mass.push(stop * (1.0 - outside));
+            self.flagged.push(false);
+            self.nodes.push(Vec::new());
+            self.hypotheses.push(Hypothesis {
+                id: self.hypotheses.len(),
+                lanes: Vec::new(),
+                points: vec![TimedPoint {
+                    stamp: lost.stamp,
+                    position: lost.position,
+                }],
+                weight: 0.0,
+                status: HypothesisStatus::Active,
+            });
+        }
+        self.outside = if self.hypotheses.is_empty() {
+            1.0
+        } else {
+            outside
+        };
+        self.seen_empty = vec![false; self.hypotheses.len()];
+        self.lost = Some(*lost);
+        self.search = None;
+        self.viewpoint = None;
+        self.now = lost.stamp;
+        self.last_evidence = lost.stamp;
+        self.normalise();
+    }
+
+    fn update(&mut self, map: &TopoMap, grid: &OccupancyGrid, obs: &Observation) -> Prediction {
+        let Some(lost) = self.lost else {
+            return Prediction::waiting();
+        };
+        let fresh = obs.stamp.is_finite() && obs.stamp > self.last_evidence;
+        if obs.stamp.is_finite() && !(obs.stamp < self.now) {
+            self.now = obs.stamp;
+        }
+        let now = self.now;
+        let robot = Some(obs.map_from_base.translation()).filter(|p| p.is_finite());
+        if self.search.is_none() && fresh {
+            if let Some(test) = EmptinessTest::new(obs, grid, &self.cfg.belief) {
+                self.apply_negative_information(&test, &lost, now);
+                self.last_evidence = now;
+            }
+        }
+        if self.search.is_none() && self.spent(&lost, now) {
+            let order = self.by_weight();
+            let junctions = junction_points(
+                map,
+                order.iter().map(|&i| self.nodes[i].as_slice()),
+                self.cfg.search.max_junctions,
+            );
+            self.search = Some(Search::new(now, Some(lost.position), junctions));
+            self.viewpoint = None;
+        }
+        let (goal, mode) = if let Some(search) = &mut self.search {
+            search.step(robot, now, &self.cfg.search)
+        } else {
+            match (robot, Sight::from_observation(obs)) {
+                (Some(r), Some(sight)) => (
+                    self.choose_goal(map, grid, r, sight.range, now),
+                    PursuitMode::Pursuing,
+                ),
+                // No usable pose: keep to the likeliest path.
+                _ => {
+                    let top = self.by_weight()[0];
+                    let points = self.hypotheses[top].points.clone();
+                    (PursuitGoal::Path { points }, PursuitMode::Pursuing)
+                }
+            }
+        };
+        Prediction {
+            goal,
+            hypotheses: self.hypotheses.clone(),
+            prior: mixture_prior(&self.hypotheses, &lost, now, &self.cfg.prior),
+            mode,
+        }
+    }
+}

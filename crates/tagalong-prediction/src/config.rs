@@ -1,0 +1,316 @@
+//! Parameters of every predictor, one typed struct per concern, nested in [`PredictionConfig`].
+//! Defaults live here; a config file only overrides them.
+
+use crate::PredictorKind;
+use serde::{Deserialize, Serialize};
+
+/// All prediction parameters (paper §III-D and docs/prediction.md).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PredictionConfig {
+    /// The predictor the runtime builds when it is not told otherwise. Default `belief`.
+    pub predictor: PredictorKind,
+    pub lanes: LaneSearchConfig,
+    pub occlusion: OcclusionConfig,
+    pub belief: BeliefConfig,
+    pub viewpoint: ViewpointConfig,
+    pub search: SearchConfig,
+    /// Spread of the re-acquisition prior.
+    pub prior: PriorConfig,
+}
+
+/// Locating the person on a lane and the breadth-first search over lanes (§III-D).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LaneSearchConfig {
+    /// A lane "agrees" with the heading when their directions differ by at most this, deg.
+    /// Default 60.
+    pub max_heading_diff_deg: f64,
+    /// A person farther than this from every walking line is off the map: the predictors fall
+    /// back to a constant-velocity hypothesis, m. Default 3.0.
+    pub max_lane_distance_m: f64,
+    /// An agreeing lane is preferred to the nearest lane of any direction when it is at most
+    /// this much farther away, m. Default 1.0.
+    pub agreeing_slack_m: f64,
+    /// Hard cap on the length of a branch, m (the paper's "maximum path length"). Default 30.
+    pub max_path_length_m: f64,
+    /// How far ahead in time a branch reaches: its length is also capped at
+    /// `max(speed, min_speed) · horizon_s`, s. Default 10.
+    pub horizon_s: f64,
+    /// Slowest walking speed assumed for timing a branch, m/s. Default 0.5.
+    pub min_speed_mps: f64,
+    /// Fastest walking speed assumed, m/s. Default 2.0.
+    pub max_speed_mps: f64,
+    /// Speed used when the tracker's speed is not a finite number, m/s. Default 1.2.
+    pub default_speed_mps: f64,
+    /// Spacing of the timed points along a branch, m. Default 0.25.
+    pub point_spacing_m: f64,
+    /// Most branches kept; a node whose children would exceed it ends its branch there.
+    /// Default 32.
+    pub max_hypotheses: usize,
+    /// A choice at a node is "straight" when it turns by less than this, deg. Default 30.
+    pub straight_max_deg: f64,
+    /// A choice turning by more than this is a U-turn, deg. Default 150.
+    pub u_turn_min_deg: f64,
+}
+
+impl Default for LaneSearchConfig {
+    fn default() -> Self {
+        Self {
+            max_heading_diff_deg: 60.0,
+            max_lane_distance_m: 3.0,
+            agreeing_slack_m: 1.0,
+            max_path_length_m: 30.0,
+            horizon_s: 10.0,
+            min_speed_mps: 0.5,
+            max_speed_mps: 2.0,
+            default_speed_mps: 1.2,
+            point_spacing_m: 0.25,
+            max_hypotheses: 32,
+            straight_max_deg: 30.0,
+            u_turn_min_deg: 150.0,
+        }
+    }
+}
+
+/// The occlusion rule (§III-D): a straight branch whose continuation lies in the robot's clear
+/// line of sight is unlikely, since the robot would see the person there.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OcclusionConfig {
+    /// How much of the lane after a straight choice is checked, from the node, m. Default 6.
+    pub check_length_m: f64,
+    /// The continuation counts as in sight when at least this fraction of its points are
+    /// within camera range and in grid line of sight of the camera. Default 0.9.
+    pub visible_fraction: f64,
+    /// Belief predictor: prior factor for a branch the rule flags (the map predictor drops it
+    /// instead). Default 0.3.
+    pub belief_factor: f64,
+}
+
+impl Default for OcclusionConfig {
+    fn default() -> Self {
+        Self {
+            check_length_m: 6.0,
+            visible_fraction: 0.9,
+            belief_factor: 0.3,
+        }
+    }
+}
+
+/// Relative likelihood of each kind of choice at a node; normalised over the choices the node
+/// actually offers. Straight 0.5 and turns 0.25 give an X junction 0.5/0.25/0.25 and a T
+/// entered from its stem 50/50.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TurnPriors {
+    /// Default 0.5.
+    pub straight: f64,
+    /// Default 0.25.
+    pub left: f64,
+    /// Default 0.25.
+    pub right: f64,
+    /// Default 0.02.
+    pub u_turn: f64,
+}
+
+impl Default for TurnPriors {
+    fn default() -> Self {
+        Self {
+            straight: 0.5,
+            left: 0.25,
+            right: 0.25,
+            u_turn: 0.02,
+        }
+    }
+}
+
+/// Turn priors per node kind.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NodeTurnPriors {
+    /// Default straight 0.5, left 0.25, right 0.25, U-turn 0.02.
+    pub intersection: TurnPriors,
+    /// Default as `intersection`.
+    pub corner: TurnPriors,
+    /// A waypoint is a split of one corridor (a door on the side): people mostly keep going.
+    /// Default straight 0.8, left 0.1, right 0.1, U-turn 0.02.
+    pub waypoint: TurnPriors,
+    /// Default as `intersection`.
+    pub end: TurnPriors,
+}
+
+impl Default for NodeTurnPriors {
+    fn default() -> Self {
+        Self {
+            intersection: TurnPriors::default(),
+            corner: TurnPriors::default(),
+            waypoint: TurnPriors {
+                straight: 0.8,
+                left: 0.1,
+                right: 0.1,
+                u_turn: 0.02,
+            },
+            end: TurnPriors::default(),
+        }
+    }
+}
+
+/// The belief predictor: priors and negative information.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeliefConfig {
+    /// Concentration of the heading prior `exp(κ (cos Δθ − 1))` at `typical_speed_mps`; it
+    /// scales with speed, since a slow person's heading says little. Default 2.0.
+    pub heading_kappa: f64,
+    /// Speed at which the heading prior has its full concentration, m/s. Default 1.0.
+    pub typical_speed_mps: f64,
+    /// Prior of the "stopped where last seen" hypothesis (0 disables it). Default 0.05.
+    pub stop_prior: f64,
+    /// Prior mass of "somewhere the map does not explain"; it is never seen empty, so it
+    /// grows as the hypotheses are seen empty and tells when the belief is spent. Default 0.02.
+    pub outside_prior: f64,
+    pub turn_priors: NodeTurnPriors,
+    /// Likelihood ratio of a hypothesis whose position was seen clearly and empty, per
+    /// observation. Default 0.2.
+    pub miss_factor: f64,
+    /// A tracked person this close to a predicted position may be the target: no negative
+    /// information there, m. Default 1.0.
+    pub person_gate_m: f64,
+    /// Points closer than this to the camera are not judged (below the FOV), m. Default 0.3.
+    pub min_view_distance_m: f64,
+    /// Half-width of the timing window checked for emptiness: a hypothesis counts as seen
+    /// empty only if its positions at `t ± (timing_sigma_s + timing_growth · elapsed)` are
+    /// all seen empty, s. Default 0.5.
+    pub timing_sigma_s: f64,
+    /// Growth of that window per second since the loss, s/s. Default 0.1.
+    pub timing_growth: f64,
+    /// Angular margin inside the camera's FOV edges, deg. Default 3.
+    pub fov_margin_deg: f64,
+    /// A hypothesis below this weight (normalised over hypotheses) after being seen empty is
+    /// reported `SeenEmpty`. Default 0.02.
+    pub hypothesis_floor: f64,
+    /// The belief is spent when the hypotheses hold less than this share of the mass (the
+    /// rest being `outside`). Default 0.1.
+    pub spent_floor: f64,
+}
+
+impl Default for BeliefConfig {
+    fn default() -> Self {
+        Self {
+            heading_kappa: 2.0,
+            typical_speed_mps: 1.0,
+            stop_prior: 0.05,
+            outside_prior: 0.02,
+            turn_priors: NodeTurnPriors::default(),
+            miss_factor: 0.2,
+            person_gate_m: 1.0,
+            min_view_distance_m: 0.3,
+            timing_sigma_s: 0.5,
+            timing_growth: 0.1,
+            fov_margin_deg: 3.0,
+            hypothesis_floor: 0.02,
+            spent_floor: 0.1,
+        }
+    }
+}
+
+/// Choosing where to look (belief predictor): each candidate viewpoint scores the belief it
+/// would bring into view within `window_s`, each hypothesis counted once at its best moment
+/// as `weight · (1 − d/range) · exp(−wait/discount_s)` (a near view, soon), minus travel.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ViewpointConfig {
+    /// Spacing of candidates along each hypothesis' path, m. Default 1.0.
+    pub candidate_spacing_m: f64,
+    /// Most candidates scored per update. Default 32.
+    pub max_candidates: usize,
+    /// Look-ahead window, s. Default 8.
+    pub window_s: f64,
+    /// Samples of the hypotheses' positions within the window per candidate. Default 4.
+    pub time_samples: usize,
+    /// How fast seeing later loses value, s. Default 4.
+    pub discount_s: f64,
+    /// The robot's cruise speed for travel time (paper §IV-A: 0.4 m/s), m/s. Default 0.4.
+    pub robot_speed_mps: f64,
+    /// Straight-line distance times this estimates the driven distance. Default 1.2.
+    pub detour_factor: f64,
+    /// Score lost per window of travel time. Default 0.05.
+    pub travel_weight: f64,
+    /// Below this score no viewpoint helps: pursue the likeliest path. Default 0.02.
+    pub min_gain: f64,
+    /// Bonus for the previous viewpoint, against dithering. Default 0.02.
+    pub stickiness: f64,
+}
+
+impl Default for ViewpointConfig {
+    fn default() -> Self {
+        Self {
+            candidate_spacing_m: 1.0,
+            max_candidates: 32,
+            window_s: 8.0,
+            time_samples: 4,
+            discount_s: 4.0,
+            robot_speed_mps: 0.4,
+            detour_factor: 1.2,
+            travel_weight: 0.05,
+            min_gain: 0.02,
+            stickiness: 0.02,
+        }
+    }
+}
+
+/// The explicit search behaviour once the prediction is spent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SearchConfig {
+    /// Longest time a prediction is pursued before searching, s (the robot at 0.4 m/s is
+    /// far slower than the person, so this exceeds `horizon_s`). Default 25.
+    pub pursue_timeout_s: f64,
+    /// A goal counts as reached within this distance, m. Default 0.75.
+    pub arrive_radius_m: f64,
+    /// Longest time spent driving to one goal (last-seen point, a junction), s. Default 10.
+    pub leg_timeout_s: f64,
+    /// Time spent rotating in place, s (2π at 1.5 rad/s takes ≈4.2 s). Default 5.
+    pub scan_duration_s: f64,
+    /// Junctions visited at most. Default 4.
+    pub max_junctions: usize,
+    /// After this long searching, the predictor reports `Spent`, s. Default 30.
+    pub search_timeout_s: f64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        Self {
+            pursue_timeout_s: 25.0,
+            arrive_radius_m: 0.75,
+            leg_timeout_s: 10.0,
+            scan_duration_s: 5.0,
+            max_junctions: 4,
+            search_timeout_s: 30.0,
+        }
+    }
+}
+
+/// Spread of the re-acquisition prior: `σ(t) = max(σ_min, √(σ₀² + (rate · t)²))`, with σ₀ from
+/// the lost track's position covariance and `t` the time since the loss.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PriorConfig {
+    /// m. Default 0.3.
+    pub sigma_min_m: f64,
+    /// Growth of σ along a map hypothesis, m/s. Default 0.2.
+    pub sigma_rate_mps: f64,
+    /// Growth of σ of the constant-velocity coast (no map to constrain it), m/s. Default 0.5.
+    pub cv_sigma_rate_mps: f64,
+}
+
+impl Default for PriorConfig {
+    fn default() -> Self {
+        Self {
+            sigma_min_m: 0.3,
+            sigma_rate_mps: 0.2,
+            cv_sigma_rate_mps: 0.5,
+        }
+    }
+}

@@ -1,0 +1,647 @@
+//! Contract tests of the predictors on hand-built graphs.
+
+mod common;
+
+use common::*;
+use std::f64::consts::{FRAC_PI_2, PI};
+use tagalong_core::{CameraIntrinsics, NodeKind, Point2, Pose2, PursuitGoal, Stamp, WalkingSide};
+use tagalong_prediction::{
+    make_predictor, BeliefPredictor, HypothesisStatus, MapPredictor, Prediction, PredictionConfig,
+    Predictor, PredictorKind, PursuitMode, SearchPhase,
+};
+
+fn run_once(
+    p: &mut dyn Predictor,
+    map: &tagalong_core::TopoMap,
+    grid: &tagalong_core::OccupancyGrid,
+    lost: &tagalong_prediction::LostTarget,
+    robot: Pose2,
+    t: f64,
+) -> Prediction {
+    let cam = CameraIntrinsics::default();
+    let o = obs(lost.stamp.0, robot, None, &cam, &[]);
+    p.on_lost(lost, map, grid, &o);
+    let o = obs(t, robot, None, &cam, &[]);
+    p.update(map, grid, &o)
+}
+
+#[test]
+fn straight_corridor_gives_one_hypothesis() {
+    let map = corridor(WalkingSide::Left);
+    let lost = lost(0.0, 5.0, 0.5, 0.0, 1.2);
+    let mut p = MapPredictor::new(PredictionConfig::default());
+    let pred = run_once(
+        &mut p,
+        &map,
+        &open_grid(),
+        &lost,
+        Pose2::new(2.0, 0.0, 0.0),
+        0.1,
+    );
+    assert_eq!(pred.hypotheses.len(), 1);
+    let h = &pred.hypotheses[0];
+    assert_eq!(h.lanes, vec![0]);
+    assert_eq!(pred.mode, PursuitMode::Pursuing);
+    let PursuitGoal::Path { points } = &pred.goal else {
+        panic!("map pursues a path: {pred:?}")
+    };
+    assert_eq!(points, &h.points);
+    // Timed at the person's speed: 12 m in 10 s, ending 12 m ahead.
+    let last = h.points.last().unwrap();
+    assert!((last.position.x - 17.0).abs() < 1e-6, "{last:?}");
+    assert!((last.stamp.0 - 10.0).abs() < 1e-6);
+}
+
+#[test]
+fn lanes_sit_on_the_configured_walking_side() {
+    for (side, y) in [(WalkingSide::Left, 0.5), (WalkingSide::Right, -0.5)] {
+        let map = corridor(side);
+        let lost = lost(0.0, 5.0, 0.0, 0.0, 1.2);
+        let mut p = MapPredictor::new(PredictionConfig::default());
+        let pred = run_once(
+            &mut p,
+            &map,
+            &open_grid(),
+            &lost,
+            Pose2::new(2.0, 0.0, 0.0),
+            0.1,
+        );
+        for tp in &pred.hypotheses[0].points {
+            assert!((tp.position.y - y).abs() < 1e-9, "{side:?}: {tp:?}");
+        }
+        // Walking west, the walking line is on the other side of the centre line.
+        let lost_w = tagalong_prediction::LostTarget {
+            heading: PI,
+            ..lost
+        };
+        let pred = run_once(
+            &mut p,
+            &map,
+            &open_grid(),
+            &lost_w,
+            Pose2::new(8.0, 0.0, PI),
+            0.1,
+        );
+        let h = &pred.hypotheses[0];
+        assert!(
+            h.points.iter().all(|tp| (tp.position.y + y).abs() < 1e-9),
+            "{side:?} west"
+        );
+        assert!(h.points.last().unwrap().position.x < 1.0);
+    }
+}
+
+#[test]
+fn search_stops_at_the_length_limit() {
+    // A 100 m corridor of 10 m lanes.
+    let names: Vec<String> = (0..=10).map(|i| format!("n{i}")).collect();
+    let nodes = (0..=10)
+        .map(|i| node(&names[i], 10.0 * i as f64, 0.0, NodeKind::Waypoint))
+        .collect();
+    let pairs: Vec<(&str, &str)> = (0..10)
+        .map(|i| (names[i].as_str(), names[i + 1].as_str()))
+        .collect();
+    let map = build(WalkingSide::Left, nodes, two_way(&pairs));
+    let mut cfg = PredictionConfig::default();
+    cfg.lanes.max_path_length_m = 12.0;
+    cfg.lanes.horizon_s = 100.0;
+    let lost = lost(0.0, 3.0, 0.5, 0.0, 1.0);
+    let mut p = MapPredictor::new(cfg);
+    let pred = run_once(
+        &mut p,
+        &map,
+        &open_grid(),
+        &lost,
+        Pose2::new(0.0, 0.0, 0.0),
+        0.1,
+    );
+    assert_eq!(pred.hypotheses.len(), 1);
+    let h = &pred.hypotheses[0];
+    assert_eq!(
+        h.lanes,
+        vec![0, 2],
+        "crosses one node, stops in the second lane"
+    );
+    let path: f64 = h
+        .points
+        .windows(2)
+        .map(|w| w[0].position.distance(w[1].position))
+        .sum();
+    assert!((path - 12.0).abs() < 1e-6, "path length {path}");
+    // And the horizon caps it too: 1 m/s over 4 s.
+    let mut cfg = PredictionConfig::default();
+    cfg.lanes.horizon_s = 4.0;
+    cfg.lanes.min_speed_mps = 0.5;
+    let mut p = MapPredictor::new(cfg);
+    let pred = run_once(
+        &mut p,
+        &map,
+        &open_grid(),
+        &lost,
+        Pose2::new(0.0, 0.0, 0.0),
+        0.1,
+    );
+    let last = pred.hypotheses[0].points.last().unwrap().position;
+    assert!((last.x - 7.0).abs() < 1e-6, "{last:?}");
+}
+
+#[test]
+fn cycles_in_the_graph_do_not_loop_forever() {
+    // A one-way square loop and a 6×6 two-way lattice, searched with no length limit to speak of.
+    let loop_map = build(
+        WalkingSide::Left,
+        vec![
+            node("a", 0.0, 0.0, NodeKind::Corner),
+            node("b", 10.0, 0.0, NodeKind::Corner),
+            node("c", 10.0, 10.0, NodeKind::Corner),
+            node("d", 0.0, 10.0, NodeKind::Corner),
+        ],
+        one_way(&[("a", "b"), ("b", "c"), ("c", "d"), ("d", "a")]),
+    );
+    let mut cfg = PredictionConfig::default();
+    cfg.lanes.max_path_length_m = 1e6;
+    cfg.lanes.horizon_s = 1e6;
+    let lost = lost(0.0, 2.0, 0.5, 0.0, 1.0);
+    for kind in [PredictorKind::Map, PredictorKind::Belief] {
+        let mut p = make_predictor(kind, &cfg);
+        let pred = run_once(
+            p.as_mut(),
+            &loop_map,
+            &open_grid(),
+            &lost,
+            Pose2::new(0.0, 0.0, 0.0),
+            0.1,
+        );
+        let fwd = pred
+            .hypotheses
+            .iter()
+            .find(|h| h.lanes.first() == Some(&0))
+            .unwrap();
+        assert_eq!(
+            fwd.lanes,
+            vec![0, 1, 2],
+            "{kind}: around once, stops before the start node"
+        );
+    }
+    let names: Vec<String> = (0..36).map(|i| format!("n{i}")).collect();
+    let nodes = (0..36)
+        .map(|i| {
+            node(
+                &names[i],
+                5.0 * (i % 6) as f64,
+                5.0 * (i / 6) as f64,
+                NodeKind::Intersection,
+            )
+        })
+        .collect();
+    let mut pairs = Vec::new();
+    for i in 0..36 {
+        if i % 6 < 5 {
+            pairs.push((names[i].as_str(), names[i + 1].as_str()));
+        }
+        if i / 6 < 5 {
+            pairs.push((names[i].as_str(), names[i + 6].as_str()));
+        }
+    }
+    let lattice = build(WalkingSide::Left, nodes, two_way(&pairs));
+    let lost = tagalong_prediction::LostTarget {
+        position: Point2::new(2.0, 0.5),
+        ..lost
+    };
+    let mut p = MapPredictor::new(cfg.clone());
+    let pred = run_once(
+        &mut p,
+        &lattice,
+        &open_grid(),
+        &lost,
+        Pose2::new(0.0, 0.0, 0.0),
+        0.1,
+    );
+    assert!(!pred.hypotheses.is_empty() && pred.hypotheses.len() <= cfg.lanes.max_hypotheses);
+    for h in &pred.hypotheses {
+        let mut nodes: Vec<usize> = h.lanes.iter().map(|&l| lattice.lanes[l].to).collect();
+        nodes.sort_unstable();
+        let n = nodes.len();
+        nodes.dedup();
+        assert_eq!(nodes.len(), n, "a branch never revisits a node");
+    }
+}
+
+#[test]
+fn heading_against_a_one_way_lane_is_handled() {
+    let map = build(
+        WalkingSide::Left,
+        vec![
+            node("a", 0.0, 0.0, NodeKind::End),
+            node("b", 20.0, 0.0, NodeKind::End),
+        ],
+        one_way(&[("a", "b")]),
+    );
+    // Walking west against the eastbound lane, on the walking side of westbound travel.
+    let lost = lost(0.0, 12.0, -0.5, PI, 1.0);
+    for kind in [PredictorKind::Map, PredictorKind::Belief] {
+        let mut p = make_predictor(kind, &PredictionConfig::default());
+        let pred = run_once(
+            p.as_mut(),
+            &map,
+            &open_grid(),
+            &lost,
+            Pose2::new(15.0, 0.0, PI),
+            0.1,
+        );
+        let h = pred
+            .hypotheses
+            .iter()
+            .max_by(|a, b| a.weight.total_cmp(&b.weight))
+            .unwrap();
+        assert_eq!(h.lanes, vec![0], "{kind}");
+        let (first, last) = (h.points[0].position, h.points.last().unwrap().position);
+        assert!(
+            last.x < first.x - 5.0,
+            "{kind}: follows the heading west, {first:?} → {last:?}"
+        );
+        assert!(h.points.iter().all(|p| (p.position.y + 0.5).abs() < 1e-9));
+    }
+}
+
+#[test]
+fn t_junction_from_the_stem_gives_the_two_turns() {
+    let (map, grid) = tee();
+    let lost = lost(0.0, -0.5, -3.0, FRAC_PI_2, 1.2);
+    let robot = Pose2::new(-0.5, -8.0, FRAC_PI_2);
+    let mut p = MapPredictor::new(PredictionConfig::default());
+    let pred = run_once(&mut p, &map, &grid, &lost, robot, 0.1);
+    assert_eq!(pred.hypotheses.len(), 2);
+    let ends: Vec<Point2> = pred
+        .hypotheses
+        .iter()
+        .map(|h| h.points.last().unwrap().position)
+        .collect();
+    assert!(
+        ends.iter().any(|e| e.x < -5.0) && ends.iter().any(|e| e.x > 5.0),
+        "{ends:?}"
+    );
+    assert!(pred
+        .hypotheses
+        .iter()
+        .all(|h| h.status == HypothesisStatus::Active));
+    let mut b = BeliefPredictor::new(PredictionConfig::default());
+    let pred = run_once(&mut b, &map, &grid, &lost, robot, 0.1);
+    let turns: Vec<f64> = pred
+        .hypotheses
+        .iter()
+        .filter(|h| h.lanes.len() == 2 && h.lanes[0] == 0)
+        .map(|h| h.weight)
+        .collect();
+    assert_eq!(turns.len(), 2);
+    assert!(
+        (turns[0] - turns[1]).abs() < 1e-12,
+        "a T from the stem is 50/50: {turns:?}"
+    );
+}
+
+/// The person is lost just before the crossing, walking east; the robot is 3.5 m behind.
+fn crossing_case(camera_range: f64, kind: PredictorKind) -> Prediction {
+    let (map, grid) = crossing();
+    let lost = lost(0.0, 9.5, 0.5, 0.0, 1.2);
+    let cam = CameraIntrinsics::default();
+    let robot = Pose2::new(6.0, 0.0, 0.0);
+    let mut o = obs(0.0, robot, None, &cam, &[]);
+    o.camera_range_m = camera_range;
+    let mut p = make_predictor(kind, &PredictionConfig::default());
+    p.on_lost(&lost, &map, &grid, &o);
+    o.stamp = Stamp(0.1);
+    p.update(&map, &grid, &o)
+}
+
+fn straight_of(pred: &Prediction) -> &tagalong_prediction::Hypothesis {
+    // Lane 2 is j → e.
+    pred.hypotheses
+        .iter()
+        .find(|h| h.lanes.get(1) == Some(&2))
+        .expect("a straight branch")
+}
+
+#[test]
+fn straight_branch_in_line_of_sight_is_dropped_by_map() {
+    let pred = crossing_case(10.0, PredictorKind::Map);
+    assert_eq!(pred.hypotheses.len(), 3, "straight, left, right");
+    assert_eq!(straight_of(&pred).status, HypothesisStatus::Deprioritised);
+    assert_eq!(straight_of(&pred).weight, 0.0);
+    let PursuitGoal::Path { points } = &pred.goal else {
+        panic!("{pred:?}")
+    };
+    let end = points.last().unwrap().position;
+    assert!(end.y.abs() > 5.0, "the chosen branch turns: {end:?}");
+    // Out of the camera's range, the rule does not apply: the straight branch is chosen.
+    let far = crossing_case(2.0, PredictorKind::Map);
+    assert_eq!(straight_of(&far).status, HypothesisStatus::Active);
+    let PursuitGoal::Path { points } = &far.goal else {
+        panic!("{far:?}")
+    };
+    assert!(points.last().unwrap().position.x > 15.0);
+}
+
+#[test]
+fn straight_branch_in_line_of_sight_is_down_weighted_by_belief() {
+    let seen = crossing_case(10.0, PredictorKind::Belief);
+    let unseen = crossing_case(2.0, PredictorKind::Belief);
+    let (s, u) = (straight_of(&seen), straight_of(&unseen));
+    assert_eq!(s.status, HypothesisStatus::Deprioritised);
+    assert_eq!(u.status, HypothesisStatus::Active);
+    assert!(s.weight < 0.5 * u.weight, "{} vs {}", s.weight, u.weight);
+    let total: f64 = seen.hypotheses.iter().map(|h| h.weight).sum();
+    assert!((total - 1.0).abs() < 1e-9);
+}
+
+/// The T from the stem, the person lost at the mouth; at t = 2 s the robot stands at the
+/// junction looking west (`look_west`) or stays in the stem looking north.
+fn tee_belief(look_west: bool) -> (Prediction, Prediction) {
+    let (map, grid) = tee();
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    let cam = CameraIntrinsics::default();
+    let scan = open_scan(2.0);
+    let mut cfg = PredictionConfig::default();
+    cfg.viewpoint.robot_speed_mps = 1.0;
+    // People here mostly turn left (west).
+    cfg.belief.turn_priors.intersection.left = 0.6;
+    cfg.belief.turn_priors.intersection.right = 0.15;
+    let mut p = BeliefPredictor::new(cfg);
+    let stem = Pose2::new(-0.3, -3.0, FRAC_PI_2);
+    p.on_lost(&lost, &map, &grid, &obs(0.0, stem, None, &cam, &[]));
+    // Without a scan, nothing is seen empty.
+    let first = if look_west {
+        p.update(
+            &map,
+            &grid,
+            &obs(2.0, Pose2::new(0.0, 0.0, PI), Some(&scan), &cam, &[]),
+        )
+    } else {
+        p.update(&map, &grid, &obs(2.0, stem, None, &cam, &[]))
+    };
+    let then = p.update(&map, &grid, &obs(2.1, stem, None, &cam, &[]));
+    (first, then)
+}
+
+fn branch(pred: &Prediction, west: bool) -> &tagalong_prediction::Hypothesis {
+    // Lanes: 0 s→j, 1 j→s, 2 j→w, 3 w→j, 4 j→e, 5 e→j.
+    let lane = if west { 2 } else { 4 };
+    pred.hypotheses
+        .iter()
+        .find(|h| h.lanes == vec![0, lane])
+        .unwrap()
+}
+
+#[test]
+fn negative_information_moves_weight_away_from_a_branch_seen_empty() {
+    let (looked, _) = tee_belief(true);
+    let (blind, _) = tee_belief(false);
+    let (lw, le) = (branch(&looked, true).weight, branch(&looked, false).weight);
+    let (bw, be) = (branch(&blind, true).weight, branch(&blind, false).weight);
+    assert!(
+        (bw / be - 4.0).abs() < 1e-9,
+        "unseen branches keep their prior 0.6 : 0.15"
+    );
+    assert!(lw < 0.5 * bw, "west seen empty: {lw} vs {bw}");
+    assert!(le > be, "east gains: {le} vs {be}");
+    let total: f64 = looked.hypotheses.iter().map(|h| h.weight).sum();
+    assert!((total - 1.0).abs() < 1e-9);
+    // Seen empty again and again, the west branch is reported so.
+    let (map, grid) = tee();
+    let cam = CameraIntrinsics::default();
+    let mut p = BeliefPredictor::new(PredictionConfig::default());
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    p.on_lost(
+        &lost,
+        &map,
+        &grid,
+        &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
+    );
+    let mut last = None;
+    for k in 0..5 {
+        let t = 2.0 + 0.1 * k as f64;
+        let scan = open_scan(t);
+        last = Some(p.update(
+            &map,
+            &grid,
+            &obs(t, Pose2::new(0.0, 0.0, PI), Some(&scan), &cam, &[]),
+        ));
+    }
+    let last = last.unwrap();
+    assert_eq!(branch(&last, true).status, HypothesisStatus::SeenEmpty);
+    assert_eq!(branch(&last, false).status, HypothesisStatus::Active);
+}
+
+#[test]
+fn a_tracked_person_near_the_prediction_blocks_negative_information() {
+    let (map, grid) = tee();
+    let cam = CameraIntrinsics::default();
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    let mut p = BeliefPredictor::new(PredictionConfig::default());
+    p.on_lost(
+        &lost,
+        &map,
+        &grid,
+        &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
+    );
+    let scan = open_scan(2.0);
+    let someone = tagalong_core::TrackedPerson {
+        id: 7,
+        position: Point2::new(-1.5, -0.5),
+        heading: PI,
+        speed: 1.0,
+        position_cov: [0.1, 0.0, 0.1],
+        measured: true,
+    };
+    let people = [someone];
+    let pred = p.update(
+        &map,
+        &grid,
+        &obs(2.0, Pose2::new(0.0, 0.0, PI), Some(&scan), &cam, &people),
+    );
+    assert!((branch(&pred, true).weight - branch(&pred, false).weight).abs() < 1e-12);
+}
+
+#[test]
+fn pursued_viewpoint_changes_accordingly() {
+    let goal_x = |pred: &Prediction| match &pred.goal {
+        PursuitGoal::Point { position } => position.x,
+        PursuitGoal::Path { points } => points.last().unwrap().position.x,
+        g => panic!("unexpected goal {g:?}"),
+    };
+    let (_, blind) = tee_belief(false);
+    let (_, looked) = tee_belief(true);
+    assert_eq!(blind.mode, PursuitMode::Pursuing);
+    assert!(
+        goal_x(&looked) > goal_x(&blind) + 0.3,
+        "after the west branch was seen empty the goal moves east: {:?} vs {:?}",
+        looked.goal,
+        blind.goal
+    );
+}
+
+#[test]
+fn none_holds() {
+    let map = corridor(WalkingSide::Left);
+    let cfg = PredictionConfig::default();
+    let mut p = make_predictor(PredictorKind::None, &cfg);
+    assert_eq!(p.name(), "none");
+    let lost = lost(0.0, 5.0, 0.5, 0.0, 1.2);
+    for t in [0.1, 5.0, 30.0] {
+        let pred = run_once(
+            p.as_mut(),
+            &map,
+            &open_grid(),
+            &lost,
+            Pose2::new(2.0, 0.0, 0.0),
+            t,
+        );
+        assert_eq!(pred.goal, PursuitGoal::Hold);
+        assert_eq!(pred.mode, PursuitMode::Waiting);
+    }
+    let give_up = cfg.lanes.horizon_s + cfg.search.search_timeout_s;
+    let pred = run_once(
+        p.as_mut(),
+        &map,
+        &open_grid(),
+        &lost,
+        Pose2::IDENTITY,
+        give_up,
+    );
+    assert_eq!(
+        (pred.goal, pred.mode),
+        (PursuitGoal::Hold, PursuitMode::Spent)
+    );
+}
+
+#[test]
+fn cv_extrapolates() {
+    let map = corridor(WalkingSide::Left);
+    let cfg = PredictionConfig::default();
+    let mut p = make_predictor(PredictorKind::Cv, &cfg);
+    let lost = lost(100.0, 5.0, 0.5, FRAC_PI_2, 1.0);
+    let pred = run_once(
+        p.as_mut(),
+        &map,
+        &open_grid(),
+        &lost,
+        Pose2::new(2.0, 0.0, 0.0),
+        103.0,
+    );
+    assert_eq!(
+        pred.goal,
+        PursuitGoal::Point {
+            position: Point2::new(5.0, 3.5)
+        }
+    );
+    let prior = pred.prior.unwrap();
+    assert_eq!(prior.hypotheses[0].position, Point2::new(5.0, 3.5));
+    let s3 = prior.hypotheses[0].sigma;
+    // Clamped to the horizon, the spread still growing.
+    let pred = run_once(
+        p.as_mut(),
+        &map,
+        &open_grid(),
+        &lost,
+        Pose2::new(2.0, 0.0, 0.0),
+        130.0,
+    );
+    let PursuitGoal::Point { position } = pred.goal else {
+        panic!()
+    };
+    assert!(
+        position.distance(Point2::new(5.0, 10.5)) < 1e-9,
+        "{position:?}"
+    );
+    assert!(pred.prior.unwrap().hypotheses[0].sigma > s3);
+}
+
+#[test]
+fn output_is_deterministic() {
+    let run = || {
+        let (map, grid) = crossing();
+        let cam = CameraIntrinsics::default();
+        let lost = lost(0.0, 9.5, 0.5, 0.0, 1.2);
+        let mut p = BeliefPredictor::new(PredictionConfig::default());
+        p.on_lost(
+            &lost,
+            &map,
+            &grid,
+            &obs(0.0, Pose2::new(6.0, 0.0, 0.0), None, &cam, &[]),
+        );
+        (1..=20)
+            .map(|k| {
+                let t = 0.25 * k as f64;
+                let scan = open_scan(t);
+                let pose = Pose2::new(6.0 + 0.1 * t, 0.0, 0.3 * t);
+                p.update(&map, &grid, &obs(t, pose, Some(&scan), &cam, &[]))
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn belief_falls_back_to_a_named_search_and_is_spent() {
+    let map = corridor(WalkingSide::Left);
+    let cfg = PredictionConfig::default();
+    let lost = lost(0.0, 5.0, 0.5, 0.0, 1.2);
+    let cam = CameraIntrinsics::default();
+    let mut p = BeliefPredictor::new(cfg.clone());
+    let robot = Pose2::new(15.0, 3.0, 0.0);
+    p.on_lost(&lost, &map, &open_grid(), &obs(0.0, robot, None, &cam, &[]));
+    let t_search = cfg.search.pursue_timeout_s;
+    let pred = p.update(&map, &open_grid(), &obs(t_search, robot, None, &cam, &[]));
+    assert_eq!(pred.mode, PursuitMode::Searching(SearchPhase::GoToLastSeen));
+    assert_eq!(
+        pred.goal,
+        PursuitGoal::Point {
+            position: Point2::new(5.0, 0.5)
+        }
+    );
+    let at_last_seen = Pose2::new(5.0, 0.5, 0.0);
+    let pred = p.update(
+        &map,
+        &open_grid(),
+        &obs(t_search + 1.0, at_last_seen, None, &cam, &[]),
+    );
+    assert_eq!(
+        (pred.goal, pred.mode),
+        (PursuitGoal::Hold, PursuitMode::Searching(SearchPhase::Scan))
+    );
+    let t_end = t_search + cfg.search.search_timeout_s;
+    let pred = p.update(
+        &map,
+        &open_grid(),
+        &obs(t_end, at_last_seen, None, &cam, &[]),
+    );
+    assert_eq!(pred.mode, PursuitMode::Spent);
+}
+
+#[test]
+fn predictor_kind_round_trips_names() {
+    for k in PredictorKind::ALL {
+        assert_eq!(k.to_string().parse::<PredictorKind>().unwrap(), k);
+        assert_eq!(
+            make_predictor(k, &PredictionConfig::default()).name(),
+            k.as_str()
+        );
+    }
+    assert!("kalman".parse::<PredictorKind>().is_err());
+    assert_eq!(PredictorKind::default(), PredictorKind::Belief);
+}
+
+#[test]
+fn before_any_loss_predictors_wait() {
+    let map = corridor(WalkingSide::Left);
+    let cam = CameraIntrinsics::default();
+    for k in PredictorKind::ALL {
+        let mut p = make_predictor(k, &PredictionConfig::default());
+        let pred = p.update(
+            &map,
+            &open_grid(),
+            &obs(1.0, Pose2::IDENTITY, None, &cam, &[]),
+        );
+        assert_eq!(pred, Prediction::waiting(), "{k}");
+    }
+}

@@ -1,0 +1,72 @@
+//! The one configuration of the stack: every stage's typed parameters nested in one struct.
+//! Defaults live in code (each stage's `Default`); a TOML file only overrides what it names,
+//! and unknown keys are errors.
+
+use serde::{Deserialize, Serialize};
+use tagalong_localization::{AmclConfig, OdomEkfConfig};
+use tagalong_planning::{DwaConfig, FollowConfig, SafetyConfig};
+use tagalong_prediction::{PredictionConfig, PredictorKind};
+use tagalong_tracking::PerceptionConfig;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StackConfig {
+    /// Control (tick) rate, Hz. Default 20.
+    pub control_rate_hz: f64,
+    /// Which lost-target predictor drives the pursuit. Default `belief`.
+    pub predictor: PredictorKind,
+    /// Farthest distance at which the detector finds a person, m (for the predictors'
+    /// visibility reasoning). Default 12.
+    pub camera_range_m: f64,
+    /// Initial pose uncertainty given to AMCL (σx, σy in m, σθ in rad). Default (0.1, 0.1, 0.05).
+    pub initial_pose_sigma: [f64; 3],
+    /// Seed of the stack's own RNG (AMCL); the simulator's seed is separate.
+    pub rng_seed: u64,
+    pub perception: PerceptionConfig,
+    pub odometry: OdomEkfConfig,
+    pub amcl: AmclConfig,
+    pub planner: DwaConfig,
+    pub follow: FollowConfig,
+    pub safety: SafetyConfig,
+    pub prediction: PredictionConfig,
+}
+
+impl Default for StackConfig {
+    fn default() -> Self {
+        Self {
+            control_rate_hz: 20.0,
+            predictor: PredictorKind::Belief,
+            camera_range_m: 12.0,
+            initial_pose_sigma: [0.1, 0.1, 0.05],
+            rng_seed: 7,
+            perception: PerceptionConfig::default(),
+            odometry: OdomEkfConfig::default(),
+            amcl: AmclConfig::default(),
+            planner: DwaConfig::default(),
+            follow: FollowConfig::default(),
+            safety: SafetyConfig::default(),
+            prediction: PredictionConfig::default(),
+        }
+    }
+}
+
+/// A configuration file could not be used.
+#[derive(Debug, thiserror::Error)]
+#[error("{origin}: {message}")]
+pub struct ConfigError {
+    pub origin: String,
+    pub message: String,
+}
+
+impl StackConfig {
+    /// Parse a TOML override file (`origin` names it in errors).
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        toml::from_str(text)
+            .map_err(|e| ConfigError { origin: origin.to_string(), message: e.to_string() })
+    }
+
+    /// The full configuration as TOML (every default spelled out).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+}

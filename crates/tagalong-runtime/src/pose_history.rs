@@ -1,0 +1,68 @@
+//! A short history of `odom_from_base`, to place camera frames (stamped at capture, delivered
+//! after the detector's latency) at the pose the robot had when the image was taken.
+
+use std::collections::VecDeque;
+use tagalong_core::{wrap_angle, Pose2, Stamp};
+
+/// Stamped poses, oldest first, bounded in length.
+#[derive(Debug, Clone)]
+pub struct PoseHistory {
+    poses: VecDeque<(Stamp, Pose2)>,
+    capacity: usize,
+}
+
+impl PoseHistory {
+    pub fn new(capacity: usize) -> Self {
+        Self { poses: VecDeque::with_capacity(capacity), capacity: capacity.max(2) }
+    }
+
+    /// Append a pose; stamps not after the newest are ignored (time going backwards).
+    pub fn push(&mut self, stamp: Stamp, pose: Pose2) {
+        if !stamp.is_finite() || !pose.is_finite() {
+            return;
+        }
+        if self.poses.back().is_some_and(|&(s, _)| stamp.secs() <= s.secs()) {
+            return;
+        }
+        if self.poses.len() == self.capacity {
+            self.poses.pop_front();
+        }
+        self.poses.push_back((stamp, pose));
+    }
+
+    /// The pose at `stamp`, interpolated; clamped to the oldest/newest pose outside the span.
+    pub fn at(&self, stamp: Stamp) -> Option<Pose2> {
+        let (first, last) = (self.poses.front()?, self.poses.back()?);
+        if stamp.secs() <= first.0.secs() {
+            return Some(first.1);
+        }
+        if stamp.secs() >= last.0.secs() {
+            return Some(last.1);
+        }
+        let k = self.poses.partition_point(|&(s, _)| s.secs() <= stamp.secs());
+        let (s0, p0) = self.poses[k - 1];
+        let (s1, p1) = self.poses[k];
+        let a = (stamp.since(s0) / s1.since(s0)).clamp(0.0, 1.0);
+        Some(Pose2::new(
+            p0.x + (p1.x - p0.x) * a,
+            p0.y + (p1.y - p0.y) * a,
+            wrap_angle(p0.theta + wrap_angle(p1.theta - p0.theta) * a),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolates_and_ignores_backwards_time() {
+        let mut h = PoseHistory::new(10);
+        h.push(Stamp(0.0), Pose2::new(0.0, 0.0, 0.0));
+        h.push(Stamp(1.0), Pose2::new(1.0, 0.0, 0.2));
+        h.push(Stamp(0.5), Pose2::new(9.0, 9.0, 0.0));
+        let p = h.at(Stamp(0.25)).unwrap();
+        assert!((p.x - 0.25).abs() < 1e-12 && (p.theta - 0.05).abs() < 1e-12);
+        assert_eq!(h.at(Stamp(5.0)).unwrap().x, 1.0);
+    }
+}

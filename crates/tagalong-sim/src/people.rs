@@ -1,0 +1,530 @@
+//! Pedestrians, the target among them (paper §IV-C): each walks the walking line of its
+//! topological lane (offset to the walking side), picks a lane at every node, and moves under
+//! a social force (Helbing & Molnár 1995). Behaviour events (stops, bursts, turn-backs,
+//! weaving, abrupt turns) are Poisson processes drawn from the person's own RNG stream.
+
+use crate::scenario::{CrowdSpec, ErraticSpec, PhysicsConfig, TargetSpec};
+use crate::walls::WallField;
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use std::collections::VecDeque;
+use tagalong_core::{LaneId, NodeId, OccupancyGrid, Point2, TopoMap};
+use tagalong_sim_sensors::PersonTruth;
+
+/// Behaviour rates for one kind of person (all per second, durations in s).
+#[derive(Debug, Clone)]
+pub(crate) struct Behaviour {
+    cruise_mean: f64,
+    cruise_std: f64,
+    cruise_min: f64,
+    cruise_max: f64,
+    stop_rate: f64,
+    stop_duration: f64,
+    turn_back_rate: f64,
+    /// `None`: a turn-back is permanent; `Some(d)`: walk back for `d` s, then resume.
+    turn_back_duration: Option<f64>,
+    burst_rate: f64,
+    burst_speed: f64,
+    burst_duration: f64,
+    weave_prob: f64,
+    weave_amplitude: f64,
+    weave_period: f64,
+    abrupt_prob: f64,
+}
+
+impl Behaviour {
+    pub(crate) fn target(spec: &TargetSpec) -> Self {
+        let e: &ErraticSpec = &spec.erratic;
+        Self {
+            cruise_mean: spec.pace_mps,
+            cruise_std: spec.pace_std_mps,
+            cruise_min: 0.5 * spec.pace_mps,
+            cruise_max: 1.5 * spec.pace_mps,
+            stop_rate: e.stop_rate_per_min / 60.0,
+            stop_duration: e.stop_duration_s,
+            turn_back_rate: e.turn_back_rate_per_min / 60.0,
+            turn_back_duration: Some(e.turn_back_duration_s),
+            burst_rate: e.burst_rate_per_min / 60.0,
+            burst_speed: e.burst_speed_mps,
+            burst_duration: e.burst_duration_s,
+            weave_prob: e.lateral_weave_prob,
+            weave_amplitude: e.weave_amplitude_m,
+            weave_period: e.weave_period_s,
+            abrupt_prob: e.abrupt_turn_prob,
+        }
+    }
+
+    pub(crate) fn crowd(spec: &CrowdSpec) -> Self {
+        Self {
+            cruise_mean: spec.speed_mean_mps,
+            cruise_std: spec.speed_std_mps,
+            cruise_min: 0.3,
+            cruise_max: 2.0,
+            stop_rate: spec.stop_rate_per_min / 60.0,
+            stop_duration: spec.stop_duration_s,
+            turn_back_rate: spec.turn_back_rate_per_min / 60.0,
+            turn_back_duration: None,
+            burst_rate: 0.0,
+            burst_speed: 0.0,
+            burst_duration: 0.0,
+            weave_prob: 0.0,
+            weave_amplitude: 0.0,
+            weave_period: 1.0,
+            abrupt_prob: 0.0,
+        }
+    }
+
+    fn sample_cruise(&self, rng: &mut impl Rng) -> f64 {
+        let n = Normal::new(0.0, 1.0).map_or(0.0, |n| n.sample(rng));
+        (self.cruise_mean + self.cruise_std * n).clamp(self.cruise_min, self.cruise_max)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    Walk,
+    Stop { until: f64 },
+    Burst { until: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Agent {
+    lane: LaneId,
+    next_lane: LaneId,
+    cruise: f64,
+    mode: Mode,
+    /// When a temporary turn-back ends, s.
+    turn_back_until: Option<f64>,
+    /// (amplitude m, period s, phase rad) while weaving along the current lane.
+    weave: Option<(f64, f64, f64)>,
+    /// Walk into the coming corner instead of cutting it.
+    abrupt: bool,
+    /// Scripted nodes still to visit after the current lane's end.
+    script: VecDeque<NodeId>,
+    is_target: bool,
+}
+
+/// Where a person is put on the map.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Placement {
+    pub lane: LaneId,
+    pub position: Point2,
+}
+
+/// All pedestrians' behaviour state; positions and velocities live in the `PersonTruth`s.
+#[derive(Debug, Clone)]
+pub(crate) struct People {
+    agents: Vec<Agent>,
+    reverse: Vec<Option<LaneId>>,
+    spawn_lanes: Vec<LaneId>,
+    spawn_cumulative: Vec<f64>,
+    target_behaviour: Behaviour,
+    crowd_behaviour: Behaviour,
+    physics: PhysicsConfig,
+    crowd: CrowdSpec,
+    forces: Vec<Point2>,
+}
+
+/// The reverse lane (to → from) of every lane, if the map has one.
+fn reverse_lanes(topo: &TopoMap) -> Vec<Option<LaneId>> {
+    (0..topo.lanes.len())
+        .map(|l| {
+            let (from, to) = (topo.lanes[l].from, topo.lanes[l].to);
+            topo.outgoing(to).iter().copied().find(|&r| topo.lanes[r].to == from)
+        })
+        .collect()
+}
+
+/// Distance along the walking line and lateral offset from it of `p` on `lane`.
+fn lane_coords(topo: &TopoMap, lane: LaneId, p: Point2) -> (f64, f64) {
+    let (a, _) = topo.lane_line(lane);
+    let d = topo.lane_direction(lane);
+    let q = p - a;
+    (q.dot(d), q.dot(d.perp_left()))
+}
+
+impl People {
+    pub(crate) fn new(
+        topo: &TopoMap,
+        target: &TargetSpec,
+        crowd: &CrowdSpec,
+        physics: &PhysicsConfig,
+        spawn_lanes: Vec<LaneId>,
+    ) -> Self {
+        let mut total = 0.0;
+        let spawn_cumulative = spawn_lanes
+            .iter()
+            .map(|&l| {
+                total += topo.lane_length(l);
+                total
+            })
+            .collect();
+        Self {
+            agents: Vec::new(),
+            reverse: reverse_lanes(topo),
+            spawn_lanes,
+            spawn_cumulative,
+            target_behaviour: Behaviour::target(target),
+            crowd_behaviour: Behaviour::crowd(crowd),
+            physics: physics.clone(),
+            crowd: crowd.clone(),
+            forces: Vec::new(),
+        }
+    }
+
+    fn behaviour(&self, is_target: bool) -> &Behaviour {
+        if is_target {
+            &self.target_behaviour
+        } else {
+            &self.crowd_behaviour
+        }
+    }
+
+    /// Add a person on `lane`; returns its initial speed (m/s) along the lane.
+    pub(crate) fn add(
+        &mut self,
+        topo: &TopoMap,
+        lane: LaneId,
+        script: VecDeque<NodeId>,
+        is_target: bool,
+        rng: &mut impl Rng,
+    ) -> f64 {
+        let cruise = self.behaviour(is_target).sample_cruise(rng);
+        let mut agent = Agent {
+            lane,
+            next_lane: lane,
+            cruise,
+            mode: Mode::Walk,
+            turn_back_until: None,
+            weave: None,
+            abrupt: false,
+            script,
+            is_target,
+        };
+        self.enter_lane(topo, &mut agent, lane, rng);
+        self.agents.push(agent);
+        self.forces.push(Point2::ZERO);
+        cruise
+    }
+
+    /// The lane a person is on (for tests and truth-driven helpers).
+    #[cfg(test)]
+    pub(crate) fn lane_of(&self, index: usize) -> LaneId {
+        self.agents[index].lane
+    }
+
+    /// Put `agent` on `lane`: consume the script, choose the next lane, redraw the lane's
+    /// pace and manoeuvres.
+    fn enter_lane(&self, topo: &TopoMap, agent: &mut Agent, lane: LaneId, rng: &mut impl Rng) {
+        agent.lane = lane;
+        let to = topo.lanes[lane].to;
+        if agent.script.front() == Some(&to) {
+            agent.script.pop_front();
+        }
+        agent.next_lane = self.choose_next(topo, lane, agent.script.front().copied(), rng);
+        let b = self.behaviour(agent.is_target);
+        agent.cruise = b.sample_cruise(rng);
+        agent.weave = (rng.gen::<f64>() < b.weave_prob).then(|| {
+            (b.weave_amplitude, b.weave_period, rng.gen::<f64>() * std::f64::consts::TAU)
+        });
+        agent.abrupt = rng.gen::<f64>() < b.abrupt_prob;
+    }
+
+    /// The lane to take at the end of `lane`: toward the scripted node if a lane leads there,
+    /// else a random outgoing lane other than the U-turn (unless it is a dead end).
+    fn choose_next(
+        &self,
+        topo: &TopoMap,
+        lane: LaneId,
+        scripted: Option<NodeId>,
+        rng: &mut impl Rng,
+    ) -> LaneId {
+        let to = topo.lanes[lane].to;
+        let out = topo.outgoing(to);
+        if let Some(goal) = scripted {
+            if let Some(&l) = out.iter().find(|&&l| topo.lanes[l].to == goal) {
+                return l;
+            }
+        }
+        let back = self.reverse[lane];
+        let choices: Vec<LaneId> = out.iter().copied().filter(|&l| Some(l) != back).collect();
+        if choices.is_empty() {
+            return back.or_else(|| out.first().copied()).unwrap_or(lane);
+        }
+        choices[rng.gen_range(0..choices.len())]
+    }
+
+    /// Random point on a spawn lane's walking line.
+    pub(crate) fn random_lane_point(&self, topo: &TopoMap, rng: &mut impl Rng) -> Option<Placement> {
+        let total = *self.spawn_cumulative.last()?;
+        let u = rng.gen::<f64>() * total;
+        let k = self.spawn_cumulative.partition_point(|&c| c < u).min(self.spawn_lanes.len() - 1);
+        let lane = self.spawn_lanes[k];
+        let (a, b) = topo.lane_line(lane);
+        let t = rng.gen::<f64>();
+        Some(Placement { lane, position: a.lerp(b, t) })
+    }
+
+    /// Find a free spot for a crowd member `index` in [min_m, max_m] of `center`, at least
+    /// 1 m from everyone else and (for the first tries, if `hidden`) out of `center`'s sight.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn find_spawn(
+        &self,
+        topo: &TopoMap,
+        grid: &OccupancyGrid,
+        field: &WallField,
+        people: &[PersonTruth],
+        index: usize,
+        center: Point2,
+        min_m: f64,
+        max_m: f64,
+        hidden: bool,
+        rng: &mut impl Rng,
+    ) -> Option<Placement> {
+        const TRIES: usize = 120;
+        for attempt in 0..TRIES {
+            let Some(p) = self.random_lane_point(topo, rng) else { return None };
+            let d = p.position.distance(center);
+            if d < min_m || d > max_m {
+                continue;
+            }
+            if hidden && attempt < TRIES / 2 && grid.line_of_sight(center, p.position) {
+                continue;
+            }
+            let r = people.get(index).map_or(0.25, |q| q.radius);
+            if field.distance(p.position) < r + 0.05 {
+                continue;
+            }
+            let crowded = people
+                .iter()
+                .enumerate()
+                .any(|(j, q)| j != index && q.position.distance(p.position) < 1.0);
+            if crowded {
+                continue;
+            }
+            return Some(p);
+        }
+        None
+    }
+
+    /// Move crowd member `index` to `placement`, walking at its new pace.
+    pub(crate) fn respawn(
+        &mut self,
+        topo: &TopoMap,
+        person: &mut PersonTruth,
+        index: usize,
+        placement: Placement,
+        rng: &mut impl Rng,
+    ) {
+        let mut agent = self.agents[index].clone();
+        agent.mode = Mode::Walk;
+        agent.turn_back_until = None;
+        self.enter_lane(topo, &mut agent, placement.lane, rng);
+        person.position = placement.position;
+        person.velocity = topo.lane_direction(placement.lane) * agent.cruise;
+        self.agents[index] = agent;
+    }
+
+    /// Crowd members farther than the respawn radius from `robot` (indices, ascending).
+    pub(crate) fn strays(&self, people: &[PersonTruth], robot: Point2) -> Vec<usize> {
+        let r = self.crowd.respawn_radius_m;
+        (0..self.agents.len())
+            .filter(|&i| !self.agents[i].is_target && people[i].position.distance(robot) > r)
+            .collect()
+    }
+
+    /// One social-force step of every person (synchronous: forces from the positions at the
+    /// start of the step). `robot_position`/`robot_radius` make people give way to the robot.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn step(
+        &mut self,
+        now: f64,
+        dt: f64,
+        topo: &TopoMap,
+        grid: &OccupancyGrid,
+        field: &WallField,
+        robot_position: Point2,
+        robot_radius: f64,
+        people: &mut [PersonTruth],
+        target_rng: &mut impl Rng,
+        crowd_rng: &mut impl Rng,
+    ) {
+        let n = self.agents.len().min(people.len());
+        let mut desired = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut agent = self.agents[i].clone();
+            let v0 = if agent.is_target {
+                self.behave(now, dt, topo, &mut agent, people[i].position, target_rng)
+            } else {
+                self.behave(now, dt, topo, &mut agent, people[i].position, crowd_rng)
+            };
+            self.agents[i] = agent;
+            desired.push(v0);
+        }
+        let p = &self.physics;
+        for i in 0..n {
+            let me = &people[i];
+            let heading = desired[i].normalized().or_else(|| me.velocity.normalized());
+            let mut f = (desired[i] - me.velocity) * (1.0 / p.relaxation_time_s);
+            // Other people: exponential repulsion, weaker behind (anisotropy), plus contact.
+            for (j, other) in people.iter().enumerate().take(n) {
+                if j == i {
+                    continue;
+                }
+                let diff = me.position - other.position;
+                let d = diff.norm();
+                if d > p.interaction_radius_m || d < 1e-9 {
+                    continue;
+                }
+                let nij = diff * (1.0 / d);
+                let r = me.radius + other.radius;
+                let w = heading.map_or(1.0, |e| {
+                    let cos_phi = -nij.dot(e);
+                    p.anisotropy + (1.0 - p.anisotropy) * 0.5 * (1.0 + cos_phi)
+                });
+                let mut mag = p.person_repulsion_mps2 * ((r - d) / p.person_range_m).exp() * w;
+                if d < r {
+                    mag += p.contact_stiffness * (r - d);
+                }
+                f = f + nij * mag;
+            }
+            // The robot: people step aside for it.
+            let diff = me.position - robot_position;
+            let d = diff.norm();
+            if d > 1e-9 && d < p.interaction_radius_m {
+                let r = me.radius + robot_radius;
+                let mut mag = p.robot_repulsion_mps2 * ((r - d) / p.robot_range_m).exp();
+                if d < r {
+                    mag += p.contact_stiffness * (r - d);
+                }
+                f = f + diff * (mag / d);
+            }
+            // Walls: along the distance field's gradient.
+            let dw = field.distance(me.position);
+            if dw < 1.5 {
+                let away = field.away_from_walls(me.position);
+                f = f + away * (p.wall_repulsion_mps2 * ((me.radius - dw) / p.wall_range_m).exp());
+            }
+            self.forces[i] = if f.is_finite() { f } else { Point2::ZERO };
+        }
+        for i in 0..n {
+            let vmax = 1.3 * desired[i].norm().max(self.agents[i].cruise) + 0.2;
+            let person = &mut people[i];
+            let mut v = person.velocity + self.forces[i] * dt;
+            let speed = v.norm();
+            if speed > vmax {
+                v = v * (vmax / speed);
+            }
+            let old = person.position;
+            let mut x = old + v * dt;
+            // Keep the body out of the walls: push back along the gradient and drop the
+            // velocity component into the wall.
+            let dw = field.distance(x);
+            if dw < person.radius {
+                let away = field.away_from_walls(x);
+                x = x + away * (person.radius - dw);
+                let into = v.dot(away);
+                if into < 0.0 {
+                    v = v - away * into;
+                }
+            }
+            if !(x.is_finite() && v.is_finite()) || !grid.is_free(x) {
+                x = old;
+                v = Point2::ZERO;
+            }
+            person.position = x;
+            person.velocity = v;
+        }
+    }
+
+    /// Behaviour events and lane following for one person; returns the desired velocity.
+    fn behave(
+        &self,
+        now: f64,
+        dt: f64,
+        topo: &TopoMap,
+        agent: &mut Agent,
+        position: Point2,
+        rng: &mut impl Rng,
+    ) -> Point2 {
+        let b = self.behaviour(agent.is_target).clone();
+        // Poisson events while walking; timed modes end by themselves.
+        match agent.mode {
+            Mode::Stop { until } | Mode::Burst { until } if now >= until => agent.mode = Mode::Walk,
+            _ => {}
+        }
+        if agent.mode == Mode::Walk {
+            if rng.gen::<f64>() < b.stop_rate * dt {
+                let len = b.stop_duration * rng.gen_range(0.5..1.5);
+                agent.mode = Mode::Stop { until: now + len };
+            } else if rng.gen::<f64>() < b.burst_rate * dt {
+                agent.mode = Mode::Burst { until: now + b.burst_duration };
+            } else if agent.turn_back_until.is_none() && rng.gen::<f64>() < b.turn_back_rate * dt {
+                if let Some(rev) = self.reverse[agent.lane] {
+                    agent.turn_back_until = b.turn_back_duration.map(|d| now + d);
+                    self.enter_lane_keep_script(topo, agent, rev, rng);
+                }
+            }
+        }
+        if let Some(until) = agent.turn_back_until {
+            if now >= until {
+                agent.turn_back_until = None;
+                if let Some(rev) = self.reverse[agent.lane] {
+                    self.enter_lane_keep_script(topo, agent, rev, rng);
+                }
+            }
+        }
+        // Lane following: switch at the corner, steer to a look-ahead point.
+        let (mut s, mut lateral) = lane_coords(topo, agent.lane, position);
+        let width = topo.lanes[agent.lane].width;
+        if topo.lane_length(agent.lane) - s < (0.25 * width).max(0.3) {
+            let next = agent.next_lane;
+            self.enter_lane(topo, agent, next, rng);
+            (s, lateral) = lane_coords(topo, agent.lane, position);
+        }
+        if lateral.abs() > topo.lanes[agent.lane].width || s < -2.0 {
+            // Pushed far off the lane (crowding, a turn-back at a junction): re-attach.
+            let heading = topo.lane_direction(agent.lane).angle();
+            if let Some((lane, _, _)) = topo.nearest_lane(position, heading, 1.6) {
+                if lane != agent.lane {
+                    self.enter_lane_keep_script(topo, agent, lane, rng);
+                    (s, _) = lane_coords(topo, agent.lane, position);
+                }
+            }
+        }
+        let lookahead = if agent.abrupt { 0.35 } else { self.physics.lookahead_m };
+        let len = topo.lane_length(agent.lane);
+        let (a, _) = topo.lane_line(agent.lane);
+        let dir = topo.lane_direction(agent.lane);
+        let ahead = s.max(0.0) + lookahead;
+        let mut goal = if ahead <= len {
+            a + dir * ahead
+        } else {
+            let (na, _) = topo.lane_line(agent.next_lane);
+            let nl = topo.lane_length(agent.next_lane);
+            na + topo.lane_direction(agent.next_lane) * (ahead - len).min(nl)
+        };
+        if let Some((amp, period, phase)) = agent.weave {
+            let w = amp * (std::f64::consts::TAU * now / period + phase).sin();
+            goal = goal + dir.perp_left() * w;
+        }
+        let speed = match agent.mode {
+            Mode::Walk => agent.cruise,
+            Mode::Stop { .. } => 0.0,
+            Mode::Burst { .. } => b.burst_speed.max(agent.cruise),
+        };
+        (goal - position).normalized().map_or(Point2::ZERO, |e| e * speed)
+    }
+
+    /// Change lane without consuming the script or redrawing the pace.
+    fn enter_lane_keep_script(
+        &self,
+        topo: &TopoMap,
+        agent: &mut Agent,
+        lane: LaneId,
+        rng: &mut impl Rng,
+    ) {
+        agent.lane = lane;
+        agent.next_lane = self.choose_next(topo, lane, agent.script.front().copied(), rng);
+    }
+}

@@ -1,0 +1,367 @@
+//! The commands the `tagalong` binary exposes: `detect`, `track`, `models fetch`. A thin
+//! adapter: files and progress bars here, algorithms in the library modules.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use image::RgbImage;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use tagalong_core::Stamp;
+use tagalong_tracking::deepsort::{DeepSort, DeepSortConfig};
+
+use crate::backend::BackendKind;
+use crate::detector::{Detector, DetectorConfig, PersonDetection};
+use crate::draw;
+use crate::embedder::{Embedder, EmbedderConfig};
+use crate::frames::{is_video, list_images, load_rgb, VideoFrames};
+use crate::models::{self, ModelCache};
+use crate::mot::mot_line;
+
+/// Everything vision reads from one TOML file; every field optional (defaults in code).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VisionConfig {
+    pub detector: DetectorConfig,
+    pub embedder: EmbedderConfig,
+    pub tracker: DeepSortConfig,
+}
+
+impl VisionConfig {
+    pub fn load(path: Option<&Path>) -> anyhow::Result<Self> {
+        match path {
+            None => Ok(Self::default()),
+            Some(p) => {
+                let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+                toml::from_str(&text).with_context(|| format!("parsing {}", p.display()))
+            }
+        }
+    }
+}
+
+/// Options shared by `detect` and `track`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelOptions {
+    /// YOLOv8-format ONNX detector (default: the fetched one in the cache).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Inference backend.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendKind>,
+    /// Intra-op threads.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Minimum class score, [0, 1].
+    #[arg(long)]
+    pub score: Option<f32>,
+    /// TOML file overriding `[detector]`, `[embedder]`, `[tracker]` defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+impl ModelOptions {
+    fn resolve(&self) -> anyhow::Result<VisionConfig> {
+        let mut c = VisionConfig::load(self.config.as_deref())?;
+        if let Some(m) = &self.model {
+            c.detector.model = Some(m.clone());
+        }
+        if let Some(b) = self.backend {
+            c.detector.backend = b;
+            c.embedder.backend = b;
+        }
+        if let Some(t) = self.threads {
+            c.detector.threads = t;
+            c.embedder.threads = t;
+        }
+        if let Some(s) = self.score {
+            c.detector.score_threshold = s;
+        }
+        Ok(c)
+    }
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct DetectArgs {
+    #[command(flatten)]
+    pub models: ModelOptions,
+    /// Image files or folders of images.
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+    /// Output folder: `detections.json` and annotated images.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct TrackImagesArgs {
+    #[command(flatten)]
+    pub models: ModelOptions,
+    /// Folder of frames (in name order), or a video file (decoded by `ffmpeg`).
+    #[arg(long)]
+    pub images: PathBuf,
+    /// Output folder: `tracks.txt` (MOTChallenge), `summary.json`, `frames/`.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frame rate of an image folder, Hz (videos use their own).
+    #[arg(long, default_value_t = 10.0)]
+    pub fps: f64,
+    /// Appearance embedder ONNX (default: the fetched MobileNetV2).
+    #[arg(long)]
+    pub embedder_model: Option<PathBuf>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub max_frames: Option<usize>,
+    /// Do not write annotated frames.
+    #[arg(long)]
+    pub no_frames: bool,
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelsFetchArgs {
+    /// Cache folder (default `$TAGALONG_CACHE` or `~/.cache/tagalong`).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Redo every step even when its output exists.
+    #[arg(long)]
+    pub force: bool,
+    /// Also fetch the test photos and video, and write the reference outputs the tests use.
+    #[arg(long)]
+    pub test_assets: bool,
+    /// Python interpreter for the conversion step (fetch time only).
+    #[arg(long, default_value = "python3")]
+    pub python: String,
+}
+
+fn progress(len: u64, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    if let Ok(style) = ProgressStyle::with_template(&format!(
+        "{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed}} < {{eta}}] {{msg}}"
+    )) {
+        bar.set_style(style);
+    }
+    bar
+}
+
+#[derive(Debug, Serialize)]
+struct ImageDetections {
+    image: PathBuf,
+    width: u32,
+    height: u32,
+    /// Detector wall time for this image (preprocess + inference + decode), ms.
+    latency_ms: f64,
+    detections: Vec<PersonDetection>,
+}
+
+fn save_annotated(img: &RgbImage, path: &Path) -> anyhow::Result<()> {
+    img.save(path).with_context(|| format!("writing {}", path.display()))
+}
+
+pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
+    let config = args.models.resolve()?;
+    let cache = ModelCache::from_env();
+    let files = list_images(&args.images)?;
+    if files.is_empty() {
+        bail!("no images found in {:?}", args.images);
+    }
+    std::fs::create_dir_all(&args.out)?;
+    let mut detector = Detector::new(config.detector, &cache)?;
+    let bar = progress(files.len() as u64, "detect");
+    let mut results = Vec::new();
+    for f in &files {
+        let mut img = load_rgb(f)?;
+        let t0 = Instant::now();
+        let dets = detector.detect(&img)?;
+        let latency_ms = t0.elapsed().as_secs_f64() * 1e3;
+        for d in &dets {
+            draw::annotate(&mut img, &d.bbox, (d.score * 100.0).round() as u64, draw::colour_for(d.class_id as u64));
+        }
+        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
+        save_annotated(&img, &args.out.join(format!("{stem}_det.png")))?;
+        bar.set_message(format!("{stem}: {} people, {latency_ms:.0} ms", dets.len()));
+        results.push(ImageDetections { image: f.clone(), width: img.width(), height: img.height(), latency_ms, detections: dets });
+        bar.inc(1);
+    }
+    bar.finish();
+    let json = args.out.join("detections.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&results)?)?;
+    for r in &results {
+        println!("{}: {} people ({:.0} ms)", r.image.display(), r.detections.len(), r.latency_ms);
+    }
+    println!("wrote {}", json.display());
+    Ok(())
+}
+
+/// What `track` reports in `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrackSummary {
+    pub frames: usize,
+    pub backend: String,
+    /// Whole loop (decode + detect + embed + track + write), frames per second.
+    pub fps: f64,
+    pub detect_ms_mean: f64,
+    pub embed_ms_mean: f64,
+    pub track_ms_mean: f64,
+    pub detections_per_frame: f64,
+    /// Confirmed identities over the run.
+    pub tracks: usize,
+    /// Frames each confirmed identity was reported in: mean, median, max.
+    pub track_length_mean: f64,
+    pub track_length_median: f64,
+    pub track_length_max: usize,
+}
+
+enum Source {
+    Images(Vec<PathBuf>, usize),
+    Video(VideoFrames),
+}
+
+impl Source {
+    fn next(&mut self) -> anyhow::Result<Option<RgbImage>> {
+        match self {
+            Source::Images(files, i) => {
+                let Some(f) = files.get(*i) else { return Ok(None) };
+                *i += 1;
+                load_rgb(f).map(Some)
+            }
+            Source::Video(v) => v.next_frame(),
+        }
+    }
+}
+
+pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
+    let mut config = args.models.resolve()?;
+    if let Some(m) = &args.embedder_model {
+        config.embedder.model = Some(m.clone());
+    }
+    let cache = ModelCache::from_env();
+    let (mut source, fps, total) = if is_video(&args.images) {
+        let v = VideoFrames::open(&args.images)?;
+        let fps = v.fps.unwrap_or(args.fps);
+        let n = v.frame_count;
+        (Source::Video(v), fps, n)
+    } else {
+        let files = list_images(std::slice::from_ref(&args.images))?;
+        let n = files.len() as u64;
+        (Source::Images(files, 0), args.fps, Some(n))
+    };
+    if !(fps.is_finite() && fps > 0.0) {
+        bail!("frame rate must be positive, got {fps}");
+    }
+    let total = total.map(|n| args.max_frames.map_or(n, |m| n.min(m as u64)));
+    std::fs::create_dir_all(&args.out)?;
+    let frames_dir = args.out.join("frames");
+    if !args.no_frames {
+        std::fs::create_dir_all(&frames_dir)?;
+    }
+    let backend = config.detector.backend.name().to_string();
+    let mut detector = Detector::new(config.detector, &cache)?;
+    let mut embedder = Embedder::new(config.embedder, &cache)?;
+    config.tracker.frame_period = 1.0 / fps;
+    let mut tracker = DeepSort::new(config.tracker);
+    let mut mot = std::io::BufWriter::new(std::fs::File::create(args.out.join("tracks.txt"))?);
+    let bar = progress(total.unwrap_or(0), "track");
+    let mut lengths: std::collections::BTreeMap<u64, usize> = Default::default();
+    let (mut t_det, mut t_emb, mut t_trk, mut n_dets) = (0.0, 0.0, 0.0, 0usize);
+    let start = Instant::now();
+    let mut frame = 0usize;
+    while args.max_frames.is_none_or(|m| frame < m) {
+        let Some(mut img) = source.next()? else { break };
+        frame += 1;
+        let t0 = Instant::now();
+        let people = detector.detect(&img)?;
+        let t1 = Instant::now();
+        let boxes: Vec<_> = people.iter().map(|p| p.bbox).collect();
+        let embeddings = embedder.embed(&img, &boxes)?;
+        let t2 = Instant::now();
+        let dets: Vec<_> = people.iter().zip(embeddings).map(|(p, e)| p.to_core(e)).collect();
+        // Stamps from the frame index: the capture time, not the processing time.
+        tracker.step(Stamp((frame - 1) as f64 / fps), &dets);
+        let t3 = Instant::now();
+        t_det += (t1 - t0).as_secs_f64();
+        t_emb += (t2 - t1).as_secs_f64();
+        t_trk += (t3 - t2).as_secs_f64();
+        n_dets += dets.len();
+        for tr in tracker.tracks().iter().filter(|t| t.is_confirmed() && t.time_since_update == 0) {
+            let score = tr.matched_detection.and_then(|i| dets.get(i)).map_or(1.0, |d| d.score);
+            writeln!(mot, "{}", mot_line(frame, tr.id, &tr.last_box, score))?;
+            *lengths.entry(tr.id).or_default() += 1;
+            if !args.no_frames {
+                draw::annotate(&mut img, &tr.last_box, tr.id, draw::colour_for(tr.id));
+            }
+        }
+        if !args.no_frames {
+            save_annotated(&img, &frames_dir.join(format!("{frame:06}.jpg")))?;
+        }
+        bar.set_message(format!("{} people, {} tracks", dets.len(), lengths.len()));
+        bar.inc(1);
+    }
+    bar.finish();
+    mot.flush()?;
+    if frame == 0 {
+        bail!("no frames read from {}", args.images.display());
+    }
+    let mut ls: Vec<usize> = lengths.values().copied().collect();
+    ls.sort_unstable();
+    let n = frame as f64;
+    let summary = TrackSummary {
+        frames: frame,
+        backend,
+        fps: n / start.elapsed().as_secs_f64(),
+        detect_ms_mean: 1e3 * t_det / n,
+        embed_ms_mean: 1e3 * t_emb / n,
+        track_ms_mean: 1e3 * t_trk / n,
+        detections_per_frame: n_dets as f64 / n,
+        tracks: ls.len(),
+        track_length_mean: if ls.is_empty() { 0.0 } else { ls.iter().sum::<usize>() as f64 / ls.len() as f64 },
+        track_length_median: ls.get(ls.len() / 2).copied().unwrap_or(0) as f64,
+        track_length_max: ls.last().copied().unwrap_or(0),
+    };
+    std::fs::write(args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    Ok(())
+}
+
+pub fn run_models_fetch(args: &ModelsFetchArgs) -> anyhow::Result<()> {
+    let cache = args.cache.clone().map(|root| ModelCache { root }).unwrap_or_else(ModelCache::from_env);
+    let scripts = cache.root.join("scripts");
+    std::fs::create_dir_all(&scripts)?;
+    for (name, text) in [
+        ("fetch_models.py", models::FETCH_SCRIPT),
+        ("convert_embedder.py", models::CONVERT_SCRIPT),
+        ("manifest.json", models::MANIFEST_JSON),
+        ("fetch_test_assets.sh", models::TEST_ASSETS_SCRIPT),
+        ("reference_outputs.py", models::REFERENCE_SCRIPT),
+    ] {
+        std::fs::write(scripts.join(name), text)?;
+    }
+    let mut cmd = std::process::Command::new(&args.python);
+    cmd.arg(scripts.join("fetch_models.py")).arg("--cache").arg(&cache.root);
+    if args.force {
+        cmd.arg("--force");
+    }
+    let status = cmd.status().with_context(|| format!("running {}", args.python))?;
+    if !status.success() {
+        bail!("model fetch failed ({status})");
+    }
+    let checks = models::verify(&cache)?;
+    for c in &checks {
+        println!("{} {}", if c.ok() { "ok      " } else { "MISMATCH" }, c.file);
+    }
+    if checks.iter().any(|c| !c.ok()) {
+        bail!("checksums differ from scripts/models/manifest.json");
+    }
+    if args.test_assets {
+        let status = std::process::Command::new("bash")
+            .arg(scripts.join("fetch_test_assets.sh"))
+            .env("TAGALONG_CACHE", &cache.root)
+            .status()
+            .context("running bash")?;
+        if !status.success() {
+            bail!("test asset fetch failed ({status})");
+        }
+    }
+    println!("models in {}", cache.models().display());
+    Ok(())
+}
