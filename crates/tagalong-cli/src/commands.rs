@@ -338,6 +338,9 @@ pub struct TrackArgs {
     /// Output tracks, MOTChallenge format.
     #[arg(long)]
     pub out: PathBuf,
+    /// Frame rate of the sequence, Hz (sets the Kalman filter's time step).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
 }
 
 pub fn track(a: &TrackArgs) -> Result<()> {
@@ -347,14 +350,23 @@ pub fn track(a: &TrackArgs) -> Result<()> {
         Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?),
         None => None,
     };
+    use tagalong_tracking::motchallenge as mot;
     let origin = a.detections.display().to_string();
-    let rows = tagalong_tracking::motchallenge::track_text(
-        &det_text,
-        &origin,
-        emb_text.as_deref(),
-        &tagalong_tracking::DeepSortConfig::default(),
+    let detections = mot::parse_mot(&det_text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+    let embeddings = match (&emb_text, &a.embeddings) {
+        (Some(t), Some(p)) => Some(
+            mot::parse_embeddings(t).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
+        ),
+        _ => None,
+    };
+    let tracks = mot::run_tracker_on_sequence(
+        &detections,
+        embeddings.as_deref(),
+        tagalong_tracking::deepsort::DeepSortConfig::default(),
+        a.fps,
     )
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    .map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
+    let rows = mot::format_mot(&tracks);
     std::fs::write(&a.out, rows).with_context(|| format!("writing {}", a.out.display()))?;
     println!("wrote tracks to {}", a.out.display());
     Ok(())

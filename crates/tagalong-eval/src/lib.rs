@@ -6,6 +6,7 @@
 //! of the simulator's internals or the stack's internals: it reads plain timelines.
 
 pub mod events;
+pub mod mot;
 pub mod stats;
 
 pub use events::{score_timeline, EventOutcome, EvalConfig, OcclusionEvent, TimelineSample, TimelineScore};

@@ -92,8 +92,17 @@ pub struct OdomBelief {
 impl OdomBelief {
     /// A robot at rest at `odom_from_base` with variance `variance` on every state.
     pub fn at_rest(odom_from_base: Pose2, variance: f64) -> Self {
-        let mean = StateVector::from([odom_from_base.x, odom_from_base.y, odom_from_base.theta, 0.0, 0.0]);
-        Self { mean, cov: StateMatrix::identity() * variance }
+        let mean = StateVector::from([
+            odom_from_base.x,
+            odom_from_base.y,
+            odom_from_base.theta,
+            0.0,
+            0.0,
+        ]);
+        Self {
+            mean,
+            cov: StateMatrix::identity() * variance,
+        }
     }
 
     /// The base pose in the odom frame.
@@ -170,7 +179,12 @@ impl OdomEkf {
     }
 
     /// Fuse a wheel-encoder measurement of the body velocities `v` (m/s) and `omega` (rad/s).
-    pub fn update_wheel(&self, b: &OdomBelief, v: f64, omega: f64) -> Result<OdomBelief, OdomError> {
+    pub fn update_wheel(
+        &self,
+        b: &OdomBelief,
+        v: f64,
+        omega: f64,
+    ) -> Result<OdomBelief, OdomError> {
         if !(v.is_finite() && omega.is_finite()) {
             return Err(OdomError::NonFinite);
         }
@@ -224,7 +238,8 @@ fn symmetrize(p: StateMatrix) -> StateMatrix {
 
 fn debug_assert_psd(p: &StateMatrix) {
     debug_assert!(
-        (0..N).all(|i| p[(i, i)] >= 0.0) && (p - p.transpose()).abs().max() <= 1e-9 * (1.0 + p.abs().max()),
+        (0..N).all(|i| p[(i, i)] >= 0.0)
+            && (p - p.transpose()).abs().max() <= 1e-9 * (1.0 + p.abs().max()),
         "odom covariance not symmetric PSD: {p}"
     );
 }
@@ -247,7 +262,11 @@ impl OdomFusion {
 
     pub fn with_initial_pose(ekf: OdomEkf, odom_from_base: Pose2) -> Self {
         let belief = ekf.initial_belief(odom_from_base);
-        Self { ekf, belief, last_stamp: None }
+        Self {
+            ekf,
+            belief,
+            last_stamp: None,
+        }
     }
 
     /// Fuse the encoder velocities of a wheel odometry message (its integrated pose is ignored:
@@ -273,9 +292,10 @@ impl OdomFusion {
         }
         match self.last_stamp {
             None => Ok(self.belief),
-            Some(last) if stamp < last => {
-                Err(OdomError::StaleStamp { stamp: stamp.secs(), last: last.secs() })
-            }
+            Some(last) if stamp < last => Err(OdomError::StaleStamp {
+                stamp: stamp.secs(),
+                last: last.secs(),
+            }),
             Some(last) => Ok(self.ekf.predict(&self.belief, stamp.since(last))),
         }
     }
@@ -298,7 +318,9 @@ impl OdomFusion {
     /// The pose extrapolated to `stamp` (e.g. a scan's capture time) without changing the
     /// filter; stamps before the last fused one return the last fused pose.
     pub fn odom_from_base_at(&self, stamp: Stamp) -> Pose2 {
-        self.predicted_to(stamp).unwrap_or(self.belief).odom_from_base()
+        self.predicted_to(stamp)
+            .unwrap_or(self.belief)
+            .odom_from_base()
     }
 }
 
@@ -337,7 +359,10 @@ mod tests {
     fn nan_measurement_is_a_typed_error() {
         let ekf = OdomEkf::new(OdomEkfConfig::default());
         let b = ekf.initial_belief(Pose2::IDENTITY);
-        assert_eq!(ekf.update_wheel(&b, f64::NAN, 0.0), Err(OdomError::NonFinite));
+        assert_eq!(
+            ekf.update_wheel(&b, f64::NAN, 0.0),
+            Err(OdomError::NonFinite)
+        );
         assert_eq!(ekf.update_imu(&b, f64::INFINITY), Err(OdomError::NonFinite));
     }
 
@@ -345,7 +370,10 @@ mod tests {
     fn config_round_trips_and_rejects_unknown_fields() {
         let cfg: OdomEkfConfig = serde_json::from_str(r#"{"wheel_v_sigma": 0.1}"#).unwrap();
         assert_eq!(cfg.wheel_v_sigma, 0.1);
-        assert_eq!(cfg.imu_yaw_rate_sigma, OdomEkfConfig::default().imu_yaw_rate_sigma);
+        assert_eq!(
+            cfg.imu_yaw_rate_sigma,
+            OdomEkfConfig::default().imu_yaw_rate_sigma
+        );
         assert!(serde_json::from_str::<OdomEkfConfig>(r#"{"bogus": 1}"#).is_err());
     }
 

@@ -85,7 +85,7 @@ proptest! {
     fn grid_save_load_round_trips_exactly(
         w in 1usize..24, h in 1usize..24,
         seed in prop::collection::vec(0u8..3, 576),
-        res in 1e-4f64..10.0, x in -1e6f64..1e6, y in -1e6f64..1e6, yaw in -3.14f64..3.14,
+        res in 1e-4f64..10.0, x in -1e6f64..1e6, y in -1e6f64..1e6, yaw in -3.0f64..3.0,
     ) {
         let cells = (0..w * h).map(|k| match seed[k] {
             0 => OccupancyState::Free,

@@ -9,9 +9,12 @@
 use crate::dwa::{Plan, PlannerInput};
 use crate::follow::bearing;
 use crate::goal::{remaining_path, GoalView};
-use crate::points::PointBuckets;
+use crate::navfn::NavField;
+use crate::points::{PointBuckets, FIELD_ERR};
 use serde::{Deserialize, Serialize};
-use tagalong_core::{point_segment_distance, Point2, Pose2, PursuitGoal, Twist, VelocityLimits};
+use tagalong_core::{
+    point_segment_distance, wrap_angle, Point2, Pose2, PursuitGoal, Twist, VelocityLimits,
+};
 
 /// One candidate's rollout: constant `twist` from the current pose; `poses[k]` is the base in
 /// the map frame `k * dt` seconds after the cycle's stamp (`poses[0]` is the current pose).
@@ -21,6 +24,8 @@ pub struct Rollout<'a> {
     pub poses: &'a [Pose2],
     /// s
     pub dt: f64,
+    /// The cycle this rollout belongs to.
+    pub cycle: &'a CycleInfo<'a>,
 }
 
 impl Rollout<'_> {
@@ -37,7 +42,11 @@ pub enum RejectReason {
     /// rollout; `clearance_m` ≤ 0 is the overlap.
     Contact { time_s: f64, clearance_m: f64 },
     /// The footprint touches the constant-velocity prediction of person `person_id`.
-    PersonContact { person_id: u64, time_s: f64, clearance_m: f64 },
+    PersonContact {
+        person_id: u64,
+        time_s: f64,
+        clearance_m: f64,
+    },
     /// The rollout closes in on the followed target below `FollowConfig::min_distance_m`.
     TooCloseToTarget { time_s: f64, distance_m: f64 },
     /// The critic produced a non-finite cost (hostile input got through); never chosen.
@@ -53,9 +62,12 @@ pub enum CriticResult {
 }
 
 /// What the planner worked out once per cycle and shares with every critic.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CycleInfo {
+#[derive(Debug, Clone, Copy)]
+pub struct CycleInfo<'a> {
     pub goal: GoalView,
+    /// The local navigation function toward an aim point (`None` when following or when
+    /// disabled): progress and heading are measured along it.
+    pub nav: Option<&'a NavField>,
     /// The robot now, map frame.
     pub start: Pose2,
     /// Rollout step, s.
@@ -82,7 +94,7 @@ pub trait Critic {
     /// Weight multiplying the raw cost.
     fn weight(&self) -> f64;
     /// Called once per cycle before any `score`: prefilter inputs, cache per-cycle values.
-    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo);
+    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>);
     /// Score one rollout.
     fn score(&self, rollout: &Rollout<'_>) -> CriticResult;
     /// Called once per cycle after the choice (statistics, adaptation). Default: nothing.
@@ -126,7 +138,10 @@ pub struct ObstacleClearanceConfig {
 
 impl Default for ObstacleClearanceConfig {
     fn default() -> Self {
-        Self { weight: 1.0, margin_m: 0.3 }
+        Self {
+            weight: 1.0,
+            margin_m: 0.3,
+        }
     }
 }
 
@@ -140,7 +155,10 @@ pub struct ObstacleClearance {
 
 impl ObstacleClearance {
     pub fn new(cfg: ObstacleClearanceConfig) -> Self {
-        Self { cfg, ..Self::default() }
+        Self {
+            cfg,
+            ..Self::default()
+        }
     }
 
     /// Number of scan points kept by the last prefilter.
@@ -156,19 +174,29 @@ impl Critic for ObstacleClearance {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo) {
+    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         self.footprint = cycle.footprint_radius_m;
         let margin = self.cfg.margin_m.max(0.0);
         // Prefilter: only points some rollout can reach within the horizon matter.
         let radius = cycle.reach_m + self.footprint + margin;
-        self.buckets.rebuild(input.obstacles_in_map, cycle.start.translation(), radius, 0.15);
+        self.buckets.rebuild(
+            input.obstacles_in_map,
+            cycle.start.translation(),
+            radius,
+            0.15,
+        );
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let margin = self.cfg.margin_m.max(0.0);
         let cap = self.footprint + margin + 1e-6;
         let mut min_clear = f64::INFINITY;
         for (k, pose) in r.poses.iter().enumerate() {
-            let clear = self.buckets.nearest_distance(pose.translation(), cap) - self.footprint;
+            let p = pose.translation();
+            // The O(1) estimate decides far from contact; near contact the exact search does.
+            let clear = match self.buckets.estimate(p) {
+                Some(est) if est - FIELD_ERR > self.footprint => est.min(cap) - self.footprint,
+                _ => self.buckets.nearest_distance(p, cap) - self.footprint,
+            };
             if clear <= 0.0 {
                 return CriticResult::Reject(RejectReason::Contact {
                     time_s: r.time(k),
@@ -195,7 +223,10 @@ pub struct StaticMapClearanceConfig {
 
 impl Default for StaticMapClearanceConfig {
     fn default() -> Self {
-        Self { weight: 1.0, margin_m: 0.3 }
+        Self {
+            weight: 1.0,
+            margin_m: 0.3,
+        }
     }
 }
 
@@ -238,8 +269,14 @@ impl LocalField {
         let q = field.origin.inverse() * center;
         let r = radius / res + 2.0;
         let clampi = |v: f64, n: usize| v.floor().clamp(0.0, n as f64) as usize;
-        let (ix0, ix1) = (clampi(q.x / res - r, field.width), clampi(q.x / res + r, field.width));
-        let (iy0, iy1) = (clampi(q.y / res - r, field.height), clampi(q.y / res + r, field.height));
+        let (ix0, ix1) = (
+            clampi(q.x / res - r, field.width),
+            clampi(q.x / res + r, field.width),
+        );
+        let (iy0, iy1) = (
+            clampi(q.y / res - r, field.height),
+            clampi(q.y / res + r, field.height),
+        );
         self.resolution = res;
         self.origin = field.origin;
         self.ix0 = ix0;
@@ -248,7 +285,8 @@ impl LocalField {
         self.h = iy1 - iy0;
         for iy in iy0..iy1 {
             let row = iy * field.width;
-            self.distances.extend_from_slice(&field.distances[row + ix0..row + ix1]);
+            self.distances
+                .extend_from_slice(&field.distances[row + ix0..row + ix1]);
         }
         self.valid = true;
     }
@@ -271,7 +309,10 @@ impl LocalField {
 
 impl StaticMapClearance {
     pub fn new(cfg: StaticMapClearanceConfig) -> Self {
-        Self { cfg, ..Self::default() }
+        Self {
+            cfg,
+            ..Self::default()
+        }
     }
 }
 
@@ -282,12 +323,13 @@ impl Critic for StaticMapClearance {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo) {
+    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         self.footprint = cycle.footprint_radius_m;
         self.local.valid = false;
         if let Some(field) = input.static_map {
             let radius = cycle.reach_m + self.footprint + self.cfg.margin_m.max(0.0);
-            self.local.copy_window(field, cycle.start.translation(), radius);
+            self.local
+                .copy_window(field, cycle.start.translation(), radius);
         }
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
@@ -298,7 +340,9 @@ impl Critic for StaticMapClearance {
         let slack = 0.5 * std::f64::consts::SQRT_2 * self.local.resolution;
         let mut min_clear = f64::INFINITY;
         for (k, pose) in r.poses.iter().enumerate() {
-            let Some(d) = self.local.distance_at(pose.translation()) else { continue };
+            let Some(d) = self.local.distance_at(pose.translation()) else {
+                continue;
+            };
             let clear = d - slack - self.footprint;
             if clear <= 0.0 {
                 return CriticResult::Reject(RejectReason::Contact {
@@ -329,7 +373,11 @@ pub struct PeopleClearanceConfig {
 
 impl Default for PeopleClearanceConfig {
     fn default() -> Self {
-        Self { weight: 1.5, person_radius_m: 0.25, personal_space_m: 0.5 }
+        Self {
+            weight: 1.5,
+            person_radius_m: 0.25,
+            personal_space_m: 0.5,
+        }
     }
 }
 
@@ -340,7 +388,10 @@ struct MovingPerson {
     velocity: Point2,
 }
 
-/// People vs the footprint: rejects on contact with the *predicted* person.
+/// People vs the footprint: rejects on contact with the *predicted* person, unless the
+/// rollout is no closer to them at that time than standing still would be (stopping, turning
+/// in place and backing off stay admissible when someone walks at us; the robot never freezes
+/// into `NoAdmissibleCommand` because of another's motion).
 #[derive(Debug, Clone, Default)]
 pub struct PeopleClearance {
     cfg: PeopleClearanceConfig,
@@ -350,7 +401,10 @@ pub struct PeopleClearance {
 
 impl PeopleClearance {
     pub fn new(cfg: PeopleClearanceConfig) -> Self {
-        Self { cfg, ..Self::default() }
+        Self {
+            cfg,
+            ..Self::default()
+        }
     }
 }
 
@@ -361,7 +415,7 @@ impl Critic for PeopleClearance {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo) {
+    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         self.contact = cycle.footprint_radius_m + self.cfg.person_radius_m.max(0.0);
         let space = self.cfg.personal_space_m.max(0.0);
         let here = cycle.start.translation();
@@ -371,12 +425,18 @@ impl Critic for PeopleClearance {
                 continue;
             }
             // A person whose motion is unknown is taken as standing.
-            let velocity = Some(p.velocity()).filter(|v| v.is_finite()).unwrap_or(Point2::ZERO);
+            let velocity = Some(p.velocity())
+                .filter(|v| v.is_finite())
+                .unwrap_or(Point2::ZERO);
             let travel = velocity.norm() * cycle.horizon_s;
             if here.distance(p.position) > cycle.reach_m + travel + self.contact + space {
                 continue;
             }
-            self.people.push(MovingPerson { id: p.id, position: p.position, velocity });
+            self.people.push(MovingPerson {
+                id: p.id,
+                position: p.position,
+                velocity,
+            });
         }
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
@@ -385,8 +445,12 @@ impl Critic for PeopleClearance {
         for (k, pose) in r.poses.iter().enumerate() {
             let t = r.time(k);
             for p in &self.people {
-                let clear = pose.translation().distance(p.position + p.velocity * t) - self.contact;
-                if clear <= 0.0 {
+                let at = p.position + p.velocity * t;
+                let clear = pose.translation().distance(at) - self.contact;
+                // A person walking into a robot that stays put is not the rollout's fault:
+                // only contact that is worse than standing still rejects.
+                let standing = r.cycle.start.translation().distance(at) - self.contact;
+                if clear <= 0.0 && clear < standing - 1e-9 {
                     return CriticResult::Reject(RejectReason::PersonContact {
                         person_id: p.id,
                         time_s: t,
@@ -423,13 +487,28 @@ impl Default for GoalProgressConfig {
 #[derive(Debug, Clone, Default)]
 pub struct GoalProgress {
     cfg: GoalProgressConfig,
-    cycle: Option<CycleInfo>,
 }
 
 impl GoalProgress {
     pub fn new(cfg: GoalProgressConfig) -> Self {
-        Self { cfg, cycle: None }
+        Self { cfg }
     }
+}
+
+/// Path cost to the goal from `p` at time `t`: along the navigation function when there is
+/// one, else the goal's own error (straight-line distance or standoff error).
+fn goal_cost(c: &CycleInfo<'_>, p: Point2, t: f64) -> f64 {
+    c.nav
+        .and_then(|nav| nav.cost_at(p))
+        .unwrap_or_else(|| c.goal.error(p, t))
+}
+
+/// The direction in which the goal lies from `p` at time `t`: the navigation function's
+/// descent, else straight at the goal.
+fn goal_direction(c: &CycleInfo<'_>, p: Point2, t: f64) -> Option<Point2> {
+    c.nav
+        .and_then(|nav| nav.descent(p))
+        .or_else(|| c.goal.target_at(t).and_then(|q| (q - p).normalized()))
 }
 
 impl Critic for GoalProgress {
@@ -439,12 +518,10 @@ impl Critic for GoalProgress {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, _input: &PlannerInput<'_>, cycle: &CycleInfo) {
-        self.cycle = Some(*cycle);
-    }
+    fn prepare(&mut self, _input: &PlannerInput<'_>, _cycle: &CycleInfo<'_>) {}
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
-        let (Some(c), Some(first), Some(last)) = (self.cycle, r.poses.first(), r.poses.last())
-        else {
+        let c = r.cycle;
+        let (Some(first), Some(last)) = (r.poses.first(), r.poses.last()) else {
             return CriticResult::Cost(0.0);
         };
         if matches!(c.goal, GoalView::Follow { .. }) {
@@ -462,7 +539,7 @@ impl Critic for GoalProgress {
         }
         let t_end = r.time(r.poses.len() - 1);
         CriticResult::Cost(
-            c.goal.error(last.translation(), t_end) - c.goal.error(first.translation(), 0.0),
+            goal_cost(c, last.translation(), t_end) - goal_cost(c, first.translation(), 0.0),
         )
     }
 }
@@ -488,12 +565,11 @@ impl Default for GoalHeadingConfig {
 #[derive(Debug, Clone, Default)]
 pub struct GoalHeading {
     cfg: GoalHeadingConfig,
-    cycle: Option<CycleInfo>,
 }
 
 impl GoalHeading {
     pub fn new(cfg: GoalHeadingConfig) -> Self {
-        Self { cfg, cycle: None }
+        Self { cfg }
     }
 }
 
@@ -504,19 +580,22 @@ impl Critic for GoalHeading {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, _input: &PlannerInput<'_>, cycle: &CycleInfo) {
-        self.cycle = Some(*cycle);
-    }
+    fn prepare(&mut self, _input: &PlannerInput<'_>, _cycle: &CycleInfo<'_>) {}
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
-        let (Some(c), Some(&last)) = (self.cycle, r.poses.last()) else {
+        let c = r.cycle;
+        let Some(&last) = r.poses.last() else {
             return CriticResult::Cost(0.0);
         };
         let t_end = r.time(r.poses.len() - 1);
-        let Some(q) = c.goal.target_at(t_end) else { return CriticResult::Cost(0.0) };
+        let Some(q) = c.goal.target_at(t_end) else {
+            return CriticResult::Cost(0.0);
+        };
         let mut raw = 0.0;
         // Facing an aim point we are standing on means nothing.
         if last.translation().distance(q) > c.goal_tolerance_m {
-            raw += bearing(last, q).abs() / std::f64::consts::PI;
+            if let Some(dir) = goal_direction(c, last.translation(), t_end) {
+                raw += wrap_angle(dir.angle() - last.theta).abs() / std::f64::consts::PI;
+            }
         }
         if matches!(c.goal, GoalView::Follow { .. }) {
             let out = r
@@ -551,7 +630,10 @@ pub struct PathAlignmentConfig {
 
 impl Default for PathAlignmentConfig {
     fn default() -> Self {
-        Self { weight: 1.0, cap_m: 1.0 }
+        Self {
+            weight: 1.0,
+            cap_m: 1.0,
+        }
     }
 }
 
@@ -563,7 +645,10 @@ pub struct PathAlignment {
 
 impl PathAlignment {
     pub fn new(cfg: PathAlignmentConfig) -> Self {
-        Self { cfg, path: Vec::new() }
+        Self {
+            cfg,
+            path: Vec::new(),
+        }
     }
 
     fn distance_to_path(&self, p: Point2) -> f64 {
@@ -585,9 +670,11 @@ impl Critic for PathAlignment {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, input: &PlannerInput<'_>, _cycle: &CycleInfo) {
+    fn prepare(&mut self, input: &PlannerInput<'_>, _cycle: &CycleInfo<'_>) {
         match input.goal {
-            PursuitGoal::Path { points } => remaining_path(points, input.stamp.secs(), &mut self.path),
+            PursuitGoal::Path { points } => {
+                remaining_path(points, input.stamp.secs(), &mut self.path)
+            }
             _ => self.path.clear(),
         }
     }
@@ -596,8 +683,10 @@ impl Critic for PathAlignment {
             return CriticResult::Cost(0.0);
         }
         let cap = self.cfg.cap_m.max(0.0);
-        let sum: f64 =
-            r.poses[1..].iter().map(|p| self.distance_to_path(p.translation()).min(cap)).sum();
+        let sum: f64 = r.poses[1..]
+            .iter()
+            .map(|p| self.distance_to_path(p.translation()).min(cap))
+            .sum();
         CriticResult::Cost(sum / (r.poses.len() - 1) as f64)
     }
 }
@@ -621,7 +710,11 @@ pub struct SpeedConfig {
 
 impl Default for SpeedConfig {
     fn default() -> Self {
-        Self { weight: 0.5, slowdown_m: 1.0, gap_gain_per_s: 0.6 }
+        Self {
+            weight: 0.5,
+            slowdown_m: 1.0,
+            gap_gain_per_s: 0.6,
+        }
     }
 }
 
@@ -634,7 +727,11 @@ pub struct Speed {
 
 impl Speed {
     pub fn new(cfg: SpeedConfig) -> Self {
-        Self { cfg, v_desired: 0.0, v_scale: 1.0 }
+        Self {
+            cfg,
+            v_desired: 0.0,
+            v_scale: 1.0,
+        }
     }
 
     /// The desired forward speed of the current cycle, m/s.
@@ -650,19 +747,31 @@ impl Critic for Speed {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, _input: &PlannerInput<'_>, c: &CycleInfo) {
+    fn prepare(&mut self, _input: &PlannerInput<'_>, c: &CycleInfo<'_>) {
         let v_max = c.limits.v_max.max(1e-3);
         self.v_scale = v_max;
         let here = c.start.translation();
         let desired = match c.goal {
             GoalView::Hold => 0.0,
-            GoalView::Aim { aim, .. } => {
-                let d = here.distance(aim);
-                let ramp = if self.cfg.slowdown_m > 0.0 { d / self.cfg.slowdown_m } else { 1.0 };
-                v_max * ramp.min(1.0) * bearing(c.start, aim).cos().max(0.0)
+            GoalView::Aim { .. } => {
+                let d = goal_cost(c, here, 0.0);
+                let ramp = if self.cfg.slowdown_m > 0.0 {
+                    d / self.cfg.slowdown_m
+                } else {
+                    1.0
+                };
+                let dir = goal_direction(c, here, 0.0).unwrap_or(c.start.heading());
+                let cos = (dir.angle() - c.start.theta).cos();
+                v_max * ramp.min(1.0) * cos.max(0.0)
             }
-            GoalView::Follow { position, velocity, standoff } => {
-                let away = (position - here).normalized().map_or(0.0, |u| velocity.dot(u));
+            GoalView::Follow {
+                position,
+                velocity,
+                standoff,
+            } => {
+                let away = (position - here)
+                    .normalized()
+                    .map_or(0.0, |u| velocity.dot(u));
                 let d = here.distance(position);
                 let v = away + self.cfg.gap_gain_per_s * (d - standoff);
                 v.clamp(0.0, v_max) * bearing(c.start, position).cos().max(0.0)

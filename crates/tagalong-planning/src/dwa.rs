@@ -19,6 +19,7 @@ use crate::critics::{
 };
 use crate::follow::FollowConfig;
 use crate::goal::GoalView;
+use crate::navfn::{NavField, NavParams};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
     DistanceField, Point2, Pose2, PursuitGoal, Stamp, TrackedPerson, Twist, VelocityLimits,
@@ -48,9 +49,9 @@ pub struct DwaConfig {
     /// Control period, s: the window is what the accelerations reach in this time.
     /// Default 0.1 (10 Hz).
     pub control_period_s: f64,
-    /// Linear-velocity samples across the window. Default 20.
+    /// Linear-velocity samples across the window (1 to 200). Default 20.
     pub v_samples: usize,
-    /// Angular-velocity samples across the window. Default 20.
+    /// Angular-velocity samples across the window (1 to 200). Default 20.
     pub w_samples: usize,
     /// Rollout length, s. Default 1.7 (Nav2 DWB's `sim_time`).
     pub horizon_s: f64,
@@ -64,6 +65,36 @@ pub struct DwaConfig {
     pub path_lookahead_s: f64,
     pub follow: FollowConfig,
     pub critics: CriticsConfig,
+    pub nav: NavConfig,
+}
+
+/// The local navigation function that progress toward an aim point is measured along.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NavConfig {
+    /// Measure progress along the navigation function (else straight-line). Default true.
+    pub enabled: bool,
+    /// Cell size, m. Default 0.1.
+    pub resolution_m: f64,
+    /// Free space around the robot and the aim, m. Default 1.5.
+    pub margin_m: f64,
+    /// Largest grid side, m. Default 12.
+    pub max_side_m: f64,
+    /// Band beyond the footprint over which passing near obstacles costs extra, m.
+    /// Default 0.3.
+    pub band_m: f64,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            resolution_m: 0.1,
+            margin_m: 1.5,
+            max_side_m: 12.0,
+            band_m: 0.3,
+        }
+    }
 }
 
 impl Default for DwaConfig {
@@ -80,6 +111,7 @@ impl Default for DwaConfig {
             path_lookahead_s: 1.0,
             follow: FollowConfig::default(),
             critics: CriticsConfig::default(),
+            nav: NavConfig::default(),
         }
     }
 }
@@ -99,8 +131,15 @@ impl DynamicWindow {
     /// The window around `current` (clamped into the limits first).
     pub fn around(current: Twist, limits: &VelocityLimits, period_s: f64) -> Self {
         let c = limits.clamp(current);
-        let period = if period_s.is_finite() { period_s.max(0.0) } else { 0.0 };
-        let (dv, dw) = (limits.accel_v.max(0.0) * period, limits.accel_omega.max(0.0) * period);
+        let period = if period_s.is_finite() {
+            period_s.max(0.0)
+        } else {
+            0.0
+        };
+        let (dv, dw) = (
+            limits.accel_v.max(0.0) * period,
+            limits.accel_omega.max(0.0) * period,
+        );
         Self {
             v_min: (c.v - dv).max(-limits.v_reverse_max),
             v_max: (c.v + dv).min(limits.v_max),
@@ -121,7 +160,10 @@ impl DynamicWindow {
 
     /// The point of the window nearest `t`.
     pub fn clamp(&self, t: Twist) -> Twist {
-        Twist::new(t.v.clamp(self.v_min, self.v_max), t.omega.clamp(self.omega_min, self.omega_max))
+        Twist::new(
+            t.v.clamp(self.v_min, self.v_max),
+            t.omega.clamp(self.omega_min, self.omega_max),
+        )
     }
 }
 
@@ -139,7 +181,10 @@ pub struct CriticScore {
 pub enum Verdict {
     /// Every critic accepted; `total` = Σ weight × raw.
     Admissible { total: f64 },
-    Rejected { critic: &'static str, reason: RejectReason },
+    Rejected {
+        critic: &'static str,
+        reason: RejectReason,
+    },
 }
 
 /// One sampled (v, ω), its rollout and its scores.
@@ -209,12 +254,17 @@ pub struct Dwa {
     v_buf: Vec<f64>,
     w_buf: Vec<f64>,
     spare: Vec<Candidate>,
+    nav: NavField,
+    people_buf: Vec<(Point2, f64)>,
 }
 
 impl std::fmt::Debug for Dwa {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let names: Vec<&str> = self.critics.iter().map(|c| c.name()).collect();
-        f.debug_struct("Dwa").field("cfg", &self.cfg).field("critics", &names).finish()
+        f.debug_struct("Dwa")
+            .field("cfg", &self.cfg)
+            .field("critics", &names)
+            .finish()
     }
 }
 
@@ -236,7 +286,15 @@ impl Dwa {
 
     /// The planner with a custom critic list (scored in order).
     pub fn with_critics(cfg: DwaConfig, critics: Vec<Box<dyn Critic + Send>>) -> Self {
-        Self { cfg, critics, v_buf: Vec::new(), w_buf: Vec::new(), spare: Vec::new() }
+        Self {
+            cfg,
+            critics,
+            v_buf: Vec::new(),
+            w_buf: Vec::new(),
+            spare: Vec::new(),
+            nav: NavField::default(),
+            people_buf: Vec::new(),
+        }
     }
 
     pub fn config(&self) -> &DwaConfig {
@@ -245,7 +303,10 @@ impl Dwa {
 
     /// One planning cycle.
     pub fn plan(&mut self, input: &PlannerInput<'_>) -> Plan {
-        let mut plan = Plan { candidates: std::mem::take(&mut self.spare), ..Plan::default() };
+        let mut plan = Plan {
+            candidates: std::mem::take(&mut self.spare),
+            ..Plan::default()
+        };
         self.plan_into(input, &mut plan);
         plan
     }
@@ -282,23 +343,63 @@ impl Dwa {
         }
         // 2.–3. The window and its samples.
         let window = out.window;
-        sample_axis(window.v_min, window.v_max, cfg.v_samples, current.v, &mut self.v_buf);
-        sample_axis(window.omega_min, window.omega_max, cfg.w_samples, current.omega, &mut self.w_buf);
+        sample_axis(
+            window.v_min,
+            window.v_max,
+            cfg.v_samples,
+            current.v,
+            &mut self.v_buf,
+        );
+        sample_axis(
+            window.omega_min,
+            window.omega_max,
+            cfg.w_samples,
+            current.omega,
+            &mut self.w_buf,
+        );
         let dt = if cfg.rollout_dt_s.is_finite() && cfg.rollout_dt_s > 1e-3 {
             cfg.rollout_dt_s
         } else {
             0.1
         };
-        let horizon = if cfg.horizon_s.is_finite() { cfg.horizon_s.clamp(dt, 10.0) } else { 1.7 };
+        let horizon = if cfg.horizon_s.is_finite() {
+            cfg.horizon_s.clamp(dt, 10.0)
+        } else {
+            1.7
+        };
         let steps = (horizon / dt).round().max(1.0) as usize;
         let reach = window.v_min.abs().max(window.v_max.abs()) * steps as f64 * dt;
+        let footprint = cfg.footprint_radius_m.max(0.0);
+        let nav = match goal {
+            GoalView::Aim { aim, .. } if cfg.nav.enabled => {
+                let n = &cfg.nav;
+                let params = NavParams {
+                    resolution: n.resolution_m.max(0.02),
+                    margin: n.margin_m.max(reach + footprint),
+                    max_side: n.max_side_m,
+                    inflate: footprint,
+                    band: n.band_m.max(0.0),
+                };
+                let radius = cfg.critics.people.person_radius_m;
+                self.people_buf.clear();
+                self.people_buf
+                    .extend(input.people.iter().map(|p| (p.position, radius)));
+                let (obstacles, field) = (input.obstacles_in_map, input.static_map);
+                let here = start.translation();
+                self.nav
+                    .rebuild(&params, here, aim, obstacles, &self.people_buf, field);
+                self.nav.is_valid().then_some(&self.nav)
+            }
+            _ => None,
+        };
         let cycle = CycleInfo {
             goal,
+            nav,
             start,
             dt,
             horizon_s: steps as f64 * dt,
             reach_m: reach,
-            footprint_radius_m: cfg.footprint_radius_m.max(0.0),
+            footprint_radius_m: footprint,
             limits,
             goal_tolerance_m: cfg.goal_tolerance_m,
             follow_min_distance_m: cfg.follow.min_distance_m,
@@ -325,7 +426,14 @@ impl Dwa {
                 let cand = &mut out.candidates[idx];
                 cand.twist = Twist::new(v, w);
                 roll_out(start, cand.twist, dt, steps, &mut cand.trajectory);
-                cand.verdict = score(&self.critics, cand.twist, &cand.trajectory, dt, &mut cand.scores);
+                cand.verdict = score(
+                    &self.critics,
+                    &cycle,
+                    cand.twist,
+                    &cand.trajectory,
+                    dt,
+                    &mut cand.scores,
+                );
                 if let Verdict::Admissible { total } = cand.verdict {
                     if best.is_none_or(|(_, b)| total < b) {
                         best = Some((idx, total));
@@ -359,7 +467,7 @@ impl Dwa {
 /// and deduplicated.
 fn sample_axis(lo: f64, hi: f64, n: usize, current: f64, out: &mut Vec<f64>) {
     out.clear();
-    let n = n.max(1);
+    let n = n.clamp(1, 200);
     if n == 1 || hi - lo < 1e-9 {
         out.push(0.5 * (lo + hi));
     } else {
@@ -388,32 +496,54 @@ pub fn roll_out(start: Pose2, twist: Twist, dt: f64, steps: usize, out: &mut Vec
             let (s1, c1) = th.sin_cos();
             (r * (s1 - s0), -r * (c1 - c0))
         };
-        out.push(Pose2::new(start.x + dx, start.y + dy, tagalong_core::wrap_angle(th)));
+        out.push(Pose2::new(
+            start.x + dx,
+            start.y + dy,
+            tagalong_core::wrap_angle(th),
+        ));
     }
 }
 
 /// Run every critic on one rollout; the first rejection ends scoring.
 fn score(
     critics: &[Box<dyn Critic + Send>],
+    cycle: &CycleInfo<'_>,
     twist: Twist,
     poses: &[Pose2],
     dt: f64,
     scores: &mut Vec<CriticScore>,
 ) -> Verdict {
     scores.clear();
-    let rollout = Rollout { twist, poses, dt };
+    let rollout = Rollout {
+        twist,
+        poses,
+        dt,
+        cycle,
+    };
     let mut total = 0.0;
     for critic in critics {
         let name = critic.name();
         match critic.score(&rollout) {
-            CriticResult::Reject(reason) => return Verdict::Rejected { critic: name, reason },
+            CriticResult::Reject(reason) => {
+                return Verdict::Rejected {
+                    critic: name,
+                    reason,
+                }
+            }
             CriticResult::Cost(raw) => {
                 let weight = critic.weight();
                 let part = weight * raw;
                 if !part.is_finite() {
-                    return Verdict::Rejected { critic: name, reason: RejectReason::NonFiniteScore };
+                    return Verdict::Rejected {
+                        critic: name,
+                        reason: RejectReason::NonFiniteScore,
+                    };
                 }
-                scores.push(CriticScore { critic: name, raw, weight });
+                scores.push(CriticScore {
+                    critic: name,
+                    raw,
+                    weight,
+                });
                 total += part;
             }
         }

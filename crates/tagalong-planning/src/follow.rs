@@ -50,7 +50,11 @@ impl FollowConfig {
 
     /// The standoff actually used: the requested one, never below `min_distance_m`.
     pub fn effective_standoff(&self, requested: f64) -> f64 {
-        let s = if requested.is_finite() { requested } else { self.standoff_m };
+        let s = if requested.is_finite() {
+            requested
+        } else {
+            self.standoff_m
+        };
         s.max(self.min_distance_m)
     }
 }
@@ -74,7 +78,9 @@ pub fn should_hold(
     standoff: f64,
     cfg: &FollowConfig,
 ) -> bool {
-    let still = !(velocity.norm() >= cfg.still_speed_mps);
+    // A NaN speed counts as still.
+    let speed = velocity.norm();
+    let still = speed.is_nan() || speed < cfg.still_speed_mps;
     let near = map_from_base.translation().distance(position)
         <= cfg.effective_standoff(standoff) + cfg.hold_tolerance_m;
     still && near && in_view(map_from_base, position, cfg)
@@ -83,15 +89,31 @@ pub fn should_hold(
 /// The pursuit goal for a visible target: `Follow` at the configured standoff, or `Hold` when
 /// the target stopped near us and in view. A target with a non-finite position gives `Hold`
 /// (never follow garbage); a non-finite speed or heading counts as standing still.
-pub fn follow_goal(map_from_base: Pose2, target: &TrackedPerson, cfg: &FollowConfig) -> PursuitGoal {
+pub fn follow_goal(
+    map_from_base: Pose2,
+    target: &TrackedPerson,
+    cfg: &FollowConfig,
+) -> PursuitGoal {
     if !target.position.is_finite() || !map_from_base.is_finite() {
         return PursuitGoal::Hold;
     }
-    let velocity = Some(target.velocity()).filter(|v| v.is_finite()).unwrap_or(Point2::ZERO);
-    if should_hold(map_from_base, target.position, velocity, cfg.standoff_m, cfg) {
+    let velocity = Some(target.velocity())
+        .filter(|v| v.is_finite())
+        .unwrap_or(Point2::ZERO);
+    if should_hold(
+        map_from_base,
+        target.position,
+        velocity,
+        cfg.standoff_m,
+        cfg,
+    ) {
         return PursuitGoal::Hold;
     }
-    PursuitGoal::Follow { position: target.position, velocity, standoff: cfg.standoff_m }
+    PursuitGoal::Follow {
+        position: target.position,
+        velocity,
+        standoff: cfg.standoff_m,
+    }
 }
 
 #[cfg(test)]
@@ -111,13 +133,21 @@ mod tests {
 
     #[test]
     fn still_target_near_and_in_view_holds() {
-        let g = follow_goal(Pose2::IDENTITY, &person(1.3, 0.0, 0.0, 0.0), &FollowConfig::default());
+        let g = follow_goal(
+            Pose2::IDENTITY,
+            &person(1.3, 0.0, 0.0, 0.0),
+            &FollowConfig::default(),
+        );
         assert_eq!(g, PursuitGoal::Hold);
     }
 
     #[test]
     fn still_target_out_of_view_is_followed_to_turn_toward_it() {
-        let g = follow_goal(Pose2::IDENTITY, &person(0.0, 1.3, 0.0, 0.0), &FollowConfig::default());
+        let g = follow_goal(
+            Pose2::IDENTITY,
+            &person(0.0, 1.3, 0.0, 0.0),
+            &FollowConfig::default(),
+        );
         assert!(matches!(g, PursuitGoal::Follow { .. }));
     }
 
@@ -125,7 +155,9 @@ mod tests {
     fn walking_target_is_followed_at_standoff() {
         let cfg = FollowConfig::default();
         match follow_goal(Pose2::IDENTITY, &person(1.3, 0.0, 0.0, 0.8), &cfg) {
-            PursuitGoal::Follow { standoff, velocity, .. } => {
+            PursuitGoal::Follow {
+                standoff, velocity, ..
+            } => {
                 assert_eq!(standoff, 1.2);
                 assert!((velocity.x - 0.8).abs() < 1e-12);
             }

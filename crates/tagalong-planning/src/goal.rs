@@ -16,7 +16,11 @@ pub enum GoalView {
     /// a `Path`); otherwise the aim moves on as time passes.
     Aim { aim: Point2, is_final: bool },
     /// Keep `standoff` metres from a person now at `position`, moving with `velocity` (m/s).
-    Follow { position: Point2, velocity: Point2, standoff: f64 },
+    Follow {
+        position: Point2,
+        velocity: Point2,
+        standoff: f64,
+    },
 }
 
 impl GoalView {
@@ -38,10 +42,20 @@ impl GoalView {
                     return (GoalView::Hold, true);
                 }
                 let reached = here.distance(*position) <= goal_tolerance_m;
-                (GoalView::Aim { aim: *position, is_final: true }, reached)
+                (
+                    GoalView::Aim {
+                        aim: *position,
+                        is_final: true,
+                    },
+                    reached,
+                )
             }
             PursuitGoal::Path { points } => {
-                let lookahead = if path_lookahead_s.is_finite() { path_lookahead_s } else { 0.0 };
+                let lookahead = if path_lookahead_s.is_finite() {
+                    path_lookahead_s
+                } else {
+                    0.0
+                };
                 match point_due(points, stamp.secs() + lookahead) {
                     None => (GoalView::Hold, true),
                     Some((aim, is_final)) => {
@@ -50,14 +64,29 @@ impl GoalView {
                     }
                 }
             }
-            PursuitGoal::Follow { position, velocity, standoff } => {
+            PursuitGoal::Follow {
+                position,
+                velocity,
+                standoff,
+            } => {
                 if !position.is_finite() {
                     return (GoalView::Hold, true);
                 }
-                let velocity = if velocity.is_finite() { *velocity } else { Point2::ZERO };
+                let velocity = if velocity.is_finite() {
+                    *velocity
+                } else {
+                    Point2::ZERO
+                };
                 let standoff = follow.effective_standoff(*standoff);
                 let hold = should_hold(map_from_base, *position, velocity, standoff, follow);
-                (GoalView::Follow { position: *position, velocity, standoff }, hold)
+                (
+                    GoalView::Follow {
+                        position: *position,
+                        velocity,
+                        standoff,
+                    },
+                    hold,
+                )
             }
         }
     }
@@ -68,7 +97,9 @@ impl GoalView {
         match *self {
             GoalView::Hold => None,
             GoalView::Aim { aim, .. } => Some(aim),
-            GoalView::Follow { position, velocity, .. } => Some(position + velocity * t),
+            GoalView::Follow {
+                position, velocity, ..
+            } => Some(position + velocity * t),
         }
     }
 
@@ -90,17 +121,26 @@ impl GoalView {
 /// bracket it, and whether it is the path's last point. Non-finite points are skipped;
 /// before the first point the first is due, after the last the last.
 pub fn point_due(points: &[TimedPoint], t: f64) -> Option<(Point2, bool)> {
-    let mut valid = points.iter().filter(|p| p.position.is_finite() && p.stamp.is_finite());
+    let mut valid = points
+        .iter()
+        .filter(|p| p.position.is_finite() && p.stamp.is_finite());
     let mut prev = *valid.next()?;
-    if !(t > prev.stamp.secs()) {
-        let last = points.iter().rev().find(|p| p.position.is_finite() && p.stamp.is_finite());
+    if t.is_nan() || t <= prev.stamp.secs() {
+        let last = points
+            .iter()
+            .rev()
+            .find(|p| p.position.is_finite() && p.stamp.is_finite());
         return Some((prev.position, last.is_some_and(|l| l == &prev)));
     }
     for next in valid {
         let (t0, t1) = (prev.stamp.secs(), next.stamp.secs());
         if t <= t1 {
             let span = t1 - t0;
-            let s = if span > 1e-9 { ((t - t0) / span).clamp(0.0, 1.0) } else { 1.0 };
+            let s = if span > 1e-9 {
+                ((t - t0) / span).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
             return Some((prev.position.lerp(next.position, s), false));
         }
         prev = *next;
@@ -112,7 +152,9 @@ pub fn point_due(points: &[TimedPoint], t: f64) -> Option<(Point2, bool)> {
 /// `out`, which is cleared first).
 pub fn remaining_path(points: &[TimedPoint], t: f64, out: &mut Vec<Point2>) {
     out.clear();
-    let Some((start, _)) = point_due(points, t) else { return };
+    let Some((start, _)) = point_due(points, t) else {
+        return;
+    };
     out.push(start);
     out.extend(
         points
@@ -127,7 +169,10 @@ mod tests {
     use super::*;
 
     fn tp(t: f64, x: f64) -> TimedPoint {
-        TimedPoint { stamp: Stamp::from_secs(t), position: Point2::new(x, 0.0) }
+        TimedPoint {
+            stamp: Stamp::from_secs(t),
+            position: Point2::new(x, 0.0),
+        }
     }
 
     #[test]
@@ -144,10 +189,14 @@ mod tests {
     #[test]
     fn reached_point_goal_holds() {
         let f = FollowConfig::default();
-        let goal = PursuitGoal::Point { position: Point2::new(0.1, 0.0) };
+        let goal = PursuitGoal::Point {
+            position: Point2::new(0.1, 0.0),
+        };
         let (_, hold) = GoalView::interpret(&goal, Stamp(0.0), Pose2::IDENTITY, 0.25, 1.0, &f);
         assert!(hold);
-        let goal = PursuitGoal::Point { position: Point2::new(f64::NAN, 0.0) };
+        let goal = PursuitGoal::Point {
+            position: Point2::new(f64::NAN, 0.0),
+        };
         let (v, hold) = GoalView::interpret(&goal, Stamp(0.0), Pose2::IDENTITY, 0.25, 1.0, &f);
         assert!(hold && v == GoalView::Hold);
     }

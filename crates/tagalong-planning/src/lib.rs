@@ -30,9 +30,10 @@ pub use critics::{
     SpeedConfig, StaticMapClearanceConfig,
 };
 pub use dwa::{
-    Candidate, CriticScore, Dwa, DwaConfig, DynamicWindow, Plan, PlanOutcome, PlannerInput,
-    Verdict,
+    Candidate, CriticScore, Dwa, DwaConfig, DynamicWindow, NavConfig, Plan, PlanOutcome,
+    PlannerInput, Verdict,
 };
 pub use follow::{follow_goal, FollowConfig};
 pub use goal::GoalView;
+pub use navfn::NavField;
 pub use safety::{SafetyConfig, SafetyDecision, SafetyInput, SafetyState, SafetySupervisor};

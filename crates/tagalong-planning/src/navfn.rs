@@ -86,56 +86,81 @@ impl NavField {
             aim_in = start + (aim - start) * (reach / (aim - start).norm());
         }
         self.aim = aim_in;
-        let lo = Point2::new(start.x.min(aim_in.x), start.y.min(aim_in.y)) - Point2::new(params.margin, params.margin);
-        let hi = Point2::new(start.x.max(aim_in.x), start.y.max(aim_in.y)) + Point2::new(params.margin, params.margin);
+        let lo = Point2::new(start.x.min(aim_in.x), start.y.min(aim_in.y))
+            - Point2::new(params.margin, params.margin);
+        let hi = Point2::new(start.x.max(aim_in.x), start.y.max(aim_in.y))
+            + Point2::new(params.margin, params.margin);
         self.corner = lo;
         self.resolution = res;
         self.nx = (((hi.x - lo.x) / res).ceil() as usize).max(1);
         self.ny = (((hi.y - lo.y) / res).ceil() as usize).max(1);
-        let n = self.nx * self.ny;
+        // Degenerate parameters must not allocate the world.
+        let n = match self.nx.checked_mul(self.ny) {
+            Some(n) if n <= 1 << 20 => n,
+            _ => return,
+        };
         let cap = params.inflate + params.band;
-        self.clearance.clear();
-        self.clearance.resize(n, cap);
-        // Scan points and people: stamp their clearance into nearby cells.
         let r_cells = (cap / res).ceil() as isize;
-        let mut stamp_disc = |c: Point2, radius: f64, clearance: &mut Vec<f64>| {
-            if !c.is_finite() {
-                return;
-            }
-            let cx = ((c.x - lo.x) / res).floor() as isize;
-            let cy = ((c.y - lo.y) / res).floor() as isize;
-            let extra = (radius / res).ceil() as isize;
-            let rr = r_cells + extra;
-            for iy in (cy - rr).max(0)..=(cy + rr).min(self.ny as isize - 1) {
-                for ix in (cx - rr).max(0)..=(cx + rr).min(self.nx as isize - 1) {
-                    let centre = Point2::new(
-                        lo.x + (ix as f64 + 0.5) * res,
-                        lo.y + (iy as f64 + 0.5) * res,
-                    );
-                    let d = (centre.distance(c) - radius).max(0.0);
-                    let slot = &mut clearance[iy as usize * self.nx + ix as usize];
-                    if d < *slot {
-                        *slot = d;
-                    }
+        let (nx, ny) = (self.nx, self.ny);
+        let centre = |ix: isize, iy: isize| {
+            Point2::new(
+                lo.x + (ix as f64 + 0.5) * res,
+                lo.y + (iy as f64 + 0.5) * res,
+            )
+        };
+        // The cells a disc of `radius` around `c` can affect within `cap`, if any (this also
+        // keeps the cell arithmetic in range for far-away hostile points).
+        let cells_near = |c: Point2, radius: f64| {
+            let reach = cap + radius;
+            let outside = !(c.is_finite() && radius.is_finite())
+                || c.x < lo.x - reach
+                || c.x > hi.x + reach
+                || c.y < lo.y - reach
+                || c.y > hi.y + reach;
+            (!outside).then(|| {
+                let cx = ((c.x - lo.x) / res).floor() as isize;
+                let cy = ((c.y - lo.y) / res).floor() as isize;
+                let rr = r_cells + (radius / res).ceil() as isize;
+                let xs = (cx - rr).max(0)..=(cx + rr).min(nx as isize - 1);
+                let ys = (cy - rr).max(0)..=(cy + rr).min(ny as isize - 1);
+                (xs, ys)
+            })
+        };
+        // Scan points: squared distances first (no square roots in the inner loop).
+        self.clearance.clear();
+        self.clearance.resize(n, cap * cap);
+        for &p in obstacles {
+            let Some((xs, ys)) = cells_near(p, 0.0) else {
+                continue;
+            };
+            for iy in ys {
+                for ix in xs.clone() {
+                    let slot = &mut self.clearance[iy as usize * nx + ix as usize];
+                    *slot = slot.min((centre(ix, iy) - p).norm_squared());
                 }
             }
-        };
-        for &p in obstacles {
-            // Points far outside the grid cannot touch it.
-            if p.is_finite() && p.x > lo.x - cap && p.x < hi.x + cap && p.y > lo.y - cap && p.y < hi.y + cap {
-                stamp_disc(p, 0.0, &mut self.clearance);
+        }
+        for c in &mut self.clearance {
+            *c = c.sqrt();
+        }
+        // People: discs of their body radius.
+        for &(c, radius) in people {
+            let radius = radius.clamp(0.0, 2.0);
+            let Some((xs, ys)) = cells_near(c, radius) else {
+                continue;
+            };
+            for iy in ys {
+                for ix in xs.clone() {
+                    let slot = &mut self.clearance[iy as usize * nx + ix as usize];
+                    *slot = slot.min((centre(ix, iy).distance(c) - radius).max(0.0));
+                }
             }
         }
-        for &(c, radius) in people {
-            stamp_disc(c, radius.max(0.0), &mut self.clearance);
-        }
         if let Some(field) = static_map {
-            for iy in 0..self.ny {
-                for ix in 0..self.nx {
-                    let centre =
-                        Point2::new(lo.x + (ix as f64 + 0.5) * res, lo.y + (iy as f64 + 0.5) * res);
-                    if let Some(d) = field.distance_at(centre) {
-                        let slot = &mut self.clearance[iy * self.nx + ix];
+            for iy in 0..ny {
+                for ix in 0..nx {
+                    if let Some(d) = field.distance_at(centre(ix as isize, iy as isize)) {
+                        let slot = &mut self.clearance[iy * nx + ix];
                         *slot = slot.min(d);
                     }
                 }
@@ -145,7 +170,9 @@ impl NavField {
         self.cost.clear();
         self.cost.resize(n, f64::INFINITY);
         self.heap.clear();
-        let Some(goal) = self.cell_of(aim_in) else { return };
+        let Some(goal) = self.cell_of(aim_in) else {
+            return;
+        };
         self.cost[goal] = 0.0;
         self.heap.push(Reverse((0f64.to_bits(), goal)));
         let factor = |clear: f64| {
@@ -236,13 +263,26 @@ mod tests {
     use super::*;
 
     fn params() -> NavParams {
-        NavParams { resolution: 0.1, margin: 1.5, max_side: 12.0, inflate: 0.45, band: 0.3 }
+        NavParams {
+            resolution: 0.1,
+            margin: 1.5,
+            max_side: 12.0,
+            inflate: 0.45,
+            band: 0.3,
+        }
     }
 
     #[test]
     fn free_space_cost_is_close_to_euclidean() {
         let mut f = NavField::default();
-        f.rebuild(&params(), Point2::ZERO, Point2::new(3.0, 1.0), &[], &[], None);
+        f.rebuild(
+            &params(),
+            Point2::ZERO,
+            Point2::new(3.0, 1.0),
+            &[],
+            &[],
+            None,
+        );
         let c = f.cost_at(Point2::ZERO).unwrap();
         let e = Point2::new(3.0, 1.0).norm();
         // 8-connected grids overestimate by at most ~8 %.
@@ -252,12 +292,22 @@ mod tests {
     }
 
     #[test]
-    fn blocked_straight_line_turns_the_descent_sideways() {
+    fn a_person_in_the_way_makes_the_detour_the_cheaper_way() {
         let mut f = NavField::default();
         let people = [(Point2::new(1.5, 0.0), 0.25)];
-        f.rebuild(&params(), Point2::new(0.5, 0.0), Point2::new(3.5, 0.0), &[], &people, None);
-        let d = f.descent(Point2::new(0.6, 0.0)).unwrap();
-        assert!(f.cost_at(Point2::new(0.5, 0.0)).unwrap() > 3.0 + 0.3);
-        assert!(d.x > 0.0, "still heads forward-ish: {d:?}");
+        f.rebuild(
+            &params(),
+            Point2::new(0.0, 0.0),
+            Point2::new(3.5, 0.0),
+            &[],
+            &people,
+            None,
+        );
+        let behind = f.cost_at(Point2::new(0.0, 0.0)).unwrap();
+        assert!(behind > 3.5 + 0.2, "the straight line is blocked: {behind}");
+        // Stepping aside is progress, stepping toward the person is not.
+        let aside = f.cost_at(Point2::new(0.5, 1.1)).unwrap();
+        let into = f.cost_at(Point2::new(0.9, 0.0)).unwrap();
+        assert!(aside < behind && into > aside, "aside {aside} into {into}");
     }
 }

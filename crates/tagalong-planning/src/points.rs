@@ -1,7 +1,7 @@
 //! A small spatial hash of obstacle points around the robot, rebuilt once per cycle, so that a
 //! clearance query touches only the points near a rollout pose instead of the whole scan.
 
-use tagalong_core::Point2;
+use tagalong_core::{CellIndex, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2};
 
 /// Points bucketed into a square grid of `cell` metres centred on the robot (CSR layout:
 /// bucket `b` holds `items[starts[b]..starts[b + 1]]`). All buffers are reused across cycles.
@@ -13,7 +13,19 @@ pub(crate) struct PointBuckets {
     starts: Vec<u32>,
     items: Vec<Point2>,
     kept: Vec<(u32, Point2)>,
+    fill: Vec<u32>,
+    /// The kept points rasterised at `FIELD_RES` and distance-transformed: an O(1) estimate
+    /// within `FIELD_ERR` of the exact nearest distance.
+    field: Option<DistanceField>,
+    grid: Option<OccupancyGrid>,
 }
+
+/// Cell size of the approximate distance field, m.
+const FIELD_RES: f64 = 0.05;
+/// Bound on |estimate − exact|: the point and the query each sit at most half a cell
+/// diagonal from their cell centres, and the transform is exact between centres.
+/// (Plus 1 µm for the field's f32 storage.)
+pub(crate) const FIELD_ERR: f64 = FIELD_RES * std::f64::consts::SQRT_2 + 1e-6;
 
 /// At most this many buckets along a side; a larger area just gets coarser buckets.
 const MAX_SIDE: usize = 96;
@@ -21,18 +33,20 @@ const MAX_SIDE: usize = 96;
 impl PointBuckets {
     /// Keep the finite points within `radius` of `center` (the prefilter: points no rollout
     /// can reach don't matter) and bucket them.
-    pub(crate) fn rebuild(
-        &mut self,
-        points: &[Point2],
-        center: Point2,
-        radius: f64,
-        cell: f64,
-    ) {
+    pub(crate) fn rebuild(&mut self, points: &[Point2], center: Point2, radius: f64, cell: f64) {
         self.kept.clear();
         self.items.clear();
         self.starts.clear();
-        let radius = if radius.is_finite() { radius.max(0.0) } else { 0.0 };
-        let mut cell = if cell.is_finite() && cell > 1e-3 { cell } else { 0.15 };
+        let radius = if radius.is_finite() {
+            radius.max(0.0)
+        } else {
+            0.0
+        };
+        let mut cell = if cell.is_finite() && cell > 1e-3 {
+            cell
+        } else {
+            0.15
+        };
         let mut n = ((2.0 * radius / cell).ceil() as usize).max(1);
         if n > MAX_SIDE {
             n = MAX_SIDE;
@@ -59,12 +73,47 @@ impl PointBuckets {
             self.starts[i + 1] += self.starts[i];
         }
         self.items.resize(self.kept.len(), Point2::ZERO);
-        let mut fill: Vec<u32> = self.starts[..n * n].to_vec();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.starts[..n * n]);
         for &(b, p) in &self.kept {
-            let slot = &mut fill[b as usize];
+            let slot = &mut self.fill[b as usize];
             self.items[*slot as usize] = p;
             *slot += 1;
         }
+        self.rebuild_field(radius);
+    }
+
+    fn rebuild_field(&mut self, radius: f64) {
+        // One spare cell so that points on the far edge of the disc fall inside the grid.
+        let side = (2.0 * radius / FIELD_RES).ceil() as usize + 1;
+        if side > 512 {
+            // Too large to be worth it: every query takes the exact path.
+            self.field = None;
+            return;
+        }
+        let origin = Pose2::new(self.corner.x, self.corner.y, 0.0);
+        let mut grid = self.grid.take().unwrap_or_else(|| {
+            OccupancyGrid::new(side, side, FIELD_RES, origin, OccupancyState::Free)
+        });
+        grid.width = side;
+        grid.height = side;
+        grid.origin = origin;
+        grid.resolution = FIELD_RES;
+        grid.cells.clear();
+        grid.cells.resize(side * side, OccupancyState::Free);
+        for p in &self.items {
+            if let Some(c) = grid.cell_of(*p) {
+                grid.set(CellIndex { ix: c.ix, iy: c.iy }, OccupancyState::Occupied);
+            }
+        }
+        self.field = Some(grid.distance_field());
+        self.grid = Some(grid);
+    }
+
+    /// O(1) estimate of the nearest distance at `p`, within [`FIELD_ERR`] of the exact value
+    /// (`None` outside the field). Infinite when no point was kept.
+    pub(crate) fn estimate(&self, p: Point2) -> Option<f64> {
+        self.field.as_ref()?.distance_at(p)
     }
 
     fn bucket_of(&self, p: Point2) -> Option<usize> {
@@ -89,12 +138,21 @@ impl PointBuckets {
             return cap;
         }
         let span = |lo: f64| ((lo / self.cell).floor()).clamp(0.0, self.n as f64 - 1.0) as usize;
-        let (x0, x1) = (span(p.x - cap - self.corner.x), span(p.x + cap - self.corner.x));
-        let (y0, y1) = (span(p.y - cap - self.corner.y), span(p.y + cap - self.corner.y));
+        let (x0, x1) = (
+            span(p.x - cap - self.corner.x),
+            span(p.x + cap - self.corner.x),
+        );
+        let (y0, y1) = (
+            span(p.y - cap - self.corner.y),
+            span(p.y + cap - self.corner.y),
+        );
         let mut best = cap * cap;
         for iy in y0..=y1 {
             let row = iy * self.n;
-            let (a, b) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
+            let (a, b) = (
+                self.starts[row + x0] as usize,
+                self.starts[row + x1 + 1] as usize,
+            );
             for q in &self.items[a..b] {
                 let d2 = (*q - p).norm_squared();
                 if d2 < best {
@@ -121,7 +179,11 @@ mod tests {
             .collect();
         let mut b = PointBuckets::default();
         b.rebuild(&pts, Point2::new(0.1, -0.2), 3.0, 0.15);
-        for q in [Point2::new(0.0, 0.0), Point2::new(1.0, 0.5), Point2::new(-1.2, 0.9)] {
+        for q in [
+            Point2::new(0.0, 0.0),
+            Point2::new(1.0, 0.5),
+            Point2::new(-1.2, 0.9),
+        ] {
             let brute = pts
                 .iter()
                 .filter(|p| p.is_finite() && (**p - Point2::new(0.1, -0.2)).norm() <= 3.0)
@@ -129,6 +191,10 @@ mod tests {
                 .fold(0.75f64, f64::min);
             let got = b.nearest_distance(q, 0.75);
             assert!((got - brute).abs() < 1e-12, "{got} vs {brute}");
+            let est = b.estimate(q).unwrap();
+            if brute < 0.75 {
+                assert!((est - brute).abs() <= FIELD_ERR + 1e-9, "{est} vs {brute}");
+            }
         }
     }
 }

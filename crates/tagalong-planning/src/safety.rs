@@ -87,7 +87,10 @@ pub struct SafetyDecision {
 
 impl SafetyDecision {
     fn stop(state: SafetyState) -> Self {
-        Self { command: Twist::STOP, state }
+        Self {
+            command: Twist::STOP,
+            state,
+        }
     }
 }
 
@@ -134,7 +137,10 @@ impl SafetySupervisor {
             return SafetyDecision::stop(SafetyState::NonFiniteCommand);
         }
         if plan.command == Twist::STOP {
-            return SafetyDecision { command: Twist::STOP, state: SafetyState::Ok };
+            return SafetyDecision {
+                command: Twist::STOP,
+                state: SafetyState::Ok,
+            };
         }
         // A moving command must be the chosen, admissible candidate of a moving plan.
         let Some(chosen) = plan.chosen_candidate().filter(|c| {
@@ -150,7 +156,10 @@ impl SafetySupervisor {
         }
         let command = self.cfg.limits.clamp(plan.command);
         debug_assert!(self.cfg.limits.admits(command));
-        SafetyDecision { command, state: SafetyState::Ok }
+        SafetyDecision {
+            command,
+            state: SafetyState::Ok,
+        }
     }
 
     /// The worst clearance of a trajectory if it touches anything, brute force.

@@ -31,6 +31,16 @@ pub(crate) fn grown_sigma(sigma0: f64, rate: f64, dt: f64, sigma_min: f64) -> f6
     }
 }
 
+/// The predictor's clock after an observation stamped `obs`: time never goes backwards and
+/// non-finite stamps are ignored.
+pub(crate) fn advance(now: Stamp, obs: Stamp) -> Stamp {
+    if obs.is_finite() && (!now.is_finite() || obs >= now) {
+        obs
+    } else {
+        now
+    }
+}
+
 /// Seconds since the loss at `now`, never negative, 0 for non-finite stamps.
 pub(crate) fn elapsed(lost: &LostTarget, now: Stamp) -> f64 {
     let e = now.since(lost.stamp);

@@ -13,8 +13,9 @@
 //! 4. Spent (the hypotheses hold less than `spent_floor`, or `pursue_timeout_s` passed): the
 //!    explicit search of [`crate::search`].
 
-use crate::baseline::{elapsed, mixture_prior};
+use crate::baseline::{advance, elapsed, mixture_prior};
 use crate::config::PredictionConfig;
+use crate::index::{LaneIndex, INDEX_CELL_M};
 use crate::lanes::{map_candidates, Candidate};
 use crate::search::{junction_points, Search};
 use crate::visibility::{EmptinessTest, Sight};
@@ -35,6 +36,7 @@ pub struct BeliefPredictor {
     seen_empty: Vec<bool>,
     nodes: Vec<Vec<NodeId>>,
     search: Option<Search>,
+    index: Option<LaneIndex>,
     viewpoint: Option<Point2>,
     now: Stamp,
     last_evidence: Stamp,
@@ -52,6 +54,7 @@ impl BeliefPredictor {
             seen_empty: Vec::new(),
             nodes: Vec::new(),
             search: None,
+            index: None,
             viewpoint: None,
             now: Stamp(f64::NEG_INFINITY),
             last_evidence: Stamp(f64::NEG_INFINITY),
@@ -184,6 +187,7 @@ impl BeliefPredictor {
             .iter()
             .copied()
             .filter(|&i| self.hypotheses[i].weight >= 1e-3)
+            .take(vc.max_scored_hypotheses.max(1))
             .collect();
         let Some(&top) = order.first() else {
             return PursuitGoal::Hold;
@@ -194,6 +198,7 @@ impl BeliefPredictor {
         let cands = self.candidates(map, &live, robot, reach);
         let n_t = vc.time_samples.max(1);
         let discount = vc.discount_s.max(0.1);
+        let mut samples: Vec<(f64, Point2)> = Vec::with_capacity(n_t);
         let mut best: Option<(f64, Point2)> = None; // (score, viewpoint)
         for v in cands {
             let travel = v.distance(robot) * vc.detour_factor.max(1.0) / speed;
@@ -203,7 +208,9 @@ impl BeliefPredictor {
             let mut gain = 0.0;
             for &i in &live {
                 let h = &self.hypotheses[i];
-                let mut vis: f64 = 0.0;
+                // The best moment to see this hypothesis from v: rank the samples by value and
+                // take the first in line of sight (the ray casts dominate the cost).
+                samples.clear();
                 for k in 0..n_t {
                     let frac = if n_t > 1 {
                         k as f64 / (n_t - 1) as f64
@@ -214,13 +221,15 @@ impl BeliefPredictor {
                     let Some(p) = h.position_at(now.offset(wait)) else {
                         continue;
                     };
-                    let d = v.distance(p);
-                    let value = (1.0 - d / range) * (-wait / discount).exp();
-                    if value > vis && grid.line_of_sight(v, p) {
-                        vis = value;
+                    let value = (1.0 - v.distance(p) / range) * (-wait / discount).exp();
+                    if value > 0.0 {
+                        samples.push((value, p));
                     }
                 }
-                gain += h.weight * vis;
+                samples.sort_by(|a, b| b.0.total_cmp(&a.0));
+                if let Some(&(value, _)) = samples.iter().find(|(_, p)| grid.line_of_sight(v, *p)) {
+                    gain += h.weight * value;
+                }
             }
             let sticky = if self.viewpoint == Some(v) {
                 vc.stickiness
@@ -302,7 +311,18 @@ impl Predictor for BeliefPredictor {
         obs: &Observation,
     ) {
         let sight = Sight::from_observation(obs);
-        let cands = map_candidates(lost, map, grid, sight.as_ref(), &self.cfg, true);
+        if !self.index.as_ref().is_some_and(|i| i.matches(map)) {
+            self.index = Some(LaneIndex::build(map, INDEX_CELL_M));
+        }
+        let cands = map_candidates(
+            lost,
+            map,
+            grid,
+            sight.as_ref(),
+            &self.cfg,
+            self.index.as_ref(),
+            true,
+        );
         let b = &self.cfg.belief;
         let mut raw: Vec<f64> = cands.iter().map(|c| self.prior_weight(c, lost)).collect();
         let total: f64 = raw.iter().sum();
@@ -362,9 +382,7 @@ impl Predictor for BeliefPredictor {
             return Prediction::waiting();
         };
         let fresh = obs.stamp.is_finite() && obs.stamp > self.last_evidence;
-        if obs.stamp.is_finite() && !(obs.stamp < self.now) {
-            self.now = obs.stamp;
-        }
+        self.now = advance(self.now, obs.stamp);
         let now = self.now;
         let robot = Some(obs.map_from_base.translation()).filter(|p| p.is_finite());
         if self.search.is_none() && fresh {
@@ -392,11 +410,13 @@ impl Predictor for BeliefPredictor {
                     PursuitMode::Pursuing,
                 ),
                 // No usable pose: keep to the likeliest path.
-                _ => {
-                    let top = self.by_weight()[0];
-                    let points = self.hypotheses[top].points.clone();
-                    (PursuitGoal::Path { points }, PursuitMode::Pursuing)
-                }
+                _ => match self.by_weight().first() {
+                    Some(&top) => {
+                        let points = self.hypotheses[top].points.clone();
+                        (PursuitGoal::Path { points }, PursuitMode::Pursuing)
+                    }
+                    None => (PursuitGoal::Hold, PursuitMode::Pursuing),
+                },
             }
         };
         Prediction {

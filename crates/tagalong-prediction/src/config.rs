@@ -1,15 +1,12 @@
 //! Parameters of every predictor, one typed struct per concern, nested in [`PredictionConfig`].
 //! Defaults live here; a config file only overrides them.
 
-use crate::PredictorKind;
 use serde::{Deserialize, Serialize};
 
 /// All prediction parameters (paper §III-D and docs/prediction.md).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PredictionConfig {
-    /// The predictor the runtime builds when it is not told otherwise. Default `belief`.
-    pub predictor: PredictorKind,
     pub lanes: LaneSearchConfig,
     pub occlusion: OcclusionConfig,
     pub belief: BeliefConfig,
@@ -223,8 +220,10 @@ impl Default for BeliefConfig {
 pub struct ViewpointConfig {
     /// Spacing of candidates along each hypothesis' path, m. Default 1.0.
     pub candidate_spacing_m: f64,
-    /// Most candidates scored per update. Default 32.
+    /// Most candidates scored per update. Default 24.
     pub max_candidates: usize,
+    /// Only the heaviest this many hypotheses are scored (and give candidates). Default 12.
+    pub max_scored_hypotheses: usize,
     /// Look-ahead window, s. Default 8.
     pub window_s: f64,
     /// Samples of the hypotheses' positions within the window per candidate. Default 4.
@@ -247,7 +246,8 @@ impl Default for ViewpointConfig {
     fn default() -> Self {
         Self {
             candidate_spacing_m: 1.0,
-            max_candidates: 32,
+            max_candidates: 24,
+            max_scored_hypotheses: 12,
             window_s: 8.0,
             time_samples: 4,
             discount_s: 4.0,

@@ -3,6 +3,7 @@
 //! each branch into timed points along the walking lines.
 
 use crate::config::{LaneSearchConfig, NodeTurnPriors, PredictionConfig, TurnPriors};
+use crate::index::LaneIndex;
 use crate::visibility::{continuation_in_sight, Sight};
 use crate::{Hypothesis, HypothesisStatus, LostTarget};
 use std::collections::VecDeque;
@@ -128,6 +129,17 @@ pub fn locate(
     heading: Option<f64>,
     cfg: &LaneSearchConfig,
 ) -> Option<Start> {
+    locate_among(map, 0..map.lanes.len(), p, heading, cfg)
+}
+
+/// [`locate`] among the given lanes only (ascending ids, e.g. from a [`LaneIndex`]).
+pub fn locate_among(
+    map: &TopoMap,
+    lanes: impl IntoIterator<Item = LaneId>,
+    p: Point2,
+    heading: Option<f64>,
+    cfg: &LaneSearchConfig,
+) -> Option<Start> {
     if !p.is_finite() {
         return None;
     }
@@ -135,7 +147,7 @@ pub fn locate(
     let cos_max = cfg.max_heading_diff_deg.to_radians().cos();
     let mut nearest: Option<Start> = None;
     let mut agreeing: Option<Start> = None;
-    for lane in 0..map.lanes.len() {
+    for lane in lanes {
         // Cheap reject: a lane whose box, grown by the off-map distance and its walking-line
         // offset, misses the person can never be chosen.
         let (a, b) = map.lane_centerline(lane);
@@ -503,13 +515,22 @@ pub fn map_candidates(
     grid: &OccupancyGrid,
     sight: Option<&Sight>,
     config: &PredictionConfig,
+    index: Option<&LaneIndex>,
     with_opposite: bool,
 ) -> Vec<Candidate> {
     let (cfg, occlusion, priors) = (&config.lanes, &config.occlusion, &config.belief.turn_priors);
     let speed = timing_speed(lost.speed, cfg);
     let budget = budget_m(speed, cfg);
     let heading = lost.heading.is_finite().then_some(lost.heading);
-    let Some(start) = locate(map, lost.position, heading, cfg) else {
+    let located = match index {
+        Some(index) => {
+            let mut near = Vec::new();
+            index.lanes_near(lost.position, cfg.max_lane_distance_m, &mut near);
+            locate_among(map, near, lost.position, heading, cfg)
+        }
+        None => locate(map, lost.position, heading, cfg),
+    };
+    let Some(start) = located else {
         return cv_candidate(lost, cfg).into_iter().collect();
     };
     let mut starts = vec![start];
@@ -610,4 +631,52 @@ fn cv_candidate(lost: &LostTarget, cfg: &LaneSearchConfig) -> Option<Candidate> 
         total_turn: 0.0,
         nodes: Vec::new(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn sampled_points_are_evenly_spaced_and_timed(
+            xs in prop::collection::vec(-20.0..20.0f64, 2..6),
+            max_len in 0.0..40.0f64,
+            speed in 0.3..2.0f64,
+        ) {
+            let poly: Vec<Point2> =
+                xs.iter().enumerate().map(|(i, &x)| Point2::new(x, 3.0 * i as f64)).collect();
+            let pts = sample_polyline(&poly, max_len, 0.25, Stamp(5.0), speed);
+            prop_assert!(!pts.is_empty());
+            prop_assert_eq!(pts[0].position, poly[0]);
+            for w in pts.windows(2) {
+                let dt = w[1].stamp.since(w[0].stamp);
+                prop_assert!(dt > 0.0 && dt <= 0.25 / speed + 1e-9, "dt {}", dt);
+                prop_assert!(w[0].position.distance(w[1].position) <= 0.25 + 1e-9);
+            }
+            let total: f64 = poly.windows(2).map(|w| w[0].distance(w[1])).sum();
+            let last = pts.last().unwrap();
+            prop_assert!((last.stamp.since(Stamp(5.0)) * speed - total.min(max_len)).abs() < 1e-6);
+        }
+
+        #[test]
+        fn position_at_stays_on_the_path(t in -5.0..30.0f64) {
+            let poly = [Point2::new(0.0, 0.0), Point2::new(10.0, 0.0)];
+            let pts = sample_polyline(&poly, 10.0, 0.25, Stamp(0.0), 1.0);
+            let p = position_at(&pts, Stamp(t)).unwrap();
+            prop_assert!(p.y.abs() < 1e-12);
+            prop_assert!((p.x - t.clamp(0.0, 10.0)).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn position_at_rejects_nan_and_empty() {
+        assert!(position_at(&[], Stamp(0.0)).is_none());
+        let pts = [TimedPoint {
+            stamp: Stamp(0.0),
+            position: Point2::ZERO,
+        }];
+        assert!(position_at(&pts, Stamp(f64::NAN)).is_none());
+    }
 }

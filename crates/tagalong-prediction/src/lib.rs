@@ -18,6 +18,7 @@
 pub mod baseline;
 pub mod belief;
 pub mod config;
+pub mod index;
 pub mod lanes;
 pub mod map;
 pub mod quality;

@@ -4,8 +4,9 @@
 //! robot would see them"); the chosen branch (active first, then the smallest total turn,
 //! then the lowest id) goes to the planner as a timed path.
 
-use crate::baseline::{elapsed, mixture_prior};
+use crate::baseline::{advance, elapsed, mixture_prior};
 use crate::config::PredictionConfig;
+use crate::index::{LaneIndex, INDEX_CELL_M};
 use crate::lanes::map_candidates;
 use crate::search::{junction_points, Search};
 use crate::visibility::Sight;
@@ -22,6 +23,7 @@ pub struct MapPredictor {
     nodes: Vec<Vec<NodeId>>,
     chosen: Option<usize>,
     search: Option<Search>,
+    index: Option<LaneIndex>,
     now: Stamp,
 }
 
@@ -34,6 +36,7 @@ impl MapPredictor {
             nodes: Vec::new(),
             chosen: None,
             search: None,
+            index: None,
             now: Stamp(f64::NEG_INFINITY),
         }
     }
@@ -57,7 +60,18 @@ impl Predictor for MapPredictor {
         obs: &Observation,
     ) {
         let sight = Sight::from_observation(obs);
-        let cands = map_candidates(lost, map, grid, sight.as_ref(), &self.cfg, false);
+        if !self.index.as_ref().is_some_and(|i| i.matches(map)) {
+            self.index = Some(LaneIndex::build(map, INDEX_CELL_M));
+        }
+        let cands = map_candidates(
+            lost,
+            map,
+            grid,
+            sight.as_ref(),
+            &self.cfg,
+            self.index.as_ref(),
+            false,
+        );
         let active = cands.iter().filter(|c| !c.in_sight_straight).count();
         let mut hypotheses = Vec::with_capacity(cands.len());
         let mut nodes = Vec::with_capacity(cands.len());
@@ -102,9 +116,7 @@ impl Predictor for MapPredictor {
         let Some(lost) = self.lost else {
             return Prediction::waiting();
         };
-        if obs.stamp.is_finite() && !(obs.stamp < self.now) {
-            self.now = obs.stamp;
-        }
+        self.now = advance(self.now, obs.stamp);
         let now = self.now;
         let robot = Some(obs.map_from_base.translation()).filter(|p| p.is_finite());
         let scfg = &self.cfg.search;

@@ -645,3 +645,93 @@ fn before_any_loss_predictors_wait() {
         assert_eq!(pred, Prediction::waiting(), "{k}");
     }
 }
+
+#[test]
+fn belief_seen_empty_everywhere_is_spent_and_searches() {
+    let map = corridor(WalkingSide::Left);
+    let cam = CameraIntrinsics::default();
+    let lost = lost(0.0, 5.0, 0.5, 0.0, 1.2);
+    let mut p = BeliefPredictor::new(PredictionConfig::default());
+    // The robot 4.5 m behind, looking down the corridor: every hypothesis (walked on, turned
+    // back, stopped) is in view.
+    let robot = Pose2::new(0.5, 0.0, 0.0);
+    p.on_lost(&lost, &map, &open_grid(), &obs(0.0, robot, None, &cam, &[]));
+    let mut modes = Vec::new();
+    for k in 1..=12 {
+        let t = 0.1 * k as f64;
+        let scan = open_scan(t);
+        let pred = p.update(&map, &open_grid(), &obs(t, robot, Some(&scan), &cam, &[]));
+        modes.push(pred.mode);
+    }
+    assert_eq!(modes[0], PursuitMode::Pursuing);
+    assert!(p.hypothesis_mass() < PredictionConfig::default().belief.spent_floor);
+    assert_eq!(
+        modes.last(),
+        Some(&PursuitMode::Searching(SearchPhase::GoToLastSeen)),
+        "{modes:?}"
+    );
+}
+
+#[test]
+fn config_file_only_overrides_and_rejects_unknown_fields() {
+    let cfg: PredictionConfig =
+        toml::from_str("[belief]\nmiss_factor = 0.5\n[lanes]\nhorizon_s = 7.0\n").unwrap();
+    assert_eq!(cfg.belief.miss_factor, 0.5);
+    assert_eq!(cfg.lanes.horizon_s, 7.0);
+    let mut expected = PredictionConfig::default();
+    expected.belief.miss_factor = 0.5;
+    expected.lanes.horizon_s = 7.0;
+    assert_eq!(cfg, expected);
+    assert!(toml::from_str::<PredictionConfig>("[belief]\nmis_factor = 0.5\n").is_err());
+    let kind: std::collections::BTreeMap<String, PredictorKind> =
+        toml::from_str("p = \"map\"").unwrap();
+    assert_eq!(kind["p"], PredictorKind::Map);
+}
+
+#[test]
+fn map_hypotheses_score_better_than_cv_when_the_person_turns() {
+    use tagalong_core::TimedPoint;
+    use tagalong_prediction::quality::{score_loss, QualityConfig};
+    // The person walks up the stem's centre line and turns right (east) at the junction.
+    let truth: Vec<TimedPoint> = (0..=40)
+        .map(|k| {
+            let t = 0.25 * k as f64;
+            let s = 1.2 * t;
+            let p = if s <= 1.5 {
+                Point2::new(0.0, -1.5 + s)
+            } else {
+                Point2::new(s - 1.5, 0.0)
+            };
+            TimedPoint {
+                stamp: Stamp(t),
+                position: p,
+            }
+        })
+        .collect();
+    let (map, grid) = tee();
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    let robot = Pose2::new(-0.5, -6.0, FRAC_PI_2);
+    let cfg = QualityConfig::default();
+    let mut scores = Vec::new();
+    for kind in [PredictorKind::Cv, PredictorKind::Map, PredictorKind::Belief] {
+        let mut p = make_predictor(kind, &PredictionConfig::default());
+        let pred = run_once(p.as_mut(), &map, &grid, &lost, robot, 0.1);
+        scores.push(score_loss(&pred.hypotheses, lost.stamp, &truth, &cfg));
+    }
+    let h5 = |i: usize| scores[i].per_horizon[2].unwrap();
+    assert!(
+        !h5(0).hit && h5(0).min_fde_m > 5.0,
+        "cv goes through the wall: {:?}",
+        h5(0)
+    );
+    for i in [1, 2] {
+        // The truth keeps to the centre line, the lanes to the walking side: ≈1.1 m apart.
+        assert!(
+            h5(i).min_fde_m < 1.5 && h5(i).min_fde_m < 0.25 * h5(0).min_fde_m,
+            "{:?}",
+            h5(i)
+        );
+        assert!(h5(i).min_ade_m < h5(0).min_ade_m);
+        assert!(scores[i].per_horizon[0].unwrap().hit);
+    }
+}

@@ -4,14 +4,14 @@
 
 use serde::{Deserialize, Serialize};
 use tagalong_localization::{AmclConfig, OdomEkfConfig};
-use tagalong_planning::{DwaConfig, FollowConfig, SafetyConfig};
+use tagalong_planning::{DwaConfig, SafetyConfig};
 use tagalong_prediction::{PredictionConfig, PredictorKind};
-use tagalong_tracking::PerceptionConfig;
+use tagalong_tracking::perception::PerceptionConfig;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StackConfig {
-    /// Control (tick) rate, Hz. Default 20.
+    /// Control (tick) rate, Hz. Default 10 (the planner's 0.1 s control period).
     pub control_rate_hz: f64,
     /// Which lost-target predictor drives the pursuit. Default `belief`.
     pub predictor: PredictorKind,
@@ -25,8 +25,8 @@ pub struct StackConfig {
     pub perception: PerceptionConfig,
     pub odometry: OdomEkfConfig,
     pub amcl: AmclConfig,
+    /// The local planner, its critics and the following behaviour (`planner.follow`).
     pub planner: DwaConfig,
-    pub follow: FollowConfig,
     pub safety: SafetyConfig,
     pub prediction: PredictionConfig,
 }
@@ -34,7 +34,7 @@ pub struct StackConfig {
 impl Default for StackConfig {
     fn default() -> Self {
         Self {
-            control_rate_hz: 20.0,
+            control_rate_hz: 10.0,
             predictor: PredictorKind::Belief,
             camera_range_m: 12.0,
             initial_pose_sigma: [0.1, 0.1, 0.05],
@@ -43,7 +43,6 @@ impl Default for StackConfig {
             odometry: OdomEkfConfig::default(),
             amcl: AmclConfig::default(),
             planner: DwaConfig::default(),
-            follow: FollowConfig::default(),
             safety: SafetyConfig::default(),
             prediction: PredictionConfig::default(),
         }

@@ -15,7 +15,7 @@ use tagalong_eval::{score_timeline, EvalConfig, TimelineSample, TimelineScore};
 use tagalong_prediction::PredictorKind;
 use tagalong_sim::{lidar_beams_on, Scenario, ScenarioError, SensorPayload, Simulator, TruthFollower, TruthFrame};
 use tagalong_sim_sensors::CameraTruth;
-use tagalong_tracking::TargetState;
+use tagalong_tracking::target::TargetState;
 
 /// Who drives the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -230,7 +230,7 @@ pub fn run_scenario(
     let mut latencies = Vec::new();
     let (mut loc_sq, mut loc_th_sq, mut loc_n) = (0.0, 0.0, 0usize);
     let (mut tgt_sq, mut tgt_n) = (0.0, 0usize);
-    let mut mot_frames = Vec::new();
+    let mut mot_frames: Vec<tagalong_eval::mot::MotFrame<Point2>> = Vec::new();
     let mut next_mot = 0.0;
 
     while !sim.is_done() {
@@ -308,7 +308,7 @@ pub fn run_scenario(
                 .map(|i| (truth.people[i].id as u64, truth.people[i].position))
                 .collect();
             let hyp: Vec<(u64, Point2)> = out.people.iter().map(|p| (p.id, p.position)).collect();
-            mot_frames.push((gt, hyp));
+            mot_frames.push(tagalong_eval::mot::MotFrame { gt, hyp });
         }
         if now.secs() >= next_trace {
             next_trace += opts.trace_period_s;
@@ -363,7 +363,7 @@ pub fn run_scenario(
         .iter()
         .filter(|e| matches!(e.outcome, tagalong_eval::EventOutcome::Late { .. }))
         .count();
-    let mot = tagalong_eval::mot::clear_mot_points(&mot_frames, 0.5);
+    let mot = tagalong_eval::mot::evaluate(&mot_frames, tagalong_eval::mot::euclidean, 0.5);
     let metrics = RunMetrics {
         scenario: scenario.name.clone(),
         seed: opts.seed,
@@ -399,9 +399,9 @@ pub fn run_scenario(
         tracking: TrackingMetrics {
             target_rmse_visible_m: (tgt_n > 0).then(|| (tgt_sq / tgt_n as f64).sqrt()),
             target_visible_samples: tgt_n,
-            mota: mot.mota,
-            motp_m: mot.motp,
-            idf1: mot.idf1,
+            mota: mot.mota.is_finite().then_some(mot.mota),
+            motp_m: mot.motp.is_finite().then_some(mot.motp),
+            idf1: mot.idf1.is_finite().then_some(mot.idf1),
             mot_id_switches: mot.id_switches,
         },
         tick_latency_us: LatencyMetrics {

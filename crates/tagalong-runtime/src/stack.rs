@@ -15,7 +15,8 @@ use tagalong_core::{
 use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomFusion};
 use tagalong_planning::{follow_goal, Dwa, Plan, PlannerInput, SafetyInput, SafetyState, SafetySupervisor};
 use tagalong_prediction::{make_predictor, LostTarget, Observation, Prediction, Predictor, PursuitMode};
-use tagalong_tracking::{Perception, TargetReport, TargetState};
+use tagalong_tracking::perception::Perception;
+use tagalong_tracking::target::{TargetReport, TargetState};
 
 /// What one tick produced: the command and everything a dashboard or evaluator wants to see.
 #[derive(Debug, Clone)]
@@ -58,6 +59,8 @@ pub struct Stack {
     scan_points_in_map: Vec<Point2>,
     last_command: Twist,
     last_prediction: Option<Prediction>,
+    /// The target's last estimate while it was held or coasting (the predictor's start).
+    last_target: Option<(Stamp, TrackedPerson)>,
     spent: bool,
 }
 
@@ -94,6 +97,7 @@ impl Stack {
             scan_points_in_map: Vec::new(),
             last_command: Twist::STOP,
             last_prediction: None,
+            last_target: None,
             spent: false,
         }
     }
@@ -144,7 +148,9 @@ impl Stack {
         // 1. Localise: odometry + IMU give odom_from_base; AMCL corrects map_from_odom on scans.
         let odom_from_base = self.odometry.odom_from_base();
         if let Some(scan) = &self.pending_scan {
-            self.localization = self.amcl.update(odom_from_base, scan, &mut self.rng);
+            // AMCL weighs the scan at the odometry of its capture, not of this tick.
+            let odom_at_scan = self.odom_history.at(scan.stamp).unwrap_or(odom_from_base);
+            self.localization = self.amcl.update(odom_at_scan, scan, &mut self.rng);
         }
         let map_from_odom = self.localization.map_from_odom;
         let map_from_base = map_from_odom * odom_from_base;
@@ -190,6 +196,17 @@ impl Stack {
             obstacles_in_map: &self.scan_points_in_map,
             static_map: Some(&self.static_field),
         });
+        let mut decision = decision;
+        let scanning = self.pursuing_loss
+            && self.last_prediction.as_ref().is_some_and(|p| {
+                p.mode == PursuitMode::Searching(tagalong_prediction::SearchPhase::Scan)
+            });
+        if scanning && decision.state == SafetyState::Ok {
+            // The named search's "scan" phase: turn in place (a circular footprint cannot hit
+            // anything by rotating), within the acceleration limits.
+            let turn = Twist::new(0.0, 0.6 * self.cfg.planner.limits.omega_max);
+            decision.command = self.cfg.planner.limits.ramp(self.last_command, turn, 1.0 / self.cfg.control_rate_hz);
+        }
         self.last_command = decision.command;
         self.planner.recycle(plan);
 
@@ -223,8 +240,12 @@ impl Stack {
                 self.perception.set_reacquisition_prior(None);
             }
             self.spent = false;
+            if let Some(est) = &target.estimate {
+                let at = target.last_lidar_update.or(target.last_camera_update).unwrap_or(now);
+                self.last_target = Some((at, est.clone()));
+            }
             return match &target.estimate {
-                Some(est) => follow_goal(map_from_base, est, &self.cfg.follow),
+                Some(est) => follow_goal(map_from_base, est, &self.planner.config().follow),
                 None => PursuitGoal::Hold,
             };
         }
@@ -241,8 +262,8 @@ impl Stack {
             people,
         };
         if !self.pursuing_loss {
-            let Some(last) = target.estimate.as_ref() else { return PursuitGoal::Hold };
-            let lost = LostTarget::from_track(target.last_lidar_update.unwrap_or(now), last);
+            let Some((at, last)) = self.last_target.as_ref() else { return PursuitGoal::Hold };
+            let lost = LostTarget::from_track(*at, last);
             self.predictor.on_lost(&lost, &self.topo, &self.grid, &obs);
             self.pursuing_loss = true;
         }

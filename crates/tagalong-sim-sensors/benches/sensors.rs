@@ -5,7 +5,8 @@
 mod common;
 
 use common::*;
-use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{black_box, criterion_group, Criterion, Throughput};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tagalong_core::{Point2, Stamp};
@@ -14,7 +15,61 @@ use tagalong_sim_sensors::{
     OdometryConfig, WheelOdometer,
 };
 
-fn sensors(c: &mut Criterion) {
+/// Time this thread spent on a CPU, ns: the build machine is shared, so wall-clock time
+/// overstates the cost by the load factor. `SENSORS_BENCH_WALL=1` measures wall time instead.
+struct ThreadCpuTime;
+
+fn thread_cpu_ns() -> u64 {
+    cpu_time::ThreadTime::now().as_duration().as_nanos() as u64
+}
+
+impl Measurement for ThreadCpuTime {
+    type Intermediate = u64;
+    type Value = u64;
+    fn start(&self) -> u64 {
+        thread_cpu_ns()
+    }
+    fn end(&self, i: u64) -> u64 {
+        thread_cpu_ns().saturating_sub(i)
+    }
+    fn add(&self, a: &u64, b: &u64) -> u64 {
+        a + b
+    }
+    fn zero(&self) -> u64 {
+        0
+    }
+    fn to_f64(&self, v: &u64) -> f64 {
+        *v as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &CpuNsFormatter
+    }
+}
+
+struct CpuNsFormatter;
+
+impl ValueFormatter for CpuNsFormatter {
+    fn scale_values(&self, typical: f64, values: &mut [f64]) -> &'static str {
+        let (div, unit) = if typical >= 1e6 {
+            (1e6, "ms(cpu)")
+        } else if typical >= 1e3 {
+            (1e3, "µs(cpu)")
+        } else {
+            (1.0, "ns(cpu)")
+        };
+        values.iter_mut().for_each(|v| *v /= div);
+        unit
+    }
+    fn scale_throughputs(&self, _t: f64, _th: &Throughput, values: &mut [f64]) -> &'static str {
+        values.iter_mut().for_each(|v| *v = 0.0);
+        "-"
+    }
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns(cpu)"
+    }
+}
+
+fn sensors<M: Measurement + 'static>(c: &mut Criterion<M>) {
     let grid = t_junction();
     let people = crowd_of_eleven();
     let robot = robot_at(8.0, 1.75, 0.05);
@@ -40,9 +95,12 @@ fn sensors(c: &mut Criterion) {
     c.bench_function("camera_capture_11_people", |b| {
         b.iter(|| black_box(camera.capture(Stamp(0.0), &robot, &people, &mut rng)))
     });
-    c.bench_function("visible_fraction_one_person_in_crowd", |b| {
+    c.bench_function("visible_fraction_free_fn_one_person_in_crowd", |b| {
         let cam = CameraConfig::default().intrinsics;
         b.iter(|| black_box(visible_fraction(&cam, &grid, &robot, &people, 5)))
+    });
+    c.bench_function("visible_fraction_camera_sim_one_person_in_crowd", |b| {
+        b.iter(|| black_box(camera.visible_fraction(&robot, &people, 5)))
     });
     let mut odo = WheelOdometer::new(OdometryConfig::default(), &mut rng);
     let mut imu = ImuSim::new(ImuConfig::default(), &mut rng);
@@ -55,5 +113,22 @@ fn sensors(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, sensors);
-criterion_main!(benches);
+fn cpu_time() -> Criterion<ThreadCpuTime> {
+    Criterion::default().with_measurement(ThreadCpuTime)
+}
+
+criterion_group! {
+    name = cpu;
+    config = cpu_time();
+    targets = sensors
+}
+criterion_group!(wall, sensors);
+
+fn main() {
+    if std::env::var_os("SENSORS_BENCH_WALL").is_some() {
+        wall();
+    } else {
+        cpu();
+    }
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -112,7 +112,11 @@ impl AppearanceModel {
         let c = shared_direction(self.dim);
         let e = random_unit_orthogonal(&c, rng);
         let beta = (1.0 - alpha * alpha).sqrt();
-        let t: Vec<f64> = c.iter().zip(&e).map(|(ci, ei)| alpha * ci + beta * ei).collect();
+        let t: Vec<f64> = c
+            .iter()
+            .zip(&e)
+            .map(|(ci, ei)| alpha * ci + beta * ei)
+            .collect();
         to_unit_f32(&t)
     }
 
@@ -135,7 +139,11 @@ impl AppearanceModel {
     /// NaN, zero) is repaired or replaced, never a panic.
     pub fn observe(&self, truth: &[f32], visible_fraction: f64, rng: &mut impl Rng) -> Vec<f32> {
         let t = sanitize(truth, self.dim).unwrap_or_else(|| shared_direction(self.dim));
-        let vis = if visible_fraction.is_finite() { visible_fraction.clamp(0.0, 1.0) } else { 0.0 };
+        let vis = if visible_fraction.is_finite() {
+            visible_fraction.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let z: f64 = rng.sample(StandardNormal);
         let gain = finite_nonneg(self.cfg.occlusion_noise_gain);
         let spread = finite_nonneg(self.cfg.observation_noise_spread).min(2.0);
@@ -222,7 +230,11 @@ fn random_unit_orthogonal(to: &[f64], rng: &mut impl Rng) -> Vec<f64> {
 /// truncated), or `None` when nothing usable is left.
 fn sanitize(truth: &[f32], dim: usize) -> Option<Vec<f64>> {
     let mut t: Vec<f64> = (0..dim)
-        .map(|i| truth.get(i).map_or(0.0, |&x| if x.is_finite() { x as f64 } else { 0.0 }))
+        .map(|i| {
+            truth
+                .get(i)
+                .map_or(0.0, |&x| if x.is_finite() { x as f64 } else { 0.0 })
+        })
         .collect();
     let n = t.iter().map(|a| a * a).sum::<f64>().sqrt();
     if !(n.is_finite() && n > 1e-12) {

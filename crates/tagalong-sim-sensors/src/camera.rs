@@ -2,6 +2,7 @@
 //! DeepSORT features): people are upright cylinders projected through the true pinhole model.
 
 use crate::appearance::{AppearanceModel, EmbeddingConfig};
+use crate::trace::WallTracer;
 use crate::truth::{PersonTruth, RobotTruth};
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -92,14 +93,18 @@ pub struct CameraTruth {
 #[derive(Debug, Clone)]
 pub struct CameraSim {
     cfg: CameraConfig,
-    grid: OccupancyGrid,
+    walls: WallTracer,
     appearance: AppearanceModel,
 }
 
 impl CameraSim {
     pub fn new(cfg: CameraConfig, grid: &OccupancyGrid) -> Self {
         let appearance = AppearanceModel::new(cfg.embedding.clone());
-        Self { cfg, grid: grid.clone(), appearance }
+        Self {
+            cfg,
+            walls: WallTracer::new(grid),
+            appearance,
+        }
     }
 
     pub fn config(&self) -> &CameraConfig {
@@ -109,6 +114,24 @@ impl CameraSim {
     /// The embedder's model (the simulator samples identities with it).
     pub fn appearance(&self) -> &AppearanceModel {
         &self.appearance
+    }
+
+    /// [`visible_fraction`] with this camera's true intrinsics and its precomputed wall tracer:
+    /// the same number, a few times faster (for per-step ground truth).
+    pub fn visible_fraction(
+        &self,
+        robot: &RobotTruth,
+        people: &[PersonTruth],
+        person_index: usize,
+    ) -> f64 {
+        match CameraPose::new(&self.cfg.intrinsics, robot) {
+            Some(cp) if person_index < people.len() => {
+                visible_fraction_at(&cp, people, person_index, |a, b| {
+                    self.walls.line_of_sight(a, b)
+                })
+            }
+            _ => 0.0,
+        }
     }
 
     /// One frame captured at `stamp` (the frame's stamp is the capture time; the simulator
@@ -134,10 +157,14 @@ impl CameraSim {
             let raw_box = pose.as_ref().and_then(|cp| person_box(cp, p));
             let true_box = raw_box.and_then(|b| clip_box(b, w, h));
             let vf = match (&pose, true_box) {
-                (Some(cp), Some(_)) => visible_fraction_at(cp, &self.grid, people, k),
+                (Some(cp), Some(_)) => {
+                    visible_fraction_at(cp, people, k, |a, b| self.walls.line_of_sight(a, b))
+                }
                 _ => 0.0,
             };
-            let range = pose.as_ref().map_or(f64::INFINITY, |cp| cp.range_to(p.position));
+            let range = pose
+                .as_ref()
+                .map_or(f64::INFINITY, |cp| cp.range_to(p.position));
             let p_detect = self.detect_probability(range, vf);
             // Always draw the same numbers per person so one person's fate never shifts
             // another's.
@@ -161,7 +188,13 @@ impl CameraSim {
                     detected = true;
                 }
             }
-            views.push(PersonView { id: p.id, in_fov: true_box.is_some(), visible_fraction: vf, detected, true_box });
+            views.push(PersonView {
+                id: p.id,
+                in_fov: true_box.is_some(),
+                visible_fraction: vf,
+                detected,
+                true_box,
+            });
         }
         for _ in 0..poisson(cfg.false_positives_per_frame, rng) {
             detections.push(self.false_positive(w, h, rng));
@@ -173,9 +206,19 @@ impl CameraSim {
             detections.swap(i, j);
             detection_person.swap(i, j);
         }
-        let frame =
-            DetectionFrame { stamp, image_width: cam.width, image_height: cam.height, detections };
-        (frame, CameraTruth { detection_person, people: views })
+        let frame = DetectionFrame {
+            stamp,
+            image_width: cam.width,
+            image_height: cam.height,
+            detections,
+        };
+        (
+            frame,
+            CameraTruth {
+                detection_person,
+                people: views,
+            },
+        )
     }
 
     /// Probability of detecting a person at `range` m with visible fraction `vf`.
@@ -191,9 +234,14 @@ impl CameraSim {
         }
         let span = (cfg.max_range_m - cfg.near_range_m).max(1e-6);
         let s = ((range - cfg.near_range_m) / span).clamp(0.0, 1.0);
-        let miss = (cfg.miss_prob_near + s * (cfg.miss_prob_far - cfg.miss_prob_near)).clamp(0.0, 1.0);
+        let miss =
+            (cfg.miss_prob_near + s * (cfg.miss_prob_far - cfg.miss_prob_near)).clamp(0.0, 1.0);
         let f = cfg.occluded_detect_factor.clamp(0.0, 1.0);
-        let occ = if min_vf < 1.0 { f + (1.0 - f) * (vf - min_vf) / (1.0 - min_vf) } else { 1.0 };
+        let occ = if min_vf < 1.0 {
+            f + (1.0 - f) * (vf - min_vf) / (1.0 - min_vf)
+        } else {
+            1.0
+        };
         let p = (1.0 - miss) * occ.clamp(0.0, 1.0);
         if p.is_finite() {
             p
@@ -236,7 +284,7 @@ pub fn visible_fraction(
 ) -> f64 {
     match CameraPose::new(cam, robot) {
         Some(cp) if person_index < people.len() => {
-            visible_fraction_at(&cp, grid, people, person_index)
+            visible_fraction_at(&cp, people, person_index, |a, b| grid.line_of_sight(a, b))
         }
         _ => 0.0,
     }
@@ -246,6 +294,9 @@ pub fn visible_fraction(
 const NEAR_PLANE_M: f64 = 0.05;
 /// Vertical sample lines across a body's width.
 const VIS_LINES: usize = 12;
+/// Share of the body's samples that must be in the image for image truncation alone not to
+/// lower the visible fraction (about the torso).
+const TORSO_SHARE: f64 = 0.3;
 /// Sample heights as fractions of the body height.
 const VIS_HEIGHTS: [f64; 3] = [0.15, 0.5, 0.85];
 /// Points around each of the cylinder's top and bottom circles when projecting its box.
@@ -314,7 +365,7 @@ impl CameraPose {
         let zc = q.x * self.cos_pitch - up * self.sin_pitch;
         let yc = -q.x * self.sin_pitch - up * self.cos_pitch;
         let xc = -q.y;
-        if !(zc >= NEAR_PLANE_M) {
+        if zc.is_nan() || zc < NEAR_PLANE_M {
             return None;
         }
         Some((self.cx + self.fx * xc / zc, self.cy + self.fy * yc / zc))
@@ -328,48 +379,73 @@ impl CameraPose {
 /// The unclipped box of a person's cylinder, or `None` if any part is behind the near plane
 /// or the person is malformed.
 fn person_box(cp: &CameraPose, p: &PersonTruth) -> Option<PixelBox> {
-    if !(p.position.is_finite() && p.radius.is_finite() && p.radius > 0.0)
-        || !(p.height.is_finite() && p.height > 0.0)
-    {
+    if !well_formed(p) {
         return None;
     }
-    let mut b = PixelBox::new(f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let mut b = PixelBox::new(
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for k in 0..BOX_SAMPLES {
         let a = std::f64::consts::TAU * k as f64 / BOX_SAMPLES as f64;
         let rim = p.position + Point2::from_angle(a) * p.radius;
         for z in [0.0, p.height] {
             let (u, v) = cp.project(rim, z)?;
-            b = PixelBox::new(b.x_min.min(u), b.y_min.min(v), b.x_max.max(u), b.y_max.max(v));
+            b = PixelBox::new(
+                b.x_min.min(u),
+                b.y_min.min(v),
+                b.x_max.max(u),
+                b.y_max.max(v),
+            );
         }
     }
     b.is_finite().then_some(b)
 }
 
+/// Whether a person's body is a usable cylinder (finite position, positive finite size).
+fn well_formed(p: &PersonTruth) -> bool {
+    p.position.is_finite()
+        && p.radius.is_finite()
+        && p.radius > 0.0
+        && p.height.is_finite()
+        && p.height > 0.0
+}
+
 /// `b` intersected with the image, or `None` if nothing is left.
 fn clip_box(b: PixelBox, w: f64, h: f64) -> Option<PixelBox> {
-    let c = PixelBox::new(b.x_min.max(0.0), b.y_min.max(0.0), b.x_max.min(w), b.y_max.min(h));
+    let c = PixelBox::new(
+        b.x_min.max(0.0),
+        b.y_min.max(0.0),
+        b.x_max.min(w),
+        b.y_max.min(h),
+    );
     (c.is_finite() && c.width() > 0.0 && c.height() > 0.0).then_some(c)
 }
 
+/// [`visible_fraction`] with the wall test `line_of_sight` passed in (the camera uses its
+/// precomputed tracer; the free function the plain grid query: same answers).
 fn visible_fraction_at(
     cp: &CameraPose,
-    grid: &OccupancyGrid,
     people: &[PersonTruth],
     idx: usize,
+    line_of_sight: impl Fn(Point2, Point2) -> bool,
 ) -> f64 {
     let p = &people[idx];
-    if !(p.position.is_finite() && p.radius.is_finite() && p.radius > 0.0)
-        || !(p.height.is_finite() && p.height > 0.0)
-    {
+    if !well_formed(p) {
         return 0.0;
     }
     let cam = cp.position();
-    let Some(dir) = (p.position - cam).normalized() else { return 0.0 };
+    let Some(dir) = (p.position - cam).normalized() else {
+        return 0.0;
+    };
     if cam.distance(p.position) <= p.radius {
         return 0.0;
     }
     let perp = dir.perp_left();
     let mut visible = 0usize;
+    let mut imaged = 0usize;
     for line in 0..VIS_LINES {
         let s = p.radius * (2.0 * (line as f64 + 0.5) / VIS_LINES as f64 - 1.0);
         let depth = (p.radius * p.radius - s * s).max(0.0).sqrt();
@@ -379,25 +455,36 @@ fn visible_fraction_at(
             .map(|f| f * p.height)
             .filter(|&z| cp.project(surface, z).is_some_and(|px| cp.in_image(px)))
             .collect();
-        if in_image.is_empty() || !grid.line_of_sight(cam, surface) {
+        imaged += in_image.len();
+        if in_image.is_empty() || !line_of_sight(cam, surface) {
             continue;
         }
         visible += in_image
             .iter()
             .filter(|&&z| {
-                !people.iter().enumerate().any(|(j, o)| j != idx && blocks(cp, cam, surface, z, o))
+                !people
+                    .iter()
+                    .enumerate()
+                    .any(|(j, o)| j != idx && blocks(cp, cam, surface, z, o))
             })
             .count();
     }
-    let f = visible as f64 / (VIS_LINES * VIS_HEIGHTS.len()) as f64;
+    // A detector finds a person cut by the image border (a torso at close range) as well as a
+    // whole one, but not one hidden behind something: the fraction is the unoccluded share of
+    // what is imaged, scaled down only when less than `TORSO_SHARE` of the body is in the image.
+    let total = (VIS_LINES * VIS_HEIGHTS.len()) as f64;
+    if imaged == 0 {
+        return 0.0;
+    }
+    let in_image_share = imaged as f64 / total;
+    let f = (visible as f64 / imaged as f64) * (in_image_share / TORSO_SHARE).min(1.0);
     debug_assert!((0.0..=1.0).contains(&f));
     f
 }
 
 /// Whether person `o`'s cylinder cuts the sight line from the camera to `target` at height `z`.
 fn blocks(cp: &CameraPose, cam: Point2, target: Point2, z: f64, o: &PersonTruth) -> bool {
-    if !(o.position.is_finite() && o.radius.is_finite() && o.radius > 0.0 && o.height.is_finite())
-    {
+    if !(o.position.is_finite() && o.radius.is_finite() && o.radius > 0.0 && o.height.is_finite()) {
         return false;
     }
     let d = target - cam;

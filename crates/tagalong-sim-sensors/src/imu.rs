@@ -50,7 +50,11 @@ impl ImuSim {
     pub fn new(cfg: ImuConfig, rng: &mut impl Rng) -> Self {
         let z: f64 = rng.sample(StandardNormal);
         let bias = nonneg(cfg.bias_std) * z;
-        Self { cfg, bias, last_v: None }
+        Self {
+            cfg,
+            bias,
+            last_v: None,
+        }
     }
 
     /// The current true gyro bias, rad/s (ground truth for tests and evaluation).
@@ -83,7 +87,11 @@ impl ImuSim {
         };
         self.last_v = Some(v);
         let accel_x = accel_true + nonneg(self.cfg.accel_noise_std) * z_acc;
-        ImuSample { stamp, yaw_rate, accel_x }
+        ImuSample {
+            stamp,
+            yaw_rate,
+            accel_x,
+        }
     }
 }
 

@@ -1,10 +1,11 @@
 //! The 2D LiDAR (paper §III-B: a VLP-16 downsampled to a planar scan): walls from the occupancy
 //! grid, people as circles, Gaussian range noise, dropouts.
 
+use crate::trace::WallTracer;
 use crate::truth::{PersonTruth, RobotTruth};
 use rand::Rng;
-use serde::{Deserialize, Serialize};
 use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
 use tagalong_core::{LaserScan, OccupancyGrid, Point2, Pose2, Stamp};
 
 /// Parameters of the LiDAR model.
@@ -56,26 +57,21 @@ pub struct LidarTruth {
 
 /// The LiDAR model over one static map. Walls are found by sphere tracing over a
 /// conservative clearance field (big steps through free space), then an exact Amanatides–Woo
-/// `raycast` for the last few cells; people are exact ray–circle intersections.
+/// traversal for the last few cells ([`crate::trace`]); people are exact ray–circle
+/// intersections.
 #[derive(Debug, Clone)]
 pub struct LidarSim {
     cfg: LidarConfig,
-    grid: OccupancyGrid,
-    /// Per cell, a lower bound (m) on the distance from any point of the cell to any occupied
-    /// cell: the centre-to-centre distance field minus one cell diagonal.
-    clearance: Vec<f32>,
+    walls: WallTracer,
 }
-
-/// Below this clearance (in cells) sphere tracing hands over to the exact grid traversal.
-const HANDOVER_CELLS: f64 = 2.0;
 
 impl LidarSim {
     /// Precomputes the clearance field of `grid` (one distance transform).
     pub fn new(cfg: LidarConfig, grid: &OccupancyGrid) -> Self {
-        let df = grid.distance_field();
-        let diag = (grid.resolution * std::f64::consts::SQRT_2) as f32;
-        let clearance = df.distances.iter().map(|&d| (d - diag).max(0.0)).collect();
-        Self { cfg, grid: grid.clone(), clearance }
+        Self {
+            cfg,
+            walls: WallTracer::new(grid),
+        }
     }
 
     pub fn config(&self) -> &LidarConfig {
@@ -101,13 +97,20 @@ impl LidarSim {
         let cfg = &self.cfg;
         let beams = cfg.beams;
         let inc = self.angle_increment();
-        let range_max = if cfg.range_max.is_finite() { cfg.range_max.max(0.0) } else { 30.0 };
+        let range_max = if cfg.range_max.is_finite() {
+            cfg.range_max.max(0.0)
+        } else {
+            30.0
+        };
         let noise_std = nonneg(cfg.range_noise_std);
-        let dropout = if cfg.dropout_prob.is_finite() { cfg.dropout_prob.clamp(0.0, 1.0) } else { 0.0 };
+        let dropout = if cfg.dropout_prob.is_finite() {
+            cfg.dropout_prob.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let mut hits = vec![0usize; people.len()];
         let mut ranges = vec![f32::NAN; beams];
-        let map_from_laser =
-            robot.map_from_base * Pose2::new(cfg.mount_x, cfg.mount_y, 0.0);
+        let map_from_laser = robot.map_from_base * Pose2::new(cfg.mount_x, cfg.mount_y, 0.0);
         if map_from_laser.is_finite() {
             let origin = map_from_laser.translation();
             // (range, person index) of the nearest person return per beam.
@@ -115,11 +118,19 @@ impl LidarSim {
             for (k, p) in people.iter().enumerate() {
                 self.cast_person(map_from_laser, p, k, range_max, &mut person_hit);
             }
+            // Beam directions in the grid frame by rotating the first one (no sin/cos per beam).
+            let start = self.walls.grid_point(origin);
+            let first = map_from_laser.theta + cfg.angle_min;
+            let (mut dy, mut dx) = self.walls.grid_angle(first).sin_cos();
+            let (si, ci) = inc.sin_cos();
             for (i, r_out) in ranges.iter_mut().enumerate() {
-                let angle = map_from_laser.theta + cfg.angle_min + i as f64 * inc;
-                let dir = Point2::from_angle(angle);
                 let (p_range, p_idx) = person_hit[i];
-                let wall = self.trace_wall(origin, dir, angle, p_range.min(range_max));
+                let reach = p_range.min(range_max);
+                let wall = match start {
+                    Some((gx, gy)) => self.walls.cast_in_grid(gx, gy, dx, dy, reach),
+                    None => self.walls.cast(origin, first + i as f64 * inc, reach),
+                };
+                (dx, dy) = (dx * ci - dy * si, dx * si + dy * ci);
                 let (range, who) = match wall {
                     Some(w) if w <= p_range => (Some(w), None),
                     _ if p_range <= range_max => (Some(p_range), Some(p_idx)),
@@ -193,29 +204,6 @@ impl LidarSim {
                 best[i] = (t, k);
             }
         }
-    }
-
-    /// Distance along the ray to the first occupied cell, if within `max_range`.
-    fn trace_wall(&self, origin: Point2, dir: Point2, angle: f64, max_range: f64) -> Option<f64> {
-        let handover = HANDOVER_CELLS * self.grid.resolution;
-        let mut t = 0.0;
-        loop {
-            if t > max_range {
-                return None;
-            }
-            let p = origin + dir * t;
-            match self.clearance_at(p) {
-                Some(c) if c > handover => t += c,
-                _ => {
-                    return self.grid.raycast(p, angle, max_range - t).map(|r| t + r);
-                }
-            }
-        }
-    }
-
-    fn clearance_at(&self, p: Point2) -> Option<f64> {
-        let c = self.grid.cell_of(p)?;
-        Some(self.clearance[c.iy * self.grid.width + c.ix] as f64)
     }
 }
 

@@ -67,8 +67,17 @@ impl WheelOdometer {
         let common = 1.0 + draw(cfg.scale_error_std);
         let mismatch = draw(cfg.wheel_mismatch_std);
         let track_ratio = 1.0 + draw(cfg.track_width_error_std);
-        let (scale_left, scale_right) = (common * (1.0 - 0.5 * mismatch), common * (1.0 + 0.5 * mismatch));
-        Self { cfg, scale_left, scale_right, track_ratio, odom_from_base: Pose2::IDENTITY }
+        let (scale_left, scale_right) = (
+            common * (1.0 - 0.5 * mismatch),
+            common * (1.0 + 0.5 * mismatch),
+        );
+        Self {
+            cfg,
+            scale_left,
+            scale_right,
+            track_ratio,
+            odom_from_base: Pose2::IDENTITY,
+        }
     }
 
     /// The dead-reckoned pose so far.
@@ -107,8 +116,17 @@ impl WheelOdometer {
         let ds = 0.5 * (ml + mr);
         let dtheta = (mr - ml) / b;
         self.odom_from_base = self.odom_from_base * arc_increment(ds, dtheta);
-        let (v_meas, omega_meas) = if dt > 0.0 { (ds / dt, dtheta / dt) } else { (0.0, 0.0) };
-        WheelOdometry { stamp, odom_from_base: self.odom_from_base, v: v_meas, omega: omega_meas }
+        let (v_meas, omega_meas) = if dt > 0.0 {
+            (ds / dt, dtheta / dt)
+        } else {
+            (0.0, 0.0)
+        };
+        WheelOdometry {
+            stamp,
+            odom_from_base: self.odom_from_base,
+            v: v_meas,
+            omega: omega_meas,
+        }
     }
 }
 

@@ -5,7 +5,10 @@ use tagalong_sim_sensors::{AppearanceModel, EmbeddingConfig};
 
 fn mean_std(x: &[f64]) -> (f64, f64) {
     let m = x.iter().sum::<f64>() / x.len() as f64;
-    (m, (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt())
+    (
+        m,
+        (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt(),
+    )
 }
 
 fn percentile(x: &[f64], q: f64) -> f64 {
@@ -22,12 +25,19 @@ struct Pairs {
 
 fn sample_pairs(model: &AppearanceModel, n: usize, seed: u64) -> Pairs {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut p = Pairs { same: vec![], different: vec![], lookalike: vec![] };
+    let mut p = Pairs {
+        same: vec![],
+        different: vec![],
+        lookalike: vec![],
+    };
     for _ in 0..n {
         let a = model.sample_identity(&mut rng);
         let b = model.sample_identity(&mut rng);
         let l = model.sample_lookalike(&a, &mut rng);
-        let (a1, a2) = (model.observe(&a, 1.0, &mut rng), model.observe(&a, 1.0, &mut rng));
+        let (a1, a2) = (
+            model.observe(&a, 1.0, &mut rng),
+            model.observe(&a, 1.0, &mut rng),
+        );
         let b1 = model.observe(&b, 1.0, &mut rng);
         let l1 = model.observe(&l, 1.0, &mut rng);
         p.same.push(cosine(&a1, &a2));
@@ -45,9 +55,13 @@ fn embedding_calibration_matches_the_target_cosines_with_overlap() {
     let (ms, ss) = mean_std(&p.same);
     let (md, sd) = mean_std(&p.different);
     let (ml, sl) = mean_std(&p.lookalike);
+    println!("sigma0 {:.4}", model.sigma0());
     println!("same {ms:.4}±{ss:.4} different {md:.4}±{sd:.4} lookalike {ml:.4}±{sl:.4}");
     assert!((ms - cfg.same_person_cos).abs() < 0.02, "same {ms}");
-    assert!((md - cfg.different_person_cos).abs() < 0.02, "different {md}");
+    assert!(
+        (md - cfg.different_person_cos).abs() < 0.02,
+        "different {md}"
+    );
     assert!((ml - cfg.lookalike_cos).abs() < 0.02, "lookalike {ml}");
     // The two distributions overlap as a real embedder's do: a fixed threshold cannot
     // separate them.
@@ -73,7 +87,10 @@ fn calibration_follows_the_config() {
     let (ms, _) = mean_std(&p.same);
     let (md, _) = mean_std(&p.different);
     let (ml, _) = mean_std(&p.lookalike);
-    assert!((ms - 0.9).abs() < 0.02 && (md - 0.5).abs() < 0.02 && (ml - 0.85).abs() < 0.02, "{ms} {md} {ml}");
+    assert!(
+        (ms - 0.9).abs() < 0.02 && (md - 0.5).abs() < 0.02 && (ml - 0.85).abs() < 0.02,
+        "{ms} {md} {ml}"
+    );
 }
 
 #[test]
@@ -104,7 +121,13 @@ fn every_vector_is_unit_norm_even_from_malformed_truth() {
     let id = model.sample_identity(&mut rng);
     assert!(unit(&id));
     assert!(unit(&model.sample_lookalike(&id, &mut rng)));
-    for bad in [vec![], vec![f32::NAN; 128], vec![0.0; 128], vec![f32::INFINITY, 1.0], vec![1.0; 300]] {
+    for bad in [
+        vec![],
+        vec![f32::NAN; 128],
+        vec![0.0; 128],
+        vec![f32::INFINITY, 1.0],
+        vec![1.0; 300],
+    ] {
         assert!(unit(&model.observe(&bad, 1.0, &mut rng)));
         assert!(unit(&model.observe(&bad, f64::NAN, &mut rng)));
         assert!(unit(&model.sample_lookalike(&bad, &mut rng)));
@@ -129,7 +152,10 @@ fn same_seed_gives_the_same_embeddings() {
     let run = |seed| {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let t = model.sample_identity(&mut rng);
-        (model.observe(&t, 0.7, &mut rng), model.sample_lookalike(&t, &mut rng))
+        (
+            model.observe(&t, 0.7, &mut rng),
+            model.sample_lookalike(&t, &mut rng),
+        )
     };
     assert_eq!(run(5), run(5));
     assert_ne!(run(5), run(6));

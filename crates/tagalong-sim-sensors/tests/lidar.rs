@@ -9,7 +9,11 @@ use tagalong_core::{OccupancyGrid, OccupancyState, Point2, Pose2, Stamp, Twist};
 use tagalong_sim_sensors::{LidarConfig, LidarSim, PersonTruth, RobotTruth};
 
 fn noiseless() -> LidarConfig {
-    LidarConfig { range_noise_std: 0.0, dropout_prob: 0.0, ..LidarConfig::default() }
+    LidarConfig {
+        range_noise_std: 0.0,
+        dropout_prob: 0.0,
+        ..LidarConfig::default()
+    }
 }
 
 /// Index of the beam pointing at `angle` (laser frame) in the default layout.
@@ -20,7 +24,10 @@ fn beam_at(cfg: &LidarConfig, angle: f64) -> usize {
 
 #[test]
 fn beam_down_a_straight_corridor_hits_the_end_wall() {
-    let cfg = LidarConfig { dropout_prob: 0.0, ..LidarConfig::default() };
+    let cfg = LidarConfig {
+        dropout_prob: 0.0,
+        ..LidarConfig::default()
+    };
     let sim = LidarSim::new(cfg.clone(), &straight_corridor());
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let (scan, _) = sim.scan(Stamp(0.0), &robot_at(2.0, 1.5, 0.0), &[], &mut rng);
@@ -31,7 +38,10 @@ fn beam_down_a_straight_corridor_hits_the_end_wall() {
 
 #[test]
 fn side_beam_hits_the_side_wall() {
-    let cfg = LidarConfig { dropout_prob: 0.0, ..LidarConfig::default() };
+    let cfg = LidarConfig {
+        dropout_prob: 0.0,
+        ..LidarConfig::default()
+    };
     let sim = LidarSim::new(cfg.clone(), &straight_corridor());
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let (scan, _) = sim.scan(Stamp(0.0), &robot_at(2.0, 1.5, 0.0), &[], &mut rng);
@@ -58,7 +68,12 @@ fn person_in_front_blocks_the_beam_at_distance_minus_radius() {
     let sim = LidarSim::new(cfg.clone(), &straight_corridor());
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let p = person(7, 6.0, 1.5);
-    let (scan, truth) = sim.scan(Stamp(0.0), &robot_at(2.0, 1.5, 0.0), &[p.clone()], &mut rng);
+    let (scan, truth) = sim.scan(
+        Stamp(0.0),
+        &robot_at(2.0, 1.5, 0.0),
+        std::slice::from_ref(&p),
+        &mut rng,
+    );
     let r = scan.ranges[beam_at(&cfg, 0.0)] as f64;
     assert!((r - (4.0 - p.radius)).abs() < 1e-4, "range {r}");
     // 0.44 m wide at 4 m: ≈ 6.3° ≈ 12 beams at 0.5°.
@@ -89,14 +104,26 @@ fn no_return_reads_infinity_and_dropouts_read_nan() {
     assert!(scan.ranges.iter().all(|r| *r == f32::INFINITY));
     assert!(scan.header_is_sane());
 
-    let dropping = LidarSim::new(LidarConfig { dropout_prob: 1.0, ..noiseless() }, &open);
+    let dropping = LidarSim::new(
+        LidarConfig {
+            dropout_prob: 1.0,
+            ..noiseless()
+        },
+        &open,
+    );
     let (scan, _) = dropping.scan(Stamp(0.0), &robot_at(2.5, 2.5, 0.3), &[], &mut rng);
     assert!(scan.ranges.iter().all(|r| r.is_nan()));
 }
 
 #[test]
 fn dropout_rate_matches_the_config() {
-    let sim = LidarSim::new(LidarConfig { dropout_prob: 0.05, ..LidarConfig::default() }, &t_junction());
+    let sim = LidarSim::new(
+        LidarConfig {
+            dropout_prob: 0.05,
+            ..LidarConfig::default()
+        },
+        &t_junction(),
+    );
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut nan = 0usize;
     for k in 0..20 {
@@ -109,7 +136,11 @@ fn dropout_rate_matches_the_config() {
 
 #[test]
 fn range_noise_has_the_configured_spread() {
-    let cfg = LidarConfig { dropout_prob: 0.0, range_noise_std: 0.02, ..LidarConfig::default() };
+    let cfg = LidarConfig {
+        dropout_prob: 0.0,
+        range_noise_std: 0.02,
+        ..LidarConfig::default()
+    };
     let sim = LidarSim::new(cfg.clone(), &straight_corridor());
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     let i = beam_at(&cfg, FRAC_PI_2);
@@ -130,17 +161,31 @@ fn same_seed_gives_the_same_scan() {
     let sim = LidarSim::new(LidarConfig::default(), &t_junction());
     let people = crowd_of_eleven();
     let robot = robot_at(8.0, 1.75, 0.1);
-    let a = sim.scan(Stamp(1.0), &robot, &people, &mut ChaCha8Rng::seed_from_u64(9));
-    let b = sim.scan(Stamp(1.0), &robot, &people, &mut ChaCha8Rng::seed_from_u64(9));
+    let a = sim.scan(
+        Stamp(1.0),
+        &robot,
+        &people,
+        &mut ChaCha8Rng::seed_from_u64(9),
+    );
+    let b = sim.scan(
+        Stamp(1.0),
+        &robot,
+        &people,
+        &mut ChaCha8Rng::seed_from_u64(9),
+    );
     // Bitwise, NaNs included.
-    let bits = |s: &tagalong_core::LaserScan| s.ranges.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
+    let bits =
+        |s: &tagalong_core::LaserScan| s.ranges.iter().map(|r| r.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&a.0), bits(&b.0));
     assert_eq!(a.1, b.1);
 }
 
 #[test]
 fn mount_offset_moves_the_laser() {
-    let cfg = LidarConfig { mount_x: 0.5, ..noiseless() };
+    let cfg = LidarConfig {
+        mount_x: 0.5,
+        ..noiseless()
+    };
     let sim = LidarSim::new(cfg.clone(), &straight_corridor());
     let mut rng = ChaCha8Rng::seed_from_u64(10);
     let (scan, _) = sim.scan(Stamp(0.0), &robot_at(2.0, 1.5, 0.0), &[], &mut rng);

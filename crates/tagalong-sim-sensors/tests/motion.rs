@@ -7,7 +7,10 @@ use tagalong_core::{Pose2, Stamp, Twist};
 use tagalong_sim_sensors::{ImuConfig, ImuSim, OdometryConfig, RobotTruth, WheelOdometer};
 
 fn moving(v: f64, omega: f64) -> RobotTruth {
-    RobotTruth { map_from_base: Pose2::IDENTITY, twist: Twist::new(v, omega) }
+    RobotTruth {
+        map_from_base: Pose2::IDENTITY,
+        twist: Twist::new(v, omega),
+    }
 }
 
 /// Drives straight at 0.4 m/s for `distance` m at 50 Hz; returns the odometry's position error.
@@ -27,7 +30,10 @@ fn straight_run_error(distance: f64, seed: u64) -> f64 {
 #[test]
 fn odometry_drift_grows_with_distance() {
     let rms = |d: f64| {
-        let e2: f64 = (0..40).map(|s| straight_run_error(d, s).powi(2)).sum::<f64>() / 40.0;
+        let e2: f64 = (0..40)
+            .map(|s| straight_run_error(d, s).powi(2))
+            .sum::<f64>()
+            / 40.0;
         e2.sqrt()
     };
     let (e5, e20) = (rms(5.0), rms(20.0));
@@ -68,19 +74,29 @@ fn perfect_wheels_integrate_a_circle_exactly() {
         m = Some(odo.measure(Stamp(k as f64 * dt), &moving(0.3, omega), dt, &mut rng));
     }
     let m = m.unwrap();
-    assert!(m.odom_from_base.x.abs() < 1e-9 && m.odom_from_base.y.abs() < 1e-9, "{:?}", m);
+    assert!(
+        m.odom_from_base.x.abs() < 1e-9 && m.odom_from_base.y.abs() < 1e-9,
+        "{:?}",
+        m
+    );
     assert!((m.v - 0.3).abs() < 1e-12 && (m.omega - omega).abs() < 1e-12);
 }
 
 #[test]
 fn imu_bias_is_visible_in_a_still_robots_mean_yaw_rate() {
-    let cfg = ImuConfig { bias_std: 0.01, ..ImuConfig::default() };
+    let cfg = ImuConfig {
+        bias_std: 0.01,
+        ..ImuConfig::default()
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let mut imu = ImuSim::new(cfg.clone(), &mut rng);
     let bias0 = imu.gyro_bias();
     let n = 2000;
     let mean = (0..n)
-        .map(|k| imu.measure(Stamp(k as f64 * 0.01), &moving(0.0, 0.0), 0.01, &mut rng).yaw_rate)
+        .map(|k| {
+            imu.measure(Stamp(k as f64 * 0.01), &moving(0.0, 0.0), 0.01, &mut rng)
+                .yaw_rate
+        })
         .sum::<f64>()
         / n as f64;
     // White noise averages to 0.003/√2000 ≈ 7e-5; the walk moves the bias ≈ 1e-4·√20 ≈ 4.5e-4.
@@ -92,7 +108,11 @@ fn imu_bias_is_visible_in_a_still_robots_mean_yaw_rate() {
 
 #[test]
 fn imu_reads_the_true_yaw_rate_and_acceleration_plus_noise() {
-    let cfg = ImuConfig { bias_std: 0.0, bias_walk: 0.0, ..ImuConfig::default() };
+    let cfg = ImuConfig {
+        bias_std: 0.0,
+        bias_walk: 0.0,
+        ..ImuConfig::default()
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let mut imu = ImuSim::new(cfg, &mut rng);
     let dt = 0.01;
@@ -100,7 +120,12 @@ fn imu_reads_the_true_yaw_rate_and_acceleration_plus_noise() {
     let n = 1000;
     for k in 0..n {
         // Accelerating at 0.5 m/s² while turning at 0.8 rad/s.
-        let s = imu.measure(Stamp(k as f64 * dt), &moving(0.5 * k as f64 * dt, 0.8), dt, &mut rng);
+        let s = imu.measure(
+            Stamp(k as f64 * dt),
+            &moving(0.5 * k as f64 * dt, 0.8),
+            dt,
+            &mut rng,
+        );
         sw += s.yaw_rate;
         if k > 0 {
             sa += s.accel_x;
@@ -119,7 +144,10 @@ fn same_seed_gives_the_same_odometry_and_imu() {
         (0..100)
             .map(|k| {
                 let r = moving(0.4, 0.3);
-                (odo.measure(Stamp(k as f64), &r, 0.02, &mut rng), imu.measure(Stamp(k as f64), &r, 0.01, &mut rng))
+                (
+                    odo.measure(Stamp(k as f64), &r, 0.02, &mut rng),
+                    imu.measure(Stamp(k as f64), &r, 0.01, &mut rng),
+                )
             })
             .collect::<Vec<_>>()
     };

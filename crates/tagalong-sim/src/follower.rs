@@ -4,7 +4,7 @@
 use crate::simulator::TruthFrame;
 use crate::walls::WallField;
 use std::collections::VecDeque;
-use tagalong_core::{wrap_angle, OccupancyGrid, Point2, Twist, VelocityLimits};
+use tagalong_core::{OccupancyGrid, Point2, Twist, VelocityLimits};
 
 /// Pure pursuit along the target's true trail (breadcrumbs pushed away from walls so the
 /// footprint fits), slowing to keep `gap_m` of trail between robot and target.
@@ -13,7 +13,7 @@ pub struct TruthFollower {
     field: WallField,
     trail: VecDeque<Point2>,
     limits: VelocityLimits,
-    /// Trail distance to keep behind the target, m. Default 1.3.
+    /// Trail distance to keep behind the target, m. Default 1.8.
     pub gap_m: f64,
     /// Pure-pursuit look-ahead along the trail, m. Default 0.6.
     pub lookahead_m: f64,
@@ -27,7 +27,7 @@ impl TruthFollower {
             field: WallField::new(grid),
             trail: VecDeque::new(),
             limits,
-            gap_m: 1.3,
+            gap_m: 1.8,
             lookahead_m: 0.6,
             wall_margin_m: 0.55,
         }
@@ -35,7 +35,9 @@ impl TruthFollower {
 
     /// The command for this truth frame.
     pub fn command(&mut self, truth: &TruthFrame) -> Twist {
-        let Some(target) = truth.target() else { return Twist::STOP };
+        let Some(target) = truth.target() else {
+            return Twist::STOP;
+        };
         let mut crumb = target.position;
         for _ in 0..3 {
             let d = self.field.distance(crumb);
@@ -55,12 +57,21 @@ impl TruthFollower {
         }
         if self.trail.len() > 400 {
             let nearest = (0..self.trail.len())
-                .min_by(|&a, &b| self.trail[a].distance(here).total_cmp(&self.trail[b].distance(here)))
+                .min_by(|&a, &b| {
+                    self.trail[a]
+                        .distance(here)
+                        .total_cmp(&self.trail[b].distance(here))
+                })
                 .unwrap_or(0);
             self.trail.drain(..nearest);
         }
         let remaining: f64 = here.distance(self.trail[0])
-            + self.trail.iter().zip(self.trail.iter().skip(1)).map(|(a, b)| a.distance(*b)).sum::<f64>();
+            + self
+                .trail
+                .iter()
+                .zip(self.trail.iter().skip(1))
+                .map(|(a, b)| a.distance(*b))
+                .sum::<f64>();
         let mut goal = *self.trail.back().unwrap_or(&crumb);
         let mut acc = here.distance(self.trail[0]);
         if acc >= self.lookahead_m {
@@ -90,7 +101,6 @@ impl TruthFollower {
         if clearance < 0.1 {
             v = v.min(0.1);
         }
-        let _ = wrap_angle(0.0);
         self.limits.clamp(Twist::new(v, omega))
     }
 }

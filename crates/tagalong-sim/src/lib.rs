@@ -1,11 +1,14 @@
 //! # tagalong-sim
 //!
-//! The deterministic closed-loop simulator of the paper's world (§IV-A–C): a differential-drive
-//! robot, a crowd walking the topological lanes under a social force, a target with erratic
-//! manoeuvres, sensor scheduling (rates, phases, latency) and ground truth (collisions,
-//! clearance, whether the target could be seen). The simulator knows nothing of the stack it
-//! drives: commands come in, sensor messages and truth go out, and every random choice comes
+//! The simulator knows nothing of the stack it drives (tracking, planning, the runtime): a
+//! command goes in, sensor messages and ground truth come out, and every random choice comes
 //! from the seed.
+//!
+//! It is the deterministic closed-loop simulation of the paper's world (§IV-A–C): a
+//! differential-drive robot, a crowd walking the topological lanes under a social force, a
+//! target with erratic manoeuvres, sensor scheduling (rates, phases, latency) and ground truth
+//! (collisions, clearance, whether the target could be seen). Models and parameters:
+//! `docs/simulator.md`; scenario files: `docs/scenarios.md`.
 //!
 //! ```no_run
 //! use tagalong_sim::{Scenario, Simulator};

@@ -44,7 +44,9 @@ pub fn lidar_beams_on(
     people: &[PersonTruth],
     index: usize,
 ) -> usize {
-    let Some(me) = people.get(index) else { return 0 };
+    let Some(me) = people.get(index) else {
+        return 0;
+    };
     if cfg.beams == 0 || !me.position.is_finite() || !robot.map_from_base.is_finite() {
         return 0;
     }
@@ -65,7 +67,9 @@ pub fn lidar_beams_on(
         let i = k.rem_euclid(cfg.beams as i64);
         let angle = laser.theta + cfg.angle_min + i as f64 * inc;
         let u = Point2::from_angle(angle);
-        let Some(t) = ray_circle(o, u, me.position, me.radius) else { continue };
+        let Some(t) = ray_circle(o, u, me.position, me.radius) else {
+            continue;
+        };
         if t < cfg.range_min || t > cfg.range_max {
             continue;
         }
@@ -89,7 +93,9 @@ pub fn target_observability(
     people: &[PersonTruth],
     index: usize,
 ) -> TargetObservability {
-    let Some(me) = people.get(index) else { return TargetObservability::default() };
+    let Some(me) = people.get(index) else {
+        return TargetObservability::default();
+    };
     let cam = &camera.intrinsics;
     let cam_pose = robot.map_from_base * cam.base_from_camera_planar();
     let rel = cam_pose.inverse() * me.position;

@@ -12,7 +12,7 @@ use tagalong_core::{LaneId, NodeId, OccupancyGrid, Point2, TopoMap};
 use tagalong_sim_sensors::PersonTruth;
 
 /// Behaviour rates for one kind of person (all per second, durations in s).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct Behaviour {
     cruise_mean: f64,
     cruise_std: f64,
@@ -30,6 +30,7 @@ pub(crate) struct Behaviour {
     weave_amplitude: f64,
     weave_period: f64,
     abrupt_prob: f64,
+    corner_burst_prob: f64,
 }
 
 impl Behaviour {
@@ -51,6 +52,7 @@ impl Behaviour {
             weave_amplitude: e.weave_amplitude_m,
             weave_period: e.weave_period_s,
             abrupt_prob: e.abrupt_turn_prob,
+            corner_burst_prob: e.corner_burst_prob,
         }
     }
 
@@ -71,6 +73,7 @@ impl Behaviour {
             weave_amplitude: 0.0,
             weave_period: 1.0,
             abrupt_prob: 0.0,
+            corner_burst_prob: 0.0,
         }
     }
 
@@ -101,6 +104,14 @@ pub(crate) struct Agent {
     abrupt: bool,
     /// Scripted nodes still to visit after the current lane's end.
     script: VecDeque<NodeId>,
+    /// Someone slower is just ahead on the walking line: pass them on the far side.
+    overtaking: bool,
+    /// Cutting in between the robot and the target: match the target's pace until then, s.
+    cut_in_until: Option<f64>,
+    /// The target's speed along this person's lane while cutting in, m/s.
+    cut_in_speed: f64,
+    /// Already decided about cutting in on this pass of the robot.
+    cut_in_decided: bool,
     is_target: bool,
 }
 
@@ -130,7 +141,10 @@ fn reverse_lanes(topo: &TopoMap) -> Vec<Option<LaneId>> {
     (0..topo.lanes.len())
         .map(|l| {
             let (from, to) = (topo.lanes[l].from, topo.lanes[l].to);
-            topo.outgoing(to).iter().copied().find(|&r| topo.lanes[r].to == from)
+            topo.outgoing(to)
+                .iter()
+                .copied()
+                .find(|&r| topo.lanes[r].to == from)
         })
         .collect()
 }
@@ -199,18 +213,16 @@ impl People {
             weave: None,
             abrupt: false,
             script,
+            overtaking: false,
+            cut_in_until: None,
+            cut_in_speed: 0.0,
+            cut_in_decided: false,
             is_target,
         };
         self.enter_lane(topo, &mut agent, lane, rng);
         self.agents.push(agent);
         self.forces.push(Point2::ZERO);
         cruise
-    }
-
-    /// The lane a person is on (for tests and truth-driven helpers).
-    #[cfg(test)]
-    pub(crate) fn lane_of(&self, index: usize) -> LaneId {
-        self.agents[index].lane
     }
 
     /// Put `agent` on `lane`: consume the script, choose the next lane, redraw the lane's
@@ -225,7 +237,11 @@ impl People {
         let b = self.behaviour(agent.is_target);
         agent.cruise = b.sample_cruise(rng);
         agent.weave = (rng.gen::<f64>() < b.weave_prob).then(|| {
-            (b.weave_amplitude, b.weave_period, rng.gen::<f64>() * std::f64::consts::TAU)
+            (
+                b.weave_amplitude,
+                b.weave_period,
+                rng.gen::<f64>() * std::f64::consts::TAU,
+            )
         });
         agent.abrupt = rng.gen::<f64>() < b.abrupt_prob;
     }
@@ -255,14 +271,24 @@ impl People {
     }
 
     /// Random point on a spawn lane's walking line.
-    pub(crate) fn random_lane_point(&self, topo: &TopoMap, rng: &mut impl Rng) -> Option<Placement> {
+    pub(crate) fn random_lane_point(
+        &self,
+        topo: &TopoMap,
+        rng: &mut impl Rng,
+    ) -> Option<Placement> {
         let total = *self.spawn_cumulative.last()?;
         let u = rng.gen::<f64>() * total;
-        let k = self.spawn_cumulative.partition_point(|&c| c < u).min(self.spawn_lanes.len() - 1);
+        let k = self
+            .spawn_cumulative
+            .partition_point(|&c| c < u)
+            .min(self.spawn_lanes.len() - 1);
         let lane = self.spawn_lanes[k];
         let (a, b) = topo.lane_line(lane);
         let t = rng.gen::<f64>();
-        Some(Placement { lane, position: a.lerp(b, t) })
+        Some(Placement {
+            lane,
+            position: a.lerp(b, t),
+        })
     }
 
     /// Find a free spot for a crowd member `index` in [min_m, max_m] of `center`, at least
@@ -283,7 +309,7 @@ impl People {
     ) -> Option<Placement> {
         const TRIES: usize = 120;
         for attempt in 0..TRIES {
-            let Some(p) = self.random_lane_point(topo, rng) else { return None };
+            let p = self.random_lane_point(topo, rng)?;
             let d = p.position.distance(center);
             if d < min_m || d > max_m {
                 continue;
@@ -303,6 +329,55 @@ impl People {
                 continue;
             }
             return Some(p);
+        }
+        None
+    }
+
+    /// A spot on the lane the robot drives along (or the lane before it), between 8 m and
+    /// the respawn radius behind the robot, free and 1 m from everyone.
+    pub(crate) fn find_spawn_behind(
+        &self,
+        topo: &TopoMap,
+        field: &WallField,
+        people: &[PersonTruth],
+        index: usize,
+        robot: tagalong_core::Pose2,
+        rng: &mut impl Rng,
+    ) -> Option<Placement> {
+        let here = robot.translation();
+        let (lane, _, t) = topo.nearest_lane(here, robot.theta, 0.6)?;
+        let max_m = self.crowd.respawn_radius_m;
+        let min_m = 8.0f64.min(0.8 * max_m);
+        for _ in 0..20 {
+            let back = min_m + (max_m - min_m) * rng.gen::<f64>();
+            let s = t * topo.lane_length(lane) - back;
+            let (lane, s) = if s >= 0.0 {
+                (lane, s)
+            } else {
+                let from = topo.lanes[lane].from;
+                let before: Vec<LaneId> = (0..topo.lanes.len())
+                    .filter(|&l| topo.lanes[l].to == from && Some(l) != self.reverse[lane])
+                    .collect();
+                if before.is_empty() {
+                    continue;
+                }
+                let prev = before[rng.gen_range(0..before.len())];
+                (prev, topo.lane_length(prev) + s)
+            };
+            if s < 0.0 {
+                continue;
+            }
+            let (a, _) = topo.lane_line(lane);
+            let position = a + topo.lane_direction(lane) * s;
+            let r = people.get(index).map_or(0.25, |q| q.radius);
+            let crowded = people
+                .iter()
+                .enumerate()
+                .any(|(j, q)| j != index && q.position.distance(position) < 1.0);
+            if field.distance(position) >= r + 0.05 && !crowded && position.distance(here) <= max_m
+            {
+                return Some(Placement { lane, position });
+            }
         }
         None
     }
@@ -350,18 +425,21 @@ impl People {
         crowd_rng: &mut impl Rng,
     ) {
         let n = self.agents.len().min(people.len());
+        self.mark_overtakers(topo, robot_position, robot_radius, people);
+        self.mark_cut_ins(now, topo, robot_position, people, crowd_rng);
         let mut desired = Vec::with_capacity(n);
-        for i in 0..n {
-            let mut agent = self.agents[i].clone();
+        let mut agents = std::mem::take(&mut self.agents);
+        for (agent, person) in agents.iter_mut().zip(people.iter()) {
             let v0 = if agent.is_target {
-                self.behave(now, dt, topo, &mut agent, people[i].position, target_rng)
+                self.behave(now, dt, topo, agent, person.position, target_rng)
             } else {
-                self.behave(now, dt, topo, &mut agent, people[i].position, crowd_rng)
+                self.behave(now, dt, topo, agent, person.position, crowd_rng)
             };
-            self.agents[i] = agent;
             desired.push(v0);
         }
+        self.agents = agents;
         let p = &self.physics;
+        let reach2 = p.interaction_radius_m * p.interaction_radius_m;
         for i in 0..n {
             let me = &people[i];
             let heading = desired[i].normalized().or_else(|| me.velocity.normalized());
@@ -372,10 +450,12 @@ impl People {
                     continue;
                 }
                 let diff = me.position - other.position;
-                let d = diff.norm();
-                if d > p.interaction_radius_m || d < 1e-9 {
+                let d2 = diff.norm_squared();
+                if d2 > reach2 || d2 < 1e-18 {
                     continue;
                 }
+                // sqrt, not hypot: this is the hot pair loop and values are small.
+                let d = d2.sqrt();
                 let nij = diff * (1.0 / d);
                 let r = me.radius + other.radius;
                 let w = heading.map_or(1.0, |e| {
@@ -390,10 +470,14 @@ impl People {
             }
             // The robot: people step aside for it.
             let diff = me.position - robot_position;
-            let d = diff.norm();
+            let d = diff.norm_squared().sqrt();
             if d > 1e-9 && d < p.interaction_radius_m {
                 let r = me.radius + robot_radius;
-                let mut mag = p.robot_repulsion_mps2 * ((r - d) / p.robot_range_m).exp();
+                let n = diff * (1.0 / d);
+                let w = heading.map_or(1.0, |e| {
+                    p.anisotropy + (1.0 - p.anisotropy) * 0.5 * (1.0 - n.dot(e))
+                });
+                let mut mag = p.robot_repulsion_mps2 * ((r - d) / p.robot_range_m).exp() * w;
                 if d < r {
                     mag += p.contact_stiffness * (r - d);
                 }
@@ -428,12 +512,101 @@ impl People {
                     v = v - away * into;
                 }
             }
-            if !(x.is_finite() && v.is_finite()) || !grid.is_free(x) {
+            if !(x.is_finite() && v.is_finite() && grid.is_free(x)) {
                 x = old;
                 v = Point2::ZERO;
             }
             person.position = x;
             person.velocity = v;
+        }
+    }
+
+    /// Flag people who walk up behind someone slower (or the robot) on their walking line, so
+    /// they pass on the far side instead of queueing: a pure social force locks in-line
+    /// walkers behind each other.
+    fn mark_overtakers(
+        &mut self,
+        topo: &TopoMap,
+        robot_position: Point2,
+        robot_radius: f64,
+        people: &[PersonTruth],
+    ) {
+        const LOOK_M: f64 = 2.0;
+        for i in 0..self.agents.len().min(people.len()) {
+            let me = &people[i];
+            let agent = &self.agents[i];
+            let want = match agent.mode {
+                Mode::Stop { .. } => 0.0,
+                _ => agent.cruise,
+            };
+            let dir = topo.lane_direction(agent.lane);
+            let side = dir.perp_left();
+            let blocks = |p: Point2, r: f64, v_along: f64| {
+                let rel = p - me.position;
+                let along = rel.dot(dir);
+                along > 0.0
+                    && along < LOOK_M
+                    && rel.dot(side).abs() < me.radius + r + 0.25
+                    && v_along < want - 0.15
+            };
+            let by_person = people
+                .iter()
+                .enumerate()
+                .any(|(j, o)| j != i && blocks(o.position, o.radius, o.velocity.dot(dir)));
+            let robot_ahead = blocks(robot_position, robot_radius, 0.0);
+            self.agents[i].overtaking = want > 0.0 && (by_person || robot_ahead);
+        }
+    }
+
+    /// Crowd members who pass between the robot and the target may fall in behind the target
+    /// for a while (`crowd.cut_in_prob`, `crowd.cut_in_duration_s`): the crowd "swallowing"
+    /// the target, a main source of the paper's 1–7 s occlusions (§IV-C).
+    fn mark_cut_ins(
+        &mut self,
+        now: f64,
+        topo: &TopoMap,
+        robot_position: Point2,
+        people: &[PersonTruth],
+        rng: &mut impl Rng,
+    ) {
+        let n = self.agents.len().min(people.len());
+        let Some(t) = (0..n).find(|&i| self.agents[i].is_target) else {
+            return;
+        };
+        let target = &people[t];
+        let seg = target.position - robot_position;
+        let len = seg.norm();
+        let [d0, d1] = self.crowd.cut_in_duration_s;
+        for (i, (me, agent)) in people.iter().zip(self.agents.iter_mut()).enumerate() {
+            if i == t {
+                continue;
+            }
+            if me.position.distance(robot_position) > 5.0 {
+                agent.cut_in_decided = false;
+            }
+            match agent.cut_in_until {
+                Some(until) if now < until => {
+                    agent.overtaking = false;
+                    let dir = topo.lane_direction(agent.lane);
+                    agent.cut_in_speed = target.velocity.dot(dir).max(0.0);
+                    continue;
+                }
+                Some(_) => agent.cut_in_until = None,
+                None => {}
+            }
+            if agent.cut_in_decided || !(1e-6..=6.0).contains(&len) {
+                continue;
+            }
+            let (d, u) =
+                tagalong_core::point_segment_distance(me.position, robot_position, target.position);
+            // Same way as the target, past the robot, not yet at the target.
+            let same_way = me.velocity.dot(seg) > 0.0;
+            if same_way && d < 1.3 && u > 0.35 && u < 0.75 {
+                agent.cut_in_decided = true;
+                if rng.gen::<f64>() < self.crowd.cut_in_prob {
+                    agent.cut_in_until = Some(now + d0 + (d1 - d0) * rng.gen::<f64>());
+                }
+            }
         }
     }
 
@@ -447,7 +620,7 @@ impl People {
         position: Point2,
         rng: &mut impl Rng,
     ) -> Point2 {
-        let b = self.behaviour(agent.is_target).clone();
+        let b = *self.behaviour(agent.is_target);
         // Poisson events while walking; timed modes end by themselves.
         match agent.mode {
             Mode::Stop { until } | Mode::Burst { until } if now >= until => agent.mode = Mode::Walk,
@@ -458,7 +631,9 @@ impl People {
                 let len = b.stop_duration * rng.gen_range(0.5..1.5);
                 agent.mode = Mode::Stop { until: now + len };
             } else if rng.gen::<f64>() < b.burst_rate * dt {
-                agent.mode = Mode::Burst { until: now + b.burst_duration };
+                agent.mode = Mode::Burst {
+                    until: now + b.burst_duration,
+                };
             } else if agent.turn_back_until.is_none() && rng.gen::<f64>() < b.turn_back_rate * dt {
                 if let Some(rev) = self.reverse[agent.lane] {
                     agent.turn_back_until = b.turn_back_duration.map(|d| now + d);
@@ -479,7 +654,15 @@ impl People {
         let width = topo.lanes[agent.lane].width;
         if topo.lane_length(agent.lane) - s < (0.25 * width).max(0.3) {
             let next = agent.next_lane;
+            let turn = topo
+                .lane_direction(agent.lane)
+                .dot(topo.lane_direction(next));
             self.enter_lane(topo, agent, next, rng);
+            if turn < 0.7 && agent.mode == Mode::Walk && rng.gen::<f64>() < b.corner_burst_prob {
+                agent.mode = Mode::Burst {
+                    until: now + b.burst_duration,
+                };
+            }
             (s, lateral) = lane_coords(topo, agent.lane, position);
         }
         if lateral.abs() > topo.lanes[agent.lane].width || s < -2.0 {
@@ -492,7 +675,11 @@ impl People {
                 }
             }
         }
-        let lookahead = if agent.abrupt { 0.35 } else { self.physics.lookahead_m };
+        let lookahead = if agent.abrupt {
+            0.35
+        } else {
+            self.physics.lookahead_m
+        };
         let len = topo.lane_length(agent.lane);
         let (a, _) = topo.lane_line(agent.lane);
         let dir = topo.lane_direction(agent.lane);
@@ -504,16 +691,26 @@ impl People {
             let nl = topo.lane_length(agent.next_lane);
             na + topo.lane_direction(agent.next_lane) * (ahead - len).min(nl)
         };
+        if agent.overtaking {
+            // Over to the far side of the walking line, about the corridor's centre.
+            let w = topo.lanes[agent.lane].width;
+            goal = goal - dir.perp_left() * (topo.walking_side.sign() * 0.4 * w);
+        }
         if let Some((amp, period, phase)) = agent.weave {
             let w = amp * (std::f64::consts::TAU * now / period + phase).sin();
             goal = goal + dir.perp_left() * w;
         }
-        let speed = match agent.mode {
+        let mut speed = match agent.mode {
             Mode::Walk => agent.cruise,
             Mode::Stop { .. } => 0.0,
             Mode::Burst { .. } => b.burst_speed.max(agent.cruise),
         };
-        (goal - position).normalized().map_or(Point2::ZERO, |e| e * speed)
+        if agent.cut_in_until.is_some() {
+            speed = speed.min(agent.cut_in_speed);
+        }
+        (goal - position)
+            .normalized()
+            .map_or(Point2::ZERO, |e| e * speed)
     }
 
     /// Change lane without consuming the script or redrawing the pace.

@@ -1,11 +1,14 @@
 //! The differential-drive base (paper §IV-A): a unicycle under velocity and acceleration
 //! limits, with solid walls and counted contacts.
 
-use crate::walls::wall_clearance;
+use crate::walls::{wall_clearance, WallField};
 use tagalong_core::{OccupancyGrid, Point2, Pose2, Twist, VelocityLimits};
 
 /// Extra clearance the footprint must regain before a new wall contact counts, m.
 const CONTACT_HYSTERESIS_M: f64 = 0.02;
+
+/// Below this rough clearance the exact footprint clearance is computed, m.
+const EXACT_BELOW_M: f64 = 0.15;
 
 #[derive(Debug, Clone)]
 pub(crate) struct Robot {
@@ -23,7 +26,12 @@ pub(crate) struct Robot {
 }
 
 impl Robot {
-    pub(crate) fn new(pose: Pose2, limits: VelocityLimits, radius: f64, grid: &OccupancyGrid) -> Self {
+    pub(crate) fn new(
+        pose: Pose2,
+        limits: VelocityLimits,
+        radius: f64,
+        grid: &OccupancyGrid,
+    ) -> Self {
         let clearance = wall_clearance(grid, pose.translation(), radius + 1.0) - radius;
         Self {
             pose,
@@ -44,9 +52,12 @@ impl Robot {
     /// Apply `cmd` for `dt` s: clamp and ramp it, integrate the unicycle (midpoint heading),
     /// and refuse any translation that would put the footprint into a wall (the robot stops
     /// there; one collision per contact episode).
-    pub(crate) fn step(&mut self, cmd: Twist, dt: f64, grid: &OccupancyGrid) {
+    pub(crate) fn step(&mut self, cmd: Twist, dt: f64, grid: &OccupancyGrid, field: &WallField) {
         let twist = self.limits.ramp(self.wheel_twist, cmd, dt);
-        debug_assert!(self.limits.admits(twist), "command {twist:?} outside limits");
+        debug_assert!(
+            self.limits.admits(twist),
+            "command {twist:?} outside limits"
+        );
         self.wheel_twist = twist;
         let mid = self.pose.theta + 0.5 * twist.omega * dt;
         let next = Pose2::new(
@@ -54,8 +65,15 @@ impl Robot {
             self.pose.y + twist.v * dt * mid.sin(),
             tagalong_core::wrap_angle(self.pose.theta + twist.omega * dt),
         );
-        let search = self.radius + 1.0;
-        let clearance = wall_clearance(grid, next.translation(), search) - self.radius;
+        // The smooth field is within a cell of the truth: only near walls is the exact
+        // (costlier) cell-square distance needed.
+        let rough = field.distance(next.translation()) - self.radius;
+        let clearance = if rough > EXACT_BELOW_M {
+            rough
+        } else {
+            wall_clearance(grid, next.translation(), self.radius + 2.0 * EXACT_BELOW_M)
+                - self.radius
+        };
         if clearance < 0.0 {
             if !self.in_wall_contact {
                 self.wall_collisions += 1;
@@ -63,6 +81,8 @@ impl Robot {
             self.in_wall_contact = true;
             self.pose.theta = next.theta;
             self.twist = Twist::new(0.0, twist.omega);
+            // The stalled wheels stop: the base restarts from rest under the ramp.
+            self.wheel_twist = self.twist;
             self.wall_clearance_m = 0.0;
         } else {
             self.pose = next;

@@ -16,13 +16,24 @@ use tagalong_sim_sensors::SensorsConfig;
 pub enum ScenarioError {
     /// The text is not valid TOML or does not match the schema.
     #[error("{origin}: {field}: {problem}")]
-    Parse { origin: String, field: String, problem: String },
+    Parse {
+        origin: String,
+        field: String,
+        problem: String,
+    },
     /// A value is out of its allowed range.
     #[error("{origin}: {field}: {problem}")]
-    Invalid { origin: String, field: String, problem: String },
+    Invalid {
+        origin: String,
+        field: String,
+        problem: String,
+    },
     /// The scenario file could not be read.
     #[error("{path}: cannot read scenario: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     /// The world could not be built or loaded.
     #[error("{origin}: world: {problem}")]
     World { origin: String, problem: String },
@@ -79,7 +90,9 @@ pub enum WorldRef {
 
 impl Default for WorldRef {
     fn default() -> Self {
-        WorldRef::Builtin { name: "paper".into() }
+        WorldRef::Builtin {
+            name: "paper".into(),
+        }
     }
 }
 
@@ -203,6 +216,9 @@ pub struct ErraticSpec {
     /// Probability of turning abruptly at a node (walking into the corner instead of cutting
     /// it). Default 0.5.
     pub abrupt_turn_prob: f64,
+    /// Probability of a speed burst right after turning at a corner or junction (darting
+    /// round the corner, the paper's hardest case). Default 0.5.
+    pub corner_burst_prob: f64,
 }
 
 impl Default for ErraticSpec {
@@ -219,6 +235,7 @@ impl Default for ErraticSpec {
             burst_speed_mps: 0.6,
             burst_duration_s: 3.0,
             abrupt_turn_prob: 0.5,
+            corner_burst_prob: 0.5,
         }
     }
 }
@@ -232,6 +249,7 @@ impl ErraticSpec {
             turn_back_rate_per_min: 0.0,
             burst_rate_per_min: 0.0,
             abrupt_turn_prob: 0.0,
+            corner_burst_prob: 0.0,
             ..Self::default()
         }
     }
@@ -261,10 +279,18 @@ pub struct CrowdSpec {
     pub radius_m: [f64; 2],
     /// Body height range, m. Default [1.55, 1.90].
     pub height_m: [f64; 2],
-    /// Keep people within this distance of the robot, m. Default 18.
+    /// Keep people within this distance of the robot, m. Default 14.
     pub respawn_radius_m: f64,
-    /// Respawned people appear at least this far from the robot, m. Default 7.
+    /// Respawned people appear at least this far from the robot, m. Default 5.
     pub respawn_min_m: f64,
+    /// Share of respawns placed on the robot's own lane, 8 m or more behind it and walking
+    /// its way, so they overtake the robot and the target (crowd occlusions). Default 0.4.
+    pub overtaker_share: f64,
+    /// Probability that someone passing between the robot and the target falls in behind the
+    /// target for a while (the crowd swallowing the target). Default 0.5.
+    pub cut_in_prob: f64,
+    /// How long such a cut-in lasts, [min, max] s. Default [1, 5].
+    pub cut_in_duration_s: [f64; 2],
     /// Restrict spawning to these lanes, as `[from, to]` node-id pairs. Default: every lane.
     pub spawn_lanes: Vec<[String; 2]>,
 }
@@ -281,8 +307,11 @@ impl Default for CrowdSpec {
             turn_back_rate_per_min: 0.2,
             radius_m: [0.19, 0.25],
             height_m: [1.55, 1.90],
-            respawn_radius_m: 18.0,
-            respawn_min_m: 7.0,
+            respawn_radius_m: 14.0,
+            respawn_min_m: 5.0,
+            overtaker_share: 0.4,
+            cut_in_prob: 0.5,
+            cut_in_duration_s: [1.0, 5.0],
             spawn_lanes: Vec::new(),
         }
     }
@@ -343,8 +372,15 @@ impl Default for PhysicsConfig {
     }
 }
 
-const BUILTIN_NAMES: &[&str] =
-    &["paper-1", "paper-4", "paper-6", "paper-7", "paper-11", "follow-visible", "generated"];
+const BUILTIN_NAMES: &[&str] = &[
+    "paper-1",
+    "paper-4",
+    "paper-6",
+    "paper-7",
+    "paper-11",
+    "follow-visible",
+    "generated",
+];
 
 impl Scenario {
     /// Names of the built-in scenarios.
@@ -358,21 +394,37 @@ impl Scenario {
         let paper = |people: usize, lookalikes: usize, description: &str| Scenario {
             name: name.to_string(),
             description: description.to_string(),
-            crowd: CrowdSpec { count: people - 1, lookalikes, ..CrowdSpec::default() },
+            crowd: CrowdSpec {
+                count: people - 1,
+                lookalikes,
+                ..CrowdSpec::default()
+            },
             ..Scenario::default()
         };
         Some(match name {
-            "paper-1" => paper(1, 0, "The target alone on the paper world, walking erratically."),
+            "paper-1" => paper(
+                1,
+                0,
+                "The target alone on the paper world, walking erratically.",
+            ),
             "paper-4" => paper(4, 0, "The target among 3 other people on the paper world."),
             "paper-6" => paper(6, 1, "The target among 5 other people, one dressed alike."),
             "paper-7" => paper(7, 1, "The target among 6 other people, one dressed alike."),
-            "paper-11" => paper(11, 2, "The target among 10 other people, two dressed alike."),
+            "paper-11" => paper(
+                11,
+                2,
+                "The target among 10 other people, two dressed alike.",
+            ),
             "follow-visible" => Scenario {
                 name: name.to_string(),
-                description: "The target walks a long straight corridor at 0.3 m/s, never occluded."
-                    .to_string(),
+                description:
+                    "The target walks a long straight corridor at 0.3 m/s, never occluded."
+                        .to_string(),
                 duration_s: 90.0,
-                world: WorldRef::Corridor { length_m: 40.0, width_m: 2.4 },
+                world: WorldRef::Corridor {
+                    length_m: 40.0,
+                    width_m: 2.4,
+                },
                 target: TargetSpec {
                     start_node: Some("W".into()),
                     toward: Some("E".into()),
@@ -386,8 +438,14 @@ impl Scenario {
                 name: name.to_string(),
                 description: "A procedural building (seeded) with the target among 6 others."
                     .to_string(),
-                world: WorldRef::Generated { params: BuildingParams::default() },
-                crowd: CrowdSpec { count: 6, lookalikes: 1, ..CrowdSpec::default() },
+                world: WorldRef::Generated {
+                    params: BuildingParams::default(),
+                },
+                crowd: CrowdSpec {
+                    count: 6,
+                    lookalikes: 1,
+                    ..CrowdSpec::default()
+                },
                 ..Scenario::default()
             },
             _ => return None,
@@ -398,7 +456,9 @@ impl Scenario {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             origin: origin.to_string(),
-            field: e.span().map_or_else(|| "(document)".to_string(), |s| field_at(text, s.start)),
+            field: e
+                .span()
+                .map_or_else(|| "(document)".to_string(), |s| field_at(text, s.start)),
             problem: e.message().to_string(),
         })?;
         scenario.validate(origin)?;
@@ -413,9 +473,14 @@ impl Scenario {
     /// Read a scenario file. Relative paths in a `files` world are resolved against the
     /// file's folder.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScenarioError::Io { path: path.display().to_string(), source })?;
-        let origin = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let origin = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let mut s = Scenario::from_toml_str(&text, &origin)?;
         if let WorldRef::Files { map_yaml, topo } = &mut s.world {
             let dir = path.parent().unwrap_or(Path::new("."));
@@ -431,7 +496,10 @@ impl Scenario {
 
     /// Build or load the world this scenario runs in.
     pub fn resolve_world(&self) -> Result<World, ScenarioError> {
-        let err = |problem: String| ScenarioError::World { origin: self.name.clone(), problem };
+        let err = |problem: String| ScenarioError::World {
+            origin: self.name.clone(),
+            problem,
+        };
         match &self.world {
             WorldRef::Builtin { name } => {
                 tagalong_maps::builtin_world(name).map_err(|e| err(e.to_string()))
@@ -439,7 +507,9 @@ impl Scenario {
             WorldRef::Files { map_yaml, topo } => {
                 tagalong_maps::load_world(map_yaml, topo).map_err(|e| err(e.to_string()))
             }
-            WorldRef::Generated { params } => Ok(tagalong_maps::generator::generate_building(params)),
+            WorldRef::Generated { params } => {
+                Ok(tagalong_maps::generator::generate_building(params))
+            }
             WorldRef::Corridor { length_m, width_m } => {
                 corridor_world(*length_m, *width_m).map_err(err)
             }
@@ -448,11 +518,43 @@ impl Scenario {
 
     /// Check ranges; errors name the field in the file's terms.
     pub fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
-        let mut v = Validator { origin, error: None };
+        let mut v = Validator {
+            origin,
+            error: None,
+        };
         v.positive("duration_s", self.duration_s);
         if let WorldRef::Corridor { length_m, width_m } = &self.world {
             v.range("world.length_m", *length_m, 4.0, 1000.0);
             v.range("world.width_m", *width_m, 1.2, 20.0);
+        }
+        if let WorldRef::Generated { params } = &self.world {
+            // Keep generated buildings to a size a simulation run can hold in memory.
+            if !(2..=30).contains(&params.cols) {
+                v.fail(
+                    "world.params.cols",
+                    format!("must be in [2, 30], got {}", params.cols),
+                );
+            }
+            if !(1..=30).contains(&params.rows) {
+                v.fail(
+                    "world.params.rows",
+                    format!("must be in [1, 30], got {}", params.rows),
+                );
+            }
+            v.range("world.params.spacing_m", params.spacing_m, 8.0, 15.0);
+            v.range(
+                "world.params.corridor_width_m",
+                params.corridor_width_m[0],
+                1.0,
+                3.0,
+            );
+            v.range(
+                "world.params.corridor_width_m",
+                params.corridor_width_m[1],
+                1.0,
+                3.0,
+            );
+            v.range("world.params.resolution", params.resolution, 0.02, 0.2);
         }
         if let WorldRef::Builtin { name } = &self.world {
             if name.is_empty() {
@@ -461,13 +563,17 @@ impl Scenario {
         }
         let r = &self.robot;
         match &r.start {
-            RobotStart::BehindTarget { distance_m } => v.range("robot.start.distance_m", *distance_m, 0.5, 20.0),
+            RobotStart::BehindTarget { distance_m } => {
+                v.range("robot.start.distance_m", *distance_m, 0.5, 20.0)
+            }
             RobotStart::Pose { x, y, theta } => {
                 v.finite("robot.start.x", *x);
                 v.finite("robot.start.y", *y);
                 v.finite("robot.start.theta", *theta);
             }
-            RobotStart::Node { heading_rad, .. } => v.finite("robot.start.heading_rad", *heading_rad),
+            RobotStart::Node { heading_rad, .. } => {
+                v.finite("robot.start.heading_rad", *heading_rad)
+            }
         }
         v.positive("robot.limits.v_max", r.limits.v_max);
         v.non_negative("robot.limits.v_reverse_max", r.limits.v_reverse_max);
@@ -484,44 +590,114 @@ impl Scenario {
         v.range("target.height_m", t.height_m, 0.3, 2.5);
         if let Route::Scripted { nodes } = &t.route {
             if nodes.is_empty() {
-                v.fail("target.route.nodes", "a scripted route needs at least one node".into());
+                v.fail(
+                    "target.route.nodes",
+                    "a scripted route needs at least one node".into(),
+                );
             }
         }
         let e = &t.erratic;
         v.non_negative("target.erratic.stop_rate_per_min", e.stop_rate_per_min);
         v.non_negative("target.erratic.stop_duration_s", e.stop_duration_s);
-        v.range("target.erratic.lateral_weave_prob", e.lateral_weave_prob, 0.0, 1.0);
-        v.range("target.erratic.weave_amplitude_m", e.weave_amplitude_m, 0.0, 2.0);
+        v.range(
+            "target.erratic.lateral_weave_prob",
+            e.lateral_weave_prob,
+            0.0,
+            1.0,
+        );
+        v.range(
+            "target.erratic.weave_amplitude_m",
+            e.weave_amplitude_m,
+            0.0,
+            2.0,
+        );
         v.positive("target.erratic.weave_period_s", e.weave_period_s);
-        v.non_negative("target.erratic.turn_back_rate_per_min", e.turn_back_rate_per_min);
-        v.non_negative("target.erratic.turn_back_duration_s", e.turn_back_duration_s);
+        v.non_negative(
+            "target.erratic.turn_back_rate_per_min",
+            e.turn_back_rate_per_min,
+        );
+        v.non_negative(
+            "target.erratic.turn_back_duration_s",
+            e.turn_back_duration_s,
+        );
         v.non_negative("target.erratic.burst_rate_per_min", e.burst_rate_per_min);
-        v.range("target.erratic.burst_speed_mps", e.burst_speed_mps, 0.0, 3.0);
+        v.range(
+            "target.erratic.burst_speed_mps",
+            e.burst_speed_mps,
+            0.0,
+            3.0,
+        );
         v.non_negative("target.erratic.burst_duration_s", e.burst_duration_s);
-        v.range("target.erratic.abrupt_turn_prob", e.abrupt_turn_prob, 0.0, 1.0);
+        v.range(
+            "target.erratic.abrupt_turn_prob",
+            e.abrupt_turn_prob,
+            0.0,
+            1.0,
+        );
+        v.range(
+            "target.erratic.corner_burst_prob",
+            e.corner_burst_prob,
+            0.0,
+            1.0,
+        );
         let c = &self.crowd;
         if c.count > 500 {
-            v.fail("crowd.count", format!("at most 500 people, got {}", c.count));
+            v.fail(
+                "crowd.count",
+                format!("at most 500 people, got {}", c.count),
+            );
         }
         if c.lookalikes > c.count {
-            v.fail("crowd.lookalikes", format!("cannot exceed crowd.count ({}), got {}", c.count, c.lookalikes));
+            v.fail(
+                "crowd.lookalikes",
+                format!(
+                    "cannot exceed crowd.count ({}), got {}",
+                    c.count, c.lookalikes
+                ),
+            );
         }
         v.range("crowd.speed_mean_mps", c.speed_mean_mps, 1e-3, 3.0);
         v.non_negative("crowd.speed_std_mps", c.speed_std_mps);
         v.non_negative("crowd.stop_rate_per_min", c.stop_rate_per_min);
         v.non_negative("crowd.stop_duration_s", c.stop_duration_s);
         v.non_negative("crowd.turn_back_rate_per_min", c.turn_back_rate_per_min);
-        for (field, r, lo, hi) in [("crowd.radius_m", c.radius_m, 0.05, 1.0), ("crowd.height_m", c.height_m, 0.3, 2.5)] {
+        for (field, r, lo, hi) in [
+            ("crowd.radius_m", c.radius_m, 0.05, 1.0),
+            ("crowd.height_m", c.height_m, 0.3, 2.5),
+        ] {
             v.range(field, r[0], lo, hi);
             v.range(field, r[1], lo, hi);
             if r[0] > r[1] {
-                v.fail(field, format!("must be [min, max] with min ≤ max, got [{}, {}]", r[0], r[1]));
+                v.fail(
+                    field,
+                    format!(
+                        "must be [min, max] with min ≤ max, got [{}, {}]",
+                        r[0], r[1]
+                    ),
+                );
             }
         }
         v.positive("crowd.respawn_radius_m", c.respawn_radius_m);
         v.non_negative("crowd.respawn_min_m", c.respawn_min_m);
+        v.range("crowd.overtaker_share", c.overtaker_share, 0.0, 1.0);
+        v.range("crowd.cut_in_prob", c.cut_in_prob, 0.0, 1.0);
+        let [c0, c1] = c.cut_in_duration_s;
+        v.range("crowd.cut_in_duration_s", c0, 0.0, 60.0);
+        v.range("crowd.cut_in_duration_s", c1, 0.0, 60.0);
+        if c0 > c1 {
+            v.fail(
+                "crowd.cut_in_duration_s",
+                format!("must be [min, max] with min ≤ max, got [{c0}, {c1}]"),
+            );
+        }
         if c.respawn_min_m >= c.respawn_radius_m {
-            v.fail("crowd.respawn_min_m", format!("must be below crowd.respawn_radius_m ({}), got {}", c.respawn_radius_m, c.respawn_min_m));
+            v.fail(
+                "crowd.respawn_min_m",
+                format!(
+                    "must be below crowd.respawn_radius_m ({}), got {}",
+                    c.respawn_radius_m, c.respawn_min_m
+                ),
+            );
         }
         let p = &self.physics;
         v.range("physics.dt_s", p.dt_s, 1e-4, 0.1);
@@ -536,7 +712,12 @@ impl Scenario {
         v.non_negative("physics.contact_stiffness", p.contact_stiffness);
         v.positive("physics.interaction_radius_m", p.interaction_radius_m);
         v.range("physics.lookahead_m", p.lookahead_m, 0.1, 10.0);
-        v.range("physics.observability_rate_hz", p.observability_rate_hz, 0.1, 1000.0);
+        v.range(
+            "physics.observability_rate_hz",
+            p.observability_rate_hz,
+            0.1,
+            1000.0,
+        );
         validate_sensors(&mut v, &self.sensors);
         v.error.map_or(Ok(()), Err)
     }
@@ -603,7 +784,9 @@ fn field_at(text: &str, offset: usize) -> String {
     }
     let before = &text[..start];
     let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let line_end = text[line_start..].find('\n').map_or(text.len(), |i| line_start + i);
+    let line_end = text[line_start..]
+        .find('\n')
+        .map_or(text.len(), |i| line_start + i);
     let line = text[line_start..line_end].trim();
     let line_no = before.matches('\n').count() + 1;
     let table = before[..line_start]
@@ -615,14 +798,19 @@ fn field_at(text: &str, offset: usize) -> String {
     let key = if line.starts_with('[') {
         None
     } else {
-        line.split_once('=').map(|(k, _)| k.trim().trim_matches('"').to_string())
+        line.split_once('=')
+            .map(|(k, _)| k.trim().trim_matches('"').to_string())
     };
     match (table, key) {
         (Some(t), Some(k)) if !k.is_empty() => format!("{t}.{k}"),
         (None, Some(k)) if !k.is_empty() => k,
         (Some(t), _) if line.starts_with('[') || line.is_empty() => {
             let here = line.trim_matches(|c| c == '[' || c == ']').trim();
-            if here.is_empty() { t } else { here.to_string() }
+            if here.is_empty() {
+                t
+            } else {
+                here.to_string()
+            }
         }
         _ => format!("line {line_no}"),
     }

@@ -3,7 +3,7 @@
 use crate::observe::{target_observability, TargetObservability};
 use crate::people::People;
 use crate::robot::Robot;
-use crate::scenario::{Route, RobotStart, Scenario, ScenarioError};
+use crate::scenario::{RobotStart, Route, Scenario, ScenarioError};
 use crate::walls::{wall_clearance, WallField};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -15,8 +15,7 @@ use tagalong_core::{
 };
 use tagalong_maps::World;
 use tagalong_sim_sensors::{
-    CameraSim, CameraTruth, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig,
-    WheelOdometer,
+    CameraSim, CameraTruth, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig, WheelOdometer,
 };
 
 /// A message as the stack receives it.
@@ -106,7 +105,12 @@ struct Schedule {
 impl Schedule {
     fn new(rate_hz: f64, rng: &mut impl Rng) -> Self {
         let period = 1.0 / rate_hz;
-        Self { phase: rng.gen::<f64>() * period, period, next: 0, last: 0.0 }
+        Self {
+            phase: rng.gen::<f64>() * period,
+            period,
+            next: 0,
+            last: 0.0,
+        }
     }
 
     /// Whether a sample is due by `now`; if so, advance past `now` and return the time since
@@ -149,6 +153,7 @@ pub struct Simulator {
     people_contact: Vec<bool>,
     respawn_radius_m: f64,
     respawn_min_m: f64,
+    overtaker_share: f64,
     min_clearance_so_far: f64,
     rng_target: ChaCha8Rng,
     rng_crowd: ChaCha8Rng,
@@ -160,18 +165,30 @@ pub struct Simulator {
 }
 
 fn invalid(s: &Scenario, field: &str, problem: String) -> ScenarioError {
-    ScenarioError::Invalid { origin: s.name.clone(), field: field.to_string(), problem }
+    ScenarioError::Invalid {
+        origin: s.name.clone(),
+        field: field.to_string(),
+        problem,
+    }
 }
 
 fn node_id(s: &Scenario, world: &World, field: &str, name: &str) -> Result<NodeId, ScenarioError> {
-    world
-        .topo
-        .node_by_name(name)
-        .ok_or_else(|| invalid(s, field, format!("unknown node {name:?} in world {:?}", world.name)))
+    world.topo.node_by_name(name).ok_or_else(|| {
+        invalid(
+            s,
+            field,
+            format!("unknown node {name:?} in world {:?}", world.name),
+        )
+    })
 }
 
 fn lane_between(world: &World, from: NodeId, to: NodeId) -> Option<LaneId> {
-    world.topo.outgoing(from).iter().copied().find(|&l| world.topo.lanes[l].to == to)
+    world
+        .topo
+        .outgoing(from)
+        .iter()
+        .copied()
+        .find(|&l| world.topo.lanes[l].to == to)
 }
 
 /// The target's first lane and scripted nodes.
@@ -184,12 +201,19 @@ fn target_start(s: &Scenario, world: &World) -> Result<(LaneId, VecDeque<NodeId>
     };
     let mut script = VecDeque::new();
     for (i, name) in script_names.iter().enumerate() {
-        script.push_back(node_id(s, world, &format!("target.route.nodes[{i}]"), name)?);
+        script.push_back(node_id(
+            s,
+            world,
+            &format!("target.route.nodes[{i}]"),
+            name,
+        )?);
     }
     let lane = match &t.start_node {
         None => (0..topo.lanes.len())
             .max_by(|&a, &b| {
-                topo.lane_length(a).total_cmp(&topo.lane_length(b)).then(b.cmp(&a))
+                topo.lane_length(a)
+                    .total_cmp(&topo.lane_length(b))
+                    .then(b.cmp(&a))
             })
             .ok_or_else(|| invalid(s, "world", format!("world {:?} has no lanes", world.name)))?,
         Some(name) => {
@@ -201,10 +225,18 @@ fn target_start(s: &Scenario, world: &World) -> Result<(LaneId, VecDeque<NodeId>
             };
             match toward {
                 Some((to, field)) => lane_between(world, from, to).ok_or_else(|| {
-                    invalid(s, field, format!("no lane from {name:?} to {:?}", topo.nodes[to].name))
+                    invalid(
+                        s,
+                        field,
+                        format!("no lane from {name:?} to {:?}", topo.nodes[to].name),
+                    )
                 })?,
                 None => *topo.outgoing(from).first().ok_or_else(|| {
-                    invalid(s, "target.start_node", format!("node {name:?} has no outgoing lane"))
+                    invalid(
+                        s,
+                        "target.start_node",
+                        format!("node {name:?} has no outgoing lane"),
+                    )
                 })?,
             }
         }
@@ -219,7 +251,10 @@ fn target_start(s: &Scenario, world: &World) -> Result<(LaneId, VecDeque<NodeId>
             return Err(invalid(
                 s,
                 &format!("target.route.nodes[{i}]"),
-                format!("no lane from {:?} to {:?}", topo.nodes[at].name, topo.nodes[n].name),
+                format!(
+                    "no lane from {:?} to {:?}",
+                    topo.nodes[at].name, topo.nodes[n].name
+                ),
             ));
         }
         at = n;
@@ -276,7 +311,10 @@ impl Simulator {
             return Err(invalid(
                 s,
                 "target.start_offset_m",
-                format!("the target would start in a wall at ({:.2}, {:.2})", target_position.x, target_position.y),
+                format!(
+                    "the target would start in a wall at ({:.2}, {:.2})",
+                    target_position.x, target_position.y
+                ),
             ));
         }
         let spawn_lanes = s
@@ -292,7 +330,11 @@ impl Simulator {
                     .ok_or_else(|| invalid(s, &field, format!("no lane from {a:?} to {b:?}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let spawn_lanes = if spawn_lanes.is_empty() { (0..topo.lanes.len()).collect() } else { spawn_lanes };
+        let spawn_lanes = if spawn_lanes.is_empty() {
+            (0..topo.lanes.len()).collect()
+        } else {
+            spawn_lanes
+        };
 
         let camera = CameraSim::new(s.sensors.camera.clone(), &world.grid);
         let lidar = LidarSim::new(s.sensors.lidar.clone(), &world.grid);
@@ -342,7 +384,11 @@ impl Simulator {
                     &mut rng_spawn,
                 )
                 .ok_or_else(|| {
-                    invalid(s, "crowd.count", format!("no room to place person {i} in world {:?}", world.name))
+                    invalid(
+                        s,
+                        "crowd.count",
+                        format!("no room to place person {i} in world {:?}", world.name),
+                    )
                 })?;
             let cruise = people.add(topo, placement.lane, VecDeque::new(), false, &mut rng_spawn);
             truth_people[i].position = placement.position;
@@ -350,7 +396,10 @@ impl Simulator {
         }
 
         let robot = Robot::new(robot_pose, s.robot.limits, footprint, &world.grid);
-        let robot_truth = RobotTruth { map_from_base: robot.pose, twist: robot.twist };
+        let robot_truth = RobotTruth {
+            map_from_base: robot.pose,
+            twist: robot.twist,
+        };
         let odometer = WheelOdometer::new(s.sensors.odometry.clone(), &mut rng_odometry);
         let imu = ImuSim::new(s.sensors.imu.clone(), &mut rng_imu);
         let target_view = target_observability(
@@ -397,6 +446,7 @@ impl Simulator {
             people_contact: vec![false; n],
             respawn_radius_m: s.crowd.respawn_radius_m,
             respawn_min_m: s.crowd.respawn_min_m,
+            overtaker_share: s.crowd.overtaker_share,
             min_clearance_so_far: f64::INFINITY,
             rng_target,
             rng_crowd,
@@ -451,7 +501,7 @@ impl Simulator {
         let dt = self.dt;
         let now_before = self.truth.stamp.secs();
         // 1. The robot moves (walls are solid).
-        self.robot.step(cmd, dt, &self.world.grid);
+        self.robot.step(cmd, dt, &self.world.grid, &self.field);
         // 2. People walk (social force), giving way to the robot.
         self.people.step(
             now_before,
@@ -466,19 +516,37 @@ impl Simulator {
             &mut self.rng_crowd,
         );
         // 3. Anyone who strayed too far comes back out of the robot's sight.
-        for i in self.people.strays(&self.truth.people, self.robot.position()) {
-            let placement = self.people.find_spawn(
-                &self.world.topo,
-                &self.world.grid,
-                &self.field,
-                &self.truth.people,
-                i,
-                self.robot.position(),
-                self.respawn_min_m,
-                self.respawn_radius_m,
-                true,
-                &mut self.rng_spawn,
-            );
+        for i in self
+            .people
+            .strays(&self.truth.people, self.robot.position())
+        {
+            let behind = self.rng_spawn.gen::<f64>() < self.overtaker_share;
+            let placement = if behind {
+                self.people.find_spawn_behind(
+                    &self.world.topo,
+                    &self.field,
+                    &self.truth.people,
+                    i,
+                    self.robot.pose,
+                    &mut self.rng_spawn,
+                )
+            } else {
+                None
+            };
+            let placement = placement.or_else(|| {
+                self.people.find_spawn(
+                    &self.world.topo,
+                    &self.world.grid,
+                    &self.field,
+                    &self.truth.people,
+                    i,
+                    self.robot.position(),
+                    self.respawn_min_m,
+                    self.respawn_radius_m,
+                    true,
+                    &mut self.rng_spawn,
+                )
+            });
             if let Some(p) = placement {
                 self.people.respawn(
                     &self.world.topo,
@@ -493,7 +561,10 @@ impl Simulator {
         self.steps += 1;
         let now = self.steps as f64 * dt;
         self.truth.stamp = Stamp::from_secs(now);
-        self.truth.robot = RobotTruth { map_from_base: self.robot.pose, twist: self.robot.twist };
+        self.truth.robot = RobotTruth {
+            map_from_base: self.robot.pose,
+            twist: self.robot.twist,
+        };
         self.truth.collisions.walls = self.robot.wall_collisions;
         self.update_contacts();
         if self.observe_schedule.due(now).is_some() {
@@ -530,17 +601,34 @@ impl Simulator {
         let stamp = Stamp::from_secs(now);
         let mut out = Vec::new();
         if let Some(dt) = self.odometry_schedule.due(now) {
-            let m = self.odometer.measure(stamp, &self.truth.robot, dt, &mut self.rng_odometry);
-            out.push(SensorMessage { deliver_at: stamp, payload: SensorPayload::Odometry(m) });
+            let m = self
+                .odometer
+                .measure(stamp, &self.truth.robot, dt, &mut self.rng_odometry);
+            out.push(SensorMessage {
+                deliver_at: stamp,
+                payload: SensorPayload::Odometry(m),
+            });
         }
         if let Some(dt) = self.imu_schedule.due(now) {
-            let m = self.imu.measure(stamp, &self.truth.robot, dt, &mut self.rng_imu);
-            out.push(SensorMessage { deliver_at: stamp, payload: SensorPayload::Imu(m) });
+            let m = self
+                .imu
+                .measure(stamp, &self.truth.robot, dt, &mut self.rng_imu);
+            out.push(SensorMessage {
+                deliver_at: stamp,
+                payload: SensorPayload::Imu(m),
+            });
         }
         if self.lidar_schedule.due(now).is_some() {
-            let (scan, _) =
-                self.lidar.scan(stamp, &self.truth.robot, &self.truth.people, &mut self.rng_lidar);
-            out.push(SensorMessage { deliver_at: stamp, payload: SensorPayload::Scan(scan) });
+            let (scan, _) = self.lidar.scan(
+                stamp,
+                &self.truth.robot,
+                &self.truth.people,
+                &mut self.rng_lidar,
+            );
+            out.push(SensorMessage {
+                deliver_at: stamp,
+                payload: SensorPayload::Scan(scan),
+            });
         }
         if self.camera_schedule.due(now).is_some() {
             let (frame, truth) = self.camera.capture(
@@ -550,10 +638,16 @@ impl Simulator {
                 &mut self.rng_camera,
             );
             let deliver_at = stamp.offset(self.sensors.camera.latency_s);
-            self.pending_frames
-                .push_back(SensorMessage { deliver_at, payload: SensorPayload::Detections(frame, truth) });
+            self.pending_frames.push_back(SensorMessage {
+                deliver_at,
+                payload: SensorPayload::Detections(frame, truth),
+            });
         }
-        while self.pending_frames.front().is_some_and(|m| m.deliver_at.secs() <= now + 1e-9) {
+        while self
+            .pending_frames
+            .front()
+            .is_some_and(|m| m.deliver_at.secs() <= now + 1e-9)
+        {
             if let Some(m) = self.pending_frames.pop_front() {
                 out.push(m);
             }

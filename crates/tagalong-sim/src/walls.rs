@@ -15,7 +15,10 @@ const FAR_M: f64 = 1.0e3;
 
 impl WallField {
     pub(crate) fn new(grid: &OccupancyGrid) -> Self {
-        Self { df: grid.distance_field(), grid_from_map: grid.origin.inverse() }
+        Self {
+            df: grid.distance_field(),
+            grid_from_map: grid.origin.inverse(),
+        }
     }
 
     fn cell_distance(&self, ix: isize, iy: isize) -> f64 {
@@ -91,11 +94,15 @@ pub(crate) fn wall_clearance(grid: &OccupancyGrid, p: Point2, search_m: f64) -> 
             continue;
         }
         for ix in (cx - reach)..=(cx + reach) {
-            let blocked = if ix < 0 || iy < 0 || ix >= grid.width as isize || iy >= grid.height as isize {
-                true
-            } else {
-                grid.get(CellIndex { ix: ix as usize, iy: iy as usize }) != OccupancyState::Free
-            };
+            let blocked =
+                if ix < 0 || iy < 0 || ix >= grid.width as isize || iy >= grid.height as isize {
+                    true
+                } else {
+                    grid.get(CellIndex {
+                        ix: ix as usize,
+                        iy: iy as usize,
+                    }) != OccupancyState::Free
+                };
             if !blocked {
                 continue;
             }
@@ -121,7 +128,13 @@ mod tests {
 
     fn box_grid() -> OccupancyGrid {
         // 4 m × 2 m free room with 0.25 m walls all round.
-        let mut g = OccupancyGrid::new(90, 50, 0.05, Pose2::new(-0.25, -0.25, 0.0), OccupancyState::Occupied);
+        let mut g = OccupancyGrid::new(
+            90,
+            50,
+            0.05,
+            Pose2::new(-0.25, -0.25, 0.0),
+            OccupancyState::Occupied,
+        );
         for iy in 5..45 {
             for ix in 5..85 {
                 g.set(CellIndex { ix, iy }, OccupancyState::Free);

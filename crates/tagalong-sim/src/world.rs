@@ -2,8 +2,8 @@
 //! scenario and for tests that must not depend on the shipped maps.
 
 use tagalong_core::{
-    CellIndex, LaneSpec, NodeKind, OccupancyGrid, OccupancyState, Point2, Pose2, TopoMap,
-    TopoNode, WalkingSide,
+    CellIndex, LaneSpec, NodeKind, OccupancyGrid, OccupancyState, Point2, Pose2, TopoMap, TopoNode,
+    WalkingSide,
 };
 use tagalong_maps::World;
 
@@ -13,10 +13,14 @@ use tagalong_maps::World;
 /// people keep left.
 pub fn corridor_world(length_m: f64, width_m: f64) -> Result<World, String> {
     if !(length_m.is_finite() && (4.0..=1000.0).contains(&length_m)) {
-        return Err(format!("corridor length_m must be in [4, 1000], got {length_m}"));
+        return Err(format!(
+            "corridor length_m must be in [4, 1000], got {length_m}"
+        ));
     }
     if !(width_m.is_finite() && (1.2..=20.0).contains(&width_m)) {
-        return Err(format!("corridor width_m must be in [1.2, 20], got {width_m}"));
+        return Err(format!(
+            "corridor width_m must be in [1.2, 20], got {width_m}"
+        ));
     }
     let res = 0.05;
     let margin = 0.5;
@@ -39,10 +43,23 @@ pub fn corridor_world(length_m: f64, width_m: f64) -> Result<World, String> {
         kind: NodeKind::End,
     };
     let nodes = vec![node("W", 0.6), node("E", length_m - 0.6)];
-    let lane = |a: &str, b: &str| LaneSpec { from: a.into(), to: b.into(), width: width_m };
-    let topo = TopoMap::build(WalkingSide::Left, nodes, vec![lane("W", "E"), lane("E", "W")], Some(&grid))
-        .map_err(|e| e.to_string())?;
-    Ok(World { name: format!("corridor-{length_m}x{width_m}"), grid, topo })
+    let lane = |a: &str, b: &str| LaneSpec {
+        from: a.into(),
+        to: b.into(),
+        width: width_m,
+    };
+    let topo = TopoMap::build(
+        WalkingSide::Left,
+        nodes,
+        vec![lane("W", "E"), lane("E", "W")],
+        Some(&grid),
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(World {
+        name: format!("corridor-{length_m}x{width_m}"),
+        grid,
+        topo,
+    })
 }
 
 #[cfg(test)]

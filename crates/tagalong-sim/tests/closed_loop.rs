@@ -14,8 +14,14 @@ fn sim(name: &str, seed: u64) -> Simulator {
 }
 
 /// Run with the oracle follower for `secs`, calling `each` on every truth frame.
-fn follow(sim: &mut Simulator, secs: f64, mut each: impl FnMut(&TruthFrame)) {
-    let mut driver = TruthFollower::new(&sim.world().grid, tagalong_core::VelocityLimits::default());
+fn follow(sim: &mut Simulator, secs: f64, each: impl FnMut(&TruthFrame)) {
+    follow_at(sim, secs, 1.8, each)
+}
+
+fn follow_at(sim: &mut Simulator, secs: f64, gap_m: f64, mut each: impl FnMut(&TruthFrame)) {
+    let mut driver =
+        TruthFollower::new(&sim.world().grid, tagalong_core::VelocityLimits::default());
+    driver.gap_m = gap_m;
     let steps = (secs / sim.dt()).round() as usize;
     for _ in 0..steps {
         let cmd = driver.command(sim.truth());
@@ -42,7 +48,11 @@ fn same_seed_gives_identical_truth_and_different_seeds_differ() {
     let (a, ma) = run(11);
     let (b, mb) = run(11);
     assert!(a == b, "same seed must give bit-identical truth");
-    assert!(ma == mb, "same seed must give identical sensor messages");
+    // NaN (dropped beams) is not equal to itself: compare the printed messages.
+    assert!(
+        format!("{ma:?}") == format!("{mb:?}"),
+        "same seed must give identical sensor messages"
+    );
     let (c, _) = run(12);
     assert!(a != c, "different seeds must differ");
 }
@@ -55,7 +65,12 @@ fn people_stay_out_of_walls_over_a_long_run() {
     follow(&mut s, 180.0, |t| {
         for p in &t.people {
             assert!(p.position.is_finite());
-            assert!(grid.is_free(p.position), "person {} at {:?} is not on a free cell", p.id, p.position);
+            assert!(
+                grid.is_free(p.position),
+                "person {} at {:?} is not on a free cell",
+                p.id,
+                p.position
+            );
             // Exact distance from the centre to any non-free cell.
             let mut d = f64::INFINITY;
             for k in 0..64 {
@@ -77,7 +92,9 @@ fn people_keep_the_walking_side_on_straight_lanes() {
     let (mut sum, mut n) = (0.0, 0usize);
     follow(&mut s, 120.0, |t| {
         for p in t.people.iter().filter(|p| !p.is_target) {
-            let Some(heading) = p.velocity.normalized() else { continue };
+            let Some(heading) = p.velocity.normalized() else {
+                continue;
+            };
             if p.velocity.norm() < 0.3 {
                 continue;
             }
@@ -98,7 +115,10 @@ fn people_keep_the_walking_side_on_straight_lanes() {
     assert!(n > 1000, "too few samples: {n}");
     let mean = sum / n as f64;
     let expected = topo.walking_side.sign();
-    assert!(mean * expected > 0.15, "mean lateral offset {mean:.3} m has the wrong sign/size");
+    assert!(
+        mean * expected > 0.15,
+        "mean lateral offset {mean:.3} m has the wrong sign/size"
+    );
 }
 
 #[test]
@@ -128,9 +148,16 @@ fn robot_never_exceeds_its_limits() {
 fn driving_into_a_wall_stops_the_robot_and_counts_one_collision() {
     let s = Scenario {
         name: "wall".into(),
-        world: WorldRef::Corridor { length_m: 10.0, width_m: 2.4 },
+        world: WorldRef::Corridor {
+            length_m: 10.0,
+            width_m: 2.4,
+        },
         robot: tagalong_sim::RobotSpec {
-            start: RobotStart::Pose { x: 5.0, y: 0.0, theta: std::f64::consts::FRAC_PI_2 },
+            start: RobotStart::Pose {
+                x: 5.0,
+                y: 0.0,
+                theta: std::f64::consts::FRAC_PI_2,
+            },
             ..Default::default()
         },
         ..Scenario::default()
@@ -143,7 +170,10 @@ fn driving_into_a_wall_stops_the_robot_and_counts_one_collision() {
     let t = sim.truth();
     assert_eq!(t.collisions.walls, 1, "one contact episode");
     let y = t.robot.map_from_base.y;
-    assert!(y <= 1.2 - 0.45 + 1e-9 && y > 0.6, "robot stopped at the wall, y = {y}");
+    assert!(
+        y <= 1.2 - 0.45 + 1e-9 && y > 0.6,
+        "robot stopped at the wall, y = {y}"
+    );
     assert_eq!(t.robot.twist.v, 0.0);
     assert!(t.min_clearance_m < 0.02);
     // Back off, then hit it again: a second episode.
@@ -181,11 +211,11 @@ fn target_pace_averages_between_0_2_and_0_4() {
 }
 
 /// Occlusion episodes (observable false for ≥ 1 s) and their lengths, s.
-fn occlusions(name: &str, seed: u64, secs: f64) -> (Vec<f64>, TruthFrame) {
+fn occlusions(name: &str, seed: u64, secs: f64, gap_m: f64) -> (Vec<f64>, TruthFrame) {
     let mut s = sim(name, seed);
     let mut episodes = Vec::new();
     let mut since: Option<f64> = None;
-    follow(&mut s, secs, |t| {
+    follow_at(&mut s, secs, gap_m, |t| {
         let now = t.stamp.secs();
         match (t.target_view.observable, since) {
             (false, None) => since = Some(now),
@@ -203,15 +233,37 @@ fn occlusions(name: &str, seed: u64, secs: f64) -> (Vec<f64>, TruthFrame) {
 
 #[test]
 fn occlusions_happen_in_paper_11() {
-    let (episodes, last) = occlusions("paper-11", 4, 240.0);
-    println!("paper-11 occlusions ≥1 s: {} {:?}; collisions {:?}", episodes.len(), episodes, last.collisions);
-    assert!(episodes.len() >= 3, "only {} occlusions of ≥ 1 s in 240 s", episodes.len());
+    // The oracle keeps 2.5 m of trail behind the target, a typical following distance. The
+    // crowd is chaotic, so count over three seeds: about one 1–7 s occlusion a minute.
+    let mut total = 0;
+    for seed in 0..3 {
+        let (episodes, last) = occlusions("paper-11", seed, 240.0, 2.5);
+        println!(
+            "seed {seed}: {} occlusions ≥ 1 s {episodes:?}; {:?}",
+            episodes.len(),
+            last.collisions
+        );
+        assert!(
+            !episodes.is_empty(),
+            "seed {seed}: no occlusion of ≥ 1 s in 240 s"
+        );
+        assert!(
+            episodes.iter().all(|&d| d < 30.0),
+            "an occlusion lasted too long: {episodes:?}"
+        );
+        total += episodes.len();
+    }
+    // 11 at the time of writing; the paper saw 7 in ~16 min of crowded trials.
+    assert!(total >= 6, "only {total} occlusions of ≥ 1 s in 3 × 240 s");
 }
 
 #[test]
 fn follow_visible_target_is_never_occluded() {
-    let (episodes, last) = occlusions("follow-visible", 2, 90.0);
-    assert!(episodes.is_empty(), "occlusions in follow-visible: {episodes:?}");
+    let (episodes, last) = occlusions("follow-visible", 2, 90.0, 1.8);
+    assert!(
+        episodes.is_empty(),
+        "occlusions in follow-visible: {episodes:?}"
+    );
     assert!(last.target_view.observable);
     assert_eq!(last.collisions.walls, 0);
 }
@@ -221,13 +273,20 @@ fn sensors_arrive_at_their_rates_and_in_delivery_order() {
     let mut s = sim("paper-4", 8);
     let (mut scans, mut frames, mut odom, mut imu) = (0, 0, 0, 0);
     let mut last = f64::NEG_INFINITY;
-    let latency = Scenario::builtin("paper-4").unwrap().sensors.camera.latency_s;
+    let latency = Scenario::builtin("paper-4")
+        .unwrap()
+        .sensors
+        .camera
+        .latency_s;
     for _ in 0..1000 {
         let msgs = s.step(Twist::STOP);
         let now = s.now().secs();
         for m in msgs {
             let at = m.deliver_at.secs();
-            assert!(at >= last - 1e-12 && at <= now + 1e-9, "out of order or from the future");
+            assert!(
+                at >= last - 1e-12 && at <= now + 1e-9,
+                "out of order or from the future"
+            );
             last = at;
             match m.payload {
                 SensorPayload::Scan(sc) => {
@@ -259,7 +318,67 @@ fn crowd_count_and_lookalikes_are_honoured() {
     assert_eq!(t.people.iter().filter(|p| p.is_target).count(), 1);
     assert!(t.people.iter().enumerate().all(|(i, p)| p.id as usize == i));
     let target = t.target().unwrap();
-    let d = target.position.distance(t.robot.map_from_base.translation());
-    assert!((d - 1.5).abs() < 0.6, "target starts {d:.2} m from the robot");
+    let d = target
+        .position
+        .distance(t.robot.map_from_base.translation());
+    assert!(
+        (d - 1.5).abs() < 0.6,
+        "target starts {d:.2} m from the robot"
+    );
     let _ = CrowdSpec::default();
+}
+
+#[test]
+fn sensor_settings_do_not_change_the_crowd() {
+    let base = Scenario::builtin("paper-7").unwrap();
+    let mut noisy = base.clone();
+    noisy.sensors.lidar.range_noise_std = 0.05;
+    noisy.sensors.lidar.rate_hz = 20.0;
+    noisy.sensors.camera.box_jitter_px = 10.0;
+    let run = |s: &Scenario| {
+        let mut sim = Simulator::new(s, s.resolve_world().unwrap(), 21).unwrap();
+        (0..800)
+            .map(|_| {
+                sim.step(Twist::new(0.2, 0.1));
+                sim.truth().people.clone()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        run(&base) == run(&noisy),
+        "sensor settings changed the people's motion"
+    );
+}
+
+#[test]
+fn the_erratic_target_stops_and_leaves_its_walking_line() {
+    let mut s = sim("paper-1", 6);
+    let topo = s.world().topo.clone();
+    let (mut stops, mut slow_since) = (0, None::<f64>);
+    let mut max_off_line: f64 = 0.0;
+    follow(&mut s, 240.0, |t| {
+        let p = t.target().unwrap();
+        let now = t.stamp.secs();
+        if p.velocity.norm() < 0.08 {
+            if slow_since.is_none() {
+                slow_since = Some(now);
+            }
+        } else if let Some(t0) = slow_since.take() {
+            if now - t0 >= 1.0 {
+                stops += 1;
+            }
+        }
+        if let Some(h) = p.velocity.normalized() {
+            if let Some((_, d, tt)) = topo.nearest_lane(p.position, h.angle(), 0.3) {
+                if tt > 0.2 && tt < 0.8 {
+                    max_off_line = max_off_line.max(d);
+                }
+            }
+        }
+    });
+    assert!(stops >= 2, "only {stops} sudden stops in 240 s");
+    assert!(
+        max_off_line > 0.2,
+        "the target never weaved off its walking line ({max_off_line:.2} m)"
+    );
 }

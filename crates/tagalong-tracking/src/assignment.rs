@@ -23,7 +23,11 @@ pub struct CostMatrix {
 impl CostMatrix {
     /// A matrix filled with `fill`.
     pub fn new(rows: usize, cols: usize, fill: f64) -> Self {
-        Self { rows, cols, costs: vec![fill; rows * cols] }
+        Self {
+            rows,
+            cols,
+            costs: vec![fill; rows * cols],
+        }
     }
 
     /// Build from a function of (row, col).
@@ -54,8 +58,12 @@ pub fn assign_gated(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
     }
     let allowed = |v: f64| v.is_finite() && v <= gate;
     // Drop rows and columns with no allowed entry: smaller problem, same answer.
-    let rows: Vec<usize> = (0..m.rows).filter(|&r| (0..m.cols).any(|c| allowed(m.get(r, c)))).collect();
-    let cols: Vec<usize> = (0..m.cols).filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c)))).collect();
+    let rows: Vec<usize> = (0..m.rows)
+        .filter(|&r| (0..m.cols).any(|c| allowed(m.get(r, c))))
+        .collect();
+    let cols: Vec<usize> = (0..m.cols)
+        .filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c))))
+        .collect();
     if rows.is_empty() {
         return Vec::new();
     }
@@ -96,13 +104,21 @@ mod tests {
     #[test]
     fn optimal_not_greedy() {
         // Greedy would take (0,0)=1 then (1,1)=10; optimal is (0,1)+(1,0) = 2+2.
-        let m = CostMatrix { rows: 2, cols: 2, costs: vec![1.0, 2.0, 2.0, 10.0] };
+        let m = CostMatrix {
+            rows: 2,
+            cols: 2,
+            costs: vec![1.0, 2.0, 2.0, 10.0],
+        };
         assert_eq!(assign_gated(&m, 20.0), vec![(0, 1), (1, 0)]);
     }
 
     #[test]
     fn gated_pairs_are_never_matched() {
-        let m = CostMatrix { rows: 2, cols: 2, costs: vec![0.5, 5.0, f64::NAN, 5.0] };
+        let m = CostMatrix {
+            rows: 2,
+            cols: 2,
+            costs: vec![0.5, 5.0, f64::NAN, 5.0],
+        };
         assert_eq!(assign_gated(&m, 1.0), vec![(0, 0)]);
         assert!(assign_gated(&CostMatrix::new(3, 0, 0.0), 1.0).is_empty());
     }

@@ -45,11 +45,13 @@ impl Default for CloudToScanConfig {
 /// no return hold `+inf`; NaN/inf points and points outside the band are skipped.
 pub fn cloud_to_scan(points: &[[f32; 3]], stamp: Stamp, cfg: &CloudToScanConfig) -> LaserScan {
     let mut ranges = vec![f32::INFINITY; cfg.beams];
-    let usable = cfg.angle_increment.is_finite() && cfg.angle_increment > 0.0 && cfg.angle_min.is_finite();
+    let usable =
+        cfg.angle_increment.is_finite() && cfg.angle_increment > 0.0 && cfg.angle_min.is_finite();
     if usable {
         for p in points {
             let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
-            if !(x.is_finite() && y.is_finite() && z.is_finite()) || z < cfg.z_min || z > cfg.z_max {
+            if !(x.is_finite() && y.is_finite() && z.is_finite()) || z < cfg.z_min || z > cfg.z_max
+            {
                 continue;
             }
             let r = x.hypot(y);
@@ -100,11 +102,11 @@ mod tests {
     fn nearest_return_in_band_wins_per_bin() {
         let cfg = CloudToScanConfig::default();
         let pts = [
-            [2.0, 0.0, 0.0],   // bin at angle 0
-            [3.0, 0.0, 0.1],   // same bin, farther
-            [1.0, 0.0, 1.5],   // above the band (a table top, a head)
+            [2.0, 0.0, 0.0], // bin at angle 0
+            [3.0, 0.0, 0.1], // same bin, farther
+            [1.0, 0.0, 1.5], // above the band (a table top, a head)
             [f32::NAN, 0.0, 0.0],
-            [0.0, 4.0, -0.2],  // +90°
+            [0.0, 4.0, -0.2],   // +90°
             [-5.0, -1e-4, 0.0], // just below +π → wraps onto bin 0 (−π)
         ];
         let scan = cloud_to_scan(&pts, Stamp(1.0), &cfg);

@@ -46,11 +46,11 @@ pub struct DeepSortConfig {
     /// Missed frames before a confirmed track is deleted. Default 30.
     pub max_age: u32,
     /// Appearance gate on the cosine distance (1 − cos). DeepSORT's default is 0.2 (with the
-    /// nearest-neighbour metric and a re-id CNN). Our simulator's embeddings (one frame vs one
-    /// frame: ≈0.17 same person, ≈0.28 others) against a mature gallery measure, with the
-    /// `Centroid` metric, mean 0.089 / p99 0.113 for the same person and mean 0.204 / p1 0.155
-    /// for others (`centroid_separates_simulator_embeddings`): default 0.13. Young galleries
-    /// that miss this gate are still matched by IoU while the track is one frame old.
+    /// nearest-neighbour metric and a re-id CNN). Against a mature gallery the simulator's
+    /// embeddings measure, with the `Centroid` metric, median 0.078 / p90 0.134 for the same
+    /// person and p10 0.135 / median 0.190 for others (`tests/sim_embeddings.rs`): default
+    /// 0.13, near the equal-error point (≈12 % of same-person pairs fall to the IoU stage,
+    /// ≈8 % of others pass, the Mahalanobis gate catches most of those).
     pub max_cosine_distance: f64,
     /// Gate on 1 − IoU in the IoU stage. Default 0.7.
     pub max_iou_distance: f64,
@@ -138,7 +138,16 @@ impl BoxKalman {
         let mut mean = Vec8::zeros();
         mean.fixed_rows_mut::<4>(0).copy_from(z);
         let (p, v, h) = (self.std_weight_position, self.std_weight_velocity, z[3]);
-        let std = [2.0 * p * h, 2.0 * p * h, 1e-2, 2.0 * p * h, 10.0 * v * h, 10.0 * v * h, 1e-5, 10.0 * v * h];
+        let std = [
+            2.0 * p * h,
+            2.0 * p * h,
+            1e-2,
+            2.0 * p * h,
+            10.0 * v * h,
+            10.0 * v * h,
+            1e-5,
+            10.0 * v * h,
+        ];
         let cov = Mat8::from_diagonal(&Vec8::from_iterator(std.iter().map(|s| s * s)));
         BoxBelief { mean, cov }
     }
@@ -153,11 +162,18 @@ impl BoxKalman {
         for i in 0..4 {
             f[(i, i + 4)] = dt;
         }
-        let (p, v, h) = (self.std_weight_position, self.std_weight_velocity, b.mean[3].abs());
+        let (p, v, h) = (
+            self.std_weight_position,
+            self.std_weight_velocity,
+            b.mean[3].abs(),
+        );
         let std = [p * h, p * h, 1e-2, p * h, v * h, v * h, 1e-5, v * h];
         let q = Mat8::from_diagonal(&Vec8::from_iterator(std.iter().map(|s| s * s * dt)));
         let cov = f * b.cov * f.transpose() + q;
-        BoxBelief { mean: f * b.mean, cov: 0.5 * (cov + cov.transpose()) }
+        BoxBelief {
+            mean: f * b.mean,
+            cov: 0.5 * (cov + cov.transpose()),
+        }
     }
 
     /// Measurement space projection `(H x, H P Hᵀ + R)`.
@@ -174,13 +190,18 @@ impl BoxKalman {
     /// not positive definite (never on sane data).
     pub fn update(&self, b: &BoxBelief, z: &Vec4) -> BoxBelief {
         let (zp, s) = self.project(b);
-        let Some(chol) = s.cholesky() else { return b.clone() };
+        let Some(chol) = s.cholesky() else {
+            return b.clone();
+        };
         let hm = h_matrix();
         let pht = b.cov * hm.transpose(); // 8×4
         let k = chol.solve(&pht.transpose()).transpose(); // P Hᵀ S⁻¹
         let mean = b.mean + k * (z - zp);
         let cov = b.cov - k * s * k.transpose();
-        BoxBelief { mean, cov: 0.5 * (cov + cov.transpose()) }
+        BoxBelief {
+            mean,
+            cov: 0.5 * (cov + cov.transpose()),
+        }
     }
 
     /// Squared Mahalanobis distance of `z` from the predicted measurement.
@@ -246,7 +267,11 @@ pub fn unit_embedding(d: &Detection) -> Option<Vec<f32>> {
     if e.is_empty() || e.iter().any(|x| !x.is_finite()) {
         return None;
     }
-    let n = e.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>().sqrt();
+    let n = e
+        .iter()
+        .map(|&x| (x as f64) * (x as f64))
+        .sum::<f64>()
+        .sqrt();
     (n > 1e-9 && n.is_finite()).then(|| e.iter().map(|&x| (x as f64 / n) as f32).collect())
 }
 
@@ -319,7 +344,13 @@ impl DeepSort {
             std_weight_position: config.std_weight_position,
             std_weight_velocity: config.std_weight_velocity,
         };
-        Self { config, kf, tracks: Vec::new(), next_id: 1, last_stamp: None }
+        Self {
+            config,
+            kf,
+            tracks: Vec::new(),
+            next_id: 1,
+            last_stamp: None,
+        }
     }
 
     pub fn config(&self) -> &DeepSortConfig {
@@ -348,7 +379,8 @@ impl DeepSort {
         }
         let dt_frames = match self.last_stamp {
             Some(prev) if stamp.since(prev) < 0.0 => return false,
-            Some(prev) => (stamp.since(prev) / self.config.frame_period).min(10.0 * self.config.max_age as f64),
+            Some(prev) => (stamp.since(prev) / self.config.frame_period)
+                .min(10.0 * self.config.max_age as f64),
             None => 1.0,
         };
         self.last_stamp = Some(stamp);
@@ -396,8 +428,11 @@ impl DeepSort {
             if let Some(f) = &d.feature {
                 gallery.push_back(f.clone());
             }
-            let status =
-                if self.config.n_init <= 1 { TrackStatus::Confirmed } else { TrackStatus::Tentative };
+            let status = if self.config.n_init <= 1 {
+                TrackStatus::Confirmed
+            } else {
+                TrackStatus::Tentative
+            };
             self.tracks.push(ImageTrack {
                 id: self.next_id,
                 status,
@@ -441,11 +476,56 @@ impl DeepSort {
 
     /// Matching cascade then IoU matching (Wojke et al. Listing 1). Returns (track, det) index
     /// pairs, unmatched track indices and unmatched detection indices.
-    fn match_detections(&self, dets: &[CleanDetection]) -> (Vec<(usize, usize)>, Vec<usize>, Vec<usize>) {
+    fn match_detections(
+        &self,
+        dets: &[CleanDetection],
+    ) -> (Vec<(usize, usize)>, Vec<usize>, Vec<usize>) {
         let cfg = &self.config;
         let mut det_free = vec![true; dets.len()];
         let mut track_free = vec![true; self.tracks.len()];
         let mut matches = Vec::new();
+        // Per-track work done once per frame, not once per pair: the projected measurement's
+        // Cholesky factor and, for the centroid metric, the gallery's sum.
+        let gates: Vec<Option<(Vec4, nalgebra::Cholesky<f64, nalgebra::U4>)>> = self
+            .tracks
+            .iter()
+            .map(|t| {
+                let (zp, s) = self.kf.project(&t.belief);
+                s.cholesky().map(|c| (zp, c))
+            })
+            .collect();
+        let gate_d2 = |ti: usize, z: &Vec4| match &gates[ti] {
+            Some((zp, chol)) => {
+                let d = z - zp;
+                d.dot(&chol.solve(&d))
+            }
+            None => f64::INFINITY,
+        };
+        let centroids: Vec<Option<Vec<f32>>> = self
+            .tracks
+            .iter()
+            .map(|t| {
+                let first = t.gallery.front()?;
+                let n = first.len();
+                let mut sum = vec![0.0f32; n];
+                for g in t.gallery.iter().filter(|g| g.len() == n) {
+                    sum.iter_mut().zip(g).for_each(|(s, &x)| *s += x);
+                }
+                Some(sum)
+            })
+            .collect();
+        let appearance = |ti: usize, f: &[f32]| -> f64 {
+            match cfg.metric {
+                AppearanceMetric::Centroid => centroids[ti]
+                    .as_deref()
+                    .and_then(|c| cosine_similarity(c, f))
+                    .map_or(f64::INFINITY, |s| 1.0 - s),
+                AppearanceMetric::Nearest => {
+                    gallery_distance(cfg.metric, self.tracks[ti].gallery(), f)
+                        .unwrap_or(f64::INFINITY)
+                }
+            }
+        };
 
         // 1. Matching cascade: confirmed tracks, most recently seen first.
         for level in 1..=cfg.max_age {
@@ -457,18 +537,18 @@ impl DeepSort {
                         && !self.tracks[i].gallery.is_empty()
                 })
                 .collect();
-            let cols: Vec<usize> = (0..dets.len()).filter(|&j| det_free[j] && dets[j].feature.is_some()).collect();
+            let cols: Vec<usize> = (0..dets.len())
+                .filter(|&j| det_free[j] && dets[j].feature.is_some())
+                .collect();
             if rows.is_empty() || cols.is_empty() {
                 continue;
             }
             let cost = CostMatrix::from_fn(rows.len(), cols.len(), |r, c| {
-                let t = &self.tracks[rows[r]];
                 let d = &dets[cols[c]];
-                if self.kf.gating_distance(&t.belief, &d.z) > cfg.gating_threshold {
+                if gate_d2(rows[r], &d.z) > cfg.gating_threshold {
                     return f64::INFINITY;
                 }
-                let f = d.feature.as_deref().unwrap_or(&[]);
-                gallery_distance(cfg.metric, t.gallery(), f).unwrap_or(f64::INFINITY)
+                appearance(rows[r], d.feature.as_deref().unwrap_or(&[]))
             });
             for (r, c) in assign_gated(&cost, cfg.max_cosine_distance) {
                 track_free[rows[r]] = false;
@@ -486,11 +566,16 @@ impl DeepSort {
                 let t = &self.tracks[rows[r]];
                 let d = &dets[cols[c]];
                 let appearance_blind = d.feature.is_none() || t.gallery.is_empty();
-                let eligible = t.status == TrackStatus::Tentative || t.time_since_update == 1 || appearance_blind;
+                let eligible = t.status == TrackStatus::Tentative
+                    || t.time_since_update == 1
+                    || appearance_blind;
                 if !eligible {
                     return f64::INFINITY;
                 }
-                if appearance_blind && t.is_confirmed() && self.kf.gating_distance(&t.belief, &d.z) > cfg.gating_threshold {
+                if appearance_blind
+                    && t.is_confirmed()
+                    && gate_d2(rows[r], &d.z) > cfg.gating_threshold
+                {
                     return f64::INFINITY;
                 }
                 1.0 - t.bbox().iou(&d.bbox)
@@ -545,28 +630,67 @@ pub mod synthetic {
     /// Embedding dimension of the synthetic model.
     pub const DIM: usize = 128;
 
-    /// `n` true appearances whose pairwise cosine is ≈0.867, so that noisy observations give
-    /// ≈0.72 between people and ≈0.83 for one person (the simulator's figures).
+    /// Log-normal spread of the per-observation noise scale (as the simulator's default).
+    pub const NOISE_SPREAD: f64 = 0.25;
+    /// Std of the identities' shared-direction weight (as the simulator's default).
+    pub const IDENTITY_SPREAD: f64 = 0.03;
+
+    /// `n` true appearances `t = α c + √(1−α²) e` (shared unit `c`, random unit `e ⊥ c`,
+    /// `α ~ N(√(0.72/0.83), 0.03)`): the same shape as the simulator's appearance model, so
+    /// observations give ≈0.72 between people and ≈0.83 for one person.
     pub fn appearances(rng: &mut SplitMix, n: usize) -> Vec<Vec<f64>> {
         let mut common: Vec<f64> = (0..DIM).map(|_| rng.normal()).collect();
         normalize(&mut common);
-        // cos(a_i, a_j) = 1 / (1 + β²) = 0.867  →  β² = 0.153.
-        let beta = 0.153f64.sqrt();
+        let alpha_mean = (0.72f64 / 0.83).sqrt();
         (0..n)
             .map(|_| {
-                let mut v: Vec<f64> = (0..DIM).map(|_| rng.normal() * beta / (DIM as f64).sqrt()).collect();
-                v.iter_mut().zip(&common).for_each(|(x, c)| *x += c);
-                normalize(&mut v);
-                v
+                let alpha = (alpha_mean + IDENTITY_SPREAD * rng.normal()).clamp(0.0, 0.995);
+                let mut e: Vec<f64> = (0..DIM).map(|_| rng.normal()).collect();
+                let d: f64 = e.iter().zip(&common).map(|(a, b)| a * b).sum();
+                e.iter_mut().zip(&common).for_each(|(x, c)| *x -= d * c);
+                normalize(&mut e);
+                let beta = (1.0 - alpha * alpha).sqrt();
+                common
+                    .iter()
+                    .zip(&e)
+                    .map(|(c, x)| alpha * c + beta * x)
+                    .collect()
             })
             .collect()
     }
 
-    /// One noisy observation of an appearance: cos between two observations ≈ 1/(1+σ²) = 0.83.
+    /// Median noise scale σ₀ such that E_z[1/√(1+σ²)]² = 0.83 with σ = σ₀·exp(0.25 z).
+    pub fn sigma0() -> f64 {
+        let g = |s0: f64| {
+            let (mut num, mut den) = (0.0, 0.0);
+            for k in -80..=80 {
+                let z = k as f64 * 0.05;
+                let w = (-0.5 * z * z).exp();
+                let s = s0 * (NOISE_SPREAD * z).exp();
+                num += w / (1.0 + s * s).sqrt();
+                den += w;
+            }
+            num / den
+        };
+        let (mut lo, mut hi) = (0.01, 3.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if g(mid).powi(2) > 0.83 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// One noisy observation of an appearance (noise scale log-normal around σ₀).
     pub fn observe(rng: &mut SplitMix, appearance: &[f64]) -> Vec<f32> {
-        let sigma = 0.205f64.sqrt();
-        let mut v: Vec<f64> =
-            appearance.iter().map(|a| a + rng.normal() * sigma / (DIM as f64).sqrt()).collect();
+        let sigma = sigma0() * (NOISE_SPREAD * rng.normal()).exp();
+        let mut v: Vec<f64> = appearance
+            .iter()
+            .map(|a| a + rng.normal() * sigma / (DIM as f64).sqrt())
+            .collect();
         normalize(&mut v);
         v.into_iter().map(|x| x as f32).collect()
     }
@@ -579,7 +703,12 @@ mod tests {
     use proptest::prelude::*;
 
     fn det(x: f64, y: f64, w: f64, h: f64, emb: Option<Vec<f32>>) -> Detection {
-        Detection { bbox: PixelBox::from_tlwh(x, y, w, h), score: 0.9, class_id: 0, embedding: emb }
+        Detection {
+            bbox: PixelBox::from_tlwh(x, y, w, h),
+            score: 0.9,
+            class_id: 0,
+            embedding: emb,
+        }
     }
 
     fn frame_stamp(k: usize) -> Stamp {
@@ -590,7 +719,10 @@ mod tests {
     fn tracks_confirm_after_n_init_hits() {
         let mut ds = DeepSort::new(DeepSortConfig::default());
         for k in 0..3 {
-            ds.step(frame_stamp(k), &[det(100.0 + k as f64, 100.0, 50.0, 150.0, None)]);
+            ds.step(
+                frame_stamp(k),
+                &[det(100.0 + k as f64, 100.0, 50.0, 150.0, None)],
+            );
             assert_eq!(ds.tracks().len(), 1);
             assert_eq!(ds.tracks()[0].is_confirmed(), k >= 2, "frame {k}");
         }
@@ -623,7 +755,10 @@ mod tests {
         assert!(ds.step(Stamp(0.0), &bad));
         assert_eq!(ds.tracks().len(), 3);
         assert!(!ds.step(Stamp(f64::NAN), &bad));
-        assert!(!ds.step(Stamp(-1.0), &bad), "time going backwards is skipped");
+        assert!(
+            !ds.step(Stamp(-1.0), &bad),
+            "time going backwards is skipped"
+        );
     }
 
     /// Two people cross in the image (their boxes overlap for several frames), one is missed
@@ -631,7 +766,11 @@ mod tests {
     #[test]
     fn keeps_ids_through_crossing_people_with_distinct_embeddings_and_a_short_miss() {
         let mut rng = SplitMix(7);
-        let app = appearances(&mut rng, 2);
+        // Distinct people: each call draws its own shared direction.
+        let app = [
+            appearances(&mut rng, 1).remove(0),
+            appearances(&mut rng, 1).remove(0),
+        ];
         let mut ds = DeepSort::new(DeepSortConfig::default());
         let n = 60;
         let mut ids_a = Vec::new();
@@ -643,11 +782,27 @@ mod tests {
             let mut dets = Vec::new();
             let a_missed = (28..31).contains(&k);
             if !a_missed {
-                dets.push(det(xa, 200.0, 80.0, 240.0, Some(observe(&mut rng, &app[0]))));
+                dets.push(det(
+                    xa,
+                    200.0,
+                    80.0,
+                    240.0,
+                    Some(observe(&mut rng, &app[0])),
+                ));
             }
-            dets.push(det(xb, 205.0, 80.0, 240.0, Some(observe(&mut rng, &app[1]))));
+            dets.push(det(
+                xb,
+                205.0,
+                80.0,
+                240.0,
+                Some(observe(&mut rng, &app[1])),
+            ));
             ds.step(frame_stamp(k), &dets);
-            for t in ds.tracks().iter().filter(|t| t.is_confirmed() && t.time_since_update == 0) {
+            for t in ds
+                .tracks()
+                .iter()
+                .filter(|t| t.is_confirmed() && t.time_since_update == 0)
+            {
                 let idx = t.matched_detection.unwrap();
                 let is_a = !a_missed && idx == 0;
                 if is_a {
@@ -670,21 +825,28 @@ mod tests {
     fn centroid_separates_simulator_embeddings() {
         let mut rng = SplitMix(3);
         let app = appearances(&mut rng, 8);
-        let galleries: Vec<Vec<Vec<f32>>> =
-            app.iter().map(|a| (0..100).map(|_| observe(&mut rng, a)).collect()).collect();
+        let galleries: Vec<Vec<Vec<f32>>> = app
+            .iter()
+            .map(|a| (0..100).map(|_| observe(&mut rng, a)).collect())
+            .collect();
         let pct = |v: &mut Vec<f64>, q: f64| {
             v.sort_by(f64::total_cmp);
             v[((v.len() - 1) as f64 * q) as usize]
         };
-        let mut margins = Vec::new();
+        let mut rates = Vec::new();
         for metric in [AppearanceMetric::Nearest, AppearanceMetric::Centroid] {
             let (mut same, mut other) = (Vec::new(), Vec::new());
             for _ in 0..40 {
                 for (i, a) in app.iter().enumerate() {
                     let f = observe(&mut rng, a);
                     for (j, g) in galleries.iter().enumerate() {
-                        let d = gallery_distance(metric, g.iter().map(|v| v.as_slice()), &f).unwrap();
-                        if i == j { same.push(d) } else { other.push(d) }
+                        let d =
+                            gallery_distance(metric, g.iter().map(|v| v.as_slice()), &f).unwrap();
+                        if i == j {
+                            same.push(d)
+                        } else {
+                            other.push(d)
+                        }
                     }
                 }
             }
@@ -692,17 +854,28 @@ mod tests {
             let (ms, mo) = (mean(&same), mean(&other));
             let (s99, o01) = (pct(&mut same, 0.99), pct(&mut other, 0.01));
             println!("{metric:?}: same mean {ms:.3} p99 {s99:.3}; other mean {mo:.3} p1 {o01:.3}");
-            margins.push((s99, o01));
+            let gate = DeepSortConfig::default().max_cosine_distance;
+            let frac = |v: &[f64], f: &dyn Fn(f64) -> bool| {
+                v.iter().filter(|&&x| f(x)).count() as f64 / v.len() as f64
+            };
+            rates.push((frac(&same, &|d| d > gate), frac(&other, &|d| d <= gate)));
         }
         let gate = DeepSortConfig::default().max_cosine_distance;
-        let (s99, o01) = margins[1];
-        assert!(s99 < gate && gate < o01, "centroid gate {gate} between {s99} and {o01}");
-        assert!(margins[1].1 - margins[1].0 > margins[0].1 - margins[0].0, "centroid margin is larger");
+        let (same_rejected, other_accepted) = rates[1];
+        println!("centroid at {gate}: same rejected {same_rejected:.3}, others accepted {other_accepted:.3}");
+        assert!(same_rejected < 0.15 && other_accepted < 0.15);
+        assert!(
+            rates[1].0 + rates[1].1 < rates[0].0 + rates[0].1,
+            "centroid errs less than nearest"
+        );
     }
 
     #[test]
     fn kalman_update_shrinks_and_predict_grows_covariance() {
-        let kf = BoxKalman { std_weight_position: 0.05, std_weight_velocity: 1.0 / 160.0 };
+        let kf = BoxKalman {
+            std_weight_position: 0.05,
+            std_weight_velocity: 1.0 / 160.0,
+        };
         let z = Vec4::new(100.0, 100.0, 0.4, 200.0);
         let b = kf.initiate(&z);
         let p = kf.predict(&b, 1.0);

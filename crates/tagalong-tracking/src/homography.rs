@@ -45,7 +45,10 @@ impl GroundHomography {
             return None;
         }
         let inv = m.try_inverse()?;
-        Some(Self { matrix, inverse: from_na(&inv) })
+        Some(Self {
+            matrix,
+            inverse: from_na(&inv),
+        })
     }
 
     /// From the pinhole model and the mount. Derivation: a pixel's ray in the optical frame is
@@ -58,9 +61,15 @@ impl GroundHomography {
             return None;
         }
         let k_inv = Matrix3::new(
-            1.0 / cam.fx, 0.0, -cam.cx / cam.fx,
-            0.0, 1.0 / cam.fy, -cam.cy / cam.fy,
-            0.0, 0.0, 1.0,
+            1.0 / cam.fx,
+            0.0,
+            -cam.cx / cam.fx,
+            0.0,
+            1.0 / cam.fy,
+            -cam.cy / cam.fy,
+            0.0,
+            0.0,
+            1.0,
         );
         let (s, c) = cam.pitch.sin_cos();
         // Base-frame direction from normalised optical coordinates (x_n, y_n, 1).
@@ -71,9 +80,15 @@ impl GroundHomography {
         );
         let h = cam.mount_height;
         let a = Matrix3::new(
-            h, 0.0, -cam.mount_x, // x·w = m_x·w + h d_x, with w = −d_z
-            0.0, h, -cam.mount_y,
-            0.0, 0.0, -1.0,
+            h,
+            0.0,
+            -cam.mount_x, // x·w = m_x·w + h d_x, with w = −d_z
+            0.0,
+            h,
+            -cam.mount_y,
+            0.0,
+            0.0,
+            -1.0,
         );
         Self::from_matrix(from_na(&(a * rot * k_inv)))
     }
@@ -112,7 +127,10 @@ mod tests {
     use super::*;
 
     fn cam(pitch: f64) -> CameraIntrinsics {
-        CameraIntrinsics { pitch, ..CameraIntrinsics::default() }
+        CameraIntrinsics {
+            pitch,
+            ..CameraIntrinsics::default()
+        }
     }
 
     #[test]
@@ -121,7 +139,10 @@ mod tests {
         let h = GroundHomography::from_camera(&c).unwrap();
         let p = h.pixel_to_ground(c.cx, c.cy).unwrap();
         let expect = c.mount_x + c.mount_height / c.pitch.tan();
-        assert!((p.x - expect).abs() < 1e-9 && p.y.abs() < 1e-9, "{p:?} vs {expect}");
+        assert!(
+            (p.x - expect).abs() < 1e-9 && p.y.abs() < 1e-9,
+            "{p:?} vs {expect}"
+        );
     }
 
     #[test]
@@ -180,7 +201,11 @@ mod tests {
             let q = h.pixel_to_ground(u, v).unwrap();
             let alpha = (1.0f64 / 5.0).atan();
             let exact = 1.0 / (alpha + sign * delta).tan() - 5.0;
-            assert!((q.x - p.x - exact).abs() < 1e-9, "shift {} vs {exact}", q.x - p.x);
+            assert!(
+                (q.x - p.x - exact).abs() < 1e-9,
+                "shift {} vs {exact}",
+                q.x - p.x
+            );
             assert!((exact - expect_shift).abs() < 1e-3, "hand value {exact}");
         }
     }

@@ -11,7 +11,13 @@
 //! top-level struct the runtime calls) and [`motchallenge`] (MOTChallenge text in and out).
 
 pub mod assignment;
+pub mod cloud_to_scan;
+pub mod clustering;
 pub mod deepsort;
 pub mod homography;
-pub mod cloud_to_scan;
+pub mod motchallenge;
+pub mod people;
+pub mod perception;
 pub mod person_ekf;
+pub mod tagging;
+pub mod target;

@@ -20,10 +20,30 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let mut det = Detector::new(DetectorConfig::default(), &cache)?;
-    let dets: Vec<Vec<_>> = frames.iter().map(|f| det.detect(f).map(|d| d.into_iter().map(|p| p.bbox).collect())).collect::<Result<_, _>>()?;
+    let dets: Vec<Vec<_>> = frames
+        .iter()
+        .map(|f| {
+            det.detect(f)
+                .map(|d| d.into_iter().map(|p| p.bbox).collect())
+        })
+        .collect::<Result<_, _>>()?;
     println!("size      same_cos  diff_cos  gap    rank1   ms/10crops");
-    for (w, h) in [(224u32, 224u32), (128, 256), (96, 192), (64, 128), (48, 96), (32, 64)] {
-        let mut emb = Embedder::new(EmbedderConfig { input_width: w, input_height: h, ..Default::default() }, &cache)?;
+    for (w, h) in [
+        (224u32, 224u32),
+        (128, 256),
+        (96, 192),
+        (64, 128),
+        (48, 96),
+        (32, 64),
+    ] {
+        let mut emb = Embedder::new(
+            EmbedderConfig {
+                input_width: w,
+                input_height: h,
+                ..Default::default()
+            },
+            &cache,
+        )?;
         let (mut same, mut diff, mut rank1, mut queries) = (vec![], vec![], 0, 0);
         for pair in 0..frames.len() / 2 {
             let (a, b) = (2 * pair, 2 * pair + 1);
@@ -60,7 +80,11 @@ fn main() -> anyhow::Result<()> {
         let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len().max(1) as f32;
         println!(
             "{w:>3}x{h:<4}  {:.3}     {:.3}     {:.3}  {:>3}/{:<3} {ms:.1}",
-            mean(&same), mean(&diff), mean(&same) - mean(&diff), rank1, queries
+            mean(&same),
+            mean(&diff),
+            mean(&same) - mean(&diff),
+            rank1,
+            queries
         );
     }
     Ok(())

@@ -34,7 +34,8 @@ impl VisionConfig {
         match path {
             None => Ok(Self::default()),
             Some(p) => {
-                let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?;
                 toml::from_str(&text).with_context(|| format!("parsing {}", p.display()))
             }
         }
@@ -155,7 +156,8 @@ struct ImageDetections {
 }
 
 fn save_annotated(img: &RgbImage, path: &Path) -> anyhow::Result<()> {
-    img.save(path).with_context(|| format!("writing {}", path.display()))
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
@@ -175,19 +177,35 @@ pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
         let dets = detector.detect(&img)?;
         let latency_ms = t0.elapsed().as_secs_f64() * 1e3;
         for d in &dets {
-            draw::annotate(&mut img, &d.bbox, (d.score * 100.0).round() as u64, draw::colour_for(d.class_id as u64));
+            draw::annotate(
+                &mut img,
+                &d.bbox,
+                (d.score * 100.0).round() as u64,
+                draw::colour_for(d.class_id as u64),
+            );
         }
         let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("image");
         save_annotated(&img, &args.out.join(format!("{stem}_det.png")))?;
         bar.set_message(format!("{stem}: {} people, {latency_ms:.0} ms", dets.len()));
-        results.push(ImageDetections { image: f.clone(), width: img.width(), height: img.height(), latency_ms, detections: dets });
+        results.push(ImageDetections {
+            image: f.clone(),
+            width: img.width(),
+            height: img.height(),
+            latency_ms,
+            detections: dets,
+        });
         bar.inc(1);
     }
     bar.finish();
     let json = args.out.join("detections.json");
     std::fs::write(&json, serde_json::to_string_pretty(&results)?)?;
     for r in &results {
-        println!("{}: {} people ({:.0} ms)", r.image.display(), r.detections.len(), r.latency_ms);
+        println!(
+            "{}: {} people ({:.0} ms)",
+            r.image.display(),
+            r.detections.len(),
+            r.latency_ms
+        );
     }
     println!("wrote {}", json.display());
     Ok(())
@@ -221,7 +239,9 @@ impl Source {
     fn next(&mut self) -> anyhow::Result<Option<RgbImage>> {
         match self {
             Source::Images(files, i) => {
-                let Some(f) = files.get(*i) else { return Ok(None) };
+                let Some(f) = files.get(*i) else {
+                    return Ok(None);
+                };
                 *i += 1;
                 load_rgb(f).map(Some)
             }
@@ -275,7 +295,11 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         let boxes: Vec<_> = people.iter().map(|p| p.bbox).collect();
         let embeddings = embedder.embed(&img, &boxes)?;
         let t2 = Instant::now();
-        let dets: Vec<_> = people.iter().zip(embeddings).map(|(p, e)| p.to_core(e)).collect();
+        let dets: Vec<_> = people
+            .iter()
+            .zip(embeddings)
+            .map(|(p, e)| p.to_core(e))
+            .collect();
         // Stamps from the frame index: the capture time, not the processing time.
         tracker.step(Stamp((frame - 1) as f64 / fps), &dets);
         let t3 = Instant::now();
@@ -283,8 +307,15 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         t_emb += (t2 - t1).as_secs_f64();
         t_trk += (t3 - t2).as_secs_f64();
         n_dets += dets.len();
-        for tr in tracker.tracks().iter().filter(|t| t.is_confirmed() && t.time_since_update == 0) {
-            let score = tr.matched_detection.and_then(|i| dets.get(i)).map_or(1.0, |d| d.score);
+        for tr in tracker
+            .tracks()
+            .iter()
+            .filter(|t| t.is_confirmed() && t.time_since_update == 0)
+        {
+            let score = tr
+                .matched_detection
+                .and_then(|i| dets.get(i))
+                .map_or(1.0, |d| d.score);
             writeln!(mot, "{}", mot_line(frame, tr.id, &tr.last_box, score))?;
             *lengths.entry(tr.id).or_default() += 1;
             if !args.no_frames {
@@ -314,17 +345,28 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         track_ms_mean: 1e3 * t_trk / n,
         detections_per_frame: n_dets as f64 / n,
         tracks: ls.len(),
-        track_length_mean: if ls.is_empty() { 0.0 } else { ls.iter().sum::<usize>() as f64 / ls.len() as f64 },
+        track_length_mean: if ls.is_empty() {
+            0.0
+        } else {
+            ls.iter().sum::<usize>() as f64 / ls.len() as f64
+        },
         track_length_median: ls.get(ls.len() / 2).copied().unwrap_or(0) as f64,
         track_length_max: ls.last().copied().unwrap_or(0),
     };
-    std::fs::write(args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(
+        args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
     println!("{}", serde_json::to_string_pretty(&summary)?);
     Ok(())
 }
 
 pub fn run_models_fetch(args: &ModelsFetchArgs) -> anyhow::Result<()> {
-    let cache = args.cache.clone().map(|root| ModelCache { root }).unwrap_or_else(ModelCache::from_env);
+    let cache = args
+        .cache
+        .clone()
+        .map(|root| ModelCache { root })
+        .unwrap_or_else(ModelCache::from_env);
     let scripts = cache.root.join("scripts");
     std::fs::create_dir_all(&scripts)?;
     for (name, text) in [
@@ -337,17 +379,25 @@ pub fn run_models_fetch(args: &ModelsFetchArgs) -> anyhow::Result<()> {
         std::fs::write(scripts.join(name), text)?;
     }
     let mut cmd = std::process::Command::new(&args.python);
-    cmd.arg(scripts.join("fetch_models.py")).arg("--cache").arg(&cache.root);
+    cmd.arg(scripts.join("fetch_models.py"))
+        .arg("--cache")
+        .arg(&cache.root);
     if args.force {
         cmd.arg("--force");
     }
-    let status = cmd.status().with_context(|| format!("running {}", args.python))?;
+    let status = cmd
+        .status()
+        .with_context(|| format!("running {}", args.python))?;
     if !status.success() {
         bail!("model fetch failed ({status})");
     }
     let checks = models::verify(&cache)?;
     for c in &checks {
-        println!("{} {}", if c.ok() { "ok      " } else { "MISMATCH" }, c.file);
+        println!(
+            "{} {}",
+            if c.ok() { "ok      " } else { "MISMATCH" },
+            c.file
+        );
     }
     if checks.iter().any(|c| !c.ok()) {
         bail!("checksums differ from scripts/models/manifest.json");

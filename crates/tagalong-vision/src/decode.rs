@@ -50,7 +50,11 @@ pub fn decode_yolov8(output: &Tensor, score_threshold: f32) -> Result<Vec<Candid
         if !bbox.is_finite() || bw <= 0.0 || bh <= 0.0 {
             continue;
         }
-        out.push(Candidate { bbox, score, class_id });
+        out.push(Candidate {
+            bbox,
+            score,
+            class_id,
+        });
     }
     Ok(out)
 }
@@ -58,7 +62,11 @@ pub fn decode_yolov8(output: &Tensor, score_threshold: f32) -> Result<Vec<Candid
 /// Greedy NMS within each class: boxes of different classes never suppress each other. Ties
 /// in score keep the earlier anchor, so the result is deterministic. At most `max_keep` boxes,
 /// best first.
-pub fn nms_class_aware(mut cands: Vec<Candidate>, iou_threshold: f64, max_keep: usize) -> Vec<Candidate> {
+pub fn nms_class_aware(
+    mut cands: Vec<Candidate>,
+    iou_threshold: f64,
+    max_keep: usize,
+) -> Vec<Candidate> {
     // stable sort: equal scores keep anchor order
     cands.sort_by(|a, b| b.score.total_cmp(&a.score));
     let mut kept: Vec<Candidate> = Vec::new();
@@ -87,7 +95,11 @@ mod tests {
         let n = anchors.len();
         let mut data = vec![0.0; (4 + nc) * n];
         for (a, (x, y, w, h, s)) in anchors.iter().enumerate() {
-            for (r, v) in [*x, *y, *w, *h].into_iter().chain(s.iter().copied()).enumerate() {
+            for (r, v) in [*x, *y, *w, *h]
+                .into_iter()
+                .chain(s.iter().copied())
+                .enumerate()
+            {
                 data[r * n + a] = v;
             }
         }
@@ -96,7 +108,10 @@ mod tests {
 
     #[test]
     fn decode_reads_centre_size_and_best_class() {
-        let t = head(&[(100.0, 50.0, 20.0, 40.0, vec![0.1, 0.9]), (5.0, 5.0, 2.0, 2.0, vec![0.1, 0.2])]);
+        let t = head(&[
+            (100.0, 50.0, 20.0, 40.0, vec![0.1, 0.9]),
+            (5.0, 5.0, 2.0, 2.0, vec![0.1, 0.2]),
+        ]);
         let c = decode_yolov8(&t, 0.25).unwrap();
         assert_eq!(c.len(), 1);
         assert_eq!(c[0].class_id, 1);
@@ -108,7 +123,10 @@ mod tests {
         for shape in [vec![1, 4, 10], vec![2, 6, 10], vec![1, 6], vec![1, 6, 0]] {
             let t = Tensor::zeros(shape.clone());
             assert!(
-                matches!(decode_yolov8(&t, 0.1), Err(VisionError::BadOutputShape { .. })),
+                matches!(
+                    decode_yolov8(&t, 0.1),
+                    Err(VisionError::BadOutputShape { .. })
+                ),
                 "{shape:?}"
             );
         }
@@ -119,9 +137,21 @@ mod tests {
         let b = PixelBox::new(0.0, 0.0, 10.0, 10.0);
         let b2 = PixelBox::new(1.0, 0.0, 11.0, 10.0);
         let cands = vec![
-            Candidate { bbox: b, score: 0.9, class_id: 0 },
-            Candidate { bbox: b2, score: 0.8, class_id: 0 },
-            Candidate { bbox: b2, score: 0.7, class_id: 1 },
+            Candidate {
+                bbox: b,
+                score: 0.9,
+                class_id: 0,
+            },
+            Candidate {
+                bbox: b2,
+                score: 0.8,
+                class_id: 0,
+            },
+            Candidate {
+                bbox: b2,
+                score: 0.7,
+                class_id: 1,
+            },
         ];
         let kept = nms_class_aware(cands, 0.45, 100);
         assert_eq!(kept.len(), 2);

@@ -69,7 +69,12 @@ pub struct PersonDetection {
 impl PersonDetection {
     /// The core type the tracker consumes; `embedding` filled by the embedder, if any.
     pub fn to_core(&self, embedding: Option<Vec<f32>>) -> Detection {
-        Detection { bbox: self.bbox, score: self.score as f64, class_id: self.class_id, embedding }
+        Detection {
+            bbox: self.bbox,
+            score: self.score as f64,
+            class_id: self.class_id,
+            embedding,
+        }
     }
 }
 
@@ -84,7 +89,9 @@ pub fn parse_class_names(names: &str) -> Vec<String> {
         let Some(quote) = after.chars().next().filter(|c| *c == '\'' || *c == '"') else {
             break;
         };
-        let Some(end) = after[1..].find(quote) else { break };
+        let Some(end) = after[1..].find(quote) else {
+            break;
+        };
         if let Ok(k) = key.parse::<usize>() {
             out.push((k, after[1..1 + end].to_string()));
         }
@@ -132,14 +139,26 @@ impl Detector {
             class_names: Vec::new(),
             is_person: Vec::new(),
         };
-        let out = detector.run_raw(&Tensor::zeros(vec![1, 3, input_height as usize, input_width as usize]))?;
+        let out = detector.run_raw(&Tensor::zeros(vec![
+            1,
+            3,
+            input_height as usize,
+            input_width as usize,
+        ]))?;
         let (nc, _) = yolov8_layout(&out)?;
-        let mut names = detector.backend.metadata("names").map(|s| parse_class_names(&s)).unwrap_or_default();
+        let mut names = detector
+            .backend
+            .metadata("names")
+            .map(|s| parse_class_names(&s))
+            .unwrap_or_default();
         if names.is_empty() {
             names = (0..nc).map(|i| format!("class{i}")).collect();
         } else if names.len() != nc {
             return Err(VisionError::BadOutputShape {
-                expected: format!("[1, 4 + {} classes named in metadata, anchors]", names.len()),
+                expected: format!(
+                    "[1, 4 + {} classes named in metadata, anchors]",
+                    names.len()
+                ),
                 got: out.shape,
             });
         }
@@ -189,16 +208,30 @@ impl Detector {
         let (w, h) = (img.width() as f64, img.height() as f64);
         Ok(kept
             .into_iter()
-            .filter(|c| self.is_person.get(c.class_id as usize).copied().unwrap_or(false))
+            .filter(|c| {
+                self.is_person
+                    .get(c.class_id as usize)
+                    .copied()
+                    .unwrap_or(false)
+            })
             .take(self.config.max_detections)
             .map(|c| {
                 let b = lb.to_source(&c.bbox);
-                let bbox = PixelBox::new(b.x_min.clamp(0.0, w), b.y_min.clamp(0.0, h), b.x_max.clamp(0.0, w), b.y_max.clamp(0.0, h));
+                let bbox = PixelBox::new(
+                    b.x_min.clamp(0.0, w),
+                    b.y_min.clamp(0.0, h),
+                    b.x_max.clamp(0.0, w),
+                    b.y_max.clamp(0.0, h),
+                );
                 PersonDetection {
                     bbox,
                     score: c.score,
                     class_id: c.class_id,
-                    class_name: self.class_names.get(c.class_id as usize).cloned().unwrap_or_default(),
+                    class_name: self
+                        .class_names
+                        .get(c.class_id as usize)
+                        .cloned()
+                        .unwrap_or_default(),
                     label: "person".into(),
                 }
             })
@@ -212,7 +245,10 @@ mod tests {
 
     #[test]
     fn class_names_parse_from_ultralytics_metadata() {
-        assert_eq!(parse_class_names("{0: 'Normal', 1: 'Fall'}"), vec!["Normal", "Fall"]);
+        assert_eq!(
+            parse_class_names("{0: 'Normal', 1: 'Fall'}"),
+            vec!["Normal", "Fall"]
+        );
         let coco = parse_class_names("{0: 'person', 1: 'bicycle', 2: \"traffic light\"}");
         assert_eq!(coco, vec!["person", "bicycle", "traffic light"]);
         assert!(parse_class_names("garbage").is_empty());

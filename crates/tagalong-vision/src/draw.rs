@@ -69,7 +69,12 @@ pub fn draw_number(img: &mut RgbImage, n: u64, x: i64, y: i64, colour: Rgb<u8>, 
                 if bits & (4 >> col) != 0 {
                     for dy in 0..scale {
                         for dx in 0..scale {
-                            put(img, gx + col * scale + dx, y + row as i64 * scale + dy, colour);
+                            put(
+                                img,
+                                gx + col * scale + dx,
+                                y + row as i64 * scale + dy,
+                                colour,
+                            );
                         }
                     }
                 }
@@ -95,7 +100,12 @@ mod tests {
     fn drawing_off_image_or_nan_never_panics() {
         let mut img = RgbImage::new(20, 10);
         let c = colour_for(3);
-        annotate(&mut img, &PixelBox::new(-50.0, -50.0, 500.0, 500.0), 12345, c);
+        annotate(
+            &mut img,
+            &PixelBox::new(-50.0, -50.0, 500.0, 500.0),
+            12345,
+            c,
+        );
         annotate(&mut img, &PixelBox::new(f64::NAN, 0.0, 5.0, 5.0), 1, c);
         draw_box(&mut img, &PixelBox::new(2.0, 2.0, 8.0, 8.0), c, 1);
         assert_eq!(*img.get_pixel(2, 5), c);

@@ -48,7 +48,11 @@ impl Default for EmbedderConfig {
 
 /// Scales `v` to unit length; `None` when it is zero or holds non-finite values.
 pub fn l2_normalised(mut v: Vec<f32>) -> Option<Vec<f32>> {
-    let norm = v.iter().map(|x| (*x as f64) * (*x as f64)).sum::<f64>().sqrt();
+    let norm = v
+        .iter()
+        .map(|x| (*x as f64) * (*x as f64))
+        .sum::<f64>()
+        .sqrt();
     if !norm.is_finite() || norm <= 1e-12 {
         return None;
     }
@@ -72,12 +76,20 @@ impl Embedder {
     pub fn new(config: EmbedderConfig, cache: &ModelCache) -> Result<Self> {
         let path = config.model.clone().unwrap_or_else(|| cache.embedder());
         if config.input_width == 0 || config.input_height == 0 {
-            return Err(VisionError::ModelLoad { path, reason: "input size must be positive".into() });
+            return Err(VisionError::ModelLoad {
+                path,
+                reason: "input size must be positive".into(),
+            });
         }
         let options = BackendOptions {
             kind: config.backend,
             threads: config.threads,
-            fixed_input: Some(vec![1, 3, config.input_height as usize, config.input_width as usize]),
+            fixed_input: Some(vec![
+                1,
+                3,
+                config.input_height as usize,
+                config.input_width as usize,
+            ]),
             ort_library: cache.ort_library(),
         };
         let backend = backend::open(&path, &options)?;
@@ -86,11 +98,23 @@ impl Embedder {
             (_, Some(n)) => n,
             (_, None) => config.max_batch.max(1),
         };
-        let mut e = Self { backend, config, batch };
-        let probe = Tensor::zeros(vec![1, 3, e.config.input_height as usize, e.config.input_width as usize]);
+        let mut e = Self {
+            backend,
+            config,
+            batch,
+        };
+        let probe = Tensor::zeros(vec![
+            1,
+            3,
+            e.config.input_height as usize,
+            e.config.input_width as usize,
+        ]);
         let out = e.backend.run(&probe)?;
         if out.shape.len() != 2 || out.shape[0] != 1 || out.shape[1] == 0 {
-            return Err(VisionError::BadOutputShape { expected: "[N, D] embeddings".into(), got: out.shape });
+            return Err(VisionError::BadOutputShape {
+                expected: "[N, D] embeddings".into(),
+                got: out.shape,
+            });
         }
         Ok(e)
     }
@@ -116,7 +140,13 @@ impl Embedder {
             let mut used = Vec::with_capacity(chunk.len());
             for &i in chunk {
                 let slot = used.len();
-                if crop_normalised(img, &boxes[i], w, h, &mut data[slot * per..(slot + 1) * per]) {
+                if crop_normalised(
+                    img,
+                    &boxes[i],
+                    w,
+                    h,
+                    &mut data[slot * per..(slot + 1) * per],
+                ) {
                     used.push(i);
                 }
             }
@@ -124,10 +154,16 @@ impl Embedder {
                 continue;
             }
             data.truncate(per * used.len());
-            let input = Tensor { shape: vec![used.len(), 3, h as usize, w as usize], data };
+            let input = Tensor {
+                shape: vec![used.len(), 3, h as usize, w as usize],
+                data,
+            };
             let feats = self.backend.run(&input)?;
             if feats.shape.len() != 2 || feats.shape[0] != used.len() {
-                return Err(VisionError::BadOutputShape { expected: format!("[{}, D]", used.len()), got: feats.shape });
+                return Err(VisionError::BadOutputShape {
+                    expected: format!("[{}, D]", used.len()),
+                    got: feats.shape,
+                });
             }
             let d = feats.shape[1];
             for (slot, &i) in used.iter().enumerate() {

@@ -39,7 +39,9 @@ pub fn list_images(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
 }
 
 pub fn load_rgb(path: &Path) -> anyhow::Result<RgbImage> {
-    Ok(image::open(path).with_context(|| format!("decoding {}", path.display()))?.to_rgb8())
+    Ok(image::open(path)
+        .with_context(|| format!("decoding {}", path.display()))?
+        .to_rgb8())
 }
 
 /// A video decoded by `ffmpeg -f rawvideo -pix_fmt rgb24`.
@@ -70,14 +72,23 @@ impl VideoFrames {
             .output()
             .context("running ffprobe (apt-get install ffmpeg)")?;
         if !probe.status.success() {
-            bail!("ffprobe failed on {}: {}", path.display(), String::from_utf8_lossy(&probe.stderr));
+            bail!(
+                "ffprobe failed on {}: {}",
+                path.display(),
+                String::from_utf8_lossy(&probe.stderr)
+            );
         }
         let text = String::from_utf8_lossy(&probe.stdout);
         let field = |k: &str| {
-            text.lines().find_map(|l| l.strip_prefix(k).and_then(|v| v.strip_prefix('=')))
+            text.lines()
+                .find_map(|l| l.strip_prefix(k).and_then(|v| v.strip_prefix('=')))
         };
-        let width: u32 = field("width").and_then(|v| v.parse().ok()).context("no video width")?;
-        let height: u32 = field("height").and_then(|v| v.parse().ok()).context("no video height")?;
+        let width: u32 = field("width")
+            .and_then(|v| v.parse().ok())
+            .context("no video width")?;
+        let height: u32 = field("height")
+            .and_then(|v| v.parse().ok())
+            .context("no video height")?;
         let fps = field("r_frame_rate").and_then(parse_rate);
         let frame_count = field("nb_frames").and_then(|v| v.parse().ok());
         let mut child = Command::new("ffmpeg")
@@ -89,7 +100,14 @@ impl VideoFrames {
             .spawn()
             .context("running ffmpeg (apt-get install ffmpeg)")?;
         let stdout = child.stdout.take().context("ffmpeg has no stdout")?;
-        Ok(Self { child, stdout, width, height, fps, frame_count })
+        Ok(Self {
+            child,
+            stdout,
+            width,
+            height,
+            fps,
+            frame_count,
+        })
     }
 
     /// The next frame, `None` at the end of the stream.
@@ -119,7 +137,11 @@ impl Drop for VideoFrames {
 
 /// Whether a path looks like a video for ffmpeg rather than an image or a folder.
 pub fn is_video(p: &Path) -> bool {
-    p.is_file() && has_ext(p, &["avi", "mp4", "mkv", "mov", "webm", "mpg", "mpeg", "m4v"])
+    p.is_file()
+        && has_ext(
+            p,
+            &["avi", "mp4", "mkv", "mov", "webm", "mpg", "mpeg", "m4v"],
+        )
 }
 
 #[cfg(test)]

@@ -28,10 +28,14 @@ pub struct ModelCache {
 impl ModelCache {
     /// `$TAGALONG_CACHE`, else `~/.cache/tagalong`.
     pub fn from_env() -> Self {
-        let root = std::env::var_os("TAGALONG_CACHE").map(PathBuf::from).unwrap_or_else(|| {
-            let home = std::env::var_os("HOME").map(PathBuf::from).unwrap_or_else(|| ".".into());
-            home.join(".cache").join("tagalong")
-        });
+        let root = std::env::var_os("TAGALONG_CACHE")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| {
+                let home = std::env::var_os("HOME")
+                    .map(PathBuf::from)
+                    .unwrap_or_else(|| ".".into());
+                home.join(".cache").join("tagalong")
+            });
         Self { root }
     }
 
@@ -99,7 +103,11 @@ pub fn verify(cache: &ModelCache) -> anyhow::Result<Vec<ArtefactCheck>> {
         let file = a["file"].as_str().unwrap_or_default().to_string();
         let expected = a["sha256"].as_str().unwrap_or_default().to_string();
         let actual = sha256_file(&cache.models().join(&file)).ok();
-        out.push(ArtefactCheck { file, expected, actual });
+        out.push(ArtefactCheck {
+            file,
+            expected,
+            actual,
+        });
     }
     Ok(out)
 }

@@ -26,6 +26,9 @@ mod tests {
     #[test]
     fn mot_line_uses_top_left_width_height() {
         let b = PixelBox::from_tlwh(10.0, 20.0, 30.0, 40.0);
-        assert_eq!(mot_line(1, 7, &b, 0.5), "1,7,10.00,20.00,30.00,40.00,0.5000,-1,-1,-1");
+        assert_eq!(
+            mot_line(1, 7, &b, 0.5),
+            "1,7,10.00,20.00,30.00,40.00,0.5000,-1,-1,-1"
+        );
     }
 }

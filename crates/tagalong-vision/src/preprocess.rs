@@ -89,12 +89,23 @@ pub fn letterbox(img: &RgbImage, dst_w: u32, dst_h: u32) -> (Tensor, Letterbox) 
     let src = if lb.resized_width == img.width() && lb.resized_height == img.height() {
         img
     } else {
-        resized = imageops::resize(img, lb.resized_width, lb.resized_height, FilterType::Triangle);
+        resized = imageops::resize(
+            img,
+            lb.resized_width,
+            lb.resized_height,
+            FilterType::Triangle,
+        );
         &resized
     };
-    write_planes(src, &mut t.data, w, h, lb.pad_x as usize, lb.pad_y as usize, |_, v| {
-        v as f32 / 255.0
-    });
+    write_planes(
+        src,
+        &mut t.data,
+        w,
+        h,
+        lb.pad_x as usize,
+        lb.pad_y as usize,
+        |_, v| v as f32 / 255.0,
+    );
     (t, lb)
 }
 
@@ -169,6 +180,12 @@ mod tests {
         ] {
             assert!(!crop_normalised(&img, &b, 4, 8, &mut out), "{b:?}");
         }
-        assert!(crop_normalised(&img, &PixelBox::new(-5.0, -5.0, 8.0, 8.0), 4, 8, &mut out));
+        assert!(crop_normalised(
+            &img,
+            &PixelBox::new(-5.0, -5.0, 8.0, 8.0),
+            4,
+            8,
+            &mut out
+        ));
     }
 }

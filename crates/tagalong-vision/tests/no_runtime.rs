@@ -13,8 +13,18 @@ fn missing_runtime_library_is_a_typed_error() {
     }
     let root = common::temp_dir("no-runtime");
     std::fs::create_dir_all(root.join("models")).unwrap();
-    std::fs::write(root.join("models").join(tagalong_vision::models::DEFAULT_DETECTOR), b"x").unwrap();
-    let e = Detector::new(DetectorConfig::default(), &ModelCache { root: root.clone() }).err().unwrap();
+    std::fs::write(
+        root.join("models")
+            .join(tagalong_vision::models::DEFAULT_DETECTOR),
+        b"x",
+    )
+    .unwrap();
+    let e = Detector::new(
+        DetectorConfig::default(),
+        &ModelCache { root: root.clone() },
+    )
+    .err()
+    .unwrap();
     assert!(matches!(e, VisionError::RuntimeMissing { .. }), "{e}");
     assert!(e.to_string().contains("models fetch"), "{e}");
     let _ = std::fs::remove_dir_all(root);

@@ -8,7 +8,9 @@ use image::RgbImage;
 use tagalong_core::PixelBox;
 use tagalong_vision::frames::VideoFrames;
 use tagalong_vision::preprocess::{IMAGENET_MEAN, IMAGENET_STD};
-use tagalong_vision::{cosine, Detector, DetectorConfig, Embedder, EmbedderConfig, Tensor, VisionError};
+use tagalong_vision::{
+    cosine, Detector, DetectorConfig, Embedder, EmbedderConfig, Tensor, VisionError,
+};
 
 /// Stated tolerance of raw outputs against Python ONNX Runtime, relative to max(1, |ref|).
 /// (Box rows are in px up to 640, score rows in [0, 1].)
@@ -16,7 +18,9 @@ const RAW_TOLERANCE_ORT: f64 = 1e-4;
 const RAW_TOLERANCE_TRACT: f64 = 1e-3;
 
 fn astronaut(cache: &tagalong_vision::ModelCache) -> RgbImage {
-    image::open(cache.assets().join("astronaut.png")).unwrap().to_rgb8()
+    image::open(cache.assets().join("astronaut.png"))
+        .unwrap()
+        .to_rgb8()
 }
 
 /// The input `reference_outputs.py` builds: astronaut unscaled at (64, 64) in grey 640×640.
@@ -25,7 +29,8 @@ fn astronaut_detector_input(img: &RgbImage) -> Tensor {
     t.data.fill(114.0 / 255.0);
     for (x, y, p) in img.enumerate_pixels() {
         for c in 0..3 {
-            t.data[c * 640 * 640 + (y as usize + 64) * 640 + x as usize + 64] = p.0[c] as f32 / 255.0;
+            t.data[c * 640 * 640 + (y as usize + 64) * 640 + x as usize + 64] =
+                p.0[c] as f32 / 255.0;
         }
     }
     t
@@ -33,15 +38,28 @@ fn astronaut_detector_input(img: &RgbImage) -> Tensor {
 
 #[test]
 fn detector_raw_output_matches_python_onnxruntime() {
-    let Some(cache) = fetched("detector_raw_output_matches_python_onnxruntime") else { return };
+    let Some(cache) = fetched("detector_raw_output_matches_python_onnxruntime") else {
+        return;
+    };
     let reference = read_f32(cache.reference().join("detector_astronaut.f32"));
     let input = astronaut_detector_input(&astronaut(&cache));
     for backend in backends() {
-        let mut det = Detector::new(DetectorConfig { backend, ..Default::default() }, &cache).unwrap();
+        let mut det = Detector::new(
+            DetectorConfig {
+                backend,
+                ..Default::default()
+            },
+            &cache,
+        )
+        .unwrap();
         let out = det.run_raw(&input).unwrap();
         assert_eq!(out.shape, vec![1, 6, 8400]);
         let err = max_rel_err(&out.data, &reference);
-        let tol = if backend == tagalong_vision::BackendKind::Ort { RAW_TOLERANCE_ORT } else { RAW_TOLERANCE_TRACT };
+        let tol = if backend == tagalong_vision::BackendKind::Ort {
+            RAW_TOLERANCE_ORT
+        } else {
+            RAW_TOLERANCE_TRACT
+        };
         eprintln!("{backend:?}: max relative error against Python ONNX Runtime {err:.2e} (tolerance {tol:.0e})");
         assert!(err <= tol, "{backend:?}: {err}");
     }
@@ -49,22 +67,49 @@ fn detector_raw_output_matches_python_onnxruntime() {
 
 #[test]
 fn detector_finds_the_people_in_real_photos() {
-    let Some(cache) = fetched("detector_finds_the_people_in_real_photos") else { return };
+    let Some(cache) = fetched("detector_finds_the_people_in_real_photos") else {
+        return;
+    };
     // astronaut: Eileen Collins; bus.jpg: 4 people standing by a bus (one cut by the frame
     // edge); zidane.jpg: two men.
     let expected = [("astronaut.png", 1usize), ("bus.jpg", 3), ("zidane.jpg", 2)];
     for backend in backends() {
-        let mut det = Detector::new(DetectorConfig { backend, ..Default::default() }, &cache).unwrap();
+        let mut det = Detector::new(
+            DetectorConfig {
+                backend,
+                ..Default::default()
+            },
+            &cache,
+        )
+        .unwrap();
         for (name, at_least) in expected {
             let img = image::open(cache.assets().join(name)).unwrap().to_rgb8();
             let people = det.detect(&img).unwrap();
-            eprintln!("{backend:?} {name}: {:?}", people.iter().map(|p| (p.class_name.as_str(), p.score)).collect::<Vec<_>>());
-            assert!(people.len() >= at_least, "{backend:?} {name}: {} people", people.len());
-            assert!(people.len() <= at_least + 3, "{backend:?} {name}: {} people", people.len());
+            eprintln!(
+                "{backend:?} {name}: {:?}",
+                people
+                    .iter()
+                    .map(|p| (p.class_name.as_str(), p.score))
+                    .collect::<Vec<_>>()
+            );
+            assert!(
+                people.len() >= at_least,
+                "{backend:?} {name}: {} people",
+                people.len()
+            );
+            assert!(
+                people.len() <= at_least + 3,
+                "{backend:?} {name}: {} people",
+                people.len()
+            );
             for p in &people {
                 assert_eq!(p.label, "person");
                 assert!(p.bbox.x_min >= 0.0 && p.bbox.x_max <= img.width() as f64);
-                assert!(p.bbox.height() > p.bbox.width() * 0.8, "{name}: person boxes are tall: {:?}", p.bbox);
+                assert!(
+                    p.bbox.height() > p.bbox.width() * 0.8,
+                    "{name}: person boxes are tall: {:?}",
+                    p.bbox
+                );
             }
         }
     }
@@ -72,7 +117,9 @@ fn detector_finds_the_people_in_real_photos() {
 
 #[test]
 fn embedder_matches_python_onnxruntime() {
-    let Some(cache) = fetched("embedder_matches_python_onnxruntime") else { return };
+    let Some(cache) = fetched("embedder_matches_python_onnxruntime") else {
+        return;
+    };
     let reference = read_f32(cache.reference().join("embedder_astronaut_crop.f32"));
     let img = astronaut(&cache);
     // rows 40..168, cols 200..264, as reference_outputs.py crops it
@@ -81,12 +128,18 @@ fn embedder_matches_python_onnxruntime() {
         for x in 0..64u32 {
             let p = img.get_pixel(200 + x, 40 + y).0;
             for c in 0..3 {
-                t.data[c * 128 * 64 + (y * 64 + x) as usize] = (p[c] as f32 / 255.0 - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+                t.data[c * 128 * 64 + (y * 64 + x) as usize] =
+                    (p[c] as f32 / 255.0 - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
             }
         }
     }
     for backend in backends() {
-        let config = EmbedderConfig { backend, input_width: 64, input_height: 128, ..Default::default() };
+        let config = EmbedderConfig {
+            backend,
+            input_width: 64,
+            input_height: 128,
+            ..Default::default()
+        };
         let mut emb = Embedder::new(config, &cache).unwrap();
         let out = emb.run_raw(&t).unwrap();
         assert_eq!(out.shape, vec![1, 1280]);
@@ -97,7 +150,11 @@ fn embedder_matches_python_onnxruntime() {
 }
 
 /// Detections on frames `a` and `b` of vtest.avi, paired by IoU as the same person.
-fn vtest_pairs(cache: &tagalong_vision::ModelCache, a: usize, b: usize) -> (RgbImage, RgbImage, Vec<PixelBox>, Vec<PixelBox>) {
+fn vtest_pairs(
+    cache: &tagalong_vision::ModelCache,
+    a: usize,
+    b: usize,
+) -> (RgbImage, RgbImage, Vec<PixelBox>, Vec<PixelBox>) {
     let mut video = VideoFrames::open(&cache.assets().join("vtest.avi")).unwrap();
     let mut frames = Vec::new();
     for i in 0..=b {
@@ -107,8 +164,18 @@ fn vtest_pairs(cache: &tagalong_vision::ModelCache, a: usize, b: usize) -> (RgbI
         }
     }
     let mut det = Detector::new(DetectorConfig::default(), &cache.clone()).unwrap();
-    let da: Vec<_> = det.detect(&frames[0]).unwrap().into_iter().map(|d| d.bbox).collect();
-    let db: Vec<_> = det.detect(&frames[1]).unwrap().into_iter().map(|d| d.bbox).collect();
+    let da: Vec<_> = det
+        .detect(&frames[0])
+        .unwrap()
+        .into_iter()
+        .map(|d| d.bbox)
+        .collect();
+    let db: Vec<_> = det
+        .detect(&frames[1])
+        .unwrap()
+        .into_iter()
+        .map(|d| d.bbox)
+        .collect();
     let fb = frames.pop().unwrap();
     let fa = frames.pop().unwrap();
     (fa, fb, da, db)
@@ -116,16 +183,23 @@ fn vtest_pairs(cache: &tagalong_vision::ModelCache, a: usize, b: usize) -> (RgbI
 
 #[test]
 fn embedder_scores_same_person_higher_than_different_people() {
-    let Some(cache) = fetched("embedder_scores_same_person_higher_than_different_people") else { return };
+    let Some(cache) = fetched("embedder_scores_same_person_higher_than_different_people") else {
+        return;
+    };
     let (fa, fb, da, db) = vtest_pairs(&cache, 100, 104);
-    assert!(da.len() >= 3 && db.len() >= 3, "vtest frames hold several people");
+    assert!(
+        da.len() >= 3 && db.len() >= 3,
+        "vtest frames hold several people"
+    );
     let mut emb = Embedder::new(EmbedderConfig::default(), &cache).unwrap();
     let ea = emb.embed(&fa, &da).unwrap();
     let eb = emb.embed(&fb, &db).unwrap();
     let (mut same, mut diff) = (Vec::new(), Vec::new());
     for (i, a) in da.iter().enumerate() {
         for (j, b) in db.iter().enumerate() {
-            let (Some(x), Some(y)) = (&ea[i], &eb[j]) else { continue };
+            let (Some(x), Some(y)) = (&ea[i], &eb[j]) else {
+                continue;
+            };
             let iou = a.iou(b);
             if iou > 0.6 {
                 same.push(cosine(x, y));
@@ -135,18 +209,29 @@ fn embedder_scores_same_person_higher_than_different_people() {
         }
     }
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
-    eprintln!("same person: {} pairs, mean cos {:.3}; different: {} pairs, mean cos {:.3}", same.len(), mean(&same), diff.len(), mean(&diff));
+    eprintln!(
+        "same person: {} pairs, mean cos {:.3}; different: {} pairs, mean cos {:.3}",
+        same.len(),
+        mean(&same),
+        diff.len(),
+        mean(&diff)
+    );
     assert!(same.len() >= 3 && diff.len() >= 3);
     assert!(mean(&same) > mean(&diff) + 0.05);
     let min_same = same.iter().copied().fold(f32::INFINITY, f32::min);
     let mut d = diff.clone();
     d.sort_by(f32::total_cmp);
-    assert!(min_same > d[d.len() / 2], "every same-person pair beats the median different pair");
+    assert!(
+        min_same > d[d.len() / 2],
+        "every same-person pair beats the median different pair"
+    );
 }
 
 #[test]
 fn bad_model_files_give_clear_errors() {
-    let Some(cache) = fetched("bad_model_files_give_clear_errors") else { return };
+    let Some(cache) = fetched("bad_model_files_give_clear_errors") else {
+        return;
+    };
     let dir = temp_dir("bad-models");
     let truncated = dir.join("truncated.onnx");
     let bytes = std::fs::read(cache.detector()).unwrap();
@@ -154,17 +239,33 @@ fn bad_model_files_give_clear_errors() {
     let garbage = dir.join("garbage.onnx");
     std::fs::write(&garbage, b"this is not a protobuf").unwrap();
     for backend in backends() {
-        let open = |p: std::path::PathBuf| Detector::new(DetectorConfig { backend, model: Some(p), ..Default::default() }, &cache);
+        let open = |p: std::path::PathBuf| {
+            Detector::new(
+                DetectorConfig {
+                    backend,
+                    model: Some(p),
+                    ..Default::default()
+                },
+                &cache,
+            )
+        };
         let e = open(dir.join("missing.onnx")).err().unwrap();
         assert!(matches!(e, VisionError::ModelMissing { .. }), "{e}");
         assert!(e.to_string().contains("models fetch"));
         for p in [&truncated, &garbage] {
             let e = open(p.clone()).err().unwrap();
-            assert!(matches!(e, VisionError::ModelLoad { .. }), "{backend:?} {}: {e}", p.display());
+            assert!(
+                matches!(e, VisionError::ModelLoad { .. }),
+                "{backend:?} {}: {e}",
+                p.display()
+            );
         }
         // The embedder is a valid model with the wrong output for a detector.
         let e = open(cache.embedder()).err().unwrap();
-        assert!(matches!(e, VisionError::BadOutputShape { .. }), "{backend:?}: {e}");
+        assert!(
+            matches!(e, VisionError::BadOutputShape { .. }),
+            "{backend:?}: {e}"
+        );
         eprintln!("{backend:?}: {e}");
     }
     let _ = std::fs::remove_dir_all(dir);
@@ -173,7 +274,11 @@ fn bad_model_files_give_clear_errors() {
 #[test]
 fn missing_default_model_is_a_typed_error() {
     // No fetched models needed: a cache pointing nowhere.
-    let cache = tagalong_vision::ModelCache { root: temp_dir("no-cache") };
-    let e = Detector::new(DetectorConfig::default(), &cache).err().unwrap();
+    let cache = tagalong_vision::ModelCache {
+        root: temp_dir("no-cache"),
+    };
+    let e = Detector::new(DetectorConfig::default(), &cache)
+        .err()
+        .unwrap();
     assert!(matches!(e, VisionError::ModelMissing { .. }), "{e}");
 }

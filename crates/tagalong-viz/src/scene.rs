@@ -89,7 +89,7 @@ impl Scene {
         let o = grid.origin;
         let _ = write!(
             self.body,
-            r#"<g transform="translate({} {}) rotate({})" fill="#3a3a3a" stroke="none">"#,
+            r##"<g transform="translate({} {}) rotate({})" fill="#3a3a3a" stroke="none">"##,
             o.x,
             o.y,
             o.theta.to_degrees()

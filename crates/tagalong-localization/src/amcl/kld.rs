@@ -20,7 +20,11 @@ pub(crate) struct BinSpec {
 impl BinSpec {
     pub(crate) fn new(xy: f64, theta: f64) -> Self {
         let xy = if xy.is_finite() && xy > 0.0 { xy } else { 0.5 };
-        let theta = if theta.is_finite() && theta > 0.0 { theta } else { 10f64.to_radians() };
+        let theta = if theta.is_finite() && theta > 0.0 {
+            theta
+        } else {
+            10f64.to_radians()
+        };
         let n_theta = (std::f64::consts::TAU / theta).ceil().max(1.0) as i32;
         Self { xy, theta, n_theta }
     }
@@ -96,12 +100,21 @@ impl Clusterer {
     /// Group particles whose bins touch (26-neighbourhood, θ wrapping) and return the
     /// statistics of the heaviest group, as Nav2 AMCL reports its estimate. Deterministic:
     /// bins are sorted, never hashed, and ties go to the lowest bin.
-    pub(crate) fn heaviest(&mut self, particles: &[Particle], spec: &BinSpec) -> Option<ClusterStats> {
+    pub(crate) fn heaviest(
+        &mut self,
+        particles: &[Particle],
+        spec: &BinSpec,
+    ) -> Option<ClusterStats> {
         if particles.is_empty() {
             return None;
         }
         self.keyed.clear();
-        self.keyed.extend(particles.iter().enumerate().map(|(i, p)| (spec.key(p.map_from_base), i as u32)));
+        self.keyed.extend(
+            particles
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (spec.key(p.map_from_base), i as u32)),
+        );
         self.keyed.sort_unstable();
         self.bins.clear();
         self.bin_of.clear();
@@ -138,12 +151,18 @@ impl Clusterer {
             s[1] += p.weight * p.map_from_base.x;
             s[2] += p.weight * p.map_from_base.y;
         }
-        let (best, total) = self
-            .sums
-            .iter()
-            .enumerate()
-            .fold((0usize, f64::NEG_INFINITY), |acc, (i, s)| if s[0] > acc.1 { (i, s[0]) } else { acc });
-        if !(total > 0.0) {
+        let (best, total) =
+            self.sums
+                .iter()
+                .enumerate()
+                .fold((0usize, f64::NEG_INFINITY), |acc, (i, s)| {
+                    if s[0] > acc.1 {
+                        (i, s[0])
+                    } else {
+                        acc
+                    }
+                });
+        if total.is_nan() || total <= 0.0 {
             return None;
         }
         let (mx, my) = (self.sums[best][1] / total, self.sums[best][2] / total);
@@ -160,7 +179,11 @@ impl Clusterer {
             if find(&mut self.parent, self.bin_of[i]) as usize != best {
                 continue;
             }
-            let d = [p.map_from_base.x - mx, p.map_from_base.y - my, wrap_angle(p.map_from_base.theta - mt)];
+            let d = [
+                p.map_from_base.x - mx,
+                p.map_from_base.y - my,
+                wrap_angle(p.map_from_base.theta - mt),
+            ];
             for r in 0..3 {
                 for c in 0..3 {
                     cov[r][c] += p.weight * d[r] * d[c];
@@ -172,7 +195,11 @@ impl Clusterer {
                 *v /= total;
             }
         }
-        Some(ClusterStats { mean: Pose2::new(mx, my, mt), cov, weight: total })
+        Some(ClusterStats {
+            mean: Pose2::new(mx, my, mt),
+            cov,
+            weight: total,
+        })
     }
 }
 
@@ -212,9 +239,15 @@ mod tests {
     fn heaviest_cluster_wins_over_a_lighter_far_one() {
         let spec = BinSpec::new(0.5, 10f64.to_radians());
         let mut ps: Vec<Particle> = (0..30)
-            .map(|i| Particle { map_from_base: Pose2::new(1.0 + 0.01 * i as f64, 1.0, 0.1), weight: 0.025 })
+            .map(|i| Particle {
+                map_from_base: Pose2::new(1.0 + 0.01 * i as f64, 1.0, 0.1),
+                weight: 0.025,
+            })
             .collect();
-        ps.extend((0..10).map(|_| Particle { map_from_base: Pose2::new(8.0, 8.0, 3.0), weight: 0.025 }));
+        ps.extend((0..10).map(|_| Particle {
+            map_from_base: Pose2::new(8.0, 8.0, 3.0),
+            weight: 0.025,
+        }));
         let s = Clusterer::default().heaviest(&ps, &spec).unwrap();
         assert!((s.mean.x - 1.145).abs() < 1e-9 && (s.mean.y - 1.0).abs() < 1e-9);
         assert!((s.weight - 0.75).abs() < 1e-12);
@@ -225,8 +258,14 @@ mod tests {
         let spec = BinSpec::new(0.5, 10f64.to_radians());
         let pi = std::f64::consts::PI;
         let ps = [
-            Particle { map_from_base: Pose2::new(1.0, 1.0, pi - 0.01), weight: 0.5 },
-            Particle { map_from_base: Pose2::new(1.0, 1.0, -pi + 0.01), weight: 0.5 },
+            Particle {
+                map_from_base: Pose2::new(1.0, 1.0, pi - 0.01),
+                weight: 0.5,
+            },
+            Particle {
+                map_from_base: Pose2::new(1.0, 1.0, -pi + 0.01),
+                weight: 0.5,
+            },
         ];
         let s = Clusterer::default().heaviest(&ps, &spec).unwrap();
         assert!((s.weight - 1.0).abs() < 1e-12);

@@ -6,7 +6,39 @@
 //! Nav2's `p = 1 + Σ pz³` over the used beams (an ad-hoc product replacement that keeps a few
 //! unexplained beams — people in front of the LiDAR — from zeroing a good particle).
 
-use tagalong_core::{OccupancyGrid, Point2, Pose2};
+use tagalong_core::{CellIndex, OccupancyGrid, OccupancyState, Point2, Pose2};
+
+/// The grid with only the occupied cells that touch a non-occupied cell (8-neighbourhood)
+/// kept occupied; the interior of solid regions becomes unknown.
+pub(crate) fn obstacle_surface(grid: &OccupancyGrid) -> OccupancyGrid {
+    let mut out = grid.clone();
+    let (w, h) = (grid.width, grid.height);
+    for iy in 0..h {
+        for ix in 0..w {
+            if grid.get(CellIndex { ix, iy }) != OccupancyState::Occupied {
+                continue;
+            }
+            let mut interior = true;
+            'n: for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (nx, ny) = (ix as i64 + dx, iy as i64 + dy);
+                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                        continue;
+                    }
+                    let c = CellIndex { ix: nx as usize, iy: ny as usize };
+                    if grid.get(c) != OccupancyState::Occupied {
+                        interior = false;
+                        break 'n;
+                    }
+                }
+            }
+            if interior {
+                out.set(CellIndex { ix, iy }, OccupancyState::Unknown);
+            }
+        }
+    }
+    out
+}
 
 /// `exp(-d² / 2σ²)` per grid cell, with `d` the distance to the nearest occupied cell
 /// clamped at `max_dist`. Built once per map in [`super::Amcl::new`].
@@ -20,15 +52,26 @@ pub(crate) struct LikelihoodField {
     gauss: Vec<f32>,
     /// The value for end points outside the grid: as far as `max_dist` from everything.
     gauss_outside: f32,
+    /// `pz³` per cell for the `(z_hit, z_rand_term)` in `pz3_for`, the hot path's table.
+    pz3: Vec<f32>,
+    pz3_outside: f32,
+    pz3_for: (f64, f64),
 }
 
 impl LikelihoodField {
     pub(crate) fn new(grid: &OccupancyGrid, sigma_hit: f64, max_dist: f64) -> Self {
-        let df = grid.distance_field();
+        // Distances to the *surface* of obstacles: an end point deep inside a solid region
+        // (a building map drawn with everything outside the corridors occupied) must not fit
+        // as well as one on a wall, or particles drift into the walls.
+        let df = obstacle_surface(grid).distance_field();
         let two_s2 = 2.0 * sigma_hit * sigma_hit;
         let g = |d: f64| (-(d * d) / two_s2).exp() as f32;
         let max_dist = max_dist.max(0.0);
-        let gauss = df.distances.iter().map(|&d| g((d as f64).min(max_dist))).collect();
+        let gauss = df
+            .distances
+            .iter()
+            .map(|&d| g((d as f64).min(max_dist)))
+            .collect();
         Self {
             grid_from_map: grid.origin.inverse(),
             inv_resolution: 1.0 / grid.resolution,
@@ -36,7 +79,26 @@ impl LikelihoodField {
             height: grid.height,
             gauss,
             gauss_outside: g(max_dist),
+            pz3: Vec::new(),
+            pz3_outside: 0.0,
+            pz3_for: (f64::NAN, f64::NAN),
         }
+    }
+
+    /// Build the `pz³` table for these model weights, unless it is already built (the
+    /// weights only change when the scan's `range_max` does).
+    pub(crate) fn prepare(&mut self, z_hit: f64, z_rand_term: f64) {
+        if self.pz3_for == (z_hit, z_rand_term) {
+            return;
+        }
+        let cube = |g: f32| {
+            let pz = z_hit * g as f64 + z_rand_term;
+            (pz * pz * pz) as f32
+        };
+        self.pz3.clear();
+        self.pz3.extend(self.gauss.iter().map(|&g| cube(g)));
+        self.pz3_outside = cube(self.gauss_outside);
+        self.pz3_for = (z_hit, z_rand_term);
     }
 
     /// Each beam's `pz` at `map_from_base`, into `out` (cleared first).
@@ -66,33 +128,38 @@ impl LikelihoodField {
     }
 
     /// Nav2's particle likelihood `1 + Σ pz³` for beam end points `ends_in_base` (m, base
-    /// frame) seen from `map_from_base`. `z_rand_term = z_rand / max_range`.
+    /// frame) seen from `map_from_base`, with the table of the last [`Self::prepare`].
+    /// Four partial sums break the addition's dependency chain; the order is fixed, so the
+    /// result is still bit-for-bit reproducible.
     #[inline]
-    pub(crate) fn particle_likelihood(
-        &self,
-        map_from_base: Pose2,
-        ends_in_base: &[Point2],
-        z_hit: f64,
-        z_rand_term: f64,
-    ) -> f64 {
+    pub(crate) fn particle_likelihood(&self, map_from_base: Pose2, ends_in_base: &[Point2]) -> f64 {
+        debug_assert!(self.pz3.len() == self.gauss.len(), "prepare() not called");
         let grid_from_base = self.grid_from_map * map_from_base;
         let k = self.inv_resolution;
         let (s, c) = grid_from_base.theta.sin_cos();
         let (s, c, tx, ty) = (s * k, c * k, grid_from_base.x * k, grid_from_base.y * k);
         let (w, h) = (self.width as f64, self.height as f64);
-        let mut p = 1.0;
-        for e in ends_in_base {
+        let lookup = |e: &Point2| {
             let gx = tx + c * e.x - s * e.y;
             let gy = ty + s * e.x + c * e.y;
-            let g = if gx >= 0.0 && gy >= 0.0 && gx < w && gy < h {
-                self.gauss[gy as usize * self.width + gx as usize]
+            if gx >= 0.0 && gy >= 0.0 && gx < w && gy < h {
+                self.pz3[gy as usize * self.width + gx as usize]
             } else {
-                self.gauss_outside
-            };
-            let pz = z_hit * g as f64 + z_rand_term;
-            p += pz * pz * pz;
+                self.pz3_outside
+            }
+        };
+        let mut acc = [0f32; 4];
+        let chunks = ends_in_base.chunks_exact(4);
+        let rest = chunks.remainder();
+        for q in chunks {
+            for (a, e) in acc.iter_mut().zip(q) {
+                *a += lookup(e);
+            }
         }
-        p
+        for (a, e) in acc.iter_mut().zip(rest) {
+            *a += lookup(e);
+        }
+        1.0 + ((acc[0] + acc[1]) + (acc[2] + acc[3])) as f64
     }
 }
 
@@ -103,16 +170,44 @@ mod tests {
 
     #[test]
     fn end_point_on_a_wall_scores_higher_than_one_in_free_space() {
-        let mut g = OccupancyGrid::new(100, 100, 0.05, Pose2::new(-1.0, -1.0, 0.0), OccupancyState::Free);
+        let mut g = OccupancyGrid::new(
+            100,
+            100,
+            0.05,
+            Pose2::new(-1.0, -1.0, 0.0),
+            OccupancyState::Free,
+        );
         for iy in 0..100 {
             g.set(CellIndex { ix: 60, iy }, OccupancyState::Occupied);
         }
-        let f = LikelihoodField::new(&g, 0.2, 2.0);
+        let mut f = LikelihoodField::new(&g, 0.2, 2.0);
+        f.prepare(0.5, 0.0);
         let wall_x = g.cell_center(CellIndex { ix: 60, iy: 0 }).x;
-        let on_wall = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x, 0.0)], 0.5, 0.0);
-        let off = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x - 0.5, 0.0)], 0.5, 0.0);
-        let outside = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(50.0, 0.0)], 0.5, 0.0);
+        let on_wall = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x, 0.0)]);
+        let off = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x - 0.5, 0.0)]);
+        let outside = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(50.0, 0.0)]);
         assert!((on_wall - (1.0 + 0.125)).abs() < 1e-6, "{on_wall}");
         assert!(on_wall > off && off > outside);
+    }
+}
+
+#[cfg(test)]
+mod surface_tests {
+    use super::*;
+
+    #[test]
+    fn end_points_deep_inside_solid_regions_fit_worse_than_on_the_wall() {
+        // A 4 m wide free band between two 3 m thick solid blocks.
+        let mut g = OccupancyGrid::new(100, 200, 0.05, Pose2::IDENTITY, OccupancyState::Occupied);
+        for iy in 60..140 {
+            for ix in 0..100 {
+                g.set(CellIndex { ix, iy }, OccupancyState::Free);
+            }
+        }
+        let f = LikelihoodField::new(&g, 0.2, 2.0);
+        let on_wall = f.gauss_at(Point2::new(2.5, 2.975));
+        let deep = f.gauss_at(Point2::new(2.5, 1.0));
+        assert!(on_wall > 0.9, "{on_wall}");
+        assert!(deep < 0.01, "{deep}");
     }
 }

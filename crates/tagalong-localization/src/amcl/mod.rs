@@ -9,9 +9,15 @@
 //! 3. weight by the likelihood field over ≤ `max_beams` valid beams, normalise;
 //! 4. estimate = mean and covariance of the heaviest particle cluster; `map_from_odom`
 //!    follows from it;
-//! 5. track the short- and long-term averages (`w_fast`, `w_slow`) of the scan's fit;
-//! 6. low-variance resampling with KLD-adaptive size, replacing particles with uniformly
-//!    drawn free-space poses at rate `max(0, 1 - w_fast / w_slow)`.
+//! 5. track the short- and long-term averages (`w_fast`, `w_slow`) of the scan's fit to
+//!    the estimate;
+//! 6. low-variance resampling with KLD-adaptive size; once `w_fast` falls below
+//!    `recovery_trigger_ratio · w_slow`, particles are replaced with uniformly drawn
+//!    free-space poses at rate `min(1 - w_fast / w_slow, recovery_max_fraction)`.
+//!
+//! Recovery departs from Nav2 in named ways (see [`AmclConfig`]): the averages follow the
+//! scan's fit to the estimate rather than the mean particle weight and are not reset after
+//! an injection, and injection has a trigger ratio and a cap.
 
 mod kld;
 mod likelihood;
@@ -24,7 +30,9 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
-use tagalong_core::{wrap_angle, CellIndex, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2};
+use tagalong_core::{
+    wrap_angle, CellIndex, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2,
+};
 
 /// AMCL parameters. Names and defaults are Nav2 AMCL's (`nav2_amcl` parameter list) unless
 /// a comment says otherwise.
@@ -85,6 +93,16 @@ pub struct AmclConfig {
     /// people occluding part of the scan do not trigger injection. Default 0.3. (Not a Nav2
     /// parameter: Nav2 averages the particle likelihoods.)
     pub recovery_outlier_fraction: f64,
+    /// Injection starts only once `w_fast < recovery_trigger_ratio · w_slow`. Default 0.9:
+    /// the fit varies a few per cent from place to place, and the textbook's trigger at any
+    /// dip would inject in every such place, keeping KLD at `max_particles`. (Not a Nav2
+    /// parameter.)
+    pub recovery_trigger_ratio: f64,
+    /// Largest fraction of particles replaced by random poses in one resampling. Default
+    /// 0.1: the textbook rate `1 - w_fast / w_slow` reaches 0.5 and more while the robot is
+    /// lost, which erodes a cluster that found the true pose faster than it can grow. (Not
+    /// a Nav2 parameter.)
+    pub recovery_max_fraction: f64,
     /// Pose of the LiDAR in the base frame. Default identity.
     pub base_from_laser: Pose2,
 }
@@ -115,6 +133,8 @@ impl Default for AmclConfig {
             recovery_alpha_slow: 0.001,
             recovery_alpha_fast: 0.1,
             recovery_outlier_fraction: 0.3,
+            recovery_trigger_ratio: 0.9,
+            recovery_max_fraction: 0.1,
             base_from_laser: Pose2::IDENTITY,
         }
     }
@@ -233,14 +253,20 @@ impl Amcl {
         let w = 1.0 / n as f64;
         self.particles.clear();
         for _ in 0..n {
-            let (a, b, c): (f64, f64, f64) =
-                (rng.sample(StandardNormal), rng.sample(StandardNormal), rng.sample(StandardNormal));
+            let (a, b, c): (f64, f64, f64) = (
+                rng.sample(StandardNormal),
+                rng.sample(StandardNormal),
+                rng.sample(StandardNormal),
+            );
             let pose = Pose2::new(
                 map_from_base.x + sd[0] * a,
                 map_from_base.y + sd[1] * b,
                 wrap_angle(map_from_base.theta + sd[2] * c),
             );
-            self.particles.push(Particle { map_from_base: pose, weight: w });
+            self.particles.push(Particle {
+                map_from_base: pose,
+                weight: w,
+            });
         }
         self.covariance = [
             [cov_xx_yy_tt[0].max(0.0), 0.0, 0.0],
@@ -264,10 +290,13 @@ impl Amcl {
         self.particles.clear();
         for _ in 0..n {
             let pose = self.random_free_pose(rng);
-            self.particles.push(Particle { map_from_base: pose, weight: w });
+            self.particles.push(Particle {
+                map_from_base: pose,
+                weight: w,
+            });
         }
-        self.refresh_estimate();
         self.after_init();
+        self.refresh_estimate();
     }
 
     fn after_init(&mut self) {
@@ -284,7 +313,12 @@ impl Amcl {
     /// and, once the robot moved `update_min_d` / `update_min_a` (or right after an init),
     /// a sensor update and resampling. A scan without valid beams (or with a broken header)
     /// means a motion-only update; non-finite odometry is ignored.
-    pub fn update(&mut self, odom_from_base: Pose2, scan: &LaserScan, rng: &mut impl Rng) -> LocalizationEstimate {
+    pub fn update(
+        &mut self,
+        odom_from_base: Pose2,
+        scan: &LaserScan,
+        rng: &mut impl Rng,
+    ) -> LocalizationEstimate {
         if !odom_from_base.is_finite() {
             return self.estimate();
         }
@@ -311,7 +345,12 @@ impl Amcl {
         let motion = OdomMotion::new(
             odom_prev,
             odom_from_base,
-            [self.cfg.alpha1, self.cfg.alpha2, self.cfg.alpha3, self.cfg.alpha4],
+            [
+                self.cfg.alpha1,
+                self.cfg.alpha2,
+                self.cfg.alpha3,
+                self.cfg.alpha4,
+            ],
         );
         for p in &mut self.particles {
             p.map_from_base = motion.sample(p.map_from_base, rng);
@@ -331,10 +370,11 @@ impl Amcl {
         }
         self.force_update = false;
         self.sensor_updates += 1;
-        let (z_hit, ends) = (self.cfg.z_hit, &self.ends_in_base);
+        self.field.prepare(self.cfg.z_hit, z_rand_term);
+        let ends = &self.ends_in_base;
         let mut total = 0.0;
         for p in &mut self.particles {
-            p.weight *= self.field.particle_likelihood(p.map_from_base, ends, z_hit, z_rand_term);
+            p.weight *= self.field.particle_likelihood(p.map_from_base, ends);
             total += p.weight;
         }
         if !(total.is_finite() && total > 0.0) {
@@ -366,14 +406,34 @@ impl Amcl {
     /// robot's estimate misfits most beams.
     fn track_fit(&mut self, z_rand_term: f64) {
         let pose = self.mean_at_update;
-        self.field.beam_probabilities(pose, &self.ends_in_base, self.cfg.z_hit, z_rand_term, &mut self.beam_pz);
+        self.field.beam_probabilities(
+            pose,
+            &self.ends_in_base,
+            self.cfg.z_hit,
+            z_rand_term,
+            &mut self.beam_pz,
+        );
         self.beam_pz.sort_unstable_by(|a, b| b.total_cmp(a));
         let keep_fraction = (1.0 - self.cfg.recovery_outlier_fraction).clamp(0.0, 1.0);
         let keep = ((self.beam_pz.len() as f64 * keep_fraction).ceil() as usize).max(1);
-        let fit = 1.0 + self.beam_pz.iter().take(keep).map(|pz| pz * pz * pz).sum::<f64>();
+        let fit = 1.0
+            + self
+                .beam_pz
+                .iter()
+                .take(keep)
+                .map(|pz| pz * pz * pz)
+                .sum::<f64>();
         let (slow, fast) = (self.cfg.recovery_alpha_slow, self.cfg.recovery_alpha_fast);
-        self.w_slow = if self.w_slow == 0.0 { fit } else { self.w_slow + slow * (fit - self.w_slow) };
-        self.w_fast = if self.w_fast == 0.0 { fit } else { self.w_fast + fast * (fit - self.w_fast) };
+        self.w_slow = if self.w_slow == 0.0 {
+            fit
+        } else {
+            self.w_slow + slow * (fit - self.w_slow)
+        };
+        self.w_fast = if self.w_fast == 0.0 {
+            fit
+        } else {
+            self.w_fast + fast * (fit - self.w_fast)
+        };
     }
 
     /// Fill `ends_in_base` with up to `max_beams` beam end points (base frame), spread evenly
@@ -389,8 +449,16 @@ impl Amcl {
         } else {
             scan.range_max
         };
-        let min_range = if self.cfg.laser_min_range > 0.0 { self.cfg.laser_min_range } else { scan.range_min };
-        let uniform_over = if self.cfg.laser_max_range > 0.0 { self.cfg.laser_max_range } else { scan.range_max };
+        let min_range = if self.cfg.laser_min_range > 0.0 {
+            self.cfg.laser_min_range
+        } else {
+            scan.range_min
+        };
+        let uniform_over = if self.cfg.laser_max_range > 0.0 {
+            self.cfg.laser_max_range
+        } else {
+            scan.range_max
+        };
         self.valid_beams.extend((0..scan.ranges.len()).filter(|&i| {
             let r = scan.ranges[i] as f64;
             r.is_finite() && r >= min_range && r < max_range
@@ -402,7 +470,8 @@ impl Amcl {
             let i = if m == 1 { 0 } else { j * (n - 1) / (m - 1) };
             let beam = self.valid_beams[i];
             let (r, a) = (scan.ranges[beam] as f64, scan.beam_angle(beam));
-            self.ends_in_base.push(self.cfg.base_from_laser * Point2::new(r * a.cos(), r * a.sin()));
+            self.ends_in_base
+                .push(self.cfg.base_from_laser * Point2::new(r * a.cos(), r * a.sin()));
         }
         self.cfg.z_rand / uniform_over
     }
@@ -411,8 +480,12 @@ impl Amcl {
     /// in random order until KLD-sampling's bound for the bins occupied so far is met (a
     /// random subset of a systematic sample is still an unbiased draw). Each admitted
     /// particle is replaced by a uniform free-space pose with probability
-    /// `max(0, 1 - w_fast / w_slow)` (Augmented MCL, Prob. Rob. Table 8.3).
+    /// `1 - w_fast / w_slow` (Augmented MCL, Prob. Rob. Table 8.3), once below the trigger
+    /// ratio and capped at `recovery_max_fraction`.
     fn resample(&mut self, rng: &mut impl Rng) {
+        if self.particles.is_empty() {
+            return;
+        }
         let m = self.cfg.max_particles.max(1);
         let min = self.cfg.min_particles.clamp(1, m);
         self.candidates.clear();
@@ -431,11 +504,17 @@ impl Amcl {
         }
         self.candidates.shuffle(rng);
         let recovery = self.cfg.recovery_alpha_slow > 0.0 && self.cfg.recovery_alpha_fast > 0.0;
-        let inject = if recovery && self.w_slow > 0.0 && !self.free_cells.is_empty() {
-            (1.0 - self.w_fast / self.w_slow).max(0.0)
+        let ratio = if self.w_slow > 0.0 {
+            self.w_fast / self.w_slow
         } else {
-            0.0
+            1.0
         };
+        let inject =
+            if recovery && ratio < self.cfg.recovery_trigger_ratio && !self.free_cells.is_empty() {
+                (1.0 - ratio).clamp(0.0, self.cfg.recovery_max_fraction)
+            } else {
+                0.0
+            };
         // Unlike ROS AMCL the averages are not reset after an injection (Table 8.3 does
         // not): injection goes on until the short-term fit recovers.
         self.next.clear();
@@ -447,7 +526,10 @@ impl Amcl {
                 self.particles[self.candidates[ci]].map_from_base
             };
             let k = self.counter.insert(&self.bins, pose);
-            self.next.push(Particle { map_from_base: pose, weight: 0.0 });
+            self.next.push(Particle {
+                map_from_base: pose,
+                weight: 0.0,
+            });
             let n = self.next.len();
             if n >= min && n >= kld_particle_bound(k, self.cfg.pf_err, self.cfg.pf_z, min, m) {
                 break;
@@ -462,7 +544,13 @@ impl Amcl {
     fn random_free_pose(&self, rng: &mut impl Rng) -> Pose2 {
         let c = self.free_cells[rng.gen_range(0..self.free_cells.len())];
         let h = 0.5 * self.resolution;
-        let mut jitter = || if h > 0.0 && h.is_finite() { rng.gen_range(-h..h) } else { 0.0 };
+        let mut jitter = || {
+            if h > 0.0 && h.is_finite() {
+                rng.gen_range(-h..h)
+            } else {
+                0.0
+            }
+        };
         let (dx, dy) = (jitter(), jitter());
         Pose2::new(
             c.x + dx,

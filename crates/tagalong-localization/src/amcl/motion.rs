@@ -34,7 +34,11 @@ impl OdomMotion {
         let dy = odom_from_now.y - odom_from_prev.y;
         let trans = dx.hypot(dy);
         // Nav2: below 1 cm the direction of travel is noise; attribute it all to rot2.
-        let rot1 = if trans < 0.01 { 0.0 } else { wrap_angle(dy.atan2(dx) - odom_from_prev.theta) };
+        let rot1 = if trans < 0.01 {
+            0.0
+        } else {
+            wrap_angle(dy.atan2(dx) - odom_from_prev.theta)
+        };
         let rot2 = wrap_angle(odom_from_now.theta - odom_from_prev.theta - rot1);
         let rot_noise = |r: f64| r.abs().min(wrap_angle(r - std::f64::consts::PI).abs());
         let (n1, n2) = (rot_noise(rot1), rot_noise(rot2));

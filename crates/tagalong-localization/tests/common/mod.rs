@@ -8,7 +8,9 @@
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
-use tagalong_core::{wrap_angle, CellIndex, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2, Stamp};
+use tagalong_core::{
+    wrap_angle, CellIndex, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2, Stamp,
+};
 
 pub const RES: f64 = 0.05;
 
@@ -48,7 +50,13 @@ fn clear(g: &mut OccupancyGrid, x0: f64, y0: f64, x1: f64, y1: f64) {
 ///      x=0            x=6  x=8             x=15
 /// ```
 pub fn building() -> OccupancyGrid {
-    let mut g = OccupancyGrid::new(340, 240, RES, Pose2::new(-1.0, -1.0, 0.0), OccupancyState::Unknown);
+    let mut g = OccupancyGrid::new(
+        340,
+        240,
+        RES,
+        Pose2::new(-1.0, -1.0, 0.0),
+        OccupancyState::Unknown,
+    );
     clear(&mut g, 0.0, 0.0, 15.0, 10.0);
     let t = 0.1;
     // Outer walls.
@@ -82,7 +90,13 @@ pub fn building() -> OccupancyGrid {
 /// A plain straight corridor, 60 m × 2 m, with no features within the LiDAR's range of its
 /// middle: ambiguous along its axis.
 pub fn plain_corridor() -> OccupancyGrid {
-    let mut g = OccupancyGrid::new(1240, 60, RES, Pose2::new(-1.0, -0.5, 0.0), OccupancyState::Unknown);
+    let mut g = OccupancyGrid::new(
+        1240,
+        60,
+        RES,
+        Pose2::new(-1.0, -0.5, 0.0),
+        OccupancyState::Unknown,
+    );
     clear(&mut g, 0.0, 0.0, 60.0, 2.0);
     wall(&mut g, -0.1, -0.1, 60.1, 0.0);
     wall(&mut g, -0.1, 2.0, 60.1, 2.1);
@@ -107,12 +121,24 @@ pub struct Lidar {
 
 impl Default for Lidar {
     fn default() -> Self {
-        Self { beams: 360, range_max: 12.0, sigma: 0.01, dropout: 0.02 }
+        Self {
+            beams: 360,
+            range_max: 12.0,
+            sigma: 0.01,
+            dropout: 0.02,
+        }
     }
 }
 
 impl Lidar {
-    pub fn scan(&self, g: &OccupancyGrid, map_from_base: Pose2, people: &[Disc], stamp: f64, rng: &mut ChaCha8Rng) -> LaserScan {
+    pub fn scan(
+        &self,
+        g: &OccupancyGrid,
+        map_from_base: Pose2,
+        people: &[Disc],
+        stamp: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> LaserScan {
         let inc = std::f64::consts::TAU / self.beams as f64;
         let angle_min = -std::f64::consts::PI;
         let ranges = (0..self.beams)
@@ -120,7 +146,9 @@ impl Lidar {
                 let a = angle_min + i as f64 * inc;
                 let world_a = map_from_base.theta + a;
                 let from = map_from_base.translation();
-                let mut r = g.raycast(from, world_a, self.range_max).unwrap_or(f64::INFINITY);
+                let mut r = g
+                    .raycast(from, world_a, self.range_max)
+                    .unwrap_or(f64::INFINITY);
                 for d in people {
                     if let Some(t) = ray_disc(from, world_a, d) {
                         r = r.min(t);
@@ -137,7 +165,14 @@ impl Lidar {
                 }
             })
             .collect();
-        LaserScan { stamp: Stamp(stamp), angle_min, angle_increment: inc, range_min: 0.05, range_max: self.range_max, ranges }
+        LaserScan {
+            stamp: Stamp(stamp),
+            angle_min,
+            angle_increment: inc,
+            range_min: 0.05,
+            range_max: self.range_max,
+            ranges,
+        }
     }
 }
 
@@ -167,7 +202,14 @@ pub struct Driver {
 
 impl Driver {
     pub fn new(start: Pose2, waypoints: Vec<Point2>) -> Self {
-        Self { truth: start, odom: Pose2::new(0.3, -0.2, 0.4), waypoints, next: 0, speed: 0.5, t: 0.0 }
+        Self {
+            truth: start,
+            odom: Pose2::new(0.3, -0.2, 0.4),
+            waypoints,
+            next: 0,
+            speed: 0.5,
+            t: 0.0,
+        }
     }
 
     /// Advance `dt` seconds.
@@ -190,7 +232,11 @@ impl Driver {
 
 pub fn integrate(p: Pose2, v: f64, w: f64, dt: f64) -> Pose2 {
     let th = p.theta + 0.5 * w * dt;
-    Pose2::new(p.x + v * th.cos() * dt, p.y + v * th.sin() * dt, wrap_angle(p.theta + w * dt))
+    Pose2::new(
+        p.x + v * th.cos() * dt,
+        p.y + v * th.sin() * dt,
+        wrap_angle(p.theta + w * dt),
+    )
 }
 
 /// A loop through the corridors and into room B and the hall.
@@ -218,10 +264,16 @@ pub fn building_loop() -> Vec<Point2> {
 }
 
 pub fn pose_error(est: Pose2, truth: Pose2) -> (f64, f64) {
-    (est.translation().distance(truth.translation()), wrap_angle(est.theta - truth.theta).abs())
+    (
+        est.translation().distance(truth.translation()),
+        wrap_angle(est.theta - truth.theta).abs(),
+    )
 }
 
 /// Unused-cell guard for the grid builder: every free cell must be inside the walls.
 pub fn count(g: &OccupancyGrid, s: OccupancyState) -> usize {
-    (0..g.height).flat_map(|iy| (0..g.width).map(move |ix| CellIndex { ix, iy })).filter(|&c| g.get(c) == s).count()
+    (0..g.height)
+        .flat_map(|iy| (0..g.width).map(move |ix| CellIndex { ix, iy }))
+        .filter(|&c| g.get(c) == s)
+        .count()
 }

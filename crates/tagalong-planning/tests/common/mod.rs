@@ -20,14 +20,27 @@ pub fn wall(a: Point2, b: Point2, spacing: f64) -> Vec<Point2> {
 
 /// A ring of points (a person's legs as a scan sees them).
 pub fn ring(c: Point2, r: f64, n: usize) -> Vec<Point2> {
-    (0..n).map(|i| c + Point2::from_angle(i as f64 * std::f64::consts::TAU / n as f64) * r).collect()
+    (0..n)
+        .map(|i| c + Point2::from_angle(i as f64 * std::f64::consts::TAU / n as f64) * r)
+        .collect()
 }
 
 pub fn person(id: u64, position: Point2, heading: f64, speed: f64) -> TrackedPerson {
-    TrackedPerson { id, position, heading, speed, position_cov: [0.01, 0.0, 0.01], measured: true }
+    TrackedPerson {
+        id,
+        position,
+        heading,
+        speed,
+        position_cov: [0.01, 0.0, 0.01],
+        measured: true,
+    }
 }
 
 /// Smallest distance from the footprint centre at `p` to any finite point.
 pub fn nearest(p: Point2, points: &[Point2]) -> f64 {
-    points.iter().filter(|q| q.is_finite()).map(|q| q.distance(p)).fold(f64::INFINITY, f64::min)
+    points
+        .iter()
+        .filter(|q| q.is_finite())
+        .map(|q| q.distance(p))
+        .fold(f64::INFINITY, f64::min)
 }

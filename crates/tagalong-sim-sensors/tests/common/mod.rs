@@ -44,7 +44,10 @@ pub fn carve(g: &mut OccupancyGrid, x0: f64, y0: f64, x1: f64, y1: f64) {
 }
 
 pub fn robot_at(x: f64, y: f64, theta: f64) -> RobotTruth {
-    RobotTruth { map_from_base: Pose2::new(x, y, theta), twist: Twist::STOP }
+    RobotTruth {
+        map_from_base: Pose2::new(x, y, theta),
+        twist: Twist::STOP,
+    }
 }
 
 pub fn person(id: u32, x: f64, y: f64) -> PersonTruth {

@@ -60,8 +60,9 @@ pub trait InferenceBackend: Send {
 /// Opens `path` with the chosen backend. Missing or unreadable files, truncated protobufs and
 /// models whose input is not `[N, 3, H, W]` give a typed error, never a panic.
 pub fn open(path: &Path, options: &BackendOptions) -> Result<Box<dyn InferenceBackend>> {
-    let meta = std::fs::metadata(path)
-        .map_err(|_| VisionError::ModelMissing { path: path.to_path_buf() })?;
+    let meta = std::fs::metadata(path).map_err(|_| VisionError::ModelMissing {
+        path: path.to_path_buf(),
+    })?;
     if !meta.is_file() || meta.len() == 0 {
         return Err(VisionError::ModelLoad {
             path: path.to_path_buf(),

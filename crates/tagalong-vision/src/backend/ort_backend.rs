@@ -22,7 +22,10 @@ fn environment(library: &Path) -> Result<&'static ort::environment::Environment>
             return Err(format!("{} does not exist", library.display()));
         }
         let builder = ort::init_from(library).map_err(|e| e.to_string())?;
-        builder.with_name("tagalong").build().map_err(|e| e.to_string())
+        builder
+            .with_name("tagalong")
+            .build()
+            .map_err(|e| e.to_string())
     });
     env.as_ref().map_err(|reason| VisionError::RuntimeMissing {
         path: library.to_path_buf(),
@@ -38,7 +41,10 @@ pub struct OrtBackend {
 }
 
 fn load_err(path: &Path, e: impl std::fmt::Display) -> VisionError {
-    VisionError::ModelLoad { path: path.to_path_buf(), reason: e.to_string() }
+    VisionError::ModelLoad {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
 }
 
 impl OrtBackend {
@@ -52,17 +58,28 @@ impl OrtBackend {
             .map_err(|e| load_err(path, e))?
             .commit_from_file(path)
             .map_err(|e| load_err(path, e))?;
-        let input = session.inputs().first().ok_or_else(|| load_err(path, "model has no input"))?;
+        let input = session
+            .inputs()
+            .first()
+            .ok_or_else(|| load_err(path, "model has no input"))?;
         let input_name = input.name().to_string();
         let shape = input
             .dtype()
             .tensor_shape()
             .ok_or_else(|| load_err(path, "input is not a tensor"))?;
-        let input_shape = shape.iter().map(|&d| (d > 0).then_some(d as usize)).collect();
+        let input_shape = shape
+            .iter()
+            .map(|&d| (d > 0).then_some(d as usize))
+            .collect();
         if session.outputs().is_empty() {
             return Err(load_err(path, "model has no output"));
         }
-        Ok(Self { session, input_name, input_shape, path: path.to_path_buf() })
+        Ok(Self {
+            session,
+            input_name,
+            input_shape,
+            path: path.to_path_buf(),
+        })
     }
 }
 

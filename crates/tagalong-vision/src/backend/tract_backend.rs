@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use tract_onnx::pb;
 use tract_onnx::prelude as tp;
-use tract_onnx::prelude::{Datum, Framework, InferenceModelExt};
+use tract_onnx::prelude::{DatumExt, Framework, InferenceModelExt, IntoRunnable};
 
 use super::{BackendKind, BackendOptions, InferenceBackend};
 use crate::error::{Result, VisionError};
@@ -24,11 +24,12 @@ pub struct TractBackend {
 fn declared_input_shape(proto: &pb::ModelProto) -> Option<Vec<Option<usize>>> {
     let graph = proto.graph.as_ref()?;
     let initializers: Vec<&str> = graph.initializer.iter().map(|t| t.name.as_str()).collect();
-    let input = graph.input.iter().find(|i| !initializers.contains(&i.name.as_str()))?;
+    let input = graph
+        .input
+        .iter()
+        .find(|i| !initializers.contains(&i.name.as_str()))?;
     let ty = input.r#type.as_ref()?;
-    let pb::type_proto::Value::TensorType(tensor) = ty.value.as_ref()? else {
-        return None;
-    };
+    let pb::type_proto::Value::TensorType(tensor) = ty.value.as_ref()?;
     let dims = &tensor.shape.as_ref()?.dim;
     Some(
         dims.iter()
@@ -50,8 +51,11 @@ impl TractBackend {
         };
         let onnx = tract_onnx::onnx();
         let proto = onnx.proto_model_for_path(path).map_err(err)?;
-        let metadata =
-            proto.metadata_props.iter().map(|p| (p.key.clone(), p.value.clone())).collect();
+        let metadata = proto
+            .metadata_props
+            .iter()
+            .map(|p| (p.key.clone(), p.value.clone()))
+            .collect();
         let input_shape = declared_input_shape(&proto).ok_or_else(|| VisionError::ModelLoad {
             path: path.to_path_buf(),
             reason: "no tensor input".into(),
@@ -71,7 +75,12 @@ impl TractBackend {
             .and_then(|m| m.into_optimized())
             .and_then(|m| m.into_runnable())
             .map_err(err)?;
-        Ok(Self { plan, input_shape, run_shape, metadata })
+        Ok(Self {
+            plan,
+            input_shape,
+            run_shape,
+            metadata,
+        })
     }
 }
 
@@ -97,9 +106,12 @@ impl InferenceBackend for TractBackend {
         }
         let err = |e: tp::TractError| VisionError::Inference(format!("{e:#}"));
         let t = tp::Tensor::from_shape(&input.shape, &input.data).map_err(err)?;
-        let outputs = self.plan.run(tp::tvec!(t.into())).map_err(err)?;
-        let out = outputs.first().ok_or_else(|| VisionError::Inference("no output".into()))?;
-        let data = out.as_slice::<f32>().map_err(err)?.to_vec();
+        let inputs: tp::TVec<tp::TValue> = std::iter::once(tp::TValue::from(t)).collect();
+        let outputs = self.plan.run(inputs).map_err(err)?;
+        let out = outputs
+            .first()
+            .ok_or_else(|| VisionError::Inference("no output".into()))?;
+        let data: Vec<f32> = out.to_plain_array_view::<f32>().map_err(err)?.iter().copied().collect();
         Tensor::new(out.shape().to_vec(), data)
             .ok_or_else(|| VisionError::Inference("output size does not match its shape".into()))
     }

@@ -1,0 +1,164 @@
+//! Contract tests of the safety supervisor.
+
+mod common;
+
+use common::wall;
+use tagalong_core::{Point2, Pose2, PursuitGoal, Stamp, Twist};
+use tagalong_planning::{
+    Dwa, DwaConfig, Plan, PlanOutcome, PlannerInput, SafetyConfig, SafetyInput, SafetyState,
+    SafetySupervisor,
+};
+
+fn moving_plan(obstacles: &[Point2]) -> Plan {
+    let mut dwa = Dwa::new(DwaConfig::default());
+    let plan = dwa.plan(&PlannerInput {
+        stamp: Stamp(10.0),
+        map_from_base: Pose2::IDENTITY,
+        current: Twist::new(0.2, 0.0),
+        goal: &PursuitGoal::Point {
+            position: Point2::new(4.0, 0.0),
+        },
+        obstacles_in_map: obstacles,
+        static_map: None,
+        people: &[],
+    });
+    assert_eq!(plan.outcome, PlanOutcome::Moving);
+    plan
+}
+
+fn input<'a>(plan: &'a Plan, obstacles: &'a [Point2], scan: f64, odom: f64) -> SafetyInput<'a> {
+    SafetyInput {
+        now: Stamp(10.0),
+        last_scan: Some(Stamp(scan)),
+        last_odom: Some(Stamp(odom)),
+        plan,
+        obstacles_in_map: obstacles,
+        static_map: None,
+    }
+}
+
+#[test]
+fn fresh_inputs_pass_the_planners_command() {
+    let plan = moving_plan(&[]);
+    let d = SafetySupervisor::default().supervise(&input(&plan, &[], 9.9, 9.95));
+    assert_eq!(d.state, SafetyState::Ok);
+    assert_eq!(d.command, plan.command);
+}
+
+#[test]
+fn stale_scan_stops_the_robot() {
+    let plan = moving_plan(&[]);
+    let d = SafetySupervisor::default().supervise(&input(&plan, &[], 9.4, 9.95));
+    assert!(matches!(d.state, SafetyState::StaleScan { age_s: Some(a) } if (a - 0.6).abs() < 1e-9));
+    assert_eq!(d.command, Twist::STOP);
+    let mut i = input(&plan, &[], 9.9, 9.95);
+    i.last_scan = None;
+    assert_eq!(
+        SafetySupervisor::default().supervise(&i).state,
+        SafetyState::StaleScan { age_s: None }
+    );
+}
+
+#[test]
+fn stale_or_future_odometry_stops_the_robot() {
+    let plan = moving_plan(&[]);
+    let s = SafetySupervisor::default();
+    let d = s.supervise(&input(&plan, &[], 9.9, 9.6));
+    assert!(matches!(d.state, SafetyState::StaleOdometry { .. }));
+    assert_eq!(d.command, Twist::STOP);
+    // Time going backwards: an odometry stamp from the future is not trusted either.
+    let d = s.supervise(&input(&plan, &[], 9.9, 10.5));
+    assert!(matches!(d.state, SafetyState::StaleOdometry { .. }));
+    let mut i = input(&plan, &[], 9.9, 9.95);
+    i.now = Stamp(f64::NAN);
+    assert_eq!(s.supervise(&i).state, SafetyState::InvalidClock);
+}
+
+#[test]
+fn non_finite_command_stops_the_robot() {
+    let mut plan = moving_plan(&[]);
+    plan.command = Twist::new(f64::NAN, 0.1);
+    let d = SafetySupervisor::default().supervise(&input(&plan, &[], 9.9, 9.95));
+    assert_eq!(d.state, SafetyState::NonFiniteCommand);
+    assert_eq!(d.command, Twist::STOP);
+}
+
+#[test]
+fn a_command_whose_rollout_collides_on_recheck_is_never_sent() {
+    let plan = moving_plan(&[]);
+    // An obstacle appears on the chosen rollout after planning.
+    let end = plan
+        .chosen_candidate()
+        .unwrap()
+        .trajectory
+        .last()
+        .unwrap()
+        .translation();
+    let obstacles = [end + Point2::new(0.1, 0.0)];
+    let d = SafetySupervisor::default().supervise(&input(&plan, &obstacles, 9.9, 9.95));
+    assert!(matches!(d.state, SafetyState::Collision { clearance_m } if clearance_m <= 0.0));
+    assert_eq!(d.command, Twist::STOP);
+}
+
+#[test]
+fn a_moving_command_without_a_chosen_rollout_is_never_sent() {
+    let mut plan = moving_plan(&[]);
+    plan.chosen = None;
+    let d = SafetySupervisor::default().supervise(&input(&plan, &[], 9.9, 9.95));
+    assert_eq!(d.state, SafetyState::UnverifiedCommand);
+    let mut plan = moving_plan(&[]);
+    plan.command = Twist::new(0.35, 1.0);
+    let d = SafetySupervisor::default().supervise(&input(&plan, &[], 9.9, 9.95));
+    assert_eq!(d.state, SafetyState::UnverifiedCommand);
+}
+
+#[test]
+fn commands_are_clamped_to_the_limits() {
+    let mut plan = moving_plan(&[]);
+    // A supervisor with tighter limits than the planner's clamps the verified command.
+    let cfg = SafetyConfig {
+        limits: tagalong_core::VelocityLimits {
+            v_max: 0.05,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    plan.outcome = PlanOutcome::Moving;
+    let d = SafetySupervisor::new(cfg).supervise(&input(&plan, &[], 9.9, 9.95));
+    assert_eq!(d.state, SafetyState::Ok);
+    assert!(d.command.v <= 0.05 + 1e-12);
+}
+
+#[test]
+fn stopping_is_always_allowed_even_next_to_an_obstacle() {
+    let obstacles = wall(Point2::new(0.3, -1.0), Point2::new(0.3, 1.0), 0.02);
+    let mut dwa = Dwa::new(DwaConfig::default());
+    let plan = dwa.plan(&PlannerInput {
+        stamp: Stamp(10.0),
+        map_from_base: Pose2::IDENTITY,
+        current: Twist::STOP,
+        goal: &PursuitGoal::Point {
+            position: Point2::new(4.0, 0.0),
+        },
+        obstacles_in_map: &obstacles,
+        static_map: None,
+        people: &[],
+    });
+    assert_eq!(plan.outcome, PlanOutcome::NoAdmissibleCommand);
+    let d = SafetySupervisor::default().supervise(&input(&plan, &obstacles, 9.9, 9.95));
+    assert_eq!((d.state, d.command), (SafetyState::Ok, Twist::STOP));
+}
+
+#[test]
+fn configs_default_from_empty_and_reject_unknown_keys() {
+    let cfg: DwaConfig = serde_json::from_str("{}").unwrap();
+    assert_eq!(cfg, DwaConfig::default());
+    let cfg: DwaConfig =
+        serde_json::from_str(r#"{"horizon_s": 2.0, "critics": {"speed": {"weight": 0.1}}}"#)
+            .unwrap();
+    assert_eq!((cfg.horizon_s, cfg.critics.speed.weight), (2.0, 0.1));
+    assert_eq!(cfg.critics.speed.slowdown_m, 1.0);
+    assert!(serde_json::from_str::<DwaConfig>(r#"{"horizon": 2.0}"#).is_err());
+    let s: SafetyConfig = serde_json::from_str(r#"{"scan_timeout_s": 0.2}"#).unwrap();
+    assert_eq!((s.scan_timeout_s, s.odom_timeout_s), (0.2, 0.3));
+}

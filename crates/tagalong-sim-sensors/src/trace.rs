@@ -1,0 +1,162 @@
+//! Fast wall ray casting shared by the LiDAR and the camera: sphere tracing over a
+//! conservative clearance field, finished by an exact Amanatides–Woo traversal, so results equal
+//! `OccupancyGrid::raycast` while free space is crossed in a few big steps.
+
+use tagalong_core::{OccupancyGrid, OccupancyState, Point2};
+
+/// Below this clearance (cells) sphere tracing hands over to the exact grid traversal.
+const HANDOVER_CELLS: f64 = 2.0;
+
+/// A grid plus its clearance field.
+#[derive(Debug, Clone)]
+pub(crate) struct WallTracer {
+    grid: OccupancyGrid,
+    /// Per cell, a lower bound (whole cells, saturating at 255) on the distance from any point
+    /// of the cell to any occupied cell: the centre-to-centre distance field minus one cell
+    /// diagonal, rounded down. One byte per cell keeps the field cache-resident.
+    clearance: Vec<u8>,
+}
+
+impl WallTracer {
+    /// Precomputes the clearance field (one distance transform of `grid`).
+    pub(crate) fn new(grid: &OccupancyGrid) -> Self {
+        let df = grid.distance_field();
+        let inv_res = (1.0 / grid.resolution) as f32;
+        let diag = std::f32::consts::SQRT_2;
+        let clearance = df
+            .distances
+            .iter()
+            .map(|&d| (d * inv_res - diag).clamp(0.0, 255.0).floor() as u8)
+            .collect();
+        Self {
+            grid: grid.clone(),
+            clearance,
+        }
+    }
+
+    /// Same contract as `OccupancyGrid::line_of_sight`.
+    pub(crate) fn line_of_sight(&self, a: Point2, b: Point2) -> bool {
+        let d = b - a;
+        let len = d.norm();
+        if len < 1e-9 {
+            return !self.grid.is_occupied(a);
+        }
+        self.cast(a, d.angle(), len).is_none()
+    }
+
+    /// Distance (m) along the map-frame ray to the first occupied cell, if within `max_range`.
+    /// Sphere-traces in grid units over the clearance field, then finishes with an exact
+    /// Amanatides–Woo traversal (the same cell-boundary semantics as `OccupancyGrid::raycast`).
+    pub(crate) fn cast(&self, origin: Point2, angle: f64, max_range: f64) -> Option<f64> {
+        match self.grid_point(origin) {
+            Some((gx, gy)) => {
+                let (dy, dx) = (angle - self.grid.origin.theta).sin_cos();
+                self.cast_in_grid(gx, gy, dx, dy, max_range)
+            }
+            // Outside the grid (rare): let the core enter it.
+            None => self.grid.raycast(origin, angle, max_range),
+        }
+    }
+
+    /// The map point in grid units (cells from the grid's corner), if inside the grid.
+    pub(crate) fn grid_point(&self, p: Point2) -> Option<(f64, f64)> {
+        let g = &self.grid;
+        let local = g.origin.inverse() * p;
+        let (gx, gy) = (local.x / g.resolution, local.y / g.resolution);
+        (gx >= 0.0 && gy >= 0.0 && gx < g.width as f64 && gy < g.height as f64).then_some((gx, gy))
+    }
+
+    /// Map-frame angle (rad) expressed in the grid frame.
+    pub(crate) fn grid_angle(&self, map_angle: f64) -> f64 {
+        map_angle - self.grid.origin.theta
+    }
+
+    /// [`Self::cast`] from grid point (gx, gy) inside the grid along the grid-frame unit
+    /// direction (dx, dy); metres.
+    pub(crate) fn cast_in_grid(
+        &self,
+        gx: f64,
+        gy: f64,
+        dx: f64,
+        dy: f64,
+        max_range: f64,
+    ) -> Option<f64> {
+        let g = &self.grid;
+        let res = g.resolution;
+        let (w, h) = (g.width as f64, g.height as f64);
+        let max_t = max_range / res;
+        let mut t = 0.0;
+        loop {
+            if t > max_t {
+                return None;
+            }
+            let (px, py) = (gx + dx * t, gy + dy * t);
+            // A ray that left the (convex) grid never comes back.
+            if !(px >= 0.0 && py >= 0.0 && px < w && py < h) {
+                return None;
+            }
+            let c = self.clearance[py as usize * g.width + px as usize] as f64;
+            if c > HANDOVER_CELLS {
+                t += c;
+            } else {
+                return self
+                    .traverse(px, py, dx, dy, max_t - t)
+                    .map(|r| (t + r) * res);
+            }
+        }
+    }
+
+    /// Amanatides–Woo from grid point (gx, gy) inside the grid along the unit (dx, dy): the
+    /// parameter (cells) where the ray enters the first occupied cell.
+    fn traverse(&self, gx: f64, gy: f64, dx: f64, dy: f64, max_t: f64) -> Option<f64> {
+        let g = &self.grid;
+        let (w, h) = (g.width as isize, g.height as isize);
+        let mut ix = (gx.floor() as isize).clamp(0, w - 1);
+        let mut iy = (gy.floor() as isize).clamp(0, h - 1);
+        let step_x: isize = if dx > 0.0 { 1 } else { -1 };
+        let step_y: isize = if dy > 0.0 { 1 } else { -1 };
+        let t_delta_x = if dx != 0.0 {
+            (1.0 / dx).abs()
+        } else {
+            f64::INFINITY
+        };
+        let t_delta_y = if dy != 0.0 {
+            (1.0 / dy).abs()
+        } else {
+            f64::INFINITY
+        };
+        let next_bx = if dx > 0.0 { ix as f64 + 1.0 } else { ix as f64 };
+        let next_by = if dy > 0.0 { iy as f64 + 1.0 } else { iy as f64 };
+        let mut t_max_x = if dx != 0.0 {
+            (next_bx - gx) / dx
+        } else {
+            f64::INFINITY
+        };
+        let mut t_max_y = if dy != 0.0 {
+            (next_by - gy) / dy
+        } else {
+            f64::INFINITY
+        };
+        let mut t = 0.0;
+        loop {
+            if t > max_t {
+                return None;
+            }
+            if g.cells[iy as usize * g.width + ix as usize] == OccupancyState::Occupied {
+                return Some(t);
+            }
+            if t_max_x < t_max_y {
+                ix += step_x;
+                t = t_max_x;
+                t_max_x += t_delta_x;
+            } else {
+                iy += step_y;
+                t = t_max_y;
+                t_max_y += t_delta_y;
+            }
+            if ix < 0 || iy < 0 || ix >= w || iy >= h {
+                return None;
+            }
+        }
+    }
+}

@@ -1,0 +1,414 @@
+//! Multi-person LiDAR tracking (paper §III-B): one [`PersonEkf`] belief per person-like cluster
+//! that a confirmed image track's seed selects, plus every person-like cluster outside the
+//! camera's view (the planner must avoid people it cannot see). Clusters are associated with
+//! tracks by gated nearest neighbour with an optimal assignment; an image-track id carried by
+//! a seed binds to the LiDAR track it lands on, and conflicting ids never associate.
+
+use crate::assignment::{assign_gated, CostMatrix};
+use crate::clustering::Cluster;
+use crate::person_ekf::{PersonBelief, PersonEkf};
+use nalgebra::{Matrix4, Vector4};
+use serde::{Deserialize, Serialize};
+use tagalong_core::{Point2, Stamp, TrackedPerson};
+
+/// χ²(0.99) for 2 degrees of freedom: the cluster ↔ EKF gate on the squared Mahalanobis
+/// distance.
+pub const CHI2_99_2DOF: f64 = 9.2103;
+
+/// Camera–LiDAR fusion and association parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FusionConfig {
+    /// Search radius around the homography seed, m. Default 0.5 (paper §III-B-1).
+    pub seed_radius: f64,
+    /// Seeds older than this at scan time are not used, s. Default 0.3 (≈5 camera frames).
+    pub seed_max_age: f64,
+    /// Seeds farther than this from the robot are ignored (the homography is poor near the
+    /// horizon), m. Default 15.
+    pub max_seed_range: f64,
+    /// Gate on the squared Mahalanobis distance cluster ↔ track. Default χ²₀.₉₉(2) = 9.21.
+    pub gate_chi2: f64,
+    /// And on the Euclidean distance, m. Default 1.0.
+    pub max_gate_distance: f64,
+    /// Euclidean gate when the cluster's seed carries the track's own image id, m. Default 1.5.
+    pub same_id_gate_distance: f64,
+    /// Start tracks for person-like clusters outside the camera's view. Default true.
+    pub track_outside_camera: bool,
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        Self {
+            seed_radius: 0.5,
+            seed_max_age: 0.3,
+            max_seed_range: 15.0,
+            gate_chi2: CHI2_99_2DOF,
+            max_gate_distance: 1.0,
+            same_id_gate_distance: 1.5,
+            track_outside_camera: true,
+        }
+    }
+}
+
+/// A camera seed: where a confirmed image track's feet project on the floor (map frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seed {
+    pub image_track_id: u64,
+    /// Map frame, m.
+    pub position: Point2,
+    /// Capture stamp of the frame.
+    pub stamp: Stamp,
+}
+
+/// One LiDAR-tracked person.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PersonTrack {
+    pub id: u64,
+    pub belief: PersonBelief,
+    /// Time of `belief`.
+    pub stamp: Stamp,
+    pub born: Stamp,
+    /// Last LiDAR update (None: created from the camera, not yet seen by the LiDAR).
+    pub last_lidar: Option<Stamp>,
+    /// LiDAR updates so far.
+    pub updates: u32,
+    /// The image track bound to this person, if any.
+    pub image_track_id: Option<u64>,
+    /// Whether the latest scan updated it.
+    pub measured: bool,
+    first: Option<(Point2, Stamp)>,
+}
+
+impl PersonTrack {
+    pub fn to_tracked_person(&self) -> TrackedPerson {
+        TrackedPerson {
+            id: self.id,
+            position: self.belief.position(),
+            heading: self.belief.heading(),
+            speed: self.belief.speed(),
+            position_cov: self.belief.position_cov(),
+            measured: self.measured,
+        }
+    }
+
+    /// Time the prune clock runs from.
+    fn prune_reference(&self) -> Stamp {
+        self.last_lidar.unwrap_or(self.born)
+    }
+}
+
+/// All LiDAR person tracks.
+#[derive(Debug, Clone)]
+pub struct PeopleTracker {
+    pub ekf: PersonEkf,
+    pub config: FusionConfig,
+    tracks: Vec<PersonTrack>,
+    next_id: u64,
+}
+
+impl PeopleTracker {
+    pub fn new(ekf: PersonEkf, config: FusionConfig) -> Self {
+        Self {
+            ekf,
+            config,
+            tracks: Vec::new(),
+            next_id: 1,
+        }
+    }
+
+    pub fn tracks(&self) -> &[PersonTrack] {
+        &self.tracks
+    }
+
+    pub fn track(&self, id: u64) -> Option<&PersonTrack> {
+        self.tracks.iter().find(|t| t.id == id)
+    }
+
+    pub fn track_mut(&mut self, id: u64) -> Option<&mut PersonTrack> {
+        self.tracks.iter_mut().find(|t| t.id == id)
+    }
+
+    /// The track bound to an image track.
+    pub fn bound_to(&self, image_track_id: u64) -> Option<&PersonTrack> {
+        self.tracks
+            .iter()
+            .find(|t| t.image_track_id == Some(image_track_id))
+    }
+
+    /// Bind an image id to one track (and unbind it from every other).
+    pub fn bind(&mut self, person_id: u64, image_track_id: u64) {
+        for t in &mut self.tracks {
+            if t.image_track_id == Some(image_track_id) {
+                t.image_track_id = None;
+            }
+            if t.id == person_id {
+                t.image_track_id = Some(image_track_id);
+            }
+        }
+    }
+
+    /// Start a track from the camera alone (no LiDAR yet) with the reset covariance.
+    pub fn spawn_from_camera(
+        &mut self,
+        z: Point2,
+        stamp: Stamp,
+        image_track_id: u64,
+    ) -> Option<u64> {
+        if !z.is_finite() || !stamp.is_finite() {
+            return None;
+        }
+        let id = self.next_id;
+        self.next_id += 1;
+        let mut belief = self.ekf.init(z);
+        belief.cov = Matrix4::from_diagonal(&Vector4::from(self.ekf.params.reset_cov_diag));
+        self.tracks.push(PersonTrack {
+            id,
+            belief,
+            stamp,
+            born: stamp,
+            last_lidar: None,
+            updates: 0,
+            image_track_id: None,
+            measured: false,
+            first: None,
+        });
+        self.bind(id, image_track_id);
+        Some(id)
+    }
+
+    /// Coast every track to `stamp` (tracks already newer are left alone).
+    pub fn predict_to(&mut self, stamp: Stamp) {
+        if !stamp.is_finite() {
+            return;
+        }
+        for t in &mut self.tracks {
+            let dt = stamp.since(t.stamp);
+            if dt > 0.0 {
+                t.belief = self.ekf.predict(&t.belief, dt);
+                t.stamp = stamp;
+            }
+        }
+    }
+
+    /// Drop tracks without a LiDAR update for `prune_after` seconds.
+    pub fn prune(&mut self, now: Stamp) {
+        let ekf = &self.ekf;
+        self.tracks
+            .retain(|t| !ekf.is_pruned(t.prune_reference(), now));
+    }
+
+    /// One scan: predict to `stamp`, pick the clusters the seeds select, associate clusters
+    /// with tracks, update, start new tracks, prune. `in_camera_view(p)` says whether a map
+    /// point is inside the camera's field of view.
+    pub fn update(
+        &mut self,
+        stamp: Stamp,
+        clusters: &[Cluster],
+        seeds: &[Seed],
+        in_camera_view: &dyn Fn(Point2) -> bool,
+    ) {
+        if !stamp.is_finite() {
+            return;
+        }
+        self.predict_to(stamp);
+        let cfg = self.config.clone();
+        let people: Vec<&Cluster> = clusters
+            .iter()
+            .filter(|c| c.is_person() && c.centre.is_finite())
+            .collect();
+
+        // Seeds select clusters (optimal, within the seed radius).
+        let mut cluster_seed: Vec<Option<u64>> = vec![None; people.len()];
+        let seed_cost = CostMatrix::from_fn(seeds.len(), people.len(), |s, c| {
+            seeds[s].position.distance(people[c].centre)
+        });
+        for (s, c) in assign_gated(&seed_cost, cfg.seed_radius) {
+            cluster_seed[c] = Some(seeds[s].image_track_id);
+        }
+
+        // Clusters ↔ tracks.
+        let cost = CostMatrix::from_fn(self.tracks.len(), people.len(), |t, c| {
+            let tr = &self.tracks[t];
+            let z = people[c].centre;
+            let d = tr.belief.position().distance(z);
+            match (tr.image_track_id, cluster_seed[c]) {
+                (Some(a), Some(b)) if a == b => {
+                    if d <= cfg.same_id_gate_distance {
+                        0.0
+                    } else {
+                        f64::INFINITY
+                    }
+                }
+                (Some(_), Some(_)) => f64::INFINITY,
+                _ => {
+                    if d > cfg.max_gate_distance {
+                        f64::INFINITY
+                    } else {
+                        self.ekf.mahalanobis2(&tr.belief, z)
+                    }
+                }
+            }
+        });
+        let pairs = assign_gated(&cost, cfg.gate_chi2);
+        let mut cluster_used = vec![false; people.len()];
+        for t in &mut self.tracks {
+            t.measured = false;
+        }
+        let mut bindings = Vec::new();
+        for &(ti, ci) in &pairs {
+            cluster_used[ci] = true;
+            let z = people[ci].centre;
+            let t = &mut self.tracks[ti];
+            let updated = match (t.updates, t.first) {
+                (1, Some((z0, t0))) => Ok(self.ekf.init_from_two(z0, z, stamp.since(t0))),
+                _ => self.ekf.update(&t.belief, z),
+            };
+            if let Ok(b) = updated {
+                t.belief = b;
+                t.updates += 1;
+                t.last_lidar = Some(stamp);
+                t.measured = true;
+                if t.first.is_none() {
+                    t.first = Some((z, stamp));
+                }
+                if let Some(img) = cluster_seed[ci] {
+                    bindings.push((t.id, img));
+                }
+            }
+        }
+        for ci in 0..people.len() {
+            if cluster_used[ci] {
+                continue;
+            }
+            let z = people[ci].centre;
+            let seeded = cluster_seed[ci].is_some();
+            if !(seeded || (cfg.track_outside_camera && !in_camera_view(z))) {
+                continue;
+            }
+            let id = self.next_id;
+            self.next_id += 1;
+            self.tracks.push(PersonTrack {
+                id,
+                belief: self.ekf.init(z),
+                stamp,
+                born: stamp,
+                last_lidar: Some(stamp),
+                updates: 1,
+                image_track_id: None,
+                measured: true,
+                first: Some((z, stamp)),
+            });
+            if let Some(img) = cluster_seed[ci] {
+                bindings.push((id, img));
+            }
+        }
+        for (pid, img) in bindings {
+            self.bind(pid, img);
+        }
+        self.prune(stamp);
+        for t in &self.tracks {
+            debug_assert!(t.belief.cov_is_valid());
+        }
+    }
+
+    /// Every track as the planner's [`TrackedPerson`], in id order.
+    pub fn people(&self) -> Vec<TrackedPerson> {
+        self.tracks
+            .iter()
+            .map(PersonTrack::to_tracked_person)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::clustering::ClusterKind;
+    use crate::person_ekf::PersonEkfConfig;
+
+    fn cluster(c: Point2) -> Cluster {
+        Cluster {
+            kind: ClusterKind::Person,
+            centre: c,
+            points: vec![c],
+            first_beam: 0,
+            last_beam: 0,
+            width: 0.3,
+            wall_fraction: 0.0,
+        }
+    }
+
+    fn tracker() -> PeopleTracker {
+        PeopleTracker::new(
+            PersonEkf::new(PersonEkfConfig::default()),
+            FusionConfig::default(),
+        )
+    }
+
+    #[test]
+    fn seeded_and_out_of_view_clusters_get_tracks_unseeded_in_view_do_not() {
+        let mut pt = tracker();
+        let in_view = |p: Point2| p.x > 0.0;
+        let seeds = [Seed {
+            image_track_id: 7,
+            position: Point2::new(3.1, 0.0),
+            stamp: Stamp(0.0),
+        }];
+        let cl = [
+            cluster(Point2::new(3.0, 0.0)),
+            cluster(Point2::new(4.0, 2.0)),
+            cluster(Point2::new(-2.0, 0.0)),
+        ];
+        pt.update(Stamp(0.0), &cl, &seeds, &in_view);
+        assert_eq!(pt.tracks().len(), 2);
+        assert_eq!(
+            pt.bound_to(7).unwrap().belief.position(),
+            Point2::new(3.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn walkers_crossing_keep_their_lidar_ids() {
+        let mut pt = tracker();
+        let in_view = |_: Point2| false;
+        let mut ids = None;
+        for k in 0..60 {
+            let t = k as f64 * 0.1;
+            let a = Point2::new(t, 0.0);
+            let b = Point2::new(6.0 - t, 0.8);
+            pt.update(Stamp(t), &[cluster(a), cluster(b)], &[], &in_view);
+            let near = |p: Point2| {
+                pt.tracks()
+                    .iter()
+                    .min_by(|x, y| {
+                        x.belief
+                            .position()
+                            .distance(p)
+                            .total_cmp(&y.belief.position().distance(p))
+                    })
+                    .unwrap()
+                    .id
+            };
+            let now = (near(a), near(b));
+            if let Some(prev) = ids {
+                assert_eq!(prev, now, "ids swapped at t = {t}");
+            }
+            ids = Some(now);
+        }
+        assert_eq!(pt.tracks().len(), 2);
+        let tp = pt.people();
+        assert!(tp.iter().all(|p| (p.speed - 1.0).abs() < 0.3), "{tp:?}");
+    }
+
+    #[test]
+    fn unobserved_tracks_are_pruned_after_five_seconds() {
+        let mut pt = tracker();
+        pt.update(Stamp(0.0), &[cluster(Point2::new(1.0, 1.0))], &[], &|_| {
+            false
+        });
+        pt.update(Stamp(4.9), &[], &[], &|_| false);
+        assert_eq!(pt.tracks().len(), 1);
+        pt.update(Stamp(5.0), &[], &[], &|_| false);
+        assert!(pt.tracks().is_empty());
+    }
+}

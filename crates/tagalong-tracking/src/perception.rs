@@ -1,0 +1,911 @@
+//! The top-level perception the runtime calls (paper §III-A/B, Fig. 2): camera frames feed
+//! DeepSORT and the homography seeds; scans feed clustering and the per-person EKFs; the
+//! target's state machine ties an image track to a LiDAR track. Each entry point ignores
+//! input stamped earlier than its previous input (time going backwards) and non-finite data.
+
+use crate::clustering::{Clusterer, ClusteringConfig};
+use crate::deepsort::{unit_embedding, DeepSort, DeepSortConfig};
+use crate::homography::GroundHomography;
+use crate::people::{FusionConfig, PeopleTracker, Seed};
+use crate::person_ekf::{PersonEkf, PersonEkfConfig};
+use crate::tagging::{check_tag, track_at_pixel, ImageTrackView, TagError};
+use crate::target::{ReacquisitionDecision, TargetConfig, TargetReport, TargetTracker};
+use serde::{Deserialize, Serialize};
+use tagalong_core::{
+    CameraIntrinsics, DetectionFrame, LaserScan, OccupancyGrid, Point2, Pose2, ReacquisitionPrior,
+    Stamp, TrackedPerson,
+};
+
+/// Everything perception needs, nested; each part documents its defaults.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PerceptionConfig {
+    pub deepsort: DeepSortConfig,
+    pub fusion: FusionConfig,
+    pub clustering: ClusteringConfig,
+    pub ekf: PersonEkfConfig,
+    pub target: TargetConfig,
+    /// The stack's camera calibration (the homography is built from it unless
+    /// [`Perception::with_homography`] supplies a calibrated matrix).
+    pub camera: CameraIntrinsics,
+}
+
+/// A seed with the detection it came from.
+#[derive(Debug, Clone, Copy)]
+struct FrameSeed {
+    seed: Seed,
+    detection: usize,
+}
+
+/// Camera + LiDAR perception of people and of the tagged target.
+#[derive(Debug, Clone)]
+pub struct Perception {
+    cfg: PerceptionConfig,
+    homography: Option<GroundHomography>,
+    deepsort: DeepSort,
+    clusterer: Clusterer,
+    people: PeopleTracker,
+    target: TargetTracker,
+    views: Vec<ImageTrackView>,
+    seeds: Vec<FrameSeed>,
+    last_frame: Option<Stamp>,
+    last_scan: Option<Stamp>,
+    now: Option<Stamp>,
+    last_decisions: Vec<(u64, ReacquisitionDecision)>,
+}
+
+impl Perception {
+    pub fn new(cfg: PerceptionConfig) -> Self {
+        let h = GroundHomography::from_camera(&cfg.camera);
+        Self::build(cfg, h)
+    }
+
+    /// With a calibrated pixel → ground (base frame) homography instead of the pinhole model.
+    pub fn with_homography(cfg: PerceptionConfig, homography: GroundHomography) -> Self {
+        Self::build(cfg, Some(homography))
+    }
+
+    fn build(cfg: PerceptionConfig, homography: Option<GroundHomography>) -> Self {
+        let ekf = PersonEkf::new(cfg.ekf.clone());
+        Self {
+            deepsort: DeepSort::new(cfg.deepsort.clone()),
+            clusterer: Clusterer::new(cfg.clustering.clone()),
+            people: PeopleTracker::new(ekf, cfg.fusion.clone()),
+            target: TargetTracker::new(cfg.target.clone()),
+            homography,
+            cfg,
+            views: Vec::new(),
+            seeds: Vec::new(),
+            last_frame: None,
+            last_scan: None,
+            now: None,
+            last_decisions: Vec::new(),
+        }
+    }
+
+    pub fn config(&self) -> &PerceptionConfig {
+        &self.cfg
+    }
+
+    /// The image tracker (for evaluation and the MOT tools).
+    pub fn deepsort(&self) -> &DeepSort {
+        &self.deepsort
+    }
+
+    /// The re-acquisition verdicts of the latest camera frame, per candidate image track.
+    pub fn last_reacquisition_decisions(&self) -> &[(u64, ReacquisitionDecision)] {
+        &self.last_decisions
+    }
+
+    fn advance_now(&mut self, stamp: Stamp) {
+        if self.now.is_none_or(|n| stamp > n) {
+            self.now = Some(stamp);
+        }
+    }
+
+    /// One camera frame, with the robot's map pose at the frame's capture time.
+    pub fn on_detections(&mut self, frame: &DetectionFrame, map_from_base_at_capture: Pose2) {
+        let stamp = frame.stamp;
+        if !stamp.is_finite() || !map_from_base_at_capture.is_finite() {
+            return;
+        }
+        if self.last_frame.is_some_and(|t| stamp < t) {
+            return;
+        }
+        // Detect → track in the image.
+        if !self.deepsort.step(stamp, &frame.detections) {
+            return;
+        }
+        self.target.end_transient();
+        self.last_frame = Some(stamp);
+        self.advance_now(stamp);
+        // Project: every confirmed track matched in this frame gives a floor seed.
+        self.seeds.clear();
+        for t in self
+            .deepsort
+            .tracks()
+            .iter()
+            .filter(|t| t.is_confirmed() && t.time_since_update == 0)
+        {
+            let (u, v) = t.last_box.bottom_center();
+            let Some(h) = &self.homography else { break };
+            let Some(p_base) = h.pixel_to_ground(u, v) else {
+                continue;
+            };
+            if p_base.norm() > self.cfg.fusion.max_seed_range {
+                continue;
+            }
+            let seed = Seed {
+                image_track_id: t.id,
+                position: map_from_base_at_capture * p_base,
+                stamp,
+            };
+            self.seeds.push(FrameSeed {
+                seed,
+                detection: t.matched_detection.unwrap_or(usize::MAX),
+            });
+        }
+        self.update_target_from_frame(frame, stamp);
+        self.rebuild_views();
+        let now = self.now.unwrap_or(stamp);
+        self.target.refresh(now);
+    }
+
+    fn update_target_from_frame(&mut self, frame: &DetectionFrame, stamp: Stamp) {
+        self.target.matched_detection = None;
+        self.last_decisions.clear();
+        if !self.target.is_tagged() {
+            return;
+        }
+        if let Some(id) = self.target.image_track_id {
+            if self.deepsort.track(id).is_none() {
+                self.target.image_track_id = None;
+            }
+        }
+        if self.target.image_track_id.is_none() {
+            self.try_reacquire(stamp);
+        }
+        let Some(id) = self.target.image_track_id else {
+            return;
+        };
+        let Some(fs) = self
+            .seeds
+            .iter()
+            .find(|s| s.seed.image_track_id == id)
+            .copied()
+        else {
+            return;
+        };
+        // After the camera went stale, the image track coming back is re-acquisition evidence
+        // like any other (DeepSORT may have re-matched it to someone else): it must pass the
+        // same test, or the target lets go of it.
+        let stale = self
+            .target
+            .last_camera
+            .is_none_or(|t| stamp.since(t) > self.cfg.target.camera_timeout);
+        if stale {
+            if let Some(d) = self.evaluate_image_track(id, fs.seed.position, stamp) {
+                self.last_decisions.push((id, d));
+                if !d.accepted {
+                    self.target.image_track_id = None;
+                    return;
+                }
+            }
+        }
+        // The target was seen in this frame.
+        self.target.last_camera = Some(stamp);
+        self.target.matched_detection = Some(fs.detection);
+        if let Some(f) = frame.detections.get(fs.detection).and_then(unit_embedding) {
+            self.target.add_feature(&f);
+        }
+        self.apply_camera_to_target_ekf(fs.seed);
+    }
+
+    /// The 1 m reset (or a camera-born EKF when none exists).
+    fn apply_camera_to_target_ekf(&mut self, seed: Seed) {
+        if self.target.person_id.is_none() {
+            self.target.person_id = self.people.bound_to(seed.image_track_id).map(|t| t.id);
+        }
+        let existing = self
+            .target
+            .person_id
+            .and_then(|pid| self.people.track(pid))
+            .map(|track| {
+                // Compare at the frame's capture time (frames arrive late).
+                let back = seed.stamp.since(track.stamp);
+                let mut shifted = track.belief.clone();
+                let v = track.belief.speed() * back;
+                shifted.mean[0] += v * track.belief.heading().cos();
+                shifted.mean[1] += v * track.belief.heading().sin();
+                let reset = self
+                    .people
+                    .ekf
+                    .reset_if_drifted(&shifted, seed.position)
+                    .map(|mut r| {
+                        r.mean[0] -= v * r.mean[2].cos();
+                        r.mean[1] -= v * r.mean[2].sin();
+                        r
+                    });
+                (track.id, reset)
+            });
+        match existing {
+            Some((pid, reset)) => {
+                if let (Some(r), Some(track)) = (reset, self.people.track_mut(pid)) {
+                    track.belief = r;
+                }
+                self.people.bind(pid, seed.image_track_id);
+            }
+            None => {
+                let at = self.now.unwrap_or(seed.stamp).max_stamp(seed.stamp);
+                self.target.person_id =
+                    self.people
+                        .spawn_from_camera(seed.position, at, seed.image_track_id);
+            }
+        }
+    }
+
+    /// The re-acquisition verdict for an image track seen at `ground` (map frame).
+    fn evaluate_image_track(
+        &self,
+        id: u64,
+        ground: Point2,
+        stamp: Stamp,
+    ) -> Option<ReacquisitionDecision> {
+        let track = self.deepsort.track(id)?;
+        let all: Vec<&[f32]> = track.gallery().collect();
+        let feats = &all[all.len().saturating_sub(self.cfg.target.candidate_features)..];
+        if feats.is_empty() {
+            return None;
+        }
+        let coasting = self
+            .target
+            .person_id
+            .and_then(|pid| self.people.track(pid))
+            .map(|t| {
+                let dt = stamp.since(t.stamp);
+                if dt > 0.0 {
+                    self.people.ekf.predict(&t.belief, dt)
+                } else {
+                    t.belief.clone()
+                }
+            });
+        let ekf = &self.people.ekf;
+        Some(
+            self.target
+                .evaluate_candidate(feats, ground, coasting.as_ref().map(|b| (ekf, b))),
+        )
+    }
+
+    fn try_reacquire(&mut self, stamp: Stamp) {
+        let mut best: Option<(u64, f64)> = None;
+        let candidates: Vec<(u64, Point2)> = self
+            .seeds
+            .iter()
+            .map(|fs| (fs.seed.image_track_id, fs.seed.position))
+            .collect();
+        for (id, ground) in candidates {
+            let Some(d) = self.evaluate_image_track(id, ground, stamp) else {
+                continue;
+            };
+            self.last_decisions.push((id, d));
+            if d.accepted && best.is_none_or(|(_, a)| d.appearance > a) {
+                best = Some((id, d.appearance));
+            }
+        }
+        if let Some((id, _)) = best {
+            self.target.reacquire(id);
+            if let Some(pid) = self.target.person_id {
+                if self.people.track(pid).is_none() {
+                    self.target.person_id = None;
+                }
+            }
+            if self.target.person_id.is_none() {
+                self.target.person_id = self.people.bound_to(id).map(|t| t.id);
+            }
+            if let Some(track) = self.deepsort.track(id) {
+                let feats: Vec<Vec<f32>> = track.gallery().map(|f| f.to_vec()).collect();
+                for f in &feats {
+                    self.target.add_feature(f);
+                }
+            }
+        }
+    }
+
+    /// Whether a map point is inside the camera's horizontal field of view.
+    fn in_camera_view(
+        cam: CameraIntrinsics,
+        map_from_base: Pose2,
+        range: f64,
+    ) -> impl Fn(Point2) -> bool {
+        let map_from_cam = map_from_base * cam.base_from_camera_planar();
+        let cam_from_map = map_from_cam.inverse();
+        let half = 0.5 * cam.hfov();
+        move |p| {
+            let q = cam_from_map * p;
+            q.x > 0.0 && q.angle().abs() <= half && q.norm() <= range
+        }
+    }
+
+    /// One LiDAR scan (laser frame = base frame) at the robot's map pose, against the static
+    /// map.
+    pub fn on_scan(&mut self, scan: &LaserScan, map_from_base: Pose2, grid: &OccupancyGrid) {
+        let stamp = scan.stamp;
+        if !scan.header_is_sane() || !map_from_base.is_finite() {
+            return;
+        }
+        if self.last_scan.is_some_and(|t| stamp < t) {
+            return;
+        }
+        self.last_scan = Some(stamp);
+        self.advance_now(stamp);
+        self.target.end_transient();
+        // Cluster the scan; seeds from the latest frame select clusters; associate and filter.
+        let clusters = self.clusterer.cluster(scan, map_from_base, grid);
+        let max_age = self.cfg.fusion.seed_max_age;
+        let seeds: Vec<Seed> = self
+            .seeds
+            .iter()
+            .map(|s| s.seed)
+            .filter(|s| stamp.since(s.stamp).abs() <= max_age)
+            .collect();
+        let in_view = Self::in_camera_view(
+            self.cfg.camera,
+            map_from_base,
+            self.cfg.fusion.max_seed_range,
+        );
+        self.people.update(stamp, &clusters, &seeds, &in_view);
+        self.sync_target_with_people();
+        self.target.refresh(self.now.unwrap_or(stamp));
+    }
+
+    fn sync_target_with_people(&mut self) {
+        if let Some(pid) = self.target.person_id {
+            match self.people.track(pid) {
+                Some(t) => self.target.last_lidar = t.last_lidar.or(self.target.last_lidar),
+                None => self.target.person_id = None,
+            }
+        }
+        if self.target.person_id.is_none() {
+            if let Some(img) = self.target.image_track_id {
+                if let Some(t) = self.people.bound_to(img) {
+                    self.target.person_id = Some(t.id);
+                    self.target.last_lidar = t.last_lidar;
+                }
+            }
+        }
+    }
+
+    /// Coast everything to `stamp` (earlier stamps are ignored).
+    pub fn predict_to(&mut self, stamp: Stamp) {
+        if !stamp.is_finite() || self.now.is_some_and(|n| stamp < n) {
+            return;
+        }
+        self.advance_now(stamp);
+        self.people.predict_to(stamp);
+        self.people.prune(stamp);
+        self.sync_target_with_people();
+        self.target.refresh(stamp);
+    }
+
+    /// Tag an image track by id (it must be confirmed).
+    pub fn tag_track(&mut self, track_id: u64) -> Result<(), TagError> {
+        check_tag(&self.views, track_id)?;
+        let track = self
+            .deepsort
+            .track(track_id)
+            .ok_or(TagError::UnknownTrack(track_id))?;
+        let person = self.people.bound_to(track_id).map(|t| t.id);
+        let feats: Vec<Vec<f32>> = track.gallery().map(|f| f.to_vec()).collect();
+        self.target
+            .tag(track_id, person, feats.iter().map(|f| f.as_slice()));
+        self.target.last_camera = Some(track.last_update);
+        self.target.last_lidar = person
+            .and_then(|p| self.people.track(p))
+            .and_then(|t| t.last_lidar);
+        if person.is_none() {
+            if let Some(fs) = self
+                .seeds
+                .iter()
+                .find(|s| s.seed.image_track_id == track_id)
+                .copied()
+            {
+                self.apply_camera_to_target_ekf(fs.seed);
+            }
+        }
+        self.rebuild_views();
+        if let Some(now) = self.now {
+            self.target.refresh(now);
+        }
+        Ok(())
+    }
+
+    /// Tag the smallest confirmed box containing pixel `(u, v)`; returns its id.
+    pub fn tag_at_pixel(&mut self, u: f64, v: f64) -> Result<u64, TagError> {
+        let id = track_at_pixel(&self.views, u, v)?;
+        self.tag_track(id)?;
+        Ok(id)
+    }
+
+    fn rebuild_views(&mut self) {
+        let target = self.target.image_track_id;
+        self.views = self
+            .deepsort
+            .tracks()
+            .iter()
+            .map(|t| ImageTrackView {
+                id: t.id,
+                bbox: t.bbox(),
+                confirmed: t.is_confirmed(),
+                time_since_update: t.time_since_update,
+                is_target: Some(t.id) == target,
+            })
+            .collect();
+    }
+
+    /// Image tracks of the latest frame (id, box, confirmed) for dashboards and tagging.
+    pub fn image_tracks(&self) -> &[ImageTrackView] {
+        &self.views
+    }
+
+    /// Every LiDAR person track (the target's included), map frame.
+    pub fn people(&self) -> Vec<TrackedPerson> {
+        self.people.people()
+    }
+
+    /// The target's state and estimate.
+    pub fn target(&self) -> TargetReport {
+        let estimate = self
+            .target
+            .person_id
+            .and_then(|pid| self.people.track(pid))
+            .map(|t| t.to_tracked_person());
+        TargetReport {
+            state: self.target.state,
+            estimate,
+            image_track_id: self.target.image_track_id,
+            last_lidar_update: self.target.last_lidar,
+            last_camera_update: self.target.last_camera,
+            matched_detection: self.target.matched_detection,
+        }
+    }
+
+    /// The predictor's belief of where the lost target may be (None clears it).
+    pub fn set_reacquisition_prior(&mut self, prior: Option<ReacquisitionPrior>) {
+        self.target.set_prior(prior);
+    }
+}
+
+trait MaxStamp {
+    fn max_stamp(self, other: Stamp) -> Stamp;
+}
+
+impl MaxStamp for Stamp {
+    fn max_stamp(self, other: Stamp) -> Stamp {
+        if other > self {
+            other
+        } else {
+            self
+        }
+    }
+}
+
+/// A synthetic corridor world (people as cylinders, a pinhole camera, a 720-beam LiDAR) for
+/// tests and benches. Not a simulator: just enough to exercise the whole pipeline.
+#[doc(hidden)]
+pub mod synthetic {
+    use super::*;
+    use crate::clustering::synthetic::{corridor, scan};
+    use crate::deepsort::synthetic::{appearances, observe, SplitMix};
+    use tagalong_core::{Detection, PixelBox};
+
+    pub struct Walker {
+        pub start: Point2,
+        pub velocity: Point2,
+        pub radius: f64,
+        pub height: f64,
+        pub appearance: Vec<f64>,
+    }
+
+    impl Walker {
+        pub fn at(&self, t: f64) -> Point2 {
+            self.start + self.velocity * t
+        }
+    }
+
+    pub struct World {
+        pub grid: OccupancyGrid,
+        pub camera: CameraIntrinsics,
+        pub walkers: Vec<Walker>,
+        pub rng: SplitMix,
+    }
+
+    /// Pixel of a 3D point (base frame x fwd, y left, z up) through `cam`; `None` behind.
+    pub fn project(cam: &CameraIntrinsics, p: Point2, z: f64) -> Option<(f64, f64)> {
+        let (dx, dy, dz) = (p.x - cam.mount_x, p.y - cam.mount_y, z - cam.mount_height);
+        let (s, c) = cam.pitch.sin_cos();
+        let zc = c * dx - s * dz;
+        let xc = -dy;
+        let yc = -s * dx - c * dz;
+        (zc > 0.1).then(|| (cam.fx * xc / zc + cam.cx, cam.fy * yc / zc + cam.cy))
+    }
+
+    impl World {
+        /// A 30 m × 4 m corridor with `n` walkers (walker 0 walks ahead of the robot).
+        pub fn corridor(n: usize, seed: u64) -> Self {
+            let mut rng = SplitMix(seed);
+            let apps = appearances(&mut rng, n);
+            let walkers = apps
+                .into_iter()
+                .enumerate()
+                .map(|(i, appearance)| {
+                    let lane = if i % 2 == 0 { 0.8 } else { -0.8 };
+                    let (x0, vx) = if i == 0 {
+                        (3.0, 0.8)
+                    } else if i % 2 == 0 {
+                        (4.0 + 2.0 * i as f64, 0.7)
+                    } else {
+                        (20.0 - i as f64, -1.0)
+                    };
+                    Walker {
+                        start: Point2::new(x0, lane - 0.2 * (i % 3) as f64),
+                        velocity: Point2::new(vx, 0.0),
+                        radius: 0.22,
+                        height: 1.75,
+                        appearance,
+                    }
+                })
+                .collect();
+            Self {
+                grid: corridor(30.0, 4.0),
+                camera: CameraIntrinsics::default(),
+                walkers,
+                rng,
+            }
+        }
+
+        /// The camera frame at `t` from `map_from_base`; walkers in `hidden` are not detected.
+        /// Detection order is shuffled by the walker index parity (not by id).
+        pub fn frame(
+            &mut self,
+            t: f64,
+            map_from_base: Pose2,
+            hidden: &[usize],
+        ) -> (DetectionFrame, Vec<usize>) {
+            let base_from_map = map_from_base.inverse();
+            let mut dets = Vec::new();
+            let mut who = Vec::new();
+            for (i, w) in self.walkers.iter().enumerate() {
+                if hidden.contains(&i) {
+                    continue;
+                }
+                let p = base_from_map * w.at(t);
+                let (Some(feet), Some(head)) = (
+                    project(&self.camera, p, 0.0),
+                    project(&self.camera, p, w.height),
+                ) else {
+                    continue;
+                };
+                let depth = p.x - self.camera.mount_x;
+                let half_w = 0.5 * self.camera.fx * 0.5 / depth;
+                let b = PixelBox::new(feet.0 - half_w, head.1, feet.0 + half_w, feet.1);
+                if b.x_max < 0.0
+                    || b.x_min > self.camera.width as f64
+                    || b.y_min > self.camera.height as f64
+                {
+                    continue;
+                }
+                let jitter = 2.0 * (self.rng.uniform() - 0.5);
+                let b = PixelBox::new(
+                    b.x_min + jitter,
+                    b.y_min + jitter,
+                    b.x_max + jitter,
+                    b.y_max + jitter,
+                );
+                let emb = observe(&mut self.rng, &w.appearance);
+                dets.push(Detection {
+                    bbox: b,
+                    score: 0.9,
+                    class_id: 0,
+                    embedding: Some(emb),
+                });
+                who.push(i);
+            }
+            (
+                DetectionFrame {
+                    stamp: Stamp(t),
+                    image_width: 1280,
+                    image_height: 720,
+                    detections: dets,
+                },
+                who,
+            )
+        }
+
+        /// The 720-beam scan at `t`; walkers in `hidden` are not in it.
+        pub fn scan(&mut self, t: f64, map_from_base: Pose2, hidden: &[usize]) -> LaserScan {
+            let people: Vec<(Point2, f64)> = self
+                .walkers
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| !hidden.contains(i))
+                .map(|(_, w)| (w.at(t), w.radius))
+                .collect();
+            let rng = &mut self.rng;
+            let mut s = scan(&self.grid, map_from_base, &people, 720, |_| {
+                0.01 * rng.normal()
+            });
+            s.stamp = Stamp(t);
+            s
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::synthetic::World;
+    use super::*;
+    use crate::target::TargetState;
+    use tagalong_core::WeightedPoint;
+
+    fn robot_at(t: f64) -> Pose2 {
+        Pose2::new(0.5 * t, 0.0, 0.0)
+    }
+
+    /// Runs `secs` of the world at 16 Hz frames and 10 Hz scans (a shared 1/80 s clock).
+    fn run(
+        p: &mut Perception,
+        w: &mut World,
+        from: f64,
+        secs: f64,
+        hidden: &[usize],
+        mut each: impl FnMut(&Perception, f64),
+    ) {
+        let steps = (secs * 80.0).round() as usize;
+        let k0 = (from * 80.0).round() as usize;
+        for k in k0..k0 + steps {
+            let t = k as f64 / 80.0;
+            if k % 5 == 0 {
+                let (f, _) = w.frame(t, robot_at(t), hidden);
+                p.on_detections(&f, robot_at(t));
+            }
+            if k % 8 == 0 {
+                let s = w.scan(t, robot_at(t), hidden);
+                p.on_scan(&s, robot_at(t), &w.grid);
+            }
+            p.predict_to(Stamp(t));
+            each(p, t);
+        }
+    }
+
+    fn tag_walker0(p: &mut Perception, w: &World, t: f64) -> u64 {
+        let pose = robot_at(t);
+        let feet =
+            super::synthetic::project(&w.camera, pose.inverse() * w.walkers[0].at(t), 0.3).unwrap();
+        p.tag_at_pixel(feet.0, feet.1 - 5.0)
+            .expect("walker 0 is tagged")
+    }
+
+    #[test]
+    fn tracks_the_tagged_walker_and_reports_its_detection() {
+        let mut w = World::corridor(5, 1);
+        let mut p = Perception::new(PerceptionConfig::default());
+        run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+        assert_eq!(p.target().state, TargetState::Untagged);
+        tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
+        let mut errs = Vec::new();
+        run(&mut p, &mut w, 1.0, 4.0, &[], |p, t| {
+            let r = p.target();
+            if t > 2.0 {
+                assert_eq!(r.state, TargetState::Tracking, "t = {t}");
+                let e = r.estimate.as_ref().unwrap().position.distance(w_at(t));
+                errs.push(e);
+            }
+        });
+        fn w_at(t: f64) -> Point2 {
+            Point2::new(3.0 + 0.8 * t, 0.8)
+        }
+        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+        println!(
+            "target position error mean {mean:.3} m over {} ticks",
+            errs.len()
+        );
+        assert!(mean < 0.15, "mean error {mean}");
+        assert!(p.target().matched_detection.is_some() || p.target().last_camera_update.is_some());
+        assert!(p.people().len() >= 3);
+    }
+
+    #[test]
+    fn occlusion_coasts_then_reacquires_in_the_prior() {
+        let mut w = World::corridor(4, 2);
+        let mut p = Perception::new(PerceptionConfig::default());
+        run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+        tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
+        run(&mut p, &mut w, 1.0, 2.0, &[], |_, _| {});
+        assert_eq!(p.target().state, TargetState::Tracking);
+        let first_id = p.target().image_track_id.unwrap();
+        // Fully hidden from camera and LiDAR for 6 s: coasts, then is pruned (lost).
+        let mut states = Vec::new();
+        run(&mut p, &mut w, 3.0, 6.0, &[0], |p, _| {
+            states.push(p.target().state)
+        });
+        assert!(states.contains(&TargetState::Coasting));
+        assert_eq!(*states.last().unwrap(), TargetState::Lost);
+        // The predictor says where it should be now; it reappears there.
+        let t_back = 9.0;
+        p.set_reacquisition_prior(Some(ReacquisitionPrior {
+            hypotheses: vec![WeightedPoint {
+                position: w.walkers[0].at(t_back + 0.5),
+                weight: 1.0,
+                sigma: 1.0,
+            }],
+        }));
+        p.predict_to(Stamp(t_back));
+        assert_eq!(p.target().state, TargetState::Searching);
+        let mut seen = Vec::new();
+        run(&mut p, &mut w, t_back, 2.0, &[], |p, _| {
+            seen.push(p.target().state)
+        });
+        assert!(seen.contains(&TargetState::Reacquired), "{seen:?}");
+        assert_eq!(*seen.last().unwrap(), TargetState::Tracking);
+        let r = p.target();
+        assert_ne!(r.image_track_id, Some(first_id), "a new image track");
+        assert!(
+            r.estimate
+                .unwrap()
+                .position
+                .distance(w.walkers[0].at(t_back + 2.0 - 1.0 / 80.0))
+                < 0.3
+        );
+    }
+
+    /// Walker 1 is dressed exactly like the target (same true appearance) and walks the other
+    /// lane. While the target is hidden the predictor's prior follows the target's true
+    /// position; the look-alike must never be taken for it, and the target is re-acquired
+    /// when it reappears.
+    #[test]
+    fn look_alike_elsewhere_is_never_taken_for_the_hidden_target() {
+        let mut w = World::corridor(4, 4);
+        w.walkers[1].appearance = w.walkers[0].appearance.clone();
+        let mut p = Perception::new(PerceptionConfig::default());
+        run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+        tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
+        let mut owner: std::collections::BTreeMap<u64, usize> = Default::default();
+        let mut reacquired = false;
+        for k in 80..(80 * 9) {
+            let t = k as f64 / 80.0;
+            let hidden: &[usize] = if (2.0..6.0).contains(&t) { &[0] } else { &[] };
+            let tracking = matches!(
+                p.target().state,
+                TargetState::Tracking | TargetState::Reacquired
+            );
+            if t >= 2.0 && !(t > 6.0 && tracking) {
+                p.set_reacquisition_prior(Some(ReacquisitionPrior {
+                    hypotheses: vec![WeightedPoint {
+                        position: w.walkers[0].at(t),
+                        weight: 1.0,
+                        sigma: 0.8,
+                    }],
+                }));
+            } else {
+                p.set_reacquisition_prior(None);
+            }
+            if k % 5 == 0 {
+                let (f, who) = w.frame(t, robot_at(t), hidden);
+                p.on_detections(&f, robot_at(t));
+                for tr in p
+                    .deepsort()
+                    .tracks()
+                    .iter()
+                    .filter(|tr| tr.time_since_update == 0)
+                {
+                    if let Some(i) = tr.matched_detection {
+                        owner.insert(tr.id, who[i]);
+                    }
+                }
+            }
+            if k % 8 == 0 {
+                let s = w.scan(t, robot_at(t), hidden);
+                p.on_scan(&s, robot_at(t), &w.grid);
+            }
+            p.predict_to(Stamp(t));
+            let r = p.target();
+            if let Some(id) = r.image_track_id {
+                assert_ne!(
+                    owner.get(&id),
+                    Some(&1),
+                    "look-alike taken at t = {t}: {r:?}"
+                );
+                if t > 6.0 && owner.get(&id) == Some(&0) {
+                    reacquired = true;
+                }
+            }
+        }
+        assert!(reacquired, "the target was re-acquired after the occlusion");
+        assert_eq!(p.target().state, TargetState::Tracking);
+    }
+
+    #[test]
+    fn hostile_input_never_panics_and_time_backwards_is_ignored() {
+        let mut w = World::corridor(3, 3);
+        let mut p = Perception::new(PerceptionConfig::default());
+        run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+        let before = p.people();
+        let mut s = w.scan(0.5, robot_at(0.5), &[]);
+        p.on_scan(&s, robot_at(0.5), &w.grid);
+        assert_eq!(p.people(), before, "an older scan changes nothing");
+        s.ranges.iter_mut().step_by(2).for_each(|r| *r = f32::NAN);
+        s.stamp = Stamp(f64::NAN);
+        p.on_scan(&s, robot_at(1.0), &w.grid);
+        let (mut f, _) = w.frame(1.1, robot_at(1.1), &[]);
+        f.detections
+            .iter_mut()
+            .for_each(|d| d.bbox.x_min = f64::NAN);
+        p.on_detections(&f, robot_at(1.1));
+        p.on_detections(&f, Pose2::new(f64::NAN, 0.0, 0.0));
+        p.predict_to(Stamp(f64::INFINITY));
+        p.predict_to(Stamp(0.0));
+        assert!(p.tag_at_pixel(f64::NAN, 0.0).is_err());
+        assert!(p.tag_track(9999).is_err());
+        assert!(p.people().iter().all(|t| t.position.is_finite()));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+        /// Random interleavings of garbage frames, scans, poses, stamps and tag requests.
+        #[test]
+        fn random_hostile_sequences_never_panic(seed in proptest::prelude::any::<u64>()) {
+            use crate::deepsort::synthetic::SplitMix;
+            use tagalong_core::{Detection, PixelBox};
+            let mut rng = SplitMix(seed);
+            let mut w = World::corridor(3, seed);
+            let mut p = Perception::new(PerceptionConfig::default());
+            fn pick(rng: &mut SplitMix, x: f64) -> f64 {
+                match rng.next_u64() % 10 {
+                    0 => f64::NAN,
+                    1 => f64::INFINITY,
+                    2 => -x,
+                    _ => x,
+                }
+            }
+            for k in 0..40 {
+                let jitter = rng.uniform() * 0.2 - 0.1;
+                let t = pick(&mut rng, k as f64 * 0.05 + jitter);
+                let pose = Pose2::new(pick(&mut rng, 0.1 * k as f64), pick(&mut rng, 0.0), pick(&mut rng, 0.1));
+                match rng.next_u64() % 4 {
+                    0 => {
+                        let (mut f, _) = w.frame(k as f64 * 0.05, robot_at(k as f64 * 0.05), &[]);
+                        f.stamp = Stamp(t);
+                        let extra = Detection {
+                            bbox: PixelBox::new(pick(&mut rng, 10.0), pick(&mut rng, 10.0), pick(&mut rng, 50.0), pick(&mut rng, 200.0)),
+                            score: pick(&mut rng, 0.5),
+                            class_id: 0,
+                            embedding: if rng.uniform() < 0.5 { None } else { Some(vec![pick(&mut rng, 1.0) as f32; 7]) },
+                        };
+                        f.detections.push(extra);
+                        p.on_detections(&f, pose);
+                    }
+                    1 => {
+                        let mut s = w.scan(k as f64 * 0.05, robot_at(k as f64 * 0.05), &[]);
+                        s.stamp = Stamp(t);
+                        for r in s.ranges.iter_mut() {
+                            *r = pick(&mut rng, *r as f64) as f32;
+                        }
+                        p.on_scan(&s, pose, &w.grid);
+                    }
+                    2 => p.predict_to(Stamp(t)),
+                    _ => {
+                        let _ = p.tag_at_pixel(pick(&mut rng, 640.0), pick(&mut rng, 500.0));
+                        let _ = p.tag_track(rng.next_u64() % 5);
+                        p.set_reacquisition_prior(Some(ReacquisitionPrior {
+                            hypotheses: vec![WeightedPoint { position: Point2::new(pick(&mut rng, 3.0), 0.0), weight: 1.0, sigma: pick(&mut rng, 0.5) }],
+                        }));
+                    }
+                }
+                for person in p.people() {
+                    proptest::prop_assert!(person.position.is_finite());
+                }
+                let _ = p.target();
+            }
+        }
+    }
+}
