@@ -42,6 +42,10 @@ pub struct BenchArgs {
     /// Also write each run's files (metrics.json, run.svg …) under OUT/runs/.
     #[arg(long)]
     pub keep_runs: bool,
+    /// Who drives: the stack, or the placeholder that follows the true target (to evaluate
+    /// perception and localisation alone).
+    #[arg(long, value_enum, default_value = "stack")]
+    pub driver: crate::commands::DriverArg,
 }
 
 fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
@@ -169,11 +173,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         for _ in 0..workers {
             let (jobs, next, results, pb) = (jobs.clone(), next.clone(), results.clone(), pb.clone());
             let duration = a.duration;
+            let driver = a.driver.into();
             scope.spawn(move || loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some((scenario, seed, pred)) = jobs.get(k) else { break };
                 let mut opts = RunOptions::new(*seed, *pred);
                 opts.duration_s = duration;
+                opts.driver = driver;
                 let r = run_scenario(scenario, &opts, &mut |_| {}).map_err(|e| e.to_string());
                 pb.set_message(format!("{} s{} {}", scenario.name, seed, pred));
                 results.lock().expect("results lock")[k] = Some(r);
@@ -282,16 +288,21 @@ fn write_report(
     let _ = writeln!(md, "# tagalong bench: suite `{}`\n", a.suite);
     let _ = writeln!(
         md,
-        "{} runs ({} scenarios × {} seeds × {} predictors), {:.0} s wall on {} workers. \
-         Reproduce: `tagalong bench --suite {} --seeds {} --out {}`.\n",
+        "{} runs ({} scenarios × {} seeds × {} predictors, {} driver), {:.0} s wall on {} workers. \
+         Reproduce: `tagalong bench --suite {} --seeds {}{} --out {}`.\n",
         runs.len(),
         scenarios.len(),
         a.seeds,
         a.predictors.len(),
+        match a.driver {
+            crate::commands::DriverArg::Stack => "stack",
+            crate::commands::DriverArg::Truth => "placeholder truth-following",
+        },
         wall_s,
         workers,
         a.suite,
         a.seeds,
+        reproduce_flags(a),
         out.display()
     );
     let _ = writeln!(md, "Definitions: docs/evaluation.md. Rates are successes / scored events (censored events excluded), with Wilson 95 % intervals.\n");
@@ -341,10 +352,54 @@ fn write_report(
         }
         let _ = writeln!(md);
     }
+    let _ = writeln!(
+        md,
+        "\n## Perception and localisation per scenario (mean over runs)\n"
+    );
+    let _ = writeln!(md, "| scenario | runs | ATE position | ATE heading | target RMSE while visible | MOTA | MOTP | IDF1 | tracker ID switches (MOT) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    for c in &cats {
+        let rs: Vec<&RunMetrics> = runs
+            .iter()
+            .map(|r| &r.metrics)
+            .filter(|m| &m.scenario == c)
+            .collect();
+        let f = |g: &dyn Fn(&RunMetrics) -> Option<f64>| {
+            mean(&rs.iter().filter_map(|m| g(m)).collect::<Vec<_>>())
+        };
+        let _ = writeln!(
+            md,
+            "| {c} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            rs.len(),
+            opt(f(&|m| Some(m.localization.ate_rmse_m)), " m"),
+            opt(f(&|m| Some(m.localization.ate_rmse_deg)), "°"),
+            opt(f(&|m| m.tracking.target_rmse_visible_m), " m"),
+            opt(f(&|m| m.tracking.mota), ""),
+            opt(f(&|m| m.tracking.motp_m), " m"),
+            opt(f(&|m| m.tracking.idf1), ""),
+            rs.iter().map(|m| m.tracking.mot_id_switches).sum::<usize>(),
+        );
+    }
     let _ = writeln!(md, "\n## Plots\n\n![re-acquisition](reacquisition_rate.svg)\n![time to re-acquire](time_to_reacquire_cdf.svg)\n![occlusion durations](occlusion_durations.svg)\n\nEvent trajectories: `events/*.svg`.");
     write(out, "report.md", md.clone())?;
     print!("{md}");
     Ok(())
+}
+
+/// The non-default flags of this run, for the report's "reproduce" line.
+fn reproduce_flags(a: &BenchArgs) -> String {
+    let mut f = String::new();
+    if matches!(a.driver, crate::commands::DriverArg::Truth) {
+        f.push_str(" --driver truth");
+    }
+    if let Some(d) = a.duration {
+        let _ = write!(f, " --duration {d}");
+    }
+    let preds: Vec<String> = a.predictors.iter().map(|p| p.to_string()).collect();
+    if preds.join(",") != "none,cv,map,belief" {
+        let _ = write!(f, " --predictors {}", preds.join(","));
+    }
+    f
 }
 
 fn write(dir: &Path, name: &str, text: String) -> Result<()> {

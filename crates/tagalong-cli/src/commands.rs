@@ -330,28 +330,55 @@ pub fn world(a: &WorldArgs) -> Result<()> {
 #[derive(Args)]
 pub struct TrackArgs {
     /// Detections in MOTChallenge text format (`frame,id,x,y,w,h,conf,...`).
-    #[arg(long)]
-    pub detections: PathBuf,
+    #[arg(long, conflicts_with = "images", required_unless_present = "images")]
+    pub detections: Option<PathBuf>,
     /// Optional side file of embeddings: one comma-separated row per detection line.
-    #[arg(long)]
+    #[arg(long, requires = "detections")]
     pub embeddings: Option<PathBuf>,
-    /// Output tracks, MOTChallenge format.
+    /// A folder of frames (in name order) or a video file (decoded by ffmpeg): runs the
+    /// detector, the embedder and DeepSORT.
+    #[arg(long)]
+    pub images: Option<PathBuf>,
+    /// Output: a tracks file for `--detections`, a folder for `--images`.
     #[arg(long)]
     pub out: PathBuf,
-    /// Frame rate of the sequence, Hz (sets the Kalman filter's time step).
-    #[arg(long, default_value_t = 30.0)]
-    pub fps: f64,
+    /// Frame rate, Hz (default 30 for detections, 10 for an image folder; videos use theirs).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    #[command(flatten)]
+    pub models: tagalong_vision::cli::ModelOptions,
+    /// Appearance embedder ONNX (default: the fetched MobileNetV2).
+    #[arg(long)]
+    pub embedder_model: Option<PathBuf>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub max_frames: Option<usize>,
+    /// Do not write annotated frames.
+    #[arg(long)]
+    pub no_frames: bool,
 }
 
 pub fn track(a: &TrackArgs) -> Result<()> {
-    let det_text = std::fs::read_to_string(&a.detections)
-        .with_context(|| format!("reading {}", a.detections.display()))?;
+    if let Some(images) = &a.images {
+        return tagalong_vision::run_track_images(&tagalong_vision::TrackImagesArgs {
+            models: a.models.clone(),
+            images: images.clone(),
+            out: a.out.clone(),
+            fps: a.fps.unwrap_or(10.0),
+            embedder_model: a.embedder_model.clone(),
+            max_frames: a.max_frames,
+            no_frames: a.no_frames,
+        });
+    }
+    let Some(detections) = &a.detections else { bail!("give --detections FILE or --images DIR") };
+    let det_text = std::fs::read_to_string(detections)
+        .with_context(|| format!("reading {}", detections.display()))?;
     let emb_text = match &a.embeddings {
         Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?),
         None => None,
     };
     use tagalong_tracking::motchallenge as mot;
-    let origin = a.detections.display().to_string();
+    let origin = detections.display().to_string();
     let detections = mot::parse_mot(&det_text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
     let embeddings = match (&emb_text, &a.embeddings) {
         (Some(t), Some(p)) => Some(
@@ -363,7 +390,7 @@ pub fn track(a: &TrackArgs) -> Result<()> {
         &detections,
         embeddings.as_deref(),
         tagalong_tracking::deepsort::DeepSortConfig::default(),
-        a.fps,
+        a.fps.unwrap_or(30.0),
     )
     .map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
     let rows = mot::format_mot(&tracks);

@@ -43,8 +43,11 @@ impl Point2 {
         Self::new(theta.cos(), theta.sin())
     }
 
+    /// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: the planner and the sensor
+    /// models call this millions of times a second and our magnitudes (metres) cannot
+    /// overflow, so hypot's care is only cost (it was 18 % of a closed-loop run).
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        (self.x * self.x + self.y * self.y).sqrt()
     }
 
     pub fn norm_squared(self) -> f64 {

@@ -55,7 +55,7 @@ impl OccupancyGrid {
 
     /// The cell containing map-frame point `p`, if inside the grid.
     pub fn cell_of(&self, p: Point2) -> Option<CellIndex> {
-        let q = self.origin.inverse() * p;
+        let q = grid_local(self.origin, p);
         let fx = q.x / self.resolution;
         let fy = q.y / self.resolution;
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
@@ -102,7 +102,7 @@ impl OccupancyGrid {
     /// the first occupied cell, or `None` if nothing is hit within `max_range` (or the ray
     /// leaves the grid). Amanatides–Woo grid traversal: exact cell boundaries, no step size.
     pub fn raycast(&self, from: Point2, angle: f64, max_range: f64) -> Option<f64> {
-        let local = self.origin.inverse() * from;
+        let local = grid_local(self.origin, from);
         let dir = Point2::from_angle(angle - self.origin.theta);
         let res = self.resolution;
         let (mut gx, mut gy) = (local.x / res, local.y / res);
@@ -169,6 +169,17 @@ impl OccupancyGrid {
     /// The Euclidean distance (m) from every cell centre to the nearest occupied cell centre.
     pub fn distance_field(&self) -> DistanceField {
         DistanceField::from_grid(self)
+    }
+}
+
+/// `p` in the grid's corner frame (metres). Maps are nearly always axis-aligned, and this
+/// sits on the planner's and AMCL's hot paths, so the rotation is skipped when there is none.
+#[inline]
+fn grid_local(origin: Pose2, p: Point2) -> Point2 {
+    if origin.theta == 0.0 {
+        Point2::new(p.x - origin.x, p.y - origin.y)
+    } else {
+        origin.inverse() * p
     }
 }
 
@@ -243,7 +254,7 @@ impl DistanceField {
     /// Distance (m) to the nearest obstacle from the cell containing `p`; outside the grid,
     /// `None`.
     pub fn distance_at(&self, p: Point2) -> Option<f64> {
-        let q = self.origin.inverse() * p;
+        let q = grid_local(self.origin, p);
         let fx = q.x / self.resolution;
         let fy = q.y / self.resolution;
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {

@@ -7,6 +7,7 @@
 
 pub mod config;
 pub mod pose_history;
+pub mod prediction_eval;
 pub mod sim_driver;
 pub mod stack;
 

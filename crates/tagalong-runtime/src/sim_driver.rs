@@ -70,6 +70,10 @@ pub struct TraceSample {
     /// The predictor's hypotheses (polylines) while the target is lost.
     pub hypotheses: Vec<Vec<Point2>>,
     pub command: Twist,
+    pub safety: tagalong_planning::SafetyState,
+    pub plan_outcome: tagalong_planning::PlanOutcome,
+    /// Rejected candidates by critic, this cycle.
+    pub rejections: Vec<(String, usize)>,
 }
 
 /// Everything a run produced.
@@ -337,6 +341,9 @@ pub fn run_scenario(
                     })
                     .unwrap_or_default(),
                 command: out.command,
+                safety: out.safety,
+                plan_outcome: out.plan_outcome,
+                rejections: out.rejections.iter().map(|(n, k)| (n.to_string(), *k)).collect(),
             });
         }
         if now.secs() >= next_progress {

@@ -13,7 +13,7 @@ use tagalong_core::{
     PursuitGoal, Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
 };
 use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomFusion};
-use tagalong_planning::{follow_goal, Dwa, Plan, PlannerInput, SafetyInput, SafetyState, SafetySupervisor};
+use tagalong_planning::{follow_goal, Dwa, Plan, PlanOutcome, PlannerInput, SafetyInput, SafetyState, SafetySupervisor, Verdict};
 use tagalong_prediction::{make_predictor, LostTarget, Observation, Prediction, Predictor, PursuitMode};
 use tagalong_tracking::perception::Perception;
 use tagalong_tracking::target::{TargetReport, TargetState};
@@ -25,6 +25,10 @@ pub struct TickOutput {
     /// The command sent to the base.
     pub command: Twist,
     pub safety: SafetyState,
+    /// What the planner decided this cycle.
+    pub plan_outcome: PlanOutcome,
+    /// The planner's rejection reasons this cycle, by critic (for diagnosis).
+    pub rejections: Vec<(&'static str, usize)>,
     /// The stack's belief of where the robot is.
     pub map_from_base: Pose2,
     pub target: TargetReport,
@@ -196,6 +200,16 @@ impl Stack {
             obstacles_in_map: &self.scan_points_in_map,
             static_map: Some(&self.static_field),
         });
+        let plan_outcome = plan.outcome;
+        let mut rejections: Vec<(&'static str, usize)> = Vec::new();
+        for c in &plan.candidates {
+            if let Verdict::Rejected { critic, .. } = c.verdict {
+                match rejections.iter_mut().find(|(n, _)| *n == critic) {
+                    Some(r) => r.1 += 1,
+                    None => rejections.push((critic, 1)),
+                }
+            }
+        }
         let mut decision = decision;
         let scanning = self.pursuing_loss
             && self.last_prediction.as_ref().is_some_and(|p| {
@@ -214,6 +228,8 @@ impl Stack {
             stamp: now,
             command: decision.command,
             safety: decision.state,
+            plan_outcome,
+            rejections,
             map_from_base,
             target,
             goal,

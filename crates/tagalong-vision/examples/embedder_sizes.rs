@@ -1,5 +1,5 @@
 //! Which embedder input size keeps same-vs-different separation at what cost?
-//! Pairs detections on vtest.avi frames `k` and `k + 4` by IoU (same person) and reports, per
+//! Pairs detections on vtest.avi frames `k` and `k + 2` by IoU (same person) and reports, per
 //! input size, the mean cosine of same-person and different-person pairs, the fraction of
 //! same pairs above every different pair of the same box, and the latency of 10 crops.
 //! Usage: cargo run -p tagalong-vision --example embedder_sizes [--release]
@@ -13,9 +13,9 @@ fn main() -> anyhow::Result<()> {
     let cache = ModelCache::from_env();
     let mut video = VideoFrames::open(&cache.assets().join("vtest.avi"))?;
     let mut frames = Vec::new();
-    for i in 0..=404 {
+    for i in 0..=702 {
         let f = video.next_frame()?.expect("vtest has 795 frames");
-        if i % 100 == 0 || i % 100 == 4 {
+        if i % 100 == 0 || i % 100 == 2 {
             frames.push(f);
         }
     }
@@ -56,7 +56,7 @@ fn main() -> anyhow::Result<()> {
                 for (j, bb) in dets[b].iter().enumerate() {
                     let Some(y) = &eb[j] else { continue };
                     let c = cosine(x, y);
-                    if ba.iou(bb) > 0.6 {
+                    if ba.iou(bb) > 0.5 {
                         same.push(c);
                         best_same = Some(c);
                     } else if ba.iou(bb) == 0.0 {

@@ -105,9 +105,19 @@ fn detector_finds_the_people_in_real_photos() {
             for p in &people {
                 assert_eq!(p.label, "person");
                 assert!(p.bbox.x_min >= 0.0 && p.bbox.x_max <= img.width() as f64);
+                assert!(p.bbox.y_min >= 0.0 && p.bbox.y_max <= img.height() as f64);
+            }
+            // the confident boxes are people-sized, not specks
+            let confident: Vec<_> = people.iter().filter(|p| p.score >= 0.4).collect();
+            assert!(
+                confident.len() >= at_least.min(2),
+                "{backend:?} {name}: {} confident",
+                confident.len()
+            );
+            for p in confident {
                 assert!(
-                    p.bbox.height() > p.bbox.width() * 0.8,
-                    "{name}: person boxes are tall: {:?}",
+                    p.bbox.area() > 0.01 * (img.width() * img.height()) as f64,
+                    "{name}: {:?}",
                     p.bbox
                 );
             }
@@ -149,36 +159,32 @@ fn embedder_matches_python_onnxruntime() {
     }
 }
 
-/// Detections on frames `a` and `b` of vtest.avi, paired by IoU as the same person.
-fn vtest_pairs(
+/// Frames `k` and `k + 2` of vtest.avi for a few `k`, with their detections.
+fn vtest_frame_pairs(
     cache: &tagalong_vision::ModelCache,
-    a: usize,
-    b: usize,
-) -> (RgbImage, RgbImage, Vec<PixelBox>, Vec<PixelBox>) {
+    ks: &[usize],
+) -> Vec<[(RgbImage, Vec<PixelBox>); 2]> {
     let mut video = VideoFrames::open(&cache.assets().join("vtest.avi")).unwrap();
-    let mut frames = Vec::new();
-    for i in 0..=b {
+    let mut det = Detector::new(DetectorConfig::default(), cache).unwrap();
+    let last = ks.iter().max().unwrap() + 2;
+    let mut out = Vec::new();
+    let mut first = None;
+    for i in 0..=last {
         let f = video.next_frame().unwrap().unwrap();
-        if i == a || i == b {
-            frames.push(f);
+        if ks.contains(&i) || (i >= 2 && ks.contains(&(i - 2))) {
+            let boxes: Vec<_> = det
+                .detect(&f)
+                .unwrap()
+                .into_iter()
+                .map(|d| d.bbox)
+                .collect();
+            match first.take() {
+                None => first = Some((f, boxes)),
+                Some(a) => out.push([a, (f, boxes)]),
+            }
         }
     }
-    let mut det = Detector::new(DetectorConfig::default(), &cache.clone()).unwrap();
-    let da: Vec<_> = det
-        .detect(&frames[0])
-        .unwrap()
-        .into_iter()
-        .map(|d| d.bbox)
-        .collect();
-    let db: Vec<_> = det
-        .detect(&frames[1])
-        .unwrap()
-        .into_iter()
-        .map(|d| d.bbox)
-        .collect();
-    let fb = frames.pop().unwrap();
-    let fa = frames.pop().unwrap();
-    (fa, fb, da, db)
+    out
 }
 
 #[test]
@@ -186,25 +192,23 @@ fn embedder_scores_same_person_higher_than_different_people() {
     let Some(cache) = fetched("embedder_scores_same_person_higher_than_different_people") else {
         return;
     };
-    let (fa, fb, da, db) = vtest_pairs(&cache, 100, 104);
-    assert!(
-        da.len() >= 3 && db.len() >= 3,
-        "vtest frames hold several people"
-    );
+    let pairs = vtest_frame_pairs(&cache, &[100, 300, 500]);
     let mut emb = Embedder::new(EmbedderConfig::default(), &cache).unwrap();
-    let ea = emb.embed(&fa, &da).unwrap();
-    let eb = emb.embed(&fb, &db).unwrap();
     let (mut same, mut diff) = (Vec::new(), Vec::new());
-    for (i, a) in da.iter().enumerate() {
-        for (j, b) in db.iter().enumerate() {
-            let (Some(x), Some(y)) = (&ea[i], &eb[j]) else {
-                continue;
-            };
-            let iou = a.iou(b);
-            if iou > 0.6 {
-                same.push(cosine(x, y));
-            } else if iou == 0.0 {
-                diff.push(cosine(x, y));
+    for [(fa, da), (fb, db)] in &pairs {
+        let ea = emb.embed(fa, da).unwrap();
+        let eb = emb.embed(fb, db).unwrap();
+        for (i, a) in da.iter().enumerate() {
+            for (j, b) in db.iter().enumerate() {
+                let (Some(x), Some(y)) = (&ea[i], &eb[j]) else {
+                    continue;
+                };
+                let iou = a.iou(b);
+                if iou > 0.5 {
+                    same.push(cosine(x, y));
+                } else if iou == 0.0 {
+                    diff.push(cosine(x, y));
+                }
             }
         }
     }

@@ -111,7 +111,12 @@ impl InferenceBackend for TractBackend {
         let out = outputs
             .first()
             .ok_or_else(|| VisionError::Inference("no output".into()))?;
-        let data: Vec<f32> = out.to_plain_array_view::<f32>().map_err(err)?.iter().copied().collect();
+        let data: Vec<f32> = out
+            .to_plain_array_view::<f32>()
+            .map_err(err)?
+            .iter()
+            .copied()
+            .collect();
         Tensor::new(out.shape().to_vec(), data)
             .ok_or_else(|| VisionError::Inference("output size does not match its shape".into()))
     }

@@ -1,0 +1,242 @@
+//! `tagalong predict-eval`: offline prediction quality (issue 5) — losses cut out of simulated
+//! target tracks on the `paper` world and procedural buildings, every predictor scored against
+//! the truth at 1, 3, 5 and 7 s. The work is `tagalong_runtime::prediction_eval`; this file
+//! parallelises it, shows progress and writes `prediction.md` and `prediction.json`.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use tagalong_runtime::prediction_eval::{
+    default_variants, default_worlds, evaluate_run, markdown_tables, plan_jobs, summarize, EvalJob,
+    EvalWorld, LossSampling, PredictionEvalConfig, RunScores, Variant,
+};
+
+#[derive(Args, Clone)]
+pub struct PredictEvalArgs {
+    /// Losses in all, split evenly over the worlds (paper + 4 procedural buildings).
+    #[arg(long, default_value_t = 600)]
+    pub losses: usize,
+    /// Losses cut from one simulated run (more runs → more seeds per world).
+    #[arg(long, default_value_t = 30)]
+    pub per_run: usize,
+    /// Occlusion onsets kept from one run in the `occluded` section (its runs: losses / this).
+    #[arg(long, default_value_t = 6)]
+    pub occluded_per_run: usize,
+    /// Simulated length of one run, s.
+    #[arg(long, default_value_t = 150.0)]
+    pub duration: f64,
+    /// Parallel workers.
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Which instants become losses: `uniform` (any), `occluded` (the target unobservable)
+    /// or `both` (two sections).
+    #[arg(long, default_value = "both")]
+    pub sampling: String,
+    /// Output folder.
+    #[arg(long, default_value = "out/predict-eval")]
+    pub out: PathBuf,
+}
+
+pub fn run(a: &PredictEvalArgs) -> Result<()> {
+    let worlds = default_worlds();
+    let variants = default_variants();
+    let jobs = plan_jobs(worlds.len(), a.losses, a.per_run);
+    if jobs.is_empty() {
+        bail!("--losses: nothing to evaluate");
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let samplings = match a.sampling.as_str() {
+        "uniform" => vec![LossSampling::Uniform],
+        "occluded" => vec![LossSampling::Occluded],
+        "both" => vec![LossSampling::Uniform, LossSampling::Occluded],
+        other => bail!("--sampling {other:?}: expected uniform, occluded or both"),
+    };
+    let mut md = String::new();
+    let mut sections = Vec::new();
+    for sampling in samplings {
+        let cfg = PredictionEvalConfig {
+            duration_s: a.duration,
+            sampling,
+            ..PredictionEvalConfig::default()
+        };
+        let jobs = match sampling {
+            LossSampling::Uniform => jobs.clone(),
+            LossSampling::Occluded => plan_jobs(worlds.len(), a.losses, a.occluded_per_run),
+        };
+        let started = std::time::Instant::now();
+        let runs = evaluate_all(&worlds, &variants, &jobs, &cfg, a.jobs.max(1))?;
+        let wall_s = started.elapsed().as_secs_f64();
+        let json = write_section(&mut md, a, &worlds, &variants, &cfg, &runs, wall_s);
+        sections.push(json);
+    }
+    print!("{md}");
+    let path = a.out.join("prediction.md");
+    std::fs::write(&path, &md).with_context(|| format!("writing {}", path.display()))?;
+    let json = serde_json::json!({
+        "losses_requested": a.losses,
+        "workers": a.jobs.max(1),
+        "worlds": worlds.iter().map(|w| w.name.clone()).collect::<Vec<_>>(),
+        "variants": variants,
+        "sections": sections,
+    });
+    let path = a.out.join("prediction.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&json)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    eprintln!(
+        "wrote {} and prediction.json",
+        a.out.join("prediction.md").display()
+    );
+    Ok(())
+}
+
+/// Every job on `workers` threads, with a progress bar; results in the jobs' order.
+fn evaluate_all(
+    worlds: &[EvalWorld],
+    variants: &[Variant],
+    jobs: &[EvalJob],
+    cfg: &PredictionEvalConfig,
+    workers: usize,
+) -> Result<Vec<RunScores>> {
+    let pb = ProgressBar::new(jobs.len() as u64);
+    pb.set_style(
+        ProgressStyle::with_template(
+            "predict-eval [{bar:40}] {pos}/{len} runs {msg} ({elapsed}, eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<RunScores, String>>>> =
+        Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(job) = jobs.get(k) else { break };
+                let world = &worlds[job.world];
+                let r = evaluate_run(world, job.seed, job.losses, variants, cfg)
+                    .map_err(|e| e.to_string());
+                pb.set_message(format!("{} s{}", world.name, job.seed));
+                if let Ok(mut all) = results.lock() {
+                    all[k] = Some(r);
+                }
+                pb.inc(1);
+            });
+        }
+    });
+    pb.finish_and_clear();
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
+    let mut runs = Vec::new();
+    for (job, r) in jobs.iter().zip(results) {
+        match r {
+            Some(Ok(run)) => runs.push(run),
+            Some(Err(e)) => bail!("{e}"),
+            None => bail!(
+                "{} seed {} did not finish",
+                worlds[job.world].name,
+                job.seed
+            ),
+        }
+    }
+    Ok(runs)
+}
+
+/// Append one sampling's tables to `md`; return its JSON.
+fn write_section(
+    md: &mut String,
+    a: &PredictEvalArgs,
+    worlds: &[EvalWorld],
+    variants: &[Variant],
+    cfg: &PredictionEvalConfig,
+    runs: &[RunScores],
+    wall_s: f64,
+) -> serde_json::Value {
+    let all: Vec<&RunScores> = runs.iter().collect();
+    let overall = summarize(&all, variants, &cfg.quality);
+    let scored: usize = runs.iter().map(|r| r.losses.len()).sum();
+    let (title, what) = match cfg.sampling {
+        LossSampling::Uniform => (
+            "Losses at random instants",
+            "each loss cut out of the track at a seeded random instant, seen or not",
+        ),
+        LossSampling::Occluded => (
+            "Losses at real occlusions",
+            "each loss at an occlusion onset: the simulator's judgement of the target turns \
+             unobservable, onsets < 2 s apart merged, at most `--occluded-per-run` per run, chosen \
+             at random",
+        ),
+    };
+    let _ = writeln!(
+        md,
+        "\n# Offline prediction quality: {title}\n\n{scored} losses ({what}) on {} worlds \
+         ({}), {} runs of {:.0} s, {} workers, {wall_s:.1} s wall. Command: \
+         `tagalong predict-eval --losses {}` (section `{}`).\n\n\
+         minADE / minFDE: error of the best hypothesis (mean over (0, h] / at h); top-hyp. \
+         FDE: error of the heaviest hypothesis at h; hit: the truth within {:.1} m of some \
+         hypothesis at h. `belief+look1s`: `belief` after two more updates (+0.5 s, +1 s) \
+         while the robot stays where it stood at the loss. `(min speed 0.2)`: branches timed \
+         from a 0.2 m/s floor instead of the default 0.5 m/s.",
+        worlds.len(),
+        worlds
+            .iter()
+            .map(|w| w.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        runs.len(),
+        cfg.duration_s,
+        a.jobs.max(1),
+        a.losses,
+        match cfg.sampling {
+            LossSampling::Uniform => "uniform",
+            LossSampling::Occluded => "occluded",
+        },
+        cfg.quality.hit_radius_m,
+    );
+    md.push_str(&markdown_tables(&overall));
+    // Per world: the hit rate at each horizon.
+    let _ = writeln!(md, "\n## Hit rate per world ({title})\n");
+    let hs: Vec<String> = cfg
+        .quality
+        .horizons_s
+        .iter()
+        .map(|h| format!("{h:.0} s"))
+        .collect();
+    let _ = writeln!(md, "| world | N | predictor | {} |", hs.join(" | "));
+    let _ = writeln!(md, "|---|---:|---|{}", "---:|".repeat(hs.len()));
+    let mut per_world = Vec::new();
+    for w in worlds {
+        let of: Vec<&RunScores> = runs.iter().filter(|r| r.world == w.name).collect();
+        let n: usize = of.iter().map(|r| r.losses.len()).sum();
+        let s = summarize(&of, variants, &cfg.quality);
+        for v in &s {
+            let cells: Vec<String> = v
+                .per_horizon
+                .iter()
+                .map(|x| format!("{:.0} %", 100.0 * x.hit_rate))
+                .collect();
+            let _ = writeln!(
+                md,
+                "| {} | {n} | {} | {} |",
+                w.name,
+                v.label,
+                cells.join(" | ")
+            );
+        }
+        per_world.push(serde_json::json!({ "world": w.name, "losses": n, "summaries": s }));
+    }
+    serde_json::json!({
+        "sampling": cfg.sampling,
+        "losses_scored": scored,
+        "wall_s": wall_s,
+        "config": cfg,
+        "overall": overall,
+        "per_world": per_world,
+        "runs": runs,
+    })
+}
