@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Mutex;
 use tagalong_eval::stats::{mean, quantile, wilson_interval};
 use tagalong_prediction::PredictorKind;
 use tagalong_runtime::sim_driver::RunMetrics;
@@ -50,9 +50,16 @@ pub struct BenchArgs {
 
 fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
     let names: Vec<String> = match suite {
-        "paper" => ["paper-1", "paper-4", "paper-6", "paper-7", "paper-11"].iter().map(|s| s.to_string()).collect(),
+        "paper" => ["paper-1", "paper-4", "paper-6", "paper-7", "paper-11"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
         "generated" => vec!["generated".to_string()],
-        list => list.split(',').map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect(),
+        list => list
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .filter(|s| !s.is_empty())
+            .collect(),
     };
     if names.is_empty() {
         bail!("--suite: no scenarios named");
@@ -101,11 +108,20 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
             }
         }
     }
-    let times: Vec<f64> = ms.iter().flat_map(|m| m.reacquisition.times_s.iter().copied()).collect();
+    let times: Vec<f64> = ms
+        .iter()
+        .flat_map(|m| m.reacquisition.times_s.iter().copied())
+        .collect();
     let sim_minutes = ms.iter().map(|m| m.sim_seconds).sum::<f64>() / 60.0;
     let id_switches = ms.iter().map(|m| m.id_switches).sum();
-    let dists: Vec<f64> = ms.iter().filter_map(|m| m.following.mean_distance_m).collect();
-    let in_range: Vec<f64> = ms.iter().filter_map(|m| m.following.time_in_range).collect();
+    let dists: Vec<f64> = ms
+        .iter()
+        .filter_map(|m| m.following.mean_distance_m)
+        .collect();
+    let in_range: Vec<f64> = ms
+        .iter()
+        .filter_map(|m| m.following.time_in_range)
+        .collect();
     let p50: Vec<f64> = ms.iter().map(|m| m.tick_latency_us.p50).collect();
     let p99: Vec<f64> = ms.iter().map(|m| m.tick_latency_us.p99).collect();
     PredictorSummary {
@@ -125,11 +141,18 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
         retag_failures: ms.iter().map(|m| m.retag_failures).sum(),
         collisions_people: ms.iter().map(|m| m.collisions.people).sum(),
         collisions_walls: ms.iter().map(|m| m.collisions.walls).sum(),
-        min_clearance_m: ms.iter().map(|m| m.min_clearance_m).fold(f64::INFINITY, f64::min),
+        min_clearance_m: ms
+            .iter()
+            .map(|m| m.min_clearance_m)
+            .fold(f64::INFINITY, f64::min),
         mean_following_distance_m: mean(&dists),
         mean_time_in_range: mean(&in_range),
         sim_minutes,
-        id_switches_per_20_min: if sim_minutes > 0.0 { id_switches as f64 * 20.0 / sim_minutes } else { 0.0 },
+        id_switches_per_20_min: if sim_minutes > 0.0 {
+            id_switches as f64 * 20.0 / sim_minutes
+        } else {
+            0.0
+        },
         tick_latency_p50_us: quantile(&p50, 0.5),
         tick_latency_p99_us: quantile(&p99, 0.5),
     }
@@ -160,36 +183,44 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let pb = ProgressBar::new(jobs.len() as u64);
     pb.set_style(
-        ProgressStyle::with_template("bench [{bar:40}] {pos}/{len} runs {msg} ({elapsed}, eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "bench [{bar:40}] {pos}/{len} runs {msg} ({elapsed}, eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     let started = std::time::Instant::now();
-    let jobs = Arc::new(jobs);
-    let next = Arc::new(AtomicUsize::new(0));
-    let results: Arc<Mutex<Vec<Option<Result<RunOutput, String>>>>> =
-        Arc::new(Mutex::new((0..jobs.len()).map(|_| None).collect()));
+    // One slot per job, filled by whichever worker ran it, so results keep the job order.
+    type Slot = Option<Result<RunOutput, String>>;
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Slot>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..workers {
-            let (jobs, next, results, pb) = (jobs.clone(), next.clone(), results.clone(), pb.clone());
+            let (jobs, next, results, pb) = (&jobs, &next, &results, pb.clone());
             let duration = a.duration;
             let driver = a.driver.into();
             scope.spawn(move || loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some((scenario, seed, pred)) = jobs.get(k) else { break };
+                let Some((scenario, seed, pred)) = jobs.get(k) else {
+                    break;
+                };
                 let mut opts = RunOptions::new(*seed, *pred);
                 opts.duration_s = duration;
                 opts.driver = driver;
                 let r = run_scenario(scenario, &opts, &mut |_| {}).map_err(|e| e.to_string());
                 pb.set_message(format!("{} s{} {}", scenario.name, seed, pred));
-                results.lock().expect("results lock")[k] = Some(r);
+                if let Ok(mut slots) = results.lock() {
+                    slots[k] = Some(r);
+                }
                 pb.inc(1);
             });
         }
     });
     pb.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
-    let results = Arc::try_unwrap(results).ok().expect("workers joined").into_inner()?;
+    let results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a bench worker panicked"))?;
     let mut runs = Vec::new();
     for (k, r) in results.into_iter().enumerate() {
         let (s, seed, p) = &jobs[k];
@@ -202,8 +233,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if a.keep_runs {
         for r in &runs {
             let m = &r.metrics;
-            let dir = a.out.join("runs").join(format!("{}-s{}-{}", m.scenario, m.seed, m.predictor));
-            let s = scenarios.iter().find(|s| s.name == m.scenario).expect("scenario of a run");
+            let dir = a
+                .out
+                .join("runs")
+                .join(format!("{}-s{}-{}", m.scenario, m.seed, m.predictor));
+            let s = scenarios
+                .iter()
+                .find(|s| s.name == m.scenario)
+                .expect("scenario of a run");
             crate::commands::write_run(&dir, s, r)?;
         }
     }
@@ -222,8 +259,11 @@ fn write_report(
     let by_pred = |p: PredictorKind| -> Vec<&RunOutput> {
         runs.iter().filter(|r| r.metrics.predictor == p).collect()
     };
-    let summaries: Vec<PredictorSummary> =
-        a.predictors.iter().map(|&p| summarize(p, &by_pred(p))).collect();
+    let summaries: Vec<PredictorSummary> = a
+        .predictors
+        .iter()
+        .map(|&p| summarize(p, &by_pred(p)))
+        .collect();
     // Per scenario × predictor counts.
     let mut per_scenario: BTreeMap<(String, String), (usize, usize)> = BTreeMap::new();
     for r in runs {
@@ -245,7 +285,11 @@ fn write_report(
         })).collect::<Vec<_>>(),
         "runs": runs.iter().map(|r| &r.metrics).collect::<Vec<_>>(),
     });
-    write(out, "results.json", serde_json::to_string_pretty(&json)? + "\n")?;
+    write(
+        out,
+        "results.json",
+        serde_json::to_string_pretty(&json)? + "\n",
+    )?;
 
     // Charts.
     let cats: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
@@ -256,31 +300,80 @@ fn write_report(
             let (values, intervals) = cats
                 .iter()
                 .map(|c| {
-                    let (ok, n) = per_scenario.get(&(c.clone(), p.to_string())).copied().unwrap_or((0, 0));
-                    let v = if n > 0 { ok as f64 / n as f64 } else { f64::NAN };
+                    let (ok, n) = per_scenario
+                        .get(&(c.clone(), p.to_string()))
+                        .copied()
+                        .unwrap_or((0, 0));
+                    let v = if n > 0 {
+                        ok as f64 / n as f64
+                    } else {
+                        f64::NAN
+                    };
                     (v, (n > 0).then(|| wilson_interval(ok, n)))
                 })
                 .unzip();
-            BarGroup { name: p.to_string(), values, intervals }
+            BarGroup {
+                name: p.to_string(),
+                values,
+                intervals,
+            }
         })
         .collect();
-    write(out, "reacquisition_rate.svg", bar_chart("Re-acquisition rate (Wilson 95 % CI)", "rate", &cats, &groups, 1.0))?;
+    write(
+        out,
+        "reacquisition_rate.svg",
+        bar_chart(
+            "Re-acquisition rate (Wilson 95 % CI)",
+            "rate",
+            &cats,
+            &groups,
+            1.0,
+        ),
+    )?;
     let cdf_series: Vec<(String, Vec<f64>, usize)> = a
         .predictors
         .iter()
         .zip(&summaries)
         .map(|(p, s)| {
-            let times: Vec<f64> = by_pred(*p).iter().flat_map(|r| r.metrics.reacquisition.times_s.clone()).collect();
+            let times: Vec<f64> = by_pred(*p)
+                .iter()
+                .flat_map(|r| r.metrics.reacquisition.times_s.clone())
+                .collect();
             (p.to_string(), times, s.events)
         })
         .collect();
-    write(out, "time_to_reacquire_cdf.svg", cdf_chart("Time to re-acquire (share of all events)", "seconds from the start of the occlusion", &cdf_series, 20.0))?;
+    write(
+        out,
+        "time_to_reacquire_cdf.svg",
+        cdf_chart(
+            "Time to re-acquire (share of all events)",
+            "seconds from the start of the occlusion",
+            &cdf_series,
+            20.0,
+        ),
+    )?;
     let durations: Vec<f64> = a
         .predictors
         .first()
-        .map(|p| by_pred(*p).iter().flat_map(|r| r.metrics.occlusions.durations_s.clone()).collect())
+        .map(|p| {
+            by_pred(*p)
+                .iter()
+                .flat_map(|r| r.metrics.occlusions.durations_s.clone())
+                .collect()
+        })
         .unwrap_or_default();
-    write(out, "occlusion_durations.svg", histogram("Occlusion durations (one predictor's runs)", "seconds", &durations, 1.0, 13.0, 12))?;
+    write(
+        out,
+        "occlusion_durations.svg",
+        histogram(
+            "Occlusion durations (one predictor's runs)",
+            "seconds",
+            &durations,
+            1.0,
+            13.0,
+            12,
+        ),
+    )?;
     crate::picture::write_event_pictures(out, scenarios, runs, 4)?;
 
     // Markdown report.
@@ -347,8 +440,15 @@ fn write_report(
     for c in &cats {
         let _ = write!(md, "| {c} |");
         for p in &a.predictors {
-            let (ok, n) = per_scenario.get(&(c.clone(), p.to_string())).copied().unwrap_or((0, 0));
-            let _ = write!(md, " {ok}/{n} ({}) |", pct((n > 0).then(|| ok as f64 / n as f64)));
+            let (ok, n) = per_scenario
+                .get(&(c.clone(), p.to_string()))
+                .copied()
+                .unwrap_or((0, 0));
+            let _ = write!(
+                md,
+                " {ok}/{n} ({}) |",
+                pct((n > 0).then(|| ok as f64 / n as f64))
+            );
         }
         let _ = writeln!(md);
     }

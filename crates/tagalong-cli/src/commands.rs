@@ -88,9 +88,11 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
 fn progress_bar(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     pb.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed}, eta {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed}, eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     pb.set_prefix(what.to_string());
     pb
@@ -103,11 +105,22 @@ pub fn write_run(out: &Path, scenario: &Scenario, run: &RunOutput) -> Result<()>
         let p = out.join(name);
         std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
     };
-    w("metrics.json", serde_json::to_string_pretty(&run.metrics)? + "\n")?;
+    w(
+        "metrics.json",
+        serde_json::to_string_pretty(&run.metrics)? + "\n",
+    )?;
     w("trace.json", serde_json::to_string(&run.trace)? + "\n")?;
-    w("events.json", serde_json::to_string_pretty(&run.timeline_score)? + "\n")?;
-    let world = scenario.resolve_world().map_err(|e| anyhow::anyhow!("{e}"))?;
-    w("run.svg", picture::run_picture(&world, run, &run_title(run)))?;
+    w(
+        "events.json",
+        serde_json::to_string_pretty(&run.timeline_score)? + "\n",
+    )?;
+    let world = scenario
+        .resolve_world()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    w(
+        "run.svg",
+        picture::run_picture(&world, run, &run_title(run)),
+    )?;
     Ok(())
 }
 
@@ -139,18 +152,26 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     let duration = opts.duration_s.unwrap_or(scenario.duration_s);
     let pb = progress_bar(duration.ceil() as u64, &format!("sim {}", scenario.name));
     pb.set_message("sim s");
-    let run = run_scenario(&scenario, &opts, &mut |f| pb.set_position((f * duration) as u64))
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let run = run_scenario(&scenario, &opts, &mut |f| {
+        pb.set_position((f * duration) as u64)
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
     pb.finish_and_clear();
     write_run(&a.out, &scenario, &run)?;
     print_summary(&run);
-    println!("wrote {}/{{metrics.json,trace.json,events.json,run.svg}}", a.out.display());
+    println!(
+        "wrote {}/{{metrics.json,trace.json,events.json,run.svg}}",
+        a.out.display()
+    );
     Ok(())
 }
 
 fn print_summary(run: &RunOutput) {
     let m = &run.metrics;
-    let rate = m.reacquisition.rate.map_or("n/a".to_string(), |r| format!("{:.1} %", 100.0 * r));
+    let rate = m
+        .reacquisition
+        .rate
+        .map_or("n/a".to_string(), |r| format!("{:.1} %", 100.0 * r));
     println!(
         "{} seed {} predictor {}: {:.0} s simulated",
         m.scenario, m.seed, m.predictor, m.sim_seconds
@@ -168,8 +189,12 @@ fn print_summary(run: &RunOutput) {
         m.collisions.people,
         m.collisions.walls,
         m.min_clearance_m,
-        m.following.mean_distance_m.map_or("n/a".into(), |d| format!("{d:.2}")),
-        m.following.time_in_range.map_or("n/a".into(), |d| format!("{:.0} %", 100.0 * d)),
+        m.following
+            .mean_distance_m
+            .map_or("n/a".into(), |d| format!("{d:.2}")),
+        m.following
+            .time_in_range
+            .map_or("n/a".into(), |d| format!("{:.0} %", 100.0 * d)),
     );
     println!(
         "  localisation ATE {:.3} m / {:.2}°; tick latency p50 {:.0} µs, p99 {:.0} µs",
@@ -228,8 +253,9 @@ pub fn scenario(a: &ScenarioArgs) -> Result<()> {
             let s = load_scenario(name)?;
             let text = s.to_toml_string();
             match out {
-                Some(p) => std::fs::write(p, text)
-                    .with_context(|| format!("writing {}", p.display()))?,
+                Some(p) => {
+                    std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?
+                }
                 None => print!("{text}"),
             }
         }
@@ -282,7 +308,13 @@ pub fn world(a: &WorldArgs) -> Result<()> {
             maps::save_world(&w, out).map_err(|e| anyhow::anyhow!("{e}"))?;
             println!("wrote world {name} to {}", out.display());
         }
-        WorldAction::Generate { seed, style, cols, rows, out } => {
+        WorldAction::Generate {
+            seed,
+            style,
+            cols,
+            rows,
+            out,
+        } => {
             let style = match style.as_str() {
                 "grid" => maps::generator::BuildingStyle::Grid,
                 "tree" => maps::generator::BuildingStyle::Tree,
@@ -370,20 +402,24 @@ pub fn track(a: &TrackArgs) -> Result<()> {
             no_frames: a.no_frames,
         });
     }
-    let Some(detections) = &a.detections else { bail!("give --detections FILE or --images DIR") };
+    let Some(detections) = &a.detections else {
+        bail!("give --detections FILE or --images DIR")
+    };
     let det_text = std::fs::read_to_string(detections)
         .with_context(|| format!("reading {}", detections.display()))?;
     let emb_text = match &a.embeddings {
-        Some(p) => Some(std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?),
+        Some(p) => {
+            Some(std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
+        }
         None => None,
     };
     use tagalong_tracking::motchallenge as mot;
     let origin = detections.display().to_string();
     let detections = mot::parse_mot(&det_text).map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
     let embeddings = match (&emb_text, &a.embeddings) {
-        (Some(t), Some(p)) => Some(
-            mot::parse_embeddings(t).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?,
-        ),
+        (Some(t), Some(p)) => {
+            Some(mot::parse_embeddings(t).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?)
+        }
         _ => None,
     };
     let tracks = mot::run_tracker_on_sequence(

@@ -61,14 +61,17 @@ fn main() -> Result<()> {
         Some(Command::Scenario(a)) => commands::scenario(&a),
         Some(Command::World(a)) => commands::world(&a),
         Some(Command::Config) => {
-            print!("{}", tagalong_runtime::StackConfig::default().to_toml_string());
+            print!(
+                "{}",
+                tagalong_runtime::StackConfig::default().to_toml_string()
+            );
             Ok(())
         }
         Some(Command::Track(a)) => commands::track(&a),
         Some(Command::Detect(a)) => tagalong_vision::run_detect(&a),
-        Some(Command::Models { action: ModelsAction::Fetch(a) }) => {
-            tagalong_vision::run_models_fetch(&a)
-        }
+        Some(Command::Models {
+            action: ModelsAction::Fetch(a),
+        }) => tagalong_vision::run_models_fetch(&a),
         Some(Command::PredictEval(a)) => predict_eval::run(&a),
     }
 }

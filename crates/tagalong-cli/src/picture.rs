@@ -32,7 +32,11 @@ pub fn run_picture(world: &World, run: &RunOutput, title: &str) -> String {
     s.draw_lanes(&world.topo, LANES);
     let n_people = run.trace.iter().map(|t| t.people.len()).max().unwrap_or(0);
     for k in 0..n_people {
-        let pts: Vec<Point2> = run.trace.iter().filter_map(|t| t.people.get(k).copied()).collect();
+        let pts: Vec<Point2> = run
+            .trace
+            .iter()
+            .filter_map(|t| t.people.get(k).copied())
+            .collect();
         s.polyline(&pts, &Style::new(OTHERS, 0.06).opacity(0.35));
     }
     let target: Vec<Point2> = run.trace.iter().map(|t| t.target).collect();
@@ -80,19 +84,28 @@ pub fn write_event_pictures(
     let mut order: Vec<&RunOutput> = runs.iter().collect();
     order.sort_by_key(|r| std::cmp::Reverse(r.metrics.predictor));
     for run in order {
-        let Some(scn) = scenarios.iter().find(|s| s.name == run.metrics.scenario) else { continue };
-        let Ok(world) = scn.resolve_world() else { continue };
+        let Some(scn) = scenarios.iter().find(|s| s.name == run.metrics.scenario) else {
+            continue;
+        };
+        let Ok(world) = scn.resolve_world() else {
+            continue;
+        };
         for ev in run.timeline_score.events.iter().filter(|e| e.is_scored()) {
             if written >= max_events {
                 return Ok(());
             }
-            let seg: Vec<_> =
-                run.trace.iter().filter(|t| t.t >= ev.start - 5.0 && t.t <= ev.start + 15.0).collect();
+            let seg: Vec<_> = run
+                .trace
+                .iter()
+                .filter(|t| t.t >= ev.start - 5.0 && t.t <= ev.start + 15.0)
+                .collect();
             if seg.len() < 2 {
                 continue;
             }
-            let pts: Vec<Point2> =
-                seg.iter().flat_map(|t| [t.robot.translation(), t.target]).collect();
+            let pts: Vec<Point2> = seg
+                .iter()
+                .flat_map(|t| [t.robot.translation(), t.target])
+                .collect();
             let (mut min, mut max) = (pts[0], pts[0]);
             for p in &pts {
                 min = Point2::new(min.x.min(p.x), min.y.min(p.y));
@@ -103,10 +116,18 @@ pub fn write_event_pictures(
             s.set_view(min - Point2::new(pad, pad), max + Point2::new(pad, pad));
             s.title(&format!(
                 "{} seed {} {}: occlusion at {:.1} s for {:.1} s → {:?}",
-                run.metrics.scenario, run.metrics.seed, run.metrics.predictor, ev.start, ev.duration, ev.outcome
+                run.metrics.scenario,
+                run.metrics.seed,
+                run.metrics.predictor,
+                ev.start,
+                ev.duration,
+                ev.outcome
             ));
             s.draw_lanes(&world.topo, LANES);
-            if let Some(first_lost) = seg.iter().find(|t| t.t >= ev.start && !t.hypotheses.is_empty()) {
+            if let Some(first_lost) = seg
+                .iter()
+                .find(|t| t.t >= ev.start && !t.hypotheses.is_empty())
+            {
                 for h in &first_lost.hypotheses {
                     s.polyline(h, &Style::new(HYP, 0.08).opacity(0.8).dashed());
                 }

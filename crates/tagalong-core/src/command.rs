@@ -42,14 +42,24 @@ pub struct VelocityLimits {
 
 impl Default for VelocityLimits {
     fn default() -> Self {
-        Self { v_max: 0.4, v_reverse_max: 0.0, omega_max: 1.5, accel_v: 0.8, accel_omega: 3.0 }
+        Self {
+            v_max: 0.4,
+            v_reverse_max: 0.0,
+            omega_max: 1.5,
+            accel_v: 0.8,
+            accel_omega: 3.0,
+        }
     }
 }
 
 impl VelocityLimits {
     /// The command clamped to the velocity limits; non-finite components become 0.
     pub fn clamp(&self, cmd: Twist) -> Twist {
-        let v = if cmd.v.is_finite() { cmd.v.clamp(-self.v_reverse_max, self.v_max) } else { 0.0 };
+        let v = if cmd.v.is_finite() {
+            cmd.v.clamp(-self.v_reverse_max, self.v_max)
+        } else {
+            0.0
+        };
         let omega = if cmd.omega.is_finite() {
             cmd.omega.clamp(-self.omega_max, self.omega_max)
         } else {

@@ -133,7 +133,11 @@ pub struct Pose2 {
 }
 
 impl Pose2 {
-    pub const IDENTITY: Pose2 = Pose2 { x: 0.0, y: 0.0, theta: 0.0 };
+    pub const IDENTITY: Pose2 = Pose2 {
+        x: 0.0,
+        y: 0.0,
+        theta: 0.0,
+    };
 
     pub const fn new(x: f64, y: f64, theta: f64) -> Self {
         Self { x, y, theta }
@@ -213,7 +217,11 @@ impl Mul<Point2> for Pose2 {
 pub fn point_segment_distance(p: Point2, a: Point2, b: Point2) -> (f64, f64) {
     let ab = b - a;
     let len2 = ab.norm_squared();
-    let t = if len2 > 0.0 { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let t = if len2 > 0.0 {
+        ((p - a).dot(ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     ((a + ab * t).distance(p), t)
 }
 

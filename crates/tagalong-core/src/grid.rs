@@ -45,12 +45,21 @@ impl OccupancyGrid {
         origin: Pose2,
         fill: OccupancyState,
     ) -> Self {
-        Self { resolution, origin, width, height, cells: vec![fill; width * height] }
+        Self {
+            resolution,
+            origin,
+            width,
+            height,
+            cells: vec![fill; width * height],
+        }
     }
 
     /// Size in metres along the grid axes.
     pub fn extent(&self) -> (f64, f64) {
-        (self.width as f64 * self.resolution, self.height as f64 * self.resolution)
+        (
+            self.width as f64 * self.resolution,
+            self.height as f64 * self.resolution,
+        )
     }
 
     /// The cell containing map-frame point `p`, if inside the grid.
@@ -85,7 +94,8 @@ impl OccupancyGrid {
 
     /// State at a map-frame point; outside the grid counts as `Unknown`.
     pub fn state_at(&self, p: Point2) -> OccupancyState {
-        self.cell_of(p).map_or(OccupancyState::Unknown, |c| self.get(c))
+        self.cell_of(p)
+            .map_or(OccupancyState::Unknown, |c| self.get(c))
     }
 
     /// Whether the point lies in an occupied cell.
@@ -125,14 +135,36 @@ impl OccupancyGrid {
         let mut iy = (gy.floor() as isize).clamp(0, self.height as isize - 1);
         let step_x: isize = if dir.x > 0.0 { 1 } else { -1 };
         let step_y: isize = if dir.y > 0.0 { 1 } else { -1 };
-        let t_delta_x = if dir.x != 0.0 { (1.0 / dir.x).abs() } else { f64::INFINITY };
-        let t_delta_y = if dir.y != 0.0 { (1.0 / dir.y).abs() } else { f64::INFINITY };
-        let next_bx = if dir.x > 0.0 { ix as f64 + 1.0 } else { ix as f64 };
-        let next_by = if dir.y > 0.0 { iy as f64 + 1.0 } else { iy as f64 };
-        let mut t_max_x =
-            if dir.x != 0.0 { t + (next_bx - gx) / dir.x } else { f64::INFINITY };
-        let mut t_max_y =
-            if dir.y != 0.0 { t + (next_by - gy) / dir.y } else { f64::INFINITY };
+        let t_delta_x = if dir.x != 0.0 {
+            (1.0 / dir.x).abs()
+        } else {
+            f64::INFINITY
+        };
+        let t_delta_y = if dir.y != 0.0 {
+            (1.0 / dir.y).abs()
+        } else {
+            f64::INFINITY
+        };
+        let next_bx = if dir.x > 0.0 {
+            ix as f64 + 1.0
+        } else {
+            ix as f64
+        };
+        let next_by = if dir.y > 0.0 {
+            iy as f64 + 1.0
+        } else {
+            iy as f64
+        };
+        let mut t_max_x = if dir.x != 0.0 {
+            t + (next_bx - gx) / dir.x
+        } else {
+            f64::INFINITY
+        };
+        let mut t_max_y = if dir.y != 0.0 {
+            t + (next_by - gy) / dir.y
+        } else {
+            f64::INFINITY
+        };
         loop {
             if t > max_t {
                 return None;
@@ -222,7 +254,13 @@ impl DistanceField {
         let mut f: Vec<f64> = grid
             .cells
             .iter()
-            .map(|&c| if c == OccupancyState::Occupied { 0.0 } else { inf })
+            .map(|&c| {
+                if c == OccupancyState::Occupied {
+                    0.0
+                } else {
+                    inf
+                }
+            })
             .collect();
         let n = w.max(h);
         let mut buf_in = vec![0.0; n];
@@ -246,9 +284,21 @@ impl DistanceField {
         let res = grid.resolution;
         let distances = f
             .iter()
-            .map(|&d2| if d2 >= inf * 0.5 { f32::INFINITY } else { (d2.sqrt() * res) as f32 })
+            .map(|&d2| {
+                if d2 >= inf * 0.5 {
+                    f32::INFINITY
+                } else {
+                    (d2.sqrt() * res) as f32
+                }
+            })
             .collect();
-        Self { resolution: res, origin: grid.origin, width: w, height: h, distances }
+        Self {
+            resolution: res,
+            origin: grid.origin,
+            width: w,
+            height: h,
+            distances,
+        }
     }
 
     /// Distance (m) to the nearest obstacle from the cell containing `p`; outside the grid,
@@ -278,7 +328,8 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     for q in 1..n {
         loop {
             let p = v[k];
-            let s = ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
+            let s =
+                ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
             if s <= z[k] && k > 0 {
                 k -= 1;
                 continue;
@@ -331,7 +382,9 @@ mod tests {
         let g = corridor();
         let r = g.raycast(Point2::new(1.0, 1.0), 0.0, 30.0).unwrap();
         assert!((r - 8.95).abs() < 1e-9, "range {r}");
-        let up = g.raycast(Point2::new(1.0, 1.0), std::f64::consts::FRAC_PI_2, 30.0).unwrap();
+        let up = g
+            .raycast(Point2::new(1.0, 1.0), std::f64::consts::FRAC_PI_2, 30.0)
+            .unwrap();
         assert!((up - 0.95).abs() < 1e-9, "range {up}");
         assert!(g.raycast(Point2::new(1.0, 1.0), 0.0, 5.0).is_none());
     }

@@ -50,7 +50,11 @@ pub enum PursuitGoal {
     Hold,
     /// Follow a visible person: keep `standoff` metres behind `position` (map frame), facing
     /// them. `velocity` lets the planner lead a moving target.
-    Follow { position: Point2, velocity: Point2, standoff: f64 },
+    Follow {
+        position: Point2,
+        velocity: Point2,
+        standoff: f64,
+    },
     /// Drive to a point (map frame), e.g. the constant-velocity coast of a lost target.
     Point { position: Point2 },
     /// Pursue a predicted path of timed points; the planner tracks the path and aims for the

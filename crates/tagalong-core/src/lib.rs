@@ -26,4 +26,6 @@ pub use sensor::{
     CameraIntrinsics, Detection, DetectionFrame, ImuSample, LaserScan, PixelBox, WheelOdometry,
 };
 pub use time::Stamp;
-pub use topo::{Lane, LaneId, LaneSpec, NodeId, NodeKind, TopoError, TopoMap, TopoNode, WalkingSide};
+pub use topo::{
+    Lane, LaneId, LaneSpec, NodeId, NodeKind, TopoError, TopoMap, TopoNode, WalkingSide,
+};

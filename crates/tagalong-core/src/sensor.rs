@@ -47,11 +47,13 @@ impl LaserScan {
 
     /// Iterate over the valid returns as `(beam index, point in the laser frame)`.
     pub fn points(&self) -> impl Iterator<Item = (usize, Point2)> + '_ {
-        (0..self.ranges.len()).filter(|&i| self.is_valid(i)).map(move |i| {
-            let r = self.ranges[i] as f64;
-            let a = self.beam_angle(i);
-            (i, Point2::new(r * a.cos(), r * a.sin()))
-        })
+        (0..self.ranges.len())
+            .filter(|&i| self.is_valid(i))
+            .map(move |i| {
+                let r = self.ranges[i] as f64;
+                let a = self.beam_angle(i);
+                (i, Point2::new(r * a.cos(), r * a.sin()))
+            })
     }
 
     /// Whether the header is sane enough to use at all (finite stamp, positive increment,
@@ -79,7 +81,12 @@ pub struct PixelBox {
 
 impl PixelBox {
     pub fn new(x_min: f64, y_min: f64, x_max: f64, y_max: f64) -> Self {
-        Self { x_min, y_min, x_max, y_max }
+        Self {
+            x_min,
+            y_min,
+            x_max,
+            y_max,
+        }
     }
 
     /// From MOTChallenge-style top-left corner and size.
@@ -100,7 +107,10 @@ impl PixelBox {
     }
 
     pub fn center(&self) -> (f64, f64) {
-        (0.5 * (self.x_min + self.x_max), 0.5 * (self.y_min + self.y_max))
+        (
+            0.5 * (self.x_min + self.x_max),
+            0.5 * (self.y_min + self.y_max),
+        )
     }
 
     /// Bottom centre: where the person's feet touch the ground (the homography's input).

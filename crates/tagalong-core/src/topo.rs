@@ -71,19 +71,37 @@ pub struct Lane {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TopoError {
     #[error("{field}: duplicate node id {id:?} (first defined at nodes[{first}])")]
-    DuplicateNodeId { field: String, id: String, first: usize },
+    DuplicateNodeId {
+        field: String,
+        id: String,
+        first: usize,
+    },
     #[error("{field}: unknown node id {id:?}")]
     UnknownNode { field: String, id: String },
     #[error("{field}: value {value} is not a finite number")]
     NonFinite { field: String, value: f64 },
     #[error("{field}: lane from {from:?} to {to:?} has zero length")]
-    ZeroLengthLane { field: String, from: String, to: String },
+    ZeroLengthLane {
+        field: String,
+        from: String,
+        to: String,
+    },
     #[error("{field}: corridor width {value} m must be positive")]
     BadWidth { field: String, value: f64 },
     #[error("{field}: lane from {from:?} to {to:?} crosses a wall near ({x:.2}, {y:.2})")]
-    LaneCrossesWall { field: String, from: String, to: String, x: f64, y: f64 },
+    LaneCrossesWall {
+        field: String,
+        from: String,
+        to: String,
+        x: f64,
+        y: f64,
+    },
     #[error("{field}: duplicate lane from {from:?} to {to:?}")]
-    DuplicateLane { field: String, from: String, to: String },
+    DuplicateLane {
+        field: String,
+        from: String,
+        to: String,
+    },
     #[error("the map has no nodes")]
     Empty,
 }
@@ -122,7 +140,10 @@ impl TopoMap {
         for (i, n) in nodes.iter().enumerate() {
             for (axis, v) in [("x", n.position.x), ("y", n.position.y)] {
                 if !v.is_finite() {
-                    return Err(TopoError::NonFinite { field: format!("nodes[{i}].{axis}"), value: v });
+                    return Err(TopoError::NonFinite {
+                        field: format!("nodes[{i}].{axis}"),
+                        value: v,
+                    });
                 }
             }
             if let Some(&first) = index.get(n.name.as_str()) {
@@ -137,19 +158,29 @@ impl TopoMap {
         let mut built = Vec::with_capacity(lanes.len());
         let mut seen = std::collections::HashSet::new();
         for (i, l) in lanes.iter().enumerate() {
-            let from = *index.get(l.from.as_str()).ok_or_else(|| TopoError::UnknownNode {
-                field: format!("lanes[{i}].from"),
-                id: l.from.clone(),
-            })?;
-            let to = *index.get(l.to.as_str()).ok_or_else(|| TopoError::UnknownNode {
-                field: format!("lanes[{i}].to"),
-                id: l.to.clone(),
-            })?;
+            let from = *index
+                .get(l.from.as_str())
+                .ok_or_else(|| TopoError::UnknownNode {
+                    field: format!("lanes[{i}].from"),
+                    id: l.from.clone(),
+                })?;
+            let to = *index
+                .get(l.to.as_str())
+                .ok_or_else(|| TopoError::UnknownNode {
+                    field: format!("lanes[{i}].to"),
+                    id: l.to.clone(),
+                })?;
             if !l.width.is_finite() {
-                return Err(TopoError::NonFinite { field: format!("lanes[{i}].width"), value: l.width });
+                return Err(TopoError::NonFinite {
+                    field: format!("lanes[{i}].width"),
+                    value: l.width,
+                });
             }
             if l.width <= 0.0 {
-                return Err(TopoError::BadWidth { field: format!("lanes[{i}].width"), value: l.width });
+                return Err(TopoError::BadWidth {
+                    field: format!("lanes[{i}].width"),
+                    value: l.width,
+                });
             }
             if nodes[from].position.distance(nodes[to].position) < 1e-6 {
                 return Err(TopoError::ZeroLengthLane {
@@ -165,13 +196,22 @@ impl TopoMap {
                     to: l.to.clone(),
                 });
             }
-            built.push(Lane { from, to, width: l.width });
+            built.push(Lane {
+                from,
+                to,
+                width: l.width,
+            });
         }
         let mut outgoing = vec![Vec::new(); nodes.len()];
         for (id, l) in built.iter().enumerate() {
             outgoing[l.from].push(id);
         }
-        let map = TopoMap { walking_side, nodes, lanes: built, outgoing };
+        let map = TopoMap {
+            walking_side,
+            nodes,
+            lanes: built,
+            outgoing,
+        };
         if let Some(grid) = grid {
             for (i, _) in map.lanes.iter().enumerate() {
                 let (a, b) = map.lane_line(i);
@@ -260,7 +300,9 @@ fn first_wall_on_segment(grid: &OccupancyGrid, a: Point2, b: Point2) -> Option<P
     let len = a.distance(b);
     let step = grid.resolution * 0.25;
     let n = (len / step).ceil().max(1.0) as usize;
-    (0..=n).map(|k| a.lerp(b, k as f64 / n as f64)).find(|&p| grid.is_occupied(p))
+    (0..=n)
+        .map(|k| a.lerp(b, k as f64 / n as f64))
+        .find(|&p| grid.is_occupied(p))
 }
 
 #[cfg(test)]
@@ -268,21 +310,28 @@ mod tests {
     use super::*;
 
     fn node(name: &str, x: f64, y: f64) -> TopoNode {
-        TopoNode { name: name.into(), position: Point2::new(x, y), kind: NodeKind::Waypoint }
+        TopoNode {
+            name: name.into(),
+            position: Point2::new(x, y),
+            kind: NodeKind::Waypoint,
+        }
     }
 
     fn lane(from: &str, to: &str) -> LaneSpec {
-        LaneSpec { from: from.into(), to: to.into(), width: 2.0 }
+        LaneSpec {
+            from: from.into(),
+            to: to.into(),
+            width: 2.0,
+        }
     }
 
     #[test]
     fn walking_line_sits_on_the_configured_side() {
         let nodes = vec![node("a", 0.0, 0.0), node("b", 10.0, 0.0)];
-        let left = TopoMap::build(WalkingSide::Left, nodes.clone(), vec![lane("a", "b")], None)
-            .unwrap();
+        let left =
+            TopoMap::build(WalkingSide::Left, nodes.clone(), vec![lane("a", "b")], None).unwrap();
         assert!((left.lane_line(0).0.y - 0.5).abs() < 1e-12);
-        let right =
-            TopoMap::build(WalkingSide::Right, nodes, vec![lane("a", "b")], None).unwrap();
+        let right = TopoMap::build(WalkingSide::Right, nodes, vec![lane("a", "b")], None).unwrap();
         assert!((right.lane_line(0).0.y + 0.5).abs() < 1e-12);
     }
 
@@ -290,7 +339,10 @@ mod tests {
     fn errors_name_the_field() {
         let nodes = vec![node("a", 0.0, 0.0), node("a", 1.0, 0.0)];
         let e = TopoMap::build(WalkingSide::Left, nodes, vec![], None).unwrap_err();
-        assert_eq!(e.to_string(), "nodes[1].id: duplicate node id \"a\" (first defined at nodes[0])");
+        assert_eq!(
+            e.to_string(),
+            "nodes[1].id: duplicate node id \"a\" (first defined at nodes[0])"
+        );
         let nodes = vec![node("a", 0.0, 0.0), node("b", 1.0, 0.0)];
         let e = TopoMap::build(WalkingSide::Left, nodes.clone(), vec![lane("a", "c")], None)
             .unwrap_err();
@@ -306,9 +358,16 @@ mod tests {
     #[test]
     fn nearest_lane_respects_heading() {
         let nodes = vec![node("a", 0.0, 0.0), node("b", 10.0, 0.0)];
-        let m = TopoMap::build(WalkingSide::Left, nodes, vec![lane("a", "b"), lane("b", "a")], None)
+        let m = TopoMap::build(
+            WalkingSide::Left,
+            nodes,
+            vec![lane("a", "b"), lane("b", "a")],
+            None,
+        )
+        .unwrap();
+        let (l, _, _) = m
+            .nearest_lane(Point2::new(5.0, 0.0), std::f64::consts::PI, 0.8)
             .unwrap();
-        let (l, _, _) = m.nearest_lane(Point2::new(5.0, 0.0), std::f64::consts::PI, 0.8).unwrap();
         assert_eq!(m.lanes[l].from, 1);
         let (l, _, _) = m.nearest_lane(Point2::new(5.0, 0.0), 0.0, 0.8).unwrap();
         assert_eq!(m.lanes[l].from, 0);

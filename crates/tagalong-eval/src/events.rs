@@ -134,7 +134,10 @@ impl TimelineScore {
     }
 
     pub fn retag_failures(&self) -> usize {
-        self.events.iter().filter(|e| e.outcome == EventOutcome::RetagFailure).count()
+        self.events
+            .iter()
+            .filter(|e| e.outcome == EventOutcome::RetagFailure)
+            .count()
     }
 }
 
@@ -142,14 +145,18 @@ impl TimelineScore {
 fn correct(s: &TimelineSample, cfg: &EvalConfig) -> bool {
     s.tracked
         && s.estimate_person == Some(s.target_id)
-        && s.estimate.is_some_and(|e| e.distance(s.target_position) <= cfg.reacquire_radius_m)
+        && s.estimate
+            .is_some_and(|e| e.distance(s.target_position) <= cfg.reacquire_radius_m)
 }
 
 /// Score a timeline (samples in increasing time, uniformly or not).
 pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineScore {
     let run_end = samples.last().map_or(0.0, |s| s.t);
     // Evaluation starts once the stack first holds the true target (the operator's tag).
-    let first = samples.iter().position(|s| correct(s, cfg)).unwrap_or(samples.len());
+    let first = samples
+        .iter()
+        .position(|s| correct(s, cfg))
+        .unwrap_or(samples.len());
     let samples = &samples[first..];
 
     let mut events = Vec::new();
@@ -185,7 +192,12 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
                     }
                 }
             };
-            events.push(OcclusionEvent { start, end, duration, outcome });
+            events.push(OcclusionEvent {
+                start,
+                end,
+                duration,
+                outcome,
+            });
         }
         i = j;
     }
@@ -238,7 +250,11 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
         following_mean_distance_m: (tracked_time > 0.0).then(|| distance_integral / tracked_time),
         following_time_in_range: (tracked_time > 0.0).then(|| in_range_time / tracked_time),
         personal_space_violation_s: personal_space,
-        tracked_fraction: if total > 0.0 { tracked_time / total } else { 0.0 },
+        tracked_fraction: if total > 0.0 {
+            tracked_time / total
+        } else {
+            0.0
+        },
     }
 }
 
@@ -249,10 +265,7 @@ mod tests {
     const DT: f64 = 0.1;
 
     /// A timeline at 10 Hz from a closure giving (observable, tracked, estimate_person).
-    fn timeline(
-        n: usize,
-        f: impl Fn(f64) -> (bool, bool, Option<u32>),
-    ) -> Vec<TimelineSample> {
+    fn timeline(n: usize, f: impl Fn(f64) -> (bool, bool, Option<u32>)) -> Vec<TimelineSample> {
         (0..n)
             .map(|k| {
                 let t = k as f64 * DT;
@@ -278,9 +291,13 @@ mod tests {
 
     #[test]
     fn an_interval_of_0_9_s_is_not_an_event() {
-        let s = timeline(300, |t| (!between(t, 5.0, 5.9), !between(t, 5.0, 5.9), Some(0)));
+        let s = timeline(300, |t| {
+            (!between(t, 5.0, 5.9), !between(t, 5.0, 5.9), Some(0))
+        });
         assert!(score_timeline(&s, &EvalConfig::default()).events.is_empty());
-        let s = timeline(300, |t| (!between(t, 5.0, 6.0), !between(t, 5.0, 6.5), Some(0)));
+        let s = timeline(300, |t| {
+            (!between(t, 5.0, 6.0), !between(t, 5.0, 6.5), Some(0))
+        });
         let sc = score_timeline(&s, &EvalConfig::default());
         assert_eq!(sc.events.len(), 1);
         assert!((sc.events[0].duration - 1.0).abs() < 1e-9);
@@ -295,7 +312,13 @@ mod tests {
         // Occluded 10–13 s; from 13 s the stack "re-acquires" person 7 for the rest of the run.
         let s = timeline(600, |t| {
             let occluded = between(t, 10.0, 13.0);
-            let person = if t >= 13.0 { Some(7) } else if occluded { None } else { Some(0) };
+            let person = if t >= 13.0 {
+                Some(7)
+            } else if occluded {
+                None
+            } else {
+                Some(0)
+            };
             (!occluded, !occluded, person)
         });
         let sc = score_timeline(&s, &EvalConfig::default());
@@ -306,14 +329,26 @@ mod tests {
 
     #[test]
     fn a_brief_wrong_association_is_not_an_id_switch() {
-        let s = timeline(300, |t| (true, true, if between(t, 5.0, 5.8) { Some(3) } else { Some(0) }));
+        let s = timeline(300, |t| {
+            (
+                true,
+                true,
+                if between(t, 5.0, 5.8) {
+                    Some(3)
+                } else {
+                    Some(0)
+                },
+            )
+        });
         assert_eq!(score_timeline(&s, &EvalConfig::default()).id_switches, 0);
     }
 
     #[test]
     fn late_and_censored_outcomes() {
         // Occluded 10–12 s, re-acquired at 25 s: 13 s after it became visible → late.
-        let s = timeline(400, |t| (!between(t, 10.0, 12.0), !between(t, 10.0, 25.0), Some(0)));
+        let s = timeline(400, |t| {
+            (!between(t, 10.0, 12.0), !between(t, 10.0, 25.0), Some(0))
+        });
         let sc = score_timeline(&s, &EvalConfig::default());
         assert!(matches!(sc.events[0].outcome, EventOutcome::Late { .. }));
         // Occluded from 38 s to the end of a 40 s run → censored, not scored.

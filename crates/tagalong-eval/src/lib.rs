@@ -9,4 +9,6 @@ pub mod events;
 pub mod mot;
 pub mod stats;
 
-pub use events::{score_timeline, EventOutcome, EvalConfig, OcclusionEvent, TimelineSample, TimelineScore};
+pub use events::{
+    score_timeline, EvalConfig, EventOutcome, OcclusionEvent, TimelineSample, TimelineScore,
+};

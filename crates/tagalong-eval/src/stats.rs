@@ -51,6 +51,9 @@ mod tests {
     fn wilson_matches_known_value() {
         // 5 of 7 (the paper's 71.4 %): Wilson 95 % interval ≈ [0.359, 0.918].
         let (lo, hi) = wilson_interval(5, 7);
-        assert!((lo - 0.359).abs() < 2e-3 && (hi - 0.918).abs() < 2e-3, "{lo} {hi}");
+        assert!(
+            (lo - 0.359).abs() < 2e-3 && (hi - 0.918).abs() < 2e-3,
+            "{lo} {hi}"
+        );
     }
 }

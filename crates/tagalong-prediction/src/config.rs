@@ -34,7 +34,9 @@ pub struct LaneSearchConfig {
     /// How far ahead in time a branch reaches: its length is also capped at
     /// `max(speed, min_speed) · horizon_s`, s. Default 10.
     pub horizon_s: f64,
-    /// Slowest walking speed assumed for timing a branch, m/s. Default 0.5.
+    /// Slowest walking speed assumed for timing a branch, m/s. Default 0.2: the offline
+    /// evaluation (`tagalong predict-eval`) showed a 0.5 floor timing every branch ahead of a
+    /// 0.3 m/s target (belief hit rate at 7 s: 28 % with 0.5, 88 % with 0.2).
     pub min_speed_mps: f64,
     /// Fastest walking speed assumed, m/s. Default 2.0.
     pub max_speed_mps: f64,
@@ -59,7 +61,7 @@ impl Default for LaneSearchConfig {
             agreeing_slack_m: 1.0,
             max_path_length_m: 30.0,
             horizon_s: 10.0,
-            min_speed_mps: 0.5,
+            min_speed_mps: 0.2,
             max_speed_mps: 2.0,
             default_speed_mps: 1.2,
             point_spacing_m: 0.25,

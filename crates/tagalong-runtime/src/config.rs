@@ -60,8 +60,10 @@ pub struct ConfigError {
 impl StackConfig {
     /// Parse a TOML override file (`origin` names it in errors).
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text)
-            .map_err(|e| ConfigError { origin: origin.to_string(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| ConfigError {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })
     }
 
     /// The full configuration as TOML (every default spelled out).

@@ -13,7 +13,10 @@ pub struct PoseHistory {
 
 impl PoseHistory {
     pub fn new(capacity: usize) -> Self {
-        Self { poses: VecDeque::with_capacity(capacity), capacity: capacity.max(2) }
+        Self {
+            poses: VecDeque::with_capacity(capacity),
+            capacity: capacity.max(2),
+        }
     }
 
     /// Append a pose; stamps not after the newest are ignored (time going backwards).
@@ -21,7 +24,11 @@ impl PoseHistory {
         if !stamp.is_finite() || !pose.is_finite() {
             return;
         }
-        if self.poses.back().is_some_and(|&(s, _)| stamp.secs() <= s.secs()) {
+        if self
+            .poses
+            .back()
+            .is_some_and(|&(s, _)| stamp.secs() <= s.secs())
+        {
             return;
         }
         if self.poses.len() == self.capacity {
@@ -39,7 +46,9 @@ impl PoseHistory {
         if stamp.secs() >= last.0.secs() {
             return Some(last.1);
         }
-        let k = self.poses.partition_point(|&(s, _)| s.secs() <= stamp.secs());
+        let k = self
+            .poses
+            .partition_point(|&(s, _)| s.secs() <= stamp.secs());
         let (s0, p0) = self.poses[k - 1];
         let (s1, p1) = self.poses[k];
         let a = (stamp.since(s0) / s1.since(s0)).clamp(0.0, 1.0);

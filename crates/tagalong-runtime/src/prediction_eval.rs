@@ -442,7 +442,7 @@ fn record(
     let mut frames = Vec::new();
     let mut step = 0usize;
     loop {
-        if step % every == 0 {
+        if step.is_multiple_of(every) {
             let t = sim.truth();
             frames.push(Frame {
                 stamp: t.stamp,

@@ -13,7 +13,9 @@ use std::time::Instant;
 use tagalong_core::{Point2, Pose2, Twist};
 use tagalong_eval::{score_timeline, EvalConfig, TimelineSample, TimelineScore};
 use tagalong_prediction::PredictorKind;
-use tagalong_sim::{lidar_beams_on, Scenario, ScenarioError, SensorPayload, Simulator, TruthFollower, TruthFrame};
+use tagalong_sim::{
+    lidar_beams_on, Scenario, ScenarioError, SensorPayload, Simulator, TruthFollower, TruthFrame,
+};
 use tagalong_sim_sensors::CameraTruth;
 use tagalong_tracking::target::TargetState;
 
@@ -44,7 +46,10 @@ pub struct RunOptions {
 
 impl RunOptions {
     pub fn new(seed: u64, predictor: PredictorKind) -> Self {
-        let stack = StackConfig { predictor, ..StackConfig::default() };
+        let stack = StackConfig {
+            predictor,
+            ..StackConfig::default()
+        };
         Self {
             seed,
             driver: Driver::Stack,
@@ -164,7 +169,10 @@ pub struct LatencyMetrics {
 }
 
 fn is_tracked(state: TargetState) -> bool {
-    matches!(state, TargetState::Tracking | TargetState::LidarOnly | TargetState::Reacquired)
+    matches!(
+        state,
+        TargetState::Tracking | TargetState::LidarOnly | TargetState::Reacquired
+    )
 }
 
 /// Which true person the stack's target estimate follows: the person behind the detection
@@ -219,7 +227,12 @@ pub fn run_scenario(
     let lidar_cfg = sim.sensors_config().lidar.clone();
     // The operator gives the initial pose (RViz's "2D Pose Estimate"): the true start pose.
     let start = sim.truth().robot.map_from_base;
-    let mut stack = Stack::new(opts.stack.clone(), world.grid.clone(), world.topo.clone(), start);
+    let mut stack = Stack::new(
+        opts.stack.clone(),
+        world.grid.clone(),
+        world.topo.clone(),
+        start,
+    );
     let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
 
     let period = 1.0 / opts.stack.control_rate_hz.max(1.0);
@@ -263,7 +276,11 @@ pub fn run_scenario(
         // The operator tags the scenario's target by clicking inside its box (once).
         if !tagged {
             if let Some((frame, ct)) = &last_frame {
-                if let Some(i) = ct.detection_person.iter().position(|&p| p == Some(truth.target_id)) {
+                if let Some(i) = ct
+                    .detection_person
+                    .iter()
+                    .position(|&p| p == Some(truth.target_id))
+                {
                     let (u, v) = frame.detections[i].bbox.center();
                     tagged = stack.tag_at_pixel(u, v);
                 }
@@ -276,7 +293,10 @@ pub fn run_scenario(
 
         let target_truth = truth.target().map_or(Point2::ZERO, |p| p.position);
         let robot_truth = truth.robot.map_from_base;
-        let d = out.map_from_base.translation().distance(robot_truth.translation());
+        let d = out
+            .map_from_base
+            .translation()
+            .distance(robot_truth.translation());
         loc_sq += d * d;
         loc_th_sq += tagalong_core::wrap_angle(out.map_from_base.theta - robot_truth.theta).powi(2);
         loc_n += 1;
@@ -343,7 +363,11 @@ pub fn run_scenario(
                 command: out.command,
                 safety: out.safety,
                 plan_outcome: out.plan_outcome,
-                rejections: out.rejections.iter().map(|(n, k)| (n.to_string(), *k)).collect(),
+                rejections: out
+                    .rejections
+                    .iter()
+                    .map(|(n, k)| (n.to_string(), *k))
+                    .collect(),
             });
         }
         if now.secs() >= next_progress {
@@ -379,7 +403,12 @@ pub fn run_scenario(
         sim_seconds: truth.stamp.secs(),
         occlusions: OcclusionMetrics {
             events: scored,
-            durations_s: score.events.iter().filter(|e| e.is_scored()).map(|e| e.duration).collect(),
+            durations_s: score
+                .events
+                .iter()
+                .filter(|e| e.is_scored())
+                .map(|e| e.duration)
+                .collect(),
             censored: score.events.len() - scored,
         },
         reacquisition: ReacquisitionMetrics {
@@ -391,7 +420,10 @@ pub fn run_scenario(
         },
         id_switches: score.id_switches,
         retag_failures: score.retag_failures(),
-        collisions: CollisionMetrics { people: truth.collisions.people, walls: truth.collisions.walls },
+        collisions: CollisionMetrics {
+            people: truth.collisions.people,
+            walls: truth.collisions.walls,
+        },
         min_clearance_m: sim.min_clearance_so_far(),
         personal_space_s: score.personal_space_violation_s,
         following: FollowingMetrics {
@@ -417,5 +449,9 @@ pub fn run_scenario(
             max: latencies.iter().copied().fold(0.0, f64::max),
         },
     };
-    Ok(RunOutput { metrics, trace, timeline_score: score })
+    Ok(RunOutput {
+        metrics,
+        trace,
+        timeline_score: score,
+    })
 }

@@ -9,12 +9,17 @@ use crate::pose_history::PoseHistory;
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tagalong_core::{
-    DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2,
-    PursuitGoal, Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
+    DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2, PursuitGoal,
+    Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
 };
 use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomFusion};
-use tagalong_planning::{follow_goal, Dwa, Plan, PlanOutcome, PlannerInput, SafetyInput, SafetyState, SafetySupervisor, Verdict};
-use tagalong_prediction::{make_predictor, LostTarget, Observation, Prediction, Predictor, PursuitMode};
+use tagalong_planning::{
+    follow_goal, Dwa, Plan, PlanOutcome, PlannerInput, SafetyInput, SafetyState, SafetySupervisor,
+    Verdict,
+};
+use tagalong_prediction::{
+    make_predictor, LostTarget, Observation, Prediction, Predictor, PursuitMode,
+};
 use tagalong_tracking::perception::Perception;
 use tagalong_tracking::target::{TargetReport, TargetState};
 
@@ -72,14 +77,18 @@ impl Stack {
     /// A stack on a map, with the robot believed at `map_from_base` (AMCL's initial pose).
     pub fn new(cfg: StackConfig, grid: OccupancyGrid, topo: TopoMap, map_from_base: Pose2) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.rng_seed);
-        let mut amcl = Amcl::new(cfg.amcl.clone(), &grid);
+        let mut amcl = Amcl::new(cfg.amcl, &grid);
         let s = cfg.initial_pose_sigma;
-        amcl.init_pose(map_from_base, [s[0] * s[0], s[1] * s[1], s[2] * s[2]], &mut rng);
+        amcl.init_pose(
+            map_from_base,
+            [s[0] * s[0], s[1] * s[1], s[2] * s[2]],
+            &mut rng,
+        );
         let localization = amcl.estimate();
         let static_field = grid.distance_field();
         let predictor = make_predictor(cfg.predictor, &cfg.prediction);
         Self {
-            odometry: OdomFusion::new(OdomEkf::new(cfg.odometry.clone())),
+            odometry: OdomFusion::new(OdomEkf::new(cfg.odometry)),
             perception: Perception::new(cfg.perception.clone()),
             planner: Dwa::new(cfg.planner),
             safety: SafetySupervisor::new(cfg.safety),
@@ -127,7 +136,8 @@ impl Stack {
     pub fn on_odometry(&mut self, m: &WheelOdometry) {
         if self.odometry.push_wheel(m).is_ok() {
             self.last_odom_stamp = Some(m.stamp);
-            self.odom_history.push(m.stamp, self.odometry.odom_from_base());
+            self.odom_history
+                .push(m.stamp, self.odometry.odom_from_base());
         }
     }
 
@@ -162,14 +172,16 @@ impl Stack {
         // 2. Detect → project: DeepSORT on each camera frame, at the pose of its capture.
         for frame in std::mem::take(&mut self.pending_frames) {
             let odom_at_capture = self.odom_history.at(frame.stamp).unwrap_or(odom_from_base);
-            self.perception.on_detections(&frame, map_from_odom * odom_at_capture);
+            self.perception
+                .on_detections(&frame, map_from_odom * odom_at_capture);
         }
 
         // 3. Cluster → filter: LiDAR clusters near the camera seeds update the person EKFs.
         if let Some(scan) = self.pending_scan.take() {
             self.perception.on_scan(&scan, map_from_base, &self.grid);
             self.scan_points_in_map.clear();
-            self.scan_points_in_map.extend(scan.points().map(|(_, p)| map_from_base * p));
+            self.scan_points_in_map
+                .extend(scan.points().map(|(_, p)| map_from_base * p));
             self.last_scan_stamp = Some(scan.stamp);
             self.last_scan = Some(scan);
         }
@@ -219,7 +231,11 @@ impl Stack {
             // The named search's "scan" phase: turn in place (a circular footprint cannot hit
             // anything by rotating), within the acceleration limits.
             let turn = Twist::new(0.0, 0.6 * self.cfg.planner.limits.omega_max);
-            decision.command = self.cfg.planner.limits.ramp(self.last_command, turn, 1.0 / self.cfg.control_rate_hz);
+            decision.command = self.cfg.planner.limits.ramp(
+                self.last_command,
+                turn,
+                1.0 / self.cfg.control_rate_hz,
+            );
         }
         self.last_command = decision.command;
         self.planner.recycle(plan);
@@ -249,15 +265,18 @@ impl Stack {
             target.state,
             TargetState::Tracking | TargetState::LidarOnly | TargetState::Reacquired
         );
-        if held || target.state == TargetState::Coasting {
-            // While held or briefly coasting, follow the EKF's estimate (the paper's setpoint).
+        if held {
+            // While camera or LiDAR measure the target, follow its EKF estimate.
             if self.pursuing_loss {
                 self.pursuing_loss = false;
                 self.perception.set_reacquisition_prior(None);
             }
             self.spent = false;
             if let Some(est) = &target.estimate {
-                let at = target.last_lidar_update.or(target.last_camera_update).unwrap_or(now);
+                let at = target
+                    .last_lidar_update
+                    .or(target.last_camera_update)
+                    .unwrap_or(now);
                 self.last_target = Some((at, est.clone()));
             }
             return match &target.estimate {
@@ -268,7 +287,8 @@ impl Stack {
         if target.state == TargetState::Untagged {
             return PursuitGoal::Hold;
         }
-        // Lost or searching: the predictor steers.
+        // Coasting (neither camera nor LiDAR measures it), lost or searching: the predictor
+        // steers (paper §III-D). `cv` pursues exactly the coasting EKF's prediction.
         let obs = Observation {
             stamp: now,
             map_from_base,
@@ -278,13 +298,16 @@ impl Stack {
             people,
         };
         if !self.pursuing_loss {
-            let Some((at, last)) = self.last_target.as_ref() else { return PursuitGoal::Hold };
+            let Some((at, last)) = self.last_target.as_ref() else {
+                return PursuitGoal::Hold;
+            };
             let lost = LostTarget::from_track(*at, last);
             self.predictor.on_lost(&lost, &self.topo, &self.grid, &obs);
             self.pursuing_loss = true;
         }
         let prediction = self.predictor.update(&self.topo, &self.grid, &obs);
-        self.perception.set_reacquisition_prior(prediction.prior.clone());
+        self.perception
+            .set_reacquisition_prior(prediction.prior.clone());
         self.spent = prediction.mode == PursuitMode::Spent;
         let goal = prediction.goal.clone();
         self.last_prediction = Some(prediction);

@@ -92,8 +92,10 @@ const ATE_BOUND_DEG: f64 = 2.0;
 
 /// A paper-7 seed with a scored occlusion that `belief` recovers (found with
 /// `tagalong sim --scenario paper-7 --seed N --duration 90`).
-/// Seed 1 has two occlusions at ≈ 16–22 s, both re-acquired; 30 s covers them.
-const OCCLUSION_SEED: u64 = 1;
+/// Seed 6 has one scored occlusion in its first 30 s, re-acquired by `belief` (since the
+/// predictor takes over as soon as the target coasts; seed 1, used before, no longer meets an
+/// occlusion in that window).
+const OCCLUSION_SEED: u64 = 6;
 const OCCLUSION_SECS: f64 = 30.0;
 
 #[test]

@@ -70,7 +70,7 @@ impl Feed {
             self.pose.y + self.cmd.v * th.sin() * dt,
             th + self.cmd.omega * dt,
         );
-        if odometry && self.k % 2 == 0 {
+        if odometry && self.k.is_multiple_of(2) {
             let odom_from_base = self.start.inverse() * self.pose;
             self.stack.on_odometry(&WheelOdometry {
                 stamp: Stamp(t),
@@ -84,15 +84,15 @@ impl Feed {
                 accel_x: 0.0,
             });
         }
-        if self.k % 5 == 0 {
+        if self.k.is_multiple_of(5) {
             let (frame, _) = self.world.frame(t, self.pose, &[]);
             self.stack.on_detections(frame);
         }
-        if scans && self.k % 8 == 0 {
+        if scans && self.k.is_multiple_of(8) {
             let scan = self.world.scan(t, self.pose, &[]);
             self.stack.on_scan(scan);
         }
-        if self.k % 8 != 0 {
+        if !self.k.is_multiple_of(8) {
             return None;
         }
         let out = self.stack.tick(Stamp(t));
@@ -368,7 +368,12 @@ fn hostile_dt(jump: f64) -> impl Strategy<Value = f64> {
 fn msg(huge: f64, jump: f64) -> impl Strategy<Value = Msg> {
     let boxes = prop::collection::vec(
         (
-            [hostile_f64(huge), hostile_f64(huge), hostile_f64(huge), hostile_f64(huge)],
+            [
+                hostile_f64(huge),
+                hostile_f64(huge),
+                hostile_f64(huge),
+                hostile_f64(huge),
+            ],
             prop::option::of(prop::collection::vec(
                 prop_oneof![3 => -1.0..1.0f32, 1 => Just(f32::NAN), 1 => Just(f32::INFINITY)],
                 0..130,
@@ -418,7 +423,11 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
     };
     for m in msgs {
         match m {
-            Msg::Scan { dt, angle_increment, ranges } => stack.on_scan(LaserScan {
+            Msg::Scan {
+                dt,
+                angle_increment,
+                ranges,
+            } => stack.on_scan(LaserScan {
                 stamp: clock(dt),
                 angle_min: -std::f64::consts::PI,
                 angle_increment,
@@ -432,9 +441,15 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
                 v,
                 omega: theta,
             }),
-            Msg::Imu { dt, yaw_rate, accel_x } => {
-                stack.on_imu(&ImuSample { stamp: clock(dt), yaw_rate, accel_x })
-            }
+            Msg::Imu {
+                dt,
+                yaw_rate,
+                accel_x,
+            } => stack.on_imu(&ImuSample {
+                stamp: clock(dt),
+                yaw_rate,
+                accel_x,
+            }),
             Msg::Detections { dt, boxes } => stack.on_detections(DetectionFrame {
                 stamp: clock(dt),
                 image_width: 1280,

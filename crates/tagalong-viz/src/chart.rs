@@ -178,7 +178,14 @@ pub fn cdf_chart(
 }
 
 /// A histogram of `values` with `bins` equal bins over [lo, hi].
-pub fn histogram(title: &str, x_label: &str, values: &[f64], lo: f64, hi: f64, bins: usize) -> String {
+pub fn histogram(
+    title: &str,
+    x_label: &str,
+    values: &[f64],
+    lo: f64,
+    hi: f64,
+    bins: usize,
+) -> String {
     let bins = bins.max(1);
     let mut counts = vec![0usize; bins];
     for &v in values.iter().filter(|v| v.is_finite()) {

@@ -16,7 +16,12 @@ pub struct Style {
 
 impl Style {
     pub fn new(color: &str, width_m: f64) -> Self {
-        Self { color: color.into(), width_m, opacity: 1.0, dashed: false }
+        Self {
+            color: color.into(),
+            width_m,
+            opacity: 1.0,
+            dashed: false,
+        }
     }
 
     pub fn opacity(mut self, o: f64) -> Self {
@@ -56,8 +61,14 @@ impl Scene {
             corners.iter().map(|c| c.y).fold(f64::INFINITY, f64::min),
         );
         let max = Point2::new(
-            corners.iter().map(|c| c.x).fold(f64::NEG_INFINITY, f64::max),
-            corners.iter().map(|c| c.y).fold(f64::NEG_INFINITY, f64::max),
+            corners
+                .iter()
+                .map(|c| c.x)
+                .fold(f64::NEG_INFINITY, f64::max),
+            corners
+                .iter()
+                .map(|c| c.y)
+                .fold(f64::NEG_INFINITY, f64::max),
         );
         let mut s = Scene {
             min,
@@ -144,7 +155,11 @@ impl Scene {
             let _ = write!(d, "{}{:.3},{:.3}", if i == 0 { "" } else { " " }, p.x, p.y);
         }
         let dash = if style.dashed {
-            format!(r#" stroke-dasharray="{:.3} {:.3}""#, style.width_m * 4.0, style.width_m * 3.0)
+            format!(
+                r#" stroke-dasharray="{:.3} {:.3}""#,
+                style.width_m * 4.0,
+                style.width_m * 3.0
+            )
         } else {
             String::new()
         };
@@ -211,7 +226,11 @@ impl Scene {
         );
         s.push_str(r#"<rect width="100%" height="100%" fill="white"/>"#);
         if !self.title.is_empty() {
-            let _ = write!(s, r#"<text x="8" y="20" font-size="16">{}</text>"#, esc(&self.title));
+            let _ = write!(
+                s,
+                r#"<text x="8" y="20" font-size="16">{}</text>"#,
+                esc(&self.title)
+            );
         }
         let _ = write!(
             s,

@@ -25,7 +25,10 @@ pub(crate) fn obstacle_surface(grid: &OccupancyGrid) -> OccupancyGrid {
                     if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
                         continue;
                     }
-                    let c = CellIndex { ix: nx as usize, iy: ny as usize };
+                    let c = CellIndex {
+                        ix: nx as usize,
+                        iy: ny as usize,
+                    };
                     if grid.get(c) != OccupancyState::Occupied {
                         interior = false;
                         break 'n;
