@@ -64,14 +64,7 @@ impl OccupancyGrid {
 
     /// The cell containing map-frame point `p`, if inside the grid.
     pub fn cell_of(&self, p: Point2) -> Option<CellIndex> {
-        let q = grid_local(self.origin, p);
-        let fx = q.x / self.resolution;
-        let fy = q.y / self.resolution;
-        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
-            return None;
-        }
-        let (ix, iy) = (fx as usize, fy as usize);
-        (ix < self.width && iy < self.height).then_some(CellIndex { ix, iy })
+        locate_cell(self.origin, self.resolution, self.width, self.height, p)
     }
 
     /// Map-frame centre of a cell.
@@ -215,6 +208,24 @@ fn grid_local(origin: Pose2, p: Point2) -> Point2 {
     }
 }
 
+/// The cell of a `width × height` grid with corner `origin` containing map-frame point `p`.
+#[inline]
+fn locate_cell(
+    origin: Pose2,
+    resolution: f64,
+    width: usize,
+    height: usize,
+    p: Point2,
+) -> Option<CellIndex> {
+    let q = grid_local(origin, p);
+    let (fx, fy) = (q.x / resolution, q.y / resolution);
+    if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+        return None;
+    }
+    let (ix, iy) = (fx as usize, fy as usize);
+    (ix < width && iy < height).then_some(CellIndex { ix, iy })
+}
+
 /// Parameter along `dir` (grid units) where a ray from (gx, gy) enters [0,w)×[0,h).
 fn enter_box(gx: f64, gy: f64, dir: Point2, w: f64, h: f64) -> Option<f64> {
     let mut t0: f64 = 0.0;
@@ -304,14 +315,8 @@ impl DistanceField {
     /// Distance (m) to the nearest obstacle from the cell containing `p`; outside the grid,
     /// `None`.
     pub fn distance_at(&self, p: Point2) -> Option<f64> {
-        let q = grid_local(self.origin, p);
-        let fx = q.x / self.resolution;
-        let fy = q.y / self.resolution;
-        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
-            return None;
-        }
-        let (ix, iy) = (fx as usize, fy as usize);
-        (ix < self.width && iy < self.height).then(|| self.distances[iy * self.width + ix] as f64)
+        let c = locate_cell(self.origin, self.resolution, self.width, self.height, p)?;
+        Some(self.distances[c.iy * self.width + c.ix] as f64)
     }
 }
 
