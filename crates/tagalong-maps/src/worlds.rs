@@ -163,13 +163,30 @@ impl CorridorLayout {
             grid.set(c, OccupancyState::Occupied);
         }
         for r in &rects {
-            let (a, b) = r.bbox();
-            let free: Vec<CellIndex> = cells_in(&grid, a, b)
-                .filter(|&(_, p)| r.contains(p))
-                .map(|(c, _)| c)
-                .collect();
-            for c in free {
-                grid.set(c, OccupancyState::Free);
+            carve(&mut grid, r);
+        }
+        // Door recesses on alternating sides: real corridors are not featureless tubes, and
+        // a featureless corridor is unobservable along its axis for AMCL's scan matching.
+        for (k, r) in rects.iter().enumerate() {
+            let n = r.dir.perp_left();
+            let mut side = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let mut t = DOOR_END_CLEARANCE_M;
+            while t + DOOR_END_CLEARANCE_M <= r.len {
+                let centre = r.a + r.dir * t + n * (side * (r.half + 0.5 * DOOR_DEPTH_M));
+                let half_len = 0.5 * (DOOR_WIDTH_M - DOOR_DEPTH_M);
+                let behind = n * (side * (0.5 * DOOR_DEPTH_M + MIN_WALL_BEHIND_DOOR_M));
+                let wall_stays = (-2..=2).all(|j| {
+                    let along = r.dir * (0.5 * DOOR_WIDTH_M * j as f64 / 2.0);
+                    grid.state_at(centre + along + behind) == OccupancyState::Occupied
+                });
+                if let (true, Some(niche)) = (
+                    wall_stays,
+                    Rect::new(centre - r.dir * half_len, centre + r.dir * half_len, DOOR_DEPTH_M),
+                ) {
+                    carve(&mut grid, &niche);
+                }
+                t += DOOR_SPACING_M;
+                side = -side;
             }
         }
         grid
@@ -222,6 +239,26 @@ struct Rect {
     dir: Point2,
     len: f64,
     half: f64,
+}
+
+/// Door recesses: spacing along a corridor, width, depth, and how far from a corridor's ends
+/// the first and last may be, m; and the wall that must remain behind a recess, m.
+const DOOR_SPACING_M: f64 = 6.0;
+const DOOR_WIDTH_M: f64 = 1.0;
+const DOOR_DEPTH_M: f64 = 0.3;
+const DOOR_END_CLEARANCE_M: f64 = 3.0;
+const MIN_WALL_BEHIND_DOOR_M: f64 = 0.25;
+
+/// Mark the cells inside `r` free.
+fn carve(grid: &mut OccupancyGrid, r: &Rect) {
+    let (a, b) = r.bbox();
+    let free: Vec<CellIndex> = cells_in(grid, a, b)
+        .filter(|&(_, p)| r.contains(p))
+        .map(|(c, _)| c)
+        .collect();
+    for c in free {
+        grid.set(c, OccupancyState::Free);
+    }
 }
 
 impl Rect {

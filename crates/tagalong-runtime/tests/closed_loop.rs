@@ -92,10 +92,10 @@ const ATE_BOUND_DEG: f64 = 2.0;
 
 /// A paper-7 seed with a scored occlusion that `belief` recovers (found with
 /// `tagalong sim --scenario paper-7 --seed N --duration 90`).
-/// Seed 6 has one scored occlusion in its first 30 s, re-acquired by `belief` (since the
-/// predictor takes over as soon as the target coasts; seed 1, used before, no longer meets an
-/// occlusion in that window).
-const OCCLUSION_SEED: u64 = 6;
+/// Seed 12 has one scored occlusion in its first 30 s, re-acquired by `belief`. The crowd is
+/// chaotic, so any change to the world or the stack moves occlusions between seeds: re-find
+/// one with `tagalong sim --scenario paper-7 --seed N --duration 30` when this fails.
+const OCCLUSION_SEED: u64 = 12;
 const OCCLUSION_SECS: f64 = 30.0;
 
 #[test]
