@@ -181,7 +181,11 @@ impl CorridorLayout {
                 });
                 if let (true, Some(niche)) = (
                     wall_stays,
-                    Rect::new(centre - r.dir * half_len, centre + r.dir * half_len, DOOR_DEPTH_M),
+                    Rect::new(
+                        centre - r.dir * half_len,
+                        centre + r.dir * half_len,
+                        DOOR_DEPTH_M,
+                    ),
                 ) {
                     carve(&mut grid, &niche);
                 }
