@@ -54,7 +54,7 @@ fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
             .iter()
             .map(|s| s.to_string())
             .collect(),
-        "generated" => vec!["generated".to_string()],
+        "generated" => return generated_suite(),
         list => list
             .split(',')
             .map(|s| s.trim().to_string())
@@ -65,6 +65,33 @@ fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
         bail!("--suite: no scenarios named");
     }
     names.iter().map(|n| load_scenario(n)).collect()
+}
+
+/// Four procedural buildings (two grid-style with loops, two tree-style without), each the
+/// built-in `generated` scenario with its own building seed.
+fn generated_suite() -> Result<Vec<Scenario>> {
+    use tagalong_maps::generator::BuildingStyle;
+    let base = load_scenario("generated")?;
+    let layouts = [
+        (1, BuildingStyle::Grid, "grid"),
+        (2, BuildingStyle::Grid, "grid"),
+        (3, BuildingStyle::Tree, "tree"),
+        (4, BuildingStyle::Tree, "tree"),
+    ];
+    let mut out = Vec::new();
+    for (seed, style, label) in layouts {
+        let mut s = base.clone();
+        s.name = format!("generated-{label}-{seed}");
+        match &mut s.world {
+            tagalong_sim::WorldRef::Generated { params } => {
+                params.seed = seed;
+                params.style = style;
+            }
+            _ => bail!("the built-in `generated` scenario no longer uses a generated world"),
+        }
+        out.push(s);
+    }
+    Ok(out)
 }
 
 #[derive(Serialize)]
