@@ -11,6 +11,22 @@ const OTHERS: &str = "#999999";
 const LANES: &str = "#56B4E9";
 const HYP: &str = "#CC79A7";
 
+/// Consecutive runs of `pts` whose steps are shorter than `max_step` metres.
+fn split_at_jumps(pts: &[Point2], max_step: f64) -> Vec<&[Point2]> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for i in 1..pts.len() {
+        if pts[i].distance(pts[i - 1]) > max_step {
+            out.push(&pts[start..i]);
+            start = i;
+        }
+    }
+    if start < pts.len() {
+        out.push(&pts[start..]);
+    }
+    out
+}
+
 pub fn world_picture(world: &World) -> String {
     let mut s = Scene::for_grid(&world.grid, 16.0);
     s.title(&format!(
@@ -37,7 +53,10 @@ pub fn run_picture(world: &World, run: &RunOutput, title: &str) -> String {
             .iter()
             .filter_map(|t| t.people.get(k).copied())
             .collect();
-        s.polyline(&pts, &Style::new(OTHERS, 0.06).opacity(0.35));
+        // A person who left the view is respawned elsewhere: break the line at the jump.
+        for piece in split_at_jumps(&pts, 2.0) {
+            s.polyline(piece, &Style::new(OTHERS, 0.06).opacity(0.35));
+        }
     }
     let target: Vec<Point2> = run.trace.iter().map(|t| t.target).collect();
     s.polyline(&target, &Style::new(TARGET, 0.12));
