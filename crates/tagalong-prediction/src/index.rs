@@ -54,6 +54,15 @@ pub struct LaneIndex {
 
 impl LaneIndex {
     /// Index `map` with square cells of `cell_m` metres (at most 512 × 512 cells).
+    /// The index cached in `slot`, rebuilt (with `INDEX_CELL_M` cells) when it was built for
+    /// another map.
+    pub fn cached<'a>(slot: &'a mut Option<LaneIndex>, map: &TopoMap) -> &'a LaneIndex {
+        if !slot.as_ref().is_some_and(|i| i.matches(map)) {
+            *slot = Some(LaneIndex::build(map, INDEX_CELL_M));
+        }
+        slot.get_or_insert_with(|| LaneIndex::build(map, INDEX_CELL_M))
+    }
+
     pub fn build(map: &TopoMap, cell_m: f64) -> Self {
         let (mut lo, mut hi) = (
             Point2::new(f64::MAX, f64::MAX),

@@ -6,7 +6,7 @@
 
 use crate::baseline::{advance, elapsed, mixture_prior};
 use crate::config::PredictionConfig;
-use crate::index::{LaneIndex, INDEX_CELL_M};
+use crate::index::LaneIndex;
 use crate::lanes::map_candidates;
 use crate::search::{junction_points, Search};
 use crate::visibility::Sight;
@@ -60,16 +60,14 @@ impl Predictor for MapPredictor {
         obs: &Observation,
     ) {
         let sight = Sight::from_observation(obs);
-        if !self.index.as_ref().is_some_and(|i| i.matches(map)) {
-            self.index = Some(LaneIndex::build(map, INDEX_CELL_M));
-        }
+        let index = LaneIndex::cached(&mut self.index, map);
         let cands = map_candidates(
             lost,
             map,
             grid,
             sight.as_ref(),
             &self.cfg,
-            self.index.as_ref(),
+            Some(index),
             false,
         );
         let active = cands.iter().filter(|c| !c.in_sight_straight).count();
