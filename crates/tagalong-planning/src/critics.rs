@@ -115,6 +115,29 @@ pub struct CriticsConfig {
 }
 
 /// Linear cost of a clearance: 1 at contact, 0 beyond `margin`.
+/// Score a rollout by its smallest clearance (`clearance_of` each pose, `None` = not
+/// known there): rejected at the first pose in contact, else the clearance cost.
+fn score_clearance(
+    r: &Rollout<'_>,
+    margin: f64,
+    clearance_of: impl Fn(&Pose2) -> Option<f64>,
+) -> CriticResult {
+    let mut min_clear = f64::INFINITY;
+    for (k, pose) in r.poses.iter().enumerate() {
+        let Some(clear) = clearance_of(pose) else {
+            continue;
+        };
+        if clear <= 0.0 {
+            return CriticResult::Reject(RejectReason::Contact {
+                time_s: r.time(k),
+                clearance_m: clear,
+            });
+        }
+        min_clear = min_clear.min(clear);
+    }
+    CriticResult::Cost(clearance_cost(min_clear, margin))
+}
+
 fn clearance_cost(clearance: f64, margin: f64) -> f64 {
     if margin > 0.0 {
         ((margin - clearance) / margin).clamp(0.0, 1.0)
@@ -189,23 +212,14 @@ impl Critic for ObstacleClearance {
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let margin = self.cfg.margin_m.max(0.0);
         let cap = self.footprint + margin + 1e-6;
-        let mut min_clear = f64::INFINITY;
-        for (k, pose) in r.poses.iter().enumerate() {
+        score_clearance(r, margin, |pose| {
             let p = pose.translation();
             // The O(1) estimate decides far from contact; near contact the exact search does.
-            let clear = match self.buckets.estimate(p) {
+            Some(match self.buckets.estimate(p) {
                 Some(est) if est - FIELD_ERR > self.footprint => est.min(cap) - self.footprint,
                 _ => self.buckets.nearest_distance(p, cap) - self.footprint,
-            };
-            if clear <= 0.0 {
-                return CriticResult::Reject(RejectReason::Contact {
-                    time_s: r.time(k),
-                    clearance_m: clear,
-                });
-            }
-            min_clear = min_clear.min(clear);
-        }
-        CriticResult::Cost(clearance_cost(min_clear, margin))
+            })
+        })
     }
 }
 
@@ -338,21 +352,10 @@ impl Critic for StaticMapClearance {
         }
         let margin = self.cfg.margin_m.max(0.0);
         let slack = 0.5 * std::f64::consts::SQRT_2 * self.local.resolution;
-        let mut min_clear = f64::INFINITY;
-        for (k, pose) in r.poses.iter().enumerate() {
-            let Some(d) = self.local.distance_at(pose.translation()) else {
-                continue;
-            };
-            let clear = d - slack - self.footprint;
-            if clear <= 0.0 {
-                return CriticResult::Reject(RejectReason::Contact {
-                    time_s: r.time(k),
-                    clearance_m: clear,
-                });
-            }
-            min_clear = min_clear.min(clear);
-        }
-        CriticResult::Cost(clearance_cost(min_clear, margin))
+        score_clearance(r, margin, |pose| {
+            let d = self.local.distance_at(pose.translation())?;
+            Some(d - slack - self.footprint)
+        })
     }
 }
 
