@@ -2,6 +2,7 @@
 //! DeepSORT features): people are upright cylinders projected through the true pinhole model.
 
 use crate::appearance::{AppearanceModel, EmbeddingConfig};
+use crate::sanitize::nonneg;
 use crate::trace::WallTracer;
 use crate::truth::{PersonTruth, RobotTruth};
 use rand::Rng;
@@ -530,13 +531,5 @@ fn ordered(a: f64, b: f64) -> (f64, f64) {
         (a, b)
     } else {
         (b, a)
-    }
-}
-
-fn nonneg(x: f64) -> f64 {
-    if x.is_finite() {
-        x.max(0.0)
-    } else {
-        0.0
     }
 }

@@ -2,6 +2,7 @@
 //! The gyro has a per-run turn-on bias, a bias random walk and white noise, so a still robot
 //! reads a non-zero mean yaw rate that the estimator must not integrate blindly.
 
+use crate::sanitize::{finite_or_zero, nonneg};
 use crate::truth::RobotTruth;
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -92,21 +93,5 @@ impl ImuSim {
             yaw_rate,
             accel_x,
         }
-    }
-}
-
-fn finite_or_zero(x: f64) -> f64 {
-    if x.is_finite() {
-        x
-    } else {
-        0.0
-    }
-}
-
-fn nonneg(x: f64) -> f64 {
-    if x.is_finite() {
-        x.max(0.0)
-    } else {
-        0.0
     }
 }

@@ -11,6 +11,7 @@ pub mod camera;
 pub mod imu;
 pub mod lidar;
 pub mod odometry;
+mod sanitize;
 mod trace;
 pub mod truth;
 

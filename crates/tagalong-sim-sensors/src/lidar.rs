@@ -1,6 +1,7 @@
 //! The 2D LiDAR (paper §III-B: a VLP-16 downsampled to a planar scan): walls from the occupancy
 //! grid, people as circles, Gaussian range noise, dropouts.
 
+use crate::sanitize::nonneg;
 use crate::trace::WallTracer;
 use crate::truth::{PersonTruth, RobotTruth};
 use rand::Rng;
@@ -204,13 +205,5 @@ impl LidarSim {
                 best[i] = (t, k);
             }
         }
-    }
-}
-
-fn nonneg(x: f64) -> f64 {
-    if x.is_finite() {
-        x.max(0.0)
-    } else {
-        0.0
     }
 }

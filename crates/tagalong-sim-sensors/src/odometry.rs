@@ -4,6 +4,7 @@
 //! grows with the distance each wheel rolls. So the drift grows with distance travelled, not
 //! with time, and a still robot's odometry does not move.
 
+use crate::sanitize::{finite_or_zero, nonneg};
 use crate::truth::RobotTruth;
 use rand::Rng;
 use rand_distr::StandardNormal;
@@ -137,21 +138,5 @@ fn arc_increment(ds: f64, dtheta: f64) -> Pose2 {
     } else {
         let r = ds / dtheta;
         Pose2::new(r * dtheta.sin(), r * (1.0 - dtheta.cos()), dtheta)
-    }
-}
-
-fn finite_or_zero(x: f64) -> f64 {
-    if x.is_finite() {
-        x
-    } else {
-        0.0
-    }
-}
-
-fn nonneg(x: f64) -> f64 {
-    if x.is_finite() {
-        x.max(0.0)
-    } else {
-        0.0
     }
 }
