@@ -46,6 +46,9 @@ pub struct BenchArgs {
     /// perception and localisation alone).
     #[arg(long, value_enum, default_value = "stack")]
     pub driver: crate::commands::DriverArg,
+    /// A stack configuration TOML applied to every run (see `tagalong config`), for ablations.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
@@ -119,6 +122,10 @@ struct PredictorSummary {
     id_switches_per_20_min: f64,
     tick_latency_p50_us: Option<f64>,
     tick_latency_p99_us: Option<f64>,
+    /// Failed (late or re-tag) events by what the stack did after the target reappeared.
+    failures_by_cause: BTreeMap<String, usize>,
+    /// Median robot–target distance when the target reappeared: successes, failures, m.
+    median_distance_at_reappearance_m: (Option<f64>, Option<f64>),
 }
 
 fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
@@ -127,8 +134,24 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
     let successes: usize = ms.iter().map(|m| m.reacquisition.successes).sum();
     let mut in_band = 0;
     let mut in_band_ok = 0;
+    let mut failures_by_cause: BTreeMap<String, usize> = BTreeMap::new();
+    let (mut d_ok, mut d_fail) = (Vec::new(), Vec::new());
     for r in runs {
         for e in r.timeline_score.events.iter().filter(|e| e.is_scored()) {
+            if let Some(c) = e.failure {
+                let name = serde_json::to_value(c)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_owned))
+                    .unwrap_or_default();
+                *failures_by_cause.entry(name).or_default() += 1;
+            }
+            if let Some(d) = e.robot_distance_at_end_m {
+                if e.is_success() {
+                    d_ok.push(d);
+                } else {
+                    d_fail.push(d);
+                }
+            }
             if (1.0..=7.0).contains(&e.duration) {
                 in_band += 1;
                 in_band_ok += usize::from(e.is_success());
@@ -182,6 +205,8 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
         },
         tick_latency_p50_us: quantile(&p50, 0.5),
         tick_latency_p99_us: quantile(&p99, 0.5),
+        failures_by_cause,
+        median_distance_at_reappearance_m: (quantile(&d_ok, 0.5), quantile(&d_fail, 0.5)),
     }
 }
 
@@ -203,6 +228,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             }
         }
     }
+    let stack = crate::commands::load_stack_config(a.config.as_deref())?;
     let workers = a
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
@@ -223,7 +249,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let results: Mutex<Vec<Slot>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..workers {
-            let (jobs, next, results, pb) = (&jobs, &next, &results, pb.clone());
+            let (jobs, next, results, pb, stack) = (&jobs, &next, &results, pb.clone(), &stack);
             let duration = a.duration;
             let driver = a.driver.into();
             scope.spawn(move || loop {
@@ -232,6 +258,10 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                     break;
                 };
                 let mut opts = RunOptions::new(*seed, *pred);
+                opts.stack = tagalong_runtime::StackConfig {
+                    predictor: *pred,
+                    ..stack.clone()
+                };
                 opts.duration_s = duration;
                 opts.driver = driver;
                 let r = run_scenario(scenario, &opts, &mut |_| {}).map_err(|e| e.to_string());
@@ -457,6 +487,28 @@ fn write_report(
             opt(s.tick_latency_p99_us, " µs"),
         );
     }
+    let causes = ["wrong_person", "ghost", "imprecise", "not_reacquired"];
+    let _ = writeln!(
+        md,
+        "\n## Why events failed (late or re-tag failure), by what the stack did after the target reappeared\n"
+    );
+    let _ = writeln!(md, "| predictor | failed | on another person | on nobody (ghost) | on the target, > 0.5 m off | not tracked | robot–target distance at reappearance: successes / failures (median) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for s in &summaries {
+        let n = |c: &str| s.failures_by_cause.get(c).copied().unwrap_or(0);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} / {} |",
+            s.predictor,
+            causes.iter().map(|c| n(c)).sum::<usize>(),
+            n(causes[0]),
+            n(causes[1]),
+            n(causes[2]),
+            n(causes[3]),
+            opt(s.median_distance_at_reappearance_m.0, " m"),
+            opt(s.median_distance_at_reappearance_m.1, " m"),
+        );
+    }
     let _ = writeln!(md, "\n## Per scenario (re-acquired / events)\n");
     let _ = write!(md, "| scenario |");
     for p in &a.predictors {
@@ -518,6 +570,9 @@ fn reproduce_flags(a: &BenchArgs) -> String {
     let mut f = String::new();
     if matches!(a.driver, crate::commands::DriverArg::Truth) {
         f.push_str(" --driver truth");
+    }
+    if let Some(c) = &a.config {
+        let _ = write!(f, " --config {}", c.display());
     }
     if let Some(d) = a.duration {
         let _ = write!(f, " --duration {d}");

@@ -85,6 +85,22 @@ pub enum EventOutcome {
     Censored,
 }
 
+/// Why an event that was not re-acquired in time failed: what the stack did most of the time
+/// in the window after the target became observable again (for diagnosis, not scoring).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureCause {
+    /// The estimate followed another person (an ID switch or a wrong re-acquisition).
+    WrongPerson,
+    /// The stack reported the target tracked, but its estimate was on nobody (a ghost track on
+    /// clutter, or the EKF drifted away).
+    Ghost,
+    /// The estimate was on the true target but farther than the re-acquisition radius.
+    Imprecise,
+    /// The stack did not report the target tracked (coasting, lost or searching).
+    NotReacquired,
+}
+
 /// One occlusion event and its outcome.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OcclusionEvent {
@@ -95,6 +111,12 @@ pub struct OcclusionEvent {
     /// s (to the end of the run for a censored event)
     pub duration: f64,
     pub outcome: EventOutcome,
+    /// For a scored event that was not re-acquired in time: the dominant failure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<FailureCause>,
+    /// Truth: robot–target distance when the target became observable again, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot_distance_at_end_m: Option<f64>,
 }
 
 impl OcclusionEvent {
@@ -149,6 +171,37 @@ fn correct(s: &TimelineSample, cfg: &EvalConfig) -> bool {
             .is_some_and(|e| e.distance(s.target_position) <= cfg.reacquire_radius_m)
 }
 
+/// The dominant failure in `window` (samples from the end of an event up to `until`).
+fn failure_cause(window: &[TimelineSample], until: f64, cfg: &EvalConfig) -> Option<FailureCause> {
+    let mut counts = [0usize; 4];
+    for s in window.iter().take_while(|s| s.t <= until + 1e-9) {
+        let cause = match (s.tracked, s.estimate_person) {
+            (false, _) => FailureCause::NotReacquired,
+            (true, Some(p)) if p != s.target_id => FailureCause::WrongPerson,
+            (true, Some(_)) => FailureCause::Imprecise,
+            (true, None) => match s.estimate {
+                Some(e) if e.distance(s.target_position) <= cfg.reacquire_radius_m => {
+                    FailureCause::Imprecise
+                }
+                _ => FailureCause::Ghost,
+            },
+        };
+        counts[cause as usize] += 1;
+    }
+    const ORDER: [FailureCause; 4] = [
+        FailureCause::WrongPerson,
+        FailureCause::Ghost,
+        FailureCause::Imprecise,
+        FailureCause::NotReacquired,
+    ];
+    // Any stretch on another person is the failure that matters most (it is an ID switch).
+    if counts[FailureCause::WrongPerson as usize] >= 10 {
+        return Some(FailureCause::WrongPerson);
+    }
+    let best = (0..4).max_by_key(|&k| (counts[k], std::cmp::Reverse(k)))?;
+    (counts[best] > 0).then_some(ORDER[best])
+}
+
 /// Score a timeline (samples in increasing time, uniformly or not).
 pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineScore {
     let run_end = samples.last().map_or(0.0, |s| s.t);
@@ -192,11 +245,21 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
                     }
                 }
             };
+            let failure = match (outcome, end) {
+                (EventOutcome::Late { .. } | EventOutcome::RetagFailure, Some(end_t)) => {
+                    failure_cause(&samples[j..], end_t + cfg.reacquire_window_s, cfg)
+                }
+                _ => None,
+            };
             events.push(OcclusionEvent {
                 start,
                 end,
                 duration,
                 outcome,
+                failure,
+                robot_distance_at_end_m: samples
+                    .get(j)
+                    .map(|s| s.robot_position.distance(s.target_position)),
             });
         }
         i = j;
@@ -325,6 +388,33 @@ mod tests {
         assert_eq!(sc.id_switches, 1);
         assert_eq!(sc.successes(), 0);
         assert_eq!(sc.events[0].outcome, EventOutcome::RetagFailure);
+        assert_eq!(sc.events[0].failure, Some(FailureCause::WrongPerson));
+    }
+
+    #[test]
+    fn a_failure_names_what_the_stack_did_after_the_event() {
+        // Occluded 10–13 s, then never tracked again: not re-acquired.
+        let s = timeline(600, |t| (!between(t, 10.0, 13.0), t < 10.0, Some(0)));
+        let sc = score_timeline(&s, &EvalConfig::default());
+        assert_eq!(sc.events[0].failure, Some(FailureCause::NotReacquired));
+        assert!((sc.events[0].robot_distance_at_end_m.unwrap() - 1.2).abs() < 1e-9);
+        // Tracked again, but on nobody: a ghost.
+        let s = timeline(600, |t| {
+            let occluded = between(t, 10.0, 13.0);
+            (!occluded, !occluded, (t < 10.0).then_some(0))
+        });
+        let mut s = s;
+        for x in s.iter_mut().filter(|x| x.t >= 13.0) {
+            x.estimate = Some(Point2::new(-50.0, 0.0));
+        }
+        let sc = score_timeline(&s, &EvalConfig::default());
+        assert_eq!(sc.events[0].failure, Some(FailureCause::Ghost));
+        // A success has no failure.
+        let s = timeline(600, |t| (!between(t, 10.0, 13.0), true, Some(0)));
+        assert_eq!(
+            score_timeline(&s, &EvalConfig::default()).events[0].failure,
+            None
+        );
     }
 
     #[test]

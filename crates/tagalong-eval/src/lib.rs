@@ -10,5 +10,6 @@ pub mod mot;
 pub mod stats;
 
 pub use events::{
-    score_timeline, EvalConfig, EventOutcome, OcclusionEvent, TimelineSample, TimelineScore,
+    score_timeline, EvalConfig, EventOutcome, FailureCause, OcclusionEvent, TimelineSample,
+    TimelineScore,
 };

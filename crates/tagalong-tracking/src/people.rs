@@ -34,6 +34,10 @@ pub struct FusionConfig {
     pub same_id_gate_distance: f64,
     /// Start tracks for person-like clusters outside the camera's view. Default true.
     pub track_outside_camera: bool,
+    /// A box whose bottom edge lies within this many pixels of the image's bottom is cut:
+    /// its feet are out of view, and its seed comes from the LiDAR cluster on its bearing
+    /// instead of the floor point, px. Default 2.
+    pub truncation_margin_px: f64,
 }
 
 impl Default for FusionConfig {
@@ -46,6 +50,7 @@ impl Default for FusionConfig {
             max_gate_distance: 1.0,
             same_id_gate_distance: 1.5,
             track_outside_camera: true,
+            truncation_margin_px: 2.0,
         }
     }
 }
@@ -94,6 +99,25 @@ impl PersonTrack {
     /// Time the prune clock runs from.
     fn prune_reference(&self) -> Stamp {
         self.last_lidar.unwrap_or(self.born)
+    }
+}
+
+/// Largest spread penalty charged (a track more diffuse than this is not associated).
+const MAX_SPREAD_PENALTY: f64 = 12.0;
+
+/// `ln(det S / det R)`: the log-determinant term of the Gaussian negative log-likelihood of a
+/// cluster under a track, relative to the measurement noise (≥ 0). The squared Mahalanobis
+/// distance alone favours diffuse tracks — a stale track coasting beside the target "fits" its
+/// cluster better than the target's own tight track and steals it; with this term the
+/// assignment compares likelihoods instead. Capped at [`MAX_SPREAD_PENALTY`].
+fn spread_penalty(ekf: &PersonEkf, b: &PersonBelief) -> f64 {
+    let s = ekf.innovation_cov(b).determinant();
+    let r = ekf.params.r_diag[0] * ekf.params.r_diag[1];
+    let p = (s / r).ln();
+    if p.is_finite() {
+        p.clamp(0.0, MAX_SPREAD_PENALTY)
+    } else {
+        MAX_SPREAD_PENALTY
     }
 }
 
@@ -241,15 +265,18 @@ impl PeopleTracker {
                 }
                 (Some(_), Some(_)) => f64::INFINITY,
                 _ => {
-                    if d > cfg.max_gate_distance {
+                    let m2 = self.ekf.mahalanobis2(&tr.belief, z);
+                    if d > cfg.max_gate_distance || m2.is_nan() || m2 > cfg.gate_chi2 {
                         f64::INFINITY
                     } else {
-                        self.ekf.mahalanobis2(&tr.belief, z)
+                        m2 + spread_penalty(&self.ekf, &tr.belief)
                     }
                 }
             }
         });
-        let pairs = assign_gated(&cost, cfg.gate_chi2);
+        // Gated by the Mahalanobis distance above; the assignment's own gate only bounds the
+        // cost of leaving a track unmatched.
+        let pairs = assign_gated(&cost, cfg.gate_chi2 + MAX_SPREAD_PENALTY);
         let mut cluster_used = vec![false; people.len()];
         for t in &mut self.tracks {
             t.measured = false;
@@ -398,6 +425,48 @@ mod tests {
         assert_eq!(pt.tracks().len(), 2);
         let tp = pt.people();
         assert!(tp.iter().all(|p| (p.speed - 1.0).abs() < 0.3), "{tp:?}");
+    }
+
+    #[test]
+    fn a_stale_diffuse_track_does_not_steal_a_walkers_cluster() {
+        // A walker tracked for 3 s, and beside it a track that has coasted unobserved for 3 s
+        // (another person who walked out of sight): the walker's cluster lies closer, in
+        // Mahalanobis terms, to the diffuse one. The walker's own track must keep it.
+        let mut pt = tracker();
+        let in_view = |_: Point2| false;
+        pt.update(Stamp(0.0), &[cluster(Point2::new(5.0, 5.0))], &[], &in_view);
+        let stale = pt.tracks()[0].id;
+        for k in 0..=30 {
+            let t = k as f64 * 0.1;
+            let a = Point2::new(0.3 * t, 0.0);
+            pt.update(Stamp(t + 0.05), &[cluster(a)], &[], &in_view);
+        }
+        let walker = pt
+            .tracks()
+            .iter()
+            .find(|t| t.id != stale)
+            .expect("walker track")
+            .id;
+        // The stale track now sits beside the walker, with a much wider covariance, and the
+        // walker's cluster comes 0.3 m off its prediction (localisation error, body shape).
+        pt.track_mut(stale).unwrap().belief.mean[0] = 0.92;
+        pt.track_mut(stale).unwrap().belief.mean[1] = 0.35;
+        let z = Point2::new(0.92, 0.3);
+        let (w, s) = (pt.track(walker).unwrap(), pt.track(stale).unwrap());
+        let (wb, sb) = (
+            pt.ekf.predict(&w.belief, 0.05),
+            pt.ekf.predict(&s.belief, 0.05),
+        );
+        assert!(
+            pt.ekf.mahalanobis2(&sb, z) < pt.ekf.mahalanobis2(&wb, z),
+            "set-up: the stale track must fit better by Mahalanobis alone"
+        );
+        pt.update(Stamp(3.1), &[cluster(z)], &[], &in_view);
+        assert!(
+            pt.track(walker).unwrap().measured,
+            "the walker kept its cluster"
+        );
+        assert!(!pt.track(stale).unwrap().measured);
     }
 
     #[test]

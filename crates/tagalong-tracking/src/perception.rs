@@ -35,6 +35,9 @@ pub struct PerceptionConfig {
 struct FrameSeed {
     seed: Seed,
     detection: usize,
+    /// False when the box was cut by the image's bottom edge and no LiDAR cluster lay on its
+    /// bearing: the feet are out of view, so the floor point is only a bound on the range.
+    reliable: bool,
 }
 
 /// Camera + LiDAR perception of people and of the tagged target.
@@ -48,6 +51,8 @@ pub struct Perception {
     target: TargetTracker,
     views: Vec<ImageTrackView>,
     seeds: Vec<FrameSeed>,
+    /// Person-like cluster centres of the latest scan, map frame (for bearing seeds).
+    person_clusters: Vec<Point2>,
     last_frame: Option<Stamp>,
     last_scan: Option<Stamp>,
     now: Option<Stamp>,
@@ -76,6 +81,7 @@ impl Perception {
             cfg,
             views: Vec::new(),
             seeds: Vec::new(),
+            person_clusters: Vec::new(),
             last_frame: None,
             last_scan: None,
             now: None,
@@ -135,14 +141,31 @@ impl Perception {
             if p_base.norm() > self.cfg.fusion.max_seed_range {
                 continue;
             }
+            let detection = t.matched_detection.unwrap_or(usize::MAX);
+            let bbox = frame
+                .detections
+                .get(detection)
+                .map_or(t.last_box, |d| d.bbox);
+            let cut =
+                bbox.y_max >= self.cfg.camera.height as f64 - self.cfg.fusion.truncation_margin_px;
+            let floor = map_from_base_at_capture * p_base;
+            let (position, reliable) = if cut {
+                match self.cluster_on_bearing(&bbox, map_from_base_at_capture, floor) {
+                    Some(c) => (c, true),
+                    None => (floor, false),
+                }
+            } else {
+                (floor, true)
+            };
             let seed = Seed {
                 image_track_id: t.id,
-                position: map_from_base_at_capture * p_base,
+                position,
                 stamp,
             };
             self.seeds.push(FrameSeed {
                 seed,
-                detection: t.matched_detection.unwrap_or(usize::MAX),
+                detection,
+                reliable,
             });
         }
         self.update_target_from_frame(frame, stamp);
@@ -198,11 +221,43 @@ impl Perception {
         if let Some(f) = frame.detections.get(fs.detection).and_then(unit_embedding) {
             self.target.add_feature(&f);
         }
-        self.apply_camera_to_target_ekf(fs.seed);
+        self.apply_camera_to_target_ekf(fs.seed, fs.reliable);
+    }
+
+    /// For a box cut by the image's bottom edge (a person closer than where the floor enters
+    /// the view: ≈2 m with the default mount), the floor point under it only bounds the range
+    /// from above; the bearing is still exact. The seed is then the person-like cluster of the
+    /// latest scan nearest to the box's bearing ray, inside the box's angular width and no
+    /// farther than that bound (+0.5 m). `None` when no cluster qualifies.
+    fn cluster_on_bearing(
+        &self,
+        bbox: &tagalong_core::PixelBox,
+        map_from_base: Pose2,
+        floor: Point2,
+    ) -> Option<Point2> {
+        let cam = &self.cfg.camera;
+        let map_from_cam = map_from_base * cam.base_from_camera_planar();
+        let origin = map_from_cam.translation();
+        let u = 0.5 * (bbox.x_min + bbox.x_max);
+        let bearing = map_from_cam.theta + ((cam.cx - u) / cam.fx).atan();
+        let dir = Point2::from_angle(bearing);
+        let half_width = 0.5 * (bbox.x_max - bbox.x_min).abs() / cam.fx;
+        let max_range = origin.distance(floor) + 0.5;
+        self.person_clusters
+            .iter()
+            .filter_map(|&c| {
+                let rel = c - origin;
+                let along = rel.dot(dir);
+                let perp = (rel.x * dir.y - rel.y * dir.x).abs();
+                let allowed = (half_width * along).max(0.25);
+                (along > 0.3 && along <= max_range && perp <= allowed).then_some((perp, c))
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, c)| c)
     }
 
     /// The 1 m reset (or a camera-born EKF when none exists).
-    fn apply_camera_to_target_ekf(&mut self, seed: Seed) {
+    fn apply_camera_to_target_ekf(&mut self, seed: Seed, reliable: bool) {
         if self.target.person_id.is_none() {
             self.target.person_id = self.people.bound_to(seed.image_track_id).map(|t| t.id);
         }
@@ -217,10 +272,10 @@ impl Perception {
                 let v = track.belief.speed() * back;
                 shifted.mean[0] += v * track.belief.heading().cos();
                 shifted.mean[1] += v * track.belief.heading().sin();
-                let reset = self
-                    .people
-                    .ekf
-                    .reset_if_drifted(&shifted, seed.position)
+                // A bound on the range is no measurement to reset to.
+                let reset = reliable
+                    .then(|| self.people.ekf.reset_if_drifted(&shifted, seed.position))
+                    .flatten()
                     .map(|mut r| {
                         r.mean[0] -= v * r.mean[2].cos();
                         r.mean[1] -= v * r.mean[2].sin();
@@ -341,6 +396,13 @@ impl Perception {
         self.target.end_transient();
         // Cluster the scan; seeds from the latest frame select clusters; associate and filter.
         let clusters = self.clusterer.cluster(scan, map_from_base, grid);
+        self.person_clusters.clear();
+        self.person_clusters.extend(
+            clusters
+                .iter()
+                .filter(|c| c.is_person() && c.centre.is_finite())
+                .map(|c| c.centre),
+        );
         let max_age = self.cfg.fusion.seed_max_age;
         let seeds: Vec<Seed> = self
             .seeds
@@ -409,7 +471,7 @@ impl Perception {
                 .find(|s| s.seed.image_track_id == track_id)
                 .copied()
             {
-                self.apply_camera_to_target_ekf(fs.seed);
+                self.apply_camera_to_target_ekf(fs.seed, fs.reliable);
             }
         }
         self.rebuild_views();
@@ -450,6 +512,16 @@ impl Perception {
     /// Every LiDAR person track (the target's included), map frame.
     pub fn people(&self) -> Vec<TrackedPerson> {
         self.people.people()
+    }
+
+    /// The LiDAR person tracks with their bookkeeping (birth, bindings), for diagnosis.
+    pub fn person_tracks(&self) -> &[crate::people::PersonTrack] {
+        self.people.tracks()
+    }
+
+    /// The LiDAR track currently carrying the target, if any.
+    pub fn target_person_id(&self) -> Option<u64> {
+        self.target.person_id
     }
 
     /// The target's state and estimate.
