@@ -1,6 +1,9 @@
 #!/usr/bin/env python3
 """ONNX Runtime's own (Python) latency for the fetched models, for docs/benchmarks.md.
-Measurement only; never used at run time. Usage: ort_python_timing.py [--threads 2]"""
+Measurement only; never used at run time.
+Usage: ort_python_timing.py [--threads 2] [--reps 20] [--no-spin] [--detector-only]
+--no-spin turns off ONNX Runtime's spin-waiting of idle intra-op threads (it spins by default),
+which matters when the cores are shared with other work (docs/vision.md)."""
 import argparse
 import os
 import time
@@ -26,16 +29,23 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--reps", type=int, default=20)
+    ap.add_argument("--no-spin", action="store_true")
+    ap.add_argument("--detector-only", action="store_true")
     a = ap.parse_args()
     cache = os.environ.get("TAGALONG_CACHE") or os.path.expanduser("~/.cache/tagalong")
     so = ort.SessionOptions()
     so.intra_op_num_threads = a.threads
     so.inter_op_num_threads = 1
+    if a.no_spin:
+        so.add_session_config_entry("session.intra_op.allow_spinning", "0")
     rng = np.random.default_rng(0)
     det = ort.InferenceSession(os.path.join(cache, "models", "yolov8-person-fall.onnx"), so,
                                providers=["CPUExecutionProvider"])
     x = rng.uniform(0, 1, (1, 3, 640, 640)).astype(np.float32)
-    print("detector 1x3x640x640: median %.1f ms, mean %.1f ms" % bench(det, x, a.reps))
+    print("detector 1x3x640x640 (threads %d, spin %s): median %.1f ms, mean %.1f ms"
+          % ((a.threads, "off" if a.no_spin else "on") + bench(det, x, a.reps)))
+    if a.detector_only:
+        return
     emb = ort.InferenceSession(os.path.join(cache, "models", "mobilenetv2_embedder.onnx"), so,
                                providers=["CPUExecutionProvider"])
     for n, h, w in [(1, 224, 224), (10, 224, 224), (1, 128, 64), (10, 128, 64)]:

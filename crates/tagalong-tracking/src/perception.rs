@@ -787,6 +787,61 @@ mod tests {
     }
 
     #[test]
+    fn a_close_target_cut_by_the_image_bottom_is_seeded_by_its_cluster_not_the_floor() {
+        // The robot closes to 1.0 m behind walker 0: the feet leave the view (the floor enters
+        // it ≈1.9 m ahead of the camera), the boxes are cut at the bottom row, and the floor
+        // point under them lies ≈1.1 m beyond the body — past the 1 m camera reset. The
+        // seed must come from the LiDAR cluster on the box's bearing instead.
+        let mut w = World::corridor(1, 3);
+        let mut p = Perception::new(PerceptionConfig::default());
+        let walker = |t: f64| Point2::new(3.0 + 0.8 * t, 0.8);
+        let gap = |t: f64| {
+            if t < 1.0 {
+                3.0
+            } else {
+                (3.0 - 2.0 * (t - 1.0)).max(1.0)
+            }
+        };
+        let pose = |t: f64| Pose2::new(walker(t).x - gap(t), 0.8, 0.0);
+        let (mut errs, mut states) = (Vec::new(), Vec::new());
+        for k in 0..(6 * 80) {
+            let t = k as f64 / 80.0;
+            if k % 5 == 0 {
+                let (mut f, _) = w.frame(t, pose(t), &[]);
+                for d in &mut f.detections {
+                    d.bbox.y_min = d.bbox.y_min.max(0.0);
+                    d.bbox.y_max = d.bbox.y_max.min(f.image_height as f64);
+                }
+                p.on_detections(&f, pose(t));
+            }
+            if k % 8 == 0 {
+                let sc = w.scan(t, pose(t), &[]);
+                p.on_scan(&sc, pose(t), &w.grid);
+            }
+            p.predict_to(Stamp(t));
+            if k == 79 {
+                let b = p.image_tracks()[0].bbox;
+                p.tag_at_pixel(0.5 * (b.x_min + b.x_max), 0.5 * (b.y_min + b.y_max))
+                    .expect("walker tagged");
+            }
+            if t >= 2.5 {
+                let r = p.target();
+                states.push(r.state);
+                errs.push(
+                    r.estimate
+                        .map_or(f64::INFINITY, |e| e.position.distance(walker(t))),
+                );
+            }
+        }
+        let worst = errs.iter().copied().fold(0.0, f64::max);
+        assert!(worst < 0.35, "worst target error {worst:.2} m while close");
+        assert!(
+            states.iter().all(|s| *s == TargetState::Tracking),
+            "camera and LiDAR both hold the close target: {states:?}"
+        );
+    }
+
+    #[test]
     fn occlusion_coasts_then_reacquires_in_the_prior() {
         let mut w = World::corridor(4, 2);
         let mut p = Perception::new(PerceptionConfig::default());

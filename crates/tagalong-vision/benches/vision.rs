@@ -1,8 +1,24 @@
-//! Detector and embedder latency per frame, for each backend (docs/benchmarks.md).
-//! Needs the fetched models; prints SKIPPED and measures nothing without them.
+//! Detector and embedder latency per frame, for each backend (docs/benchmarks.md, issue 7).
+//!
+//! - `detector_full_640_<backend>`: letterbox + run + decode + NMS of one 640×640 frame.
+//! - `detector_run_640_<backend>`: the network alone on the prepared `[1, 3, 640, 640]` input
+//!   (what `scripts/models/ort_python_timing.py` times in Python ONNX Runtime).
+//! - `detector_preprocess_640`, `detector_decode_640`: the Rust-only stages around it.
+//! - `embedder_10_crops_<w>x<h>_<backend>`: ten person crops of one frame (crop, resize,
+//!   normalise, run, L2-normalise) at the default 64×128 and at 224×224; ONNX Runtime runs
+//!   them as one batch, tract one by one (its plan has a fixed batch of 1).
+//!
+//! ONNX Runtime runs with 2 intra-op threads (the crate's default, as the Python script), its
+//! idle threads sleeping (the crate's default); `detector_run_640_onnxruntime_spin` lets them
+//! spin-wait as ONNX Runtime does by default (and the Python script without `--no-spin`).
+//! Needs the fetched models (`tagalong models fetch`); without them each group prints a
+//! `SKIPPED` line and measures nothing, so `cargo bench` passes on a fresh clone.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use image::RgbImage;
 use tagalong_core::PixelBox;
+use tagalong_vision::decode::{decode_yolov8, nms_class_aware};
+use tagalong_vision::preprocess::letterbox;
 use tagalong_vision::{
     BackendKind, Detector, DetectorConfig, Embedder, EmbedderConfig, ModelCache,
 };
@@ -11,35 +27,106 @@ fn backends() -> Vec<BackendKind> {
     let mut v = vec![BackendKind::Ort];
     if cfg!(feature = "tract") {
         v.push(BackendKind::Tract);
+    } else {
+        eprintln!("note: tract not measured (build with `--features tract`)");
     }
     v
 }
 
+/// `bus.jpg` squashed to 640×640 (a real photo with four people), or a synthetic gradient
+/// when the test assets were not fetched (latency does not depend on the content much).
+fn frame_640(cache: &ModelCache) -> RgbImage {
+    match image::open(cache.assets().join("bus.jpg")) {
+        Ok(img) => image::imageops::resize(
+            &img.to_rgb8(),
+            640,
+            640,
+            image::imageops::FilterType::Triangle,
+        ),
+        Err(_) => RgbImage::from_fn(640, 640, |x, y| {
+            image::Rgb([(x % 256) as u8, (y % 256) as u8, ((x + y) % 256) as u8])
+        }),
+    }
+}
+
+/// Ten person-sized boxes: the detections of the frame repeated, or a fixed grid of
+/// 60×150 px boxes when the frame has none.
+fn ten_boxes(found: &[PixelBox]) -> Vec<PixelBox> {
+    if found.is_empty() {
+        return (0..10)
+            .map(|i| {
+                let x = 60.0 * i as f64;
+                PixelBox::new(x, 100.0, x + 60.0, 250.0)
+            })
+            .collect();
+    }
+    found.iter().cycle().take(10).copied().collect()
+}
+
 fn bench(c: &mut Criterion) {
     let cache = ModelCache::from_env();
-    let Ok(img) = image::open(cache.assets().join("bus.jpg")).map(|i| i.to_rgb8()) else {
-        eprintln!("SKIPPED: run `tagalong models fetch --test-assets`");
-        return;
-    };
+    let img = frame_640(&cache);
     let mut g = c.benchmark_group("vision");
     g.sample_size(10);
+    let (input, lb) = letterbox(&img, 640, 640);
+    g.bench_function("detector_preprocess_640", |b| {
+        b.iter(|| letterbox(&img, 640, 640))
+    });
+    let mut boxes = Vec::new();
     for backend in backends() {
-        let Ok(mut det) = Detector::new(
-            DetectorConfig {
-                backend,
-                ..Default::default()
-            },
-            &cache,
-        ) else {
-            eprintln!("SKIPPED {backend:?}: detector did not load");
-            continue;
+        let config = DetectorConfig {
+            backend,
+            ..Default::default()
         };
-        g.bench_function(format!("detect_bus_{}", backend.name()), |b| {
+        let mut det = match Detector::new(config, &cache) {
+            Ok(d) => d,
+            Err(e) => {
+                eprintln!("SKIPPED detector/{}: {e}", backend.name());
+                continue;
+            }
+        };
+        if det.input_size() != (640, 640) {
+            eprintln!(
+                "SKIPPED detector/{}: model input is not 640×640",
+                backend.name()
+            );
+            continue;
+        }
+        g.bench_function(format!("detector_full_640_{}", backend.name()), |b| {
             b.iter(|| det.detect(&img).unwrap())
         });
-        let boxes: Vec<PixelBox> = det.detect(&img).unwrap().iter().map(|d| d.bbox).collect();
-        // ten crops per frame: the brief's crowded-corridor case
-        let ten: Vec<PixelBox> = boxes.iter().cycle().take(10).copied().collect();
+        g.bench_function(format!("detector_run_640_{}", backend.name()), |b| {
+            b.iter(|| det.run_raw(&input).unwrap())
+        });
+        if backend == BackendKind::Ort {
+            let spin = DetectorConfig {
+                spin_wait: true,
+                ..Default::default()
+            };
+            if let Ok(mut det) = Detector::new(spin, &cache) {
+                g.bench_function("detector_run_640_onnxruntime_spin", |b| {
+                    b.iter(|| det.run_raw(&input).unwrap())
+                });
+            }
+            let raw = det.run_raw(&input).unwrap();
+            let score = det.config().score_threshold;
+            let iou = det.config().iou_threshold;
+            g.bench_function("detector_decode_640", |b| {
+                b.iter(|| {
+                    let c = decode_yolov8(&raw, score).unwrap();
+                    nms_class_aware(c, iou, usize::MAX)
+                        .iter()
+                        .map(|c| lb.to_source(&c.bbox))
+                        .count()
+                })
+            });
+        }
+        if boxes.is_empty() {
+            boxes = det.detect(&img).unwrap().iter().map(|d| d.bbox).collect();
+        }
+    }
+    let ten = ten_boxes(&boxes);
+    for backend in backends() {
         for (w, h) in [(64u32, 128u32), (224, 224)] {
             let config = EmbedderConfig {
                 backend,
@@ -47,12 +134,17 @@ fn bench(c: &mut Criterion) {
                 input_height: h,
                 ..Default::default()
             };
-            let Ok(mut emb) = Embedder::new(config, &cache) else {
-                continue;
+            let mut emb = match Embedder::new(config, &cache) {
+                Ok(e) => e,
+                Err(e) => {
+                    eprintln!("SKIPPED embedder/{}: {e}", backend.name());
+                    continue;
+                }
             };
-            g.bench_function(format!("embed_10_crops_{w}x{h}_{}", backend.name()), |b| {
-                b.iter(|| emb.embed(&img, &ten).unwrap())
-            });
+            g.bench_function(
+                format!("embedder_10_crops_{w}x{h}_{}", backend.name()),
+                |b| b.iter(|| emb.embed(&img, &ten).unwrap()),
+            );
         }
     }
     g.finish();

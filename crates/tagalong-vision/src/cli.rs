@@ -54,6 +54,9 @@ pub struct ModelOptions {
     /// Intra-op threads.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Let ONNX Runtime's idle threads spin-wait (faster on idle cores, slower on shared ones).
+    #[arg(long)]
+    pub spin_wait: bool,
     /// Minimum class score, [0, 1].
     #[arg(long)]
     pub score: Option<f32>,
@@ -71,6 +74,10 @@ impl ModelOptions {
         if let Some(b) = self.backend {
             c.detector.backend = b;
             c.embedder.backend = b;
+        }
+        if self.spin_wait {
+            c.detector.spin_wait = true;
+            c.embedder.spin_wait = true;
         }
         if let Some(t) = self.threads {
             c.detector.threads = t;
@@ -228,6 +235,31 @@ pub struct TrackSummary {
     pub track_length_mean: f64,
     pub track_length_median: f64,
     pub track_length_max: usize,
+    /// Confirmed identities reported in more than 50 frames (5 s of vtest.avi).
+    pub tracks_over_50_frames: usize,
+    /// Frames from an identity's first to its last report, inclusive (gaps counted): mean,
+    /// median, max.
+    pub track_span_mean: f64,
+    pub track_span_median: f64,
+    pub track_span_max: usize,
+    /// Reading + decoding a frame, and drawing + writing outputs, ms per frame.
+    pub read_ms_mean: f64,
+    pub write_ms_mean: f64,
+    /// Frames each confirmed identity was reported in, ascending.
+    pub track_lengths: Vec<usize>,
+}
+
+/// Mean, median (upper) and max of a sorted list; zeros when empty.
+fn mean_median_max(sorted: &[usize]) -> (f64, f64, usize) {
+    if sorted.is_empty() {
+        return (0.0, 0.0, 0);
+    }
+    let mean = sorted.iter().sum::<usize>() as f64 / sorted.len() as f64;
+    (
+        mean,
+        sorted[sorted.len() / 2] as f64,
+        sorted[sorted.len() - 1],
+    )
 }
 
 enum Source {
@@ -283,13 +315,18 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
     let mut mot = std::io::BufWriter::new(std::fs::File::create(args.out.join("tracks.txt"))?);
     let bar = progress(total.unwrap_or(0), "track");
     let mut lengths: std::collections::BTreeMap<u64, usize> = Default::default();
+    // first and last frame each identity was reported in
+    let mut spans: std::collections::BTreeMap<u64, (usize, usize)> = Default::default();
     let (mut t_det, mut t_emb, mut t_trk, mut n_dets) = (0.0, 0.0, 0.0, 0usize);
+    let (mut t_read, mut t_write) = (0.0, 0.0);
     let start = Instant::now();
     let mut frame = 0usize;
     while args.max_frames.is_none_or(|m| frame < m) {
+        let t_start = Instant::now();
         let Some(mut img) = source.next()? else { break };
         frame += 1;
         let t0 = Instant::now();
+        t_read += (t0 - t_start).as_secs_f64();
         let people = detector.detect(&img)?;
         let t1 = Instant::now();
         let boxes: Vec<_> = people.iter().map(|p| p.bbox).collect();
@@ -318,6 +355,7 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
                 .map_or(1.0, |d| d.score);
             writeln!(mot, "{}", mot_line(frame, tr.id, &tr.last_box, score))?;
             *lengths.entry(tr.id).or_default() += 1;
+            spans.entry(tr.id).or_insert((frame, frame)).1 = frame;
             if !args.no_frames {
                 draw::annotate(&mut img, &tr.last_box, tr.id, draw::colour_for(tr.id));
             }
@@ -325,6 +363,7 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         if !args.no_frames {
             save_annotated(&img, &frames_dir.join(format!("{frame:06}.jpg")))?;
         }
+        t_write += t3.elapsed().as_secs_f64();
         bar.set_message(format!("{} people, {} tracks", dets.len(), lengths.len()));
         bar.inc(1);
     }
@@ -335,6 +374,10 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
     }
     let mut ls: Vec<usize> = lengths.values().copied().collect();
     ls.sort_unstable();
+    let mut span_list: Vec<usize> = spans.values().map(|(a, b)| b - a + 1).collect();
+    span_list.sort_unstable();
+    let (length_mean, length_median, length_max) = mean_median_max(&ls);
+    let (span_mean, span_median, span_max) = mean_median_max(&span_list);
     let n = frame as f64;
     let summary = TrackSummary {
         frames: frame,
@@ -345,13 +388,16 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         track_ms_mean: 1e3 * t_trk / n,
         detections_per_frame: n_dets as f64 / n,
         tracks: ls.len(),
-        track_length_mean: if ls.is_empty() {
-            0.0
-        } else {
-            ls.iter().sum::<usize>() as f64 / ls.len() as f64
-        },
-        track_length_median: ls.get(ls.len() / 2).copied().unwrap_or(0) as f64,
-        track_length_max: ls.last().copied().unwrap_or(0),
+        track_length_mean: length_mean,
+        track_length_median: length_median,
+        track_length_max: length_max,
+        tracks_over_50_frames: ls.iter().filter(|&&l| l > 50).count(),
+        track_span_mean: span_mean,
+        track_span_median: span_median,
+        track_span_max: span_max,
+        read_ms_mean: 1e3 * t_read / n,
+        write_ms_mean: 1e3 * t_write / n,
+        track_lengths: ls,
     };
     std::fs::write(
         args.out.join("summary.json"),

@@ -25,6 +25,9 @@ pub struct DetectorConfig {
     pub backend: BackendKind,
     /// Intra-op threads. Default 2.
     pub threads: usize,
+    /// ONNX Runtime threads spin-wait between operators. Default `false`: the robot's cores
+    /// are shared with the LiDAR pipeline, where spinning costs 2× (docs/vision.md).
+    pub spin_wait: bool,
     /// Minimum class score kept, in [0, 1]. Default 0.25 (Ultralytics' `conf`).
     pub score_threshold: f32,
     /// IoU above which a lower-scored box of the same class is suppressed. Default 0.45.
@@ -44,6 +47,7 @@ impl Default for DetectorConfig {
             model: None,
             backend: BackendKind::Ort,
             threads: 2,
+            spin_wait: false,
             score_threshold: 0.25,
             iou_threshold: 0.45,
             max_detections: 300,
@@ -123,6 +127,7 @@ impl Detector {
         let options = BackendOptions {
             kind: config.backend,
             threads: config.threads,
+            spin_wait: config.spin_wait,
             // Dynamic-size exports run at Ultralytics' default 640×640.
             fixed_input: Some(vec![1, 3, 640, 640]),
             ort_library: cache.ort_library(),

@@ -24,6 +24,9 @@ pub struct EmbedderConfig {
     pub backend: BackendKind,
     /// Intra-op threads. Default 2.
     pub threads: usize,
+    /// ONNX Runtime threads spin-wait between operators. Default `false` (see
+    /// `DetectorConfig::spin_wait`).
+    pub spin_wait: bool,
     /// Crop size fed to the network, px. Default 64 × 128 (w × h): person-shaped, ~6× cheaper
     /// than the 224 × 224 the weights were trained at, and it keeps the same-vs-different
     /// separation (docs/vision.md). The network pools globally, so any multiple of 32 works.
@@ -39,6 +42,7 @@ impl Default for EmbedderConfig {
             model: None,
             backend: BackendKind::Ort,
             threads: 2,
+            spin_wait: false,
             input_width: 64,
             input_height: 128,
             max_batch: 16,
@@ -84,6 +88,7 @@ impl Embedder {
         let options = BackendOptions {
             kind: config.backend,
             threads: config.threads,
+            spin_wait: config.spin_wait,
             fixed_input: Some(vec![
                 1,
                 3,

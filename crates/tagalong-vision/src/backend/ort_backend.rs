@@ -56,6 +56,8 @@ impl OrtBackend {
             .map_err(|e| load_err(path, e))?
             .with_intra_threads(options.threads.max(1))
             .map_err(|e| load_err(path, e))?
+            .with_intra_op_spinning(options.spin_wait)
+            .map_err(|e| load_err(path, e))?
             .commit_from_file(path)
             .map_err(|e| load_err(path, e))?;
         let input = session
