@@ -24,8 +24,9 @@ pub struct BenchArgs {
     /// comma-separated list of scenario names/files.
     #[arg(long, default_value = "paper")]
     pub suite: String,
-    /// Seeds per scenario (1..=K).
-    #[arg(long, default_value_t = 6)]
+    /// Seeds per scenario (1..=K). Default 20: ≥ 200 scored events of 1–7 s per predictor on
+    /// the paper suite (docs/benchmarks.md).
+    #[arg(long, default_value_t = 20)]
     pub seeds: u64,
     /// Predictors to compare (all four by default, in the same run).
     #[arg(long, value_delimiter = ',', default_value = "none,cv,map,belief")]
@@ -122,6 +123,12 @@ struct PredictorSummary {
     id_switches_per_20_min: f64,
     tick_latency_p50_us: Option<f64>,
     tick_latency_p99_us: Option<f64>,
+    /// Events that began while the stack held the true target, and how many of them succeeded.
+    events_held_at_start: usize,
+    successes_held_at_start: usize,
+    rate_held_at_start: Option<f64>,
+    /// Re-tags by the simulated operator after failed events.
+    operator_retags: usize,
     /// Failed (late or re-tag) events by what the stack did after the target reappeared.
     failures_by_cause: BTreeMap<String, usize>,
     /// Median robot–target distance when the target reappeared: successes, failures, m.
@@ -136,8 +143,13 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
     let mut in_band_ok = 0;
     let mut failures_by_cause: BTreeMap<String, usize> = BTreeMap::new();
     let (mut d_ok, mut d_fail) = (Vec::new(), Vec::new());
+    let (mut held, mut held_ok) = (0, 0);
     for r in runs {
         for e in r.timeline_score.events.iter().filter(|e| e.is_scored()) {
+            if e.held_at_start {
+                held += 1;
+                held_ok += usize::from(e.is_success());
+            }
             if let Some(c) = e.failure {
                 let name = serde_json::to_value(c)
                     .ok()
@@ -205,6 +217,10 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
         },
         tick_latency_p50_us: quantile(&p50, 0.5),
         tick_latency_p99_us: quantile(&p99, 0.5),
+        events_held_at_start: held,
+        successes_held_at_start: held_ok,
+        rate_held_at_start: (held > 0).then(|| held_ok as f64 / held as f64),
+        operator_retags: ms.iter().map(|m| m.operator_retags).sum(),
         failures_by_cause,
         median_distance_at_reappearance_m: (quantile(&d_ok, 0.5), quantile(&d_fail, 0.5)),
     }
@@ -492,6 +508,23 @@ fn write_report(
         md,
         "\n## Why events failed (late or re-tag failure), by what the stack did after the target reappeared\n"
     );
+    let _ = writeln!(md, "| predictor | events that began with the target held | re-acquired | rate [95 % CI] | operator re-tags |");
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for s in &summaries {
+        let ci = wilson_interval(s.successes_held_at_start, s.events_held_at_start);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} [{:.1}–{:.1} %] | {} |",
+            s.predictor,
+            s.events_held_at_start,
+            s.successes_held_at_start,
+            pct(s.rate_held_at_start),
+            100.0 * ci.0,
+            100.0 * ci.1,
+            s.operator_retags,
+        );
+    }
+    let _ = writeln!(md);
     let _ = writeln!(md, "| predictor | failed | on another person | on nobody (ghost) | on the target, > 0.5 m off | not tracked | robot–target distance at reappearance: successes / failures (median) |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for s in &summaries {

@@ -114,6 +114,10 @@ pub struct OcclusionEvent {
     /// For a scored event that was not re-acquired in time: the dominant failure.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failure: Option<FailureCause>,
+    /// Whether the stack held the true target at the last tick before the event (an event
+    /// that starts while the target is already lost is a consequence, not a new loss).
+    #[serde(default)]
+    pub held_at_start: bool,
     /// Truth: robot–target distance when the target became observable again, m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot_distance_at_end_m: Option<f64>,
@@ -257,6 +261,7 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
                 duration,
                 outcome,
                 failure,
+                held_at_start: i > 0 && correct(&samples[i - 1], cfg),
                 robot_distance_at_end_m: samples
                     .get(j)
                     .map(|s| s.robot_position.distance(s.target_position)),
@@ -398,6 +403,7 @@ mod tests {
         let sc = score_timeline(&s, &EvalConfig::default());
         assert_eq!(sc.events[0].failure, Some(FailureCause::NotReacquired));
         assert!((sc.events[0].robot_distance_at_end_m.unwrap() - 1.2).abs() < 1e-9);
+        assert!(sc.events[0].held_at_start);
         // Tracked again, but on nobody: a ghost.
         let s = timeline(600, |t| {
             let occluded = between(t, 10.0, 13.0);

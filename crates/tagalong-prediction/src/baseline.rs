@@ -66,9 +66,15 @@ pub(crate) fn mixture_prior(
         elapsed(lost, now),
         cfg.sigma_min_m,
     );
+    let heaviest = hypotheses
+        .iter()
+        .map(|h| h.weight)
+        .filter(|w| w.is_finite())
+        .fold(0.0, f64::max);
+    let floor = heaviest * cfg.min_relative_weight.clamp(0.0, 1.0);
     let mut points: Vec<WeightedPoint> = hypotheses
         .iter()
-        .filter(|h| h.weight > 0.0 && h.weight.is_finite())
+        .filter(|h| h.weight > 0.0 && h.weight.is_finite() && h.weight >= floor)
         .filter_map(|h| {
             let position = h.position_at(now)?;
             position.is_finite().then_some(WeightedPoint {
@@ -240,5 +246,57 @@ impl Predictor for CvPredictor {
                 PursuitMode::Pursuing
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::PriorConfig;
+    use tagalong_core::TimedPoint;
+
+    fn hypothesis(id: usize, x: f64, weight: f64) -> Hypothesis {
+        Hypothesis {
+            id,
+            lanes: Vec::new(),
+            points: vec![TimedPoint {
+                stamp: Stamp(0.0),
+                position: Point2::new(x, 0.0),
+            }],
+            weight,
+            status: HypothesisStatus::Active,
+        }
+    }
+
+    #[test]
+    fn light_hypotheses_do_not_widen_the_reacquisition_prior() {
+        let lost = LostTarget {
+            stamp: Stamp(0.0),
+            position: Point2::ZERO,
+            heading: 0.0,
+            speed: 0.3,
+            position_cov: [0.01, 0.0, 0.01],
+        };
+        let hs = [
+            hypothesis(0, 1.0, 0.6),
+            hypothesis(1, 5.0, 0.3),
+            hypothesis(2, 9.0, 0.1),
+        ];
+        let prior =
+            mixture_prior(&hs, &lost, Stamp(1.0), &PriorConfig::default()).expect("a prior");
+        // 0.1 < 0.3 · 0.6: the light branch is left out, the others renormalised.
+        assert_eq!(prior.hypotheses.len(), 2);
+        assert!((prior.hypotheses[0].weight - 2.0 / 3.0).abs() < 1e-12);
+        let all = PriorConfig {
+            min_relative_weight: 0.0,
+            ..PriorConfig::default()
+        };
+        assert_eq!(
+            mixture_prior(&hs, &lost, Stamp(1.0), &all)
+                .unwrap()
+                .hypotheses
+                .len(),
+            3
+        );
     }
 }

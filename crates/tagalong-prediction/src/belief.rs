@@ -8,8 +8,10 @@
 //! 2. Every update, negative information: a hypothesis whose predicted positions (over a
 //!    timing window) the robot sees clearly and empty is multiplied by `miss_factor`; what it
 //!    cannot see keeps its weight; normalise (the `outside` mass is never seen empty).
-//! 3. Goal: the viewpoint that brings the most belief into view soon, minus travel time;
-//!    when no viewpoint helps, the likeliest branch as a path.
+//! 3. Goal: the likeliest branch as a timed path, kept until another branch outweighs it by
+//!    `viewpoint.switch_ratio`; optionally (`viewpoint.enabled`) the viewpoint that brings the
+//!    most belief into view soon, minus travel time (off by default: in closed loop it left
+//!    the robot watching from a corner while the target walked out of the branches' horizon).
 //! 4. Spent (the hypotheses hold less than `spent_floor`, or `pursue_timeout_s` passed): the
 //!    explicit search of [`crate::search`].
 
@@ -38,6 +40,8 @@ pub struct BeliefPredictor {
     search: Option<Search>,
     index: Option<LaneIndex>,
     viewpoint: Option<Point2>,
+    /// The hypothesis whose path is pursued (kept until another clearly outweighs it).
+    pursued: Option<usize>,
     now: Stamp,
     last_evidence: Stamp,
 }
@@ -56,6 +60,7 @@ impl BeliefPredictor {
             search: None,
             index: None,
             viewpoint: None,
+            pursued: None,
             now: Stamp(f64::NEG_INFINITY),
             last_evidence: Stamp(f64::NEG_INFINITY),
         }
@@ -192,6 +197,25 @@ impl BeliefPredictor {
         let Some(&top) = order.first() else {
             return PursuitGoal::Hold;
         };
+        // Hysteresis: keep pursuing the same branch until another outweighs it by
+        // `switch_ratio` (switching branches back and forth leaves the robot on neither).
+        let top = match self.pursued {
+            Some(p)
+                if p < self.hypotheses.len()
+                    && self.hypotheses[p].weight * vc.switch_ratio.max(1.0)
+                        >= self.hypotheses[top].weight =>
+            {
+                p
+            }
+            _ => top,
+        };
+        self.pursued = Some(top);
+        if !vc.enabled {
+            self.viewpoint = None;
+            return PursuitGoal::Path {
+                points: self.hypotheses[top].points.clone(),
+            };
+        }
         let speed = vc.robot_speed_mps.max(0.05);
         let window = vc.window_s.max(0.1);
         let reach = speed * window / vc.detour_factor.max(1.0);
@@ -370,6 +394,7 @@ impl Predictor for BeliefPredictor {
         self.lost = Some(*lost);
         self.search = None;
         self.viewpoint = None;
+        self.pursued = None;
         self.now = lost.stamp;
         self.last_evidence = lost.stamp;
         self.normalise();

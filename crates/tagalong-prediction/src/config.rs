@@ -220,6 +220,12 @@ impl Default for BeliefConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ViewpointConfig {
+    /// Pursue viewpoints at all; off, the belief pursues its likeliest branch as a path.
+    /// Default false: in the closed-loop bench (`tagalong bench --suite paper`) viewpoint
+    /// pursuit re-acquired fewer events than path pursuit (docs/benchmarks.md).
+    pub enabled: bool,
+    /// The pursued branch is kept until another one weighs this many times more. Default 2.
+    pub switch_ratio: f64,
     /// Spacing of candidates along each hypothesis' path, m. Default 1.0.
     pub candidate_spacing_m: f64,
     /// Most candidates scored per update. Default 24.
@@ -247,6 +253,8 @@ pub struct ViewpointConfig {
 impl Default for ViewpointConfig {
     fn default() -> Self {
         Self {
+            enabled: false,
+            switch_ratio: 2.0,
             candidate_spacing_m: 1.0,
             max_candidates: 24,
             max_scored_hypotheses: 12,
@@ -305,6 +313,11 @@ pub struct PriorConfig {
     pub sigma_rate_mps: f64,
     /// Growth of σ of the constant-velocity coast (no map to constrain it), m/s. Default 0.5.
     pub cv_sigma_rate_mps: f64,
+    /// Hypotheses lighter than this share of the heaviest one are left out of the prior. The
+    /// re-acquisition gate asks only "within 3σ of *some* hypothesis", so every light branch
+    /// widens the area where a look-alike is accepted. Default 0.3 (the `map` predictor's
+    /// active branches weigh the same, so it keeps them all).
+    pub min_relative_weight: f64,
 }
 
 impl Default for PriorConfig {
@@ -313,6 +326,7 @@ impl Default for PriorConfig {
             sigma_min_m: 0.3,
             sigma_rate_mps: 0.2,
             cv_sigma_rate_mps: 0.5,
+            min_relative_weight: 0.3,
         }
     }
 }

@@ -42,6 +42,56 @@ pub struct RunOptions {
     pub eval: EvalConfig,
     /// Period of the recorded trace (for pictures), s. Default 0.2.
     pub trace_period_s: f64,
+    /// The simulated operator re-tags the target once an occlusion event has failed (as the
+    /// paper's operator did: its "re-tag failures"). Default true; see [`Operator`].
+    pub operator_retags: bool,
+}
+
+/// The simulated operator (the evaluator's side; the stack never sees the truth it uses).
+/// The operator tags the target at the start, and re-tags it when the stack has failed an
+/// occlusion event: the target became observable again after ≥ `min_event_s` unobservable,
+/// and `reacquire_window_s` later the stack still does not hold it — or the stack has not held
+/// it for `retag_timeout_s`. The re-tag is a click on the target's box in the next camera frame
+/// that shows it. Without it one loss would go on failing every later occlusion of the run.
+#[derive(Debug, Clone, Default)]
+struct Operator {
+    unobservable_since: Option<f64>,
+    reappeared_at: Option<f64>,
+    last_held: Option<f64>,
+    due: bool,
+    retags: usize,
+}
+
+impl Operator {
+    /// Update with one tick's truth; returns whether a re-tag is due.
+    fn observe(&mut self, t: f64, observable: bool, held: bool, cfg: &EvalConfig) -> bool {
+        if held {
+            self.last_held = Some(t);
+            self.reappeared_at = None;
+        }
+        if !observable {
+            self.unobservable_since.get_or_insert(t);
+        } else if let Some(since) = self.unobservable_since.take() {
+            if t - since >= cfg.min_event_s - 1e-9 && !held {
+                self.reappeared_at = Some(t);
+            }
+        }
+        let failed_event = self
+            .reappeared_at
+            .is_some_and(|r| t - r > cfg.reacquire_window_s);
+        let long_unheld = self.last_held.is_some_and(|h| t - h > cfg.retag_timeout_s);
+        if failed_event || long_unheld {
+            self.due = true;
+        }
+        self.due
+    }
+
+    fn retagged(&mut self, t: f64) {
+        self.due = false;
+        self.reappeared_at = None;
+        self.last_held = Some(t);
+        self.retags += 1;
+    }
 }
 
 impl RunOptions {
@@ -57,6 +107,7 @@ impl RunOptions {
             stack,
             eval: EvalConfig::default(),
             trace_period_s: 0.2,
+            operator_retags: true,
         }
     }
 }
@@ -101,6 +152,9 @@ pub struct RunMetrics {
     pub reacquisition: ReacquisitionMetrics,
     pub id_switches: usize,
     pub retag_failures: usize,
+    /// Times the simulated operator re-tagged the target after a failed event.
+    #[serde(default)]
+    pub operator_retags: usize,
     pub collisions: CollisionMetrics,
     pub min_clearance_m: f64,
     pub personal_space_s: f64,
@@ -241,6 +295,7 @@ pub fn run_scenario(
     let mut next_progress = 0.0;
     let mut cmd = Twist::STOP;
     let mut tagged = false;
+    let mut operator = Operator::default();
     let mut last_frame: Option<(tagalong_core::DetectionFrame, CameraTruth)> = None;
     let mut timeline = Vec::new();
     let mut trace = Vec::new();
@@ -274,7 +329,13 @@ pub fn run_scenario(
 
         let truth = sim.truth();
         // The operator tags the scenario's target by clicking inside its box (once).
-        if !tagged {
+        let retag_due = tagged
+            && opts.operator_retags
+            && operator.due
+            && last_frame
+                .as_ref()
+                .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
+        if !tagged || retag_due {
             if let Some((frame, ct)) = &last_frame {
                 if let Some(i) = ct
                     .detection_person
@@ -282,7 +343,11 @@ pub fn run_scenario(
                     .position(|&p| p == Some(truth.target_id))
                 {
                     let (u, v) = frame.detections[i].bbox.center();
-                    tagged = stack.tag_at_pixel(u, v);
+                    let ok = stack.tag_at_pixel(u, v);
+                    if ok && tagged {
+                        operator.retagged(now.secs());
+                    }
+                    tagged |= ok;
                 }
             }
         }
@@ -312,6 +377,14 @@ pub fn run_scenario(
                 tgt_sq += e.position.distance(target_truth).powi(2);
                 tgt_n += 1;
             }
+        }
+        if tagged {
+            let held = tracked
+                && person == Some(truth.target_id)
+                && out.target.estimate.as_ref().is_some_and(|e| {
+                    e.position.distance(target_truth) <= opts.eval.reacquire_radius_m
+                });
+            operator.observe(now.secs(), truth.target_view.observable, held, &opts.eval);
         }
         timeline.push(TimelineSample {
             t: now.secs(),
@@ -420,6 +493,7 @@ pub fn run_scenario(
         },
         id_switches: score.id_switches,
         retag_failures: score.retag_failures(),
+        operator_retags: operator.retags,
         collisions: CollisionMetrics {
             people: truth.collisions.people,
             walls: truth.collisions.walls,
@@ -454,4 +528,34 @@ pub fn run_scenario(
         trace,
         timeline_score: score,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Feed the operator a 10 Hz timeline from a closure (observable, held).
+    fn operator_due_at(f: impl Fn(f64) -> (bool, bool)) -> Option<f64> {
+        let cfg = EvalConfig::default();
+        let mut op = Operator::default();
+        (0..1000).map(|k| k as f64 * 0.1).find(|&t| {
+            let (observable, held) = f(t);
+            op.observe(t, observable, held, &cfg)
+        })
+    }
+
+    #[test]
+    fn the_operator_retags_only_after_a_failed_event() {
+        // Hidden 10–13 s, re-acquired at 15 s: no re-tag.
+        assert_eq!(
+            operator_due_at(|t| (!(10.0..13.0).contains(&t), !(10.0..15.0).contains(&t))),
+            None
+        );
+        // Hidden 10–13 s, never re-acquired: due once the 10 s window after 13 s has passed.
+        let due = operator_due_at(|t| (!(10.0..13.0).contains(&t), t < 10.0)).unwrap();
+        assert!((due - 23.1).abs() < 0.11, "due at {due}");
+        // Never unobservable but never held again (following someone else): due after 30 s.
+        let due = operator_due_at(|t| (true, t < 10.0)).unwrap();
+        assert!((due - 40.0).abs() < 0.11, "due at {due}");
+    }
 }

@@ -2,7 +2,9 @@
 //!
 //! States (transitions in `docs/tracking.md`): `Untagged` until the operator tags;
 //! `Tracking` while both the camera (the target's image track) and the LiDAR (its EKF) are
-//! fresh; `LidarOnly` when only the LiDAR is; `Coasting` when the EKF runs on prediction
+//! fresh; `LidarOnly` when only the LiDAR is, and has been without a break since the camera
+//! last saw the target (after a coast, a LiDAR pick-up alone stays `Coasting` until the camera
+//! confirms it: a coasting track grabs passers-by); `Coasting` when the EKF runs on prediction
 //! alone (camera resets only); `Lost` when the EKF was pruned; `Searching` while lost and the
 //! predictor hands in a [`ReacquisitionPrior`]; `Reacquired` for one report after a new
 //! image track passed the re-acquisition test, then `Tracking`.
@@ -135,6 +137,10 @@ pub struct TargetTracker {
     prior: Option<ReacquisitionPrior>,
     gallery: VecDeque<Vec<f32>>,
     reacquired_pending: bool,
+    /// False from the moment the LiDAR track coasted until the camera saw the target again:
+    /// a coasting track that picks up a cluster without the camera may have picked up a
+    /// passer-by, so it is not trusted as `LidarOnly` until then.
+    lidar_confirmed: bool,
 }
 
 impl TargetTracker {
@@ -151,6 +157,7 @@ impl TargetTracker {
             prior: None,
             gallery: VecDeque::new(),
             reacquired_pending: false,
+            lidar_confirmed: true,
         }
     }
 
@@ -174,6 +181,7 @@ impl TargetTracker {
             self.add_feature(f);
         }
         self.reacquired_pending = false;
+        self.lidar_confirmed = true;
         self.state = TargetState::Tracking;
     }
 
@@ -265,9 +273,16 @@ impl TargetTracker {
         let cam =
             self.image_track_id.is_some() && fresh(self.last_camera, self.config.camera_timeout);
         let lidar = fresh(self.last_lidar, self.config.lidar_timeout);
+        if self.person_id.is_none() || !lidar {
+            self.lidar_confirmed = false;
+        } else if cam {
+            self.lidar_confirmed = true;
+        }
         self.state = match (self.person_id.is_some(), lidar, cam) {
             (true, true, true) => TargetState::Tracking,
-            (true, true, false) => TargetState::LidarOnly,
+            (true, true, false) if self.lidar_confirmed => TargetState::LidarOnly,
+            // Picked up again by the LiDAR alone after a coast: unconfirmed, still coasting.
+            (true, true, false) => TargetState::Coasting,
             (true, false, _) => TargetState::Coasting,
             (false, _, _) if self.prior.is_some() => TargetState::Searching,
             (false, _, _) => TargetState::Lost,
@@ -426,8 +441,18 @@ mod tests {
         assert_eq!(t.state, TargetState::Tracking);
         t.refresh(Stamp(0.4));
         assert_eq!(t.state, TargetState::Coasting);
+        // The LiDAR picks a cluster up again, the camera has not seen the target since before
+        // the coast: unconfirmed, still coasting.
         t.last_lidar = Some(Stamp(0.6));
         t.refresh(Stamp(0.7));
+        assert_eq!(t.state, TargetState::Coasting);
+        // The camera confirms it; from then on the LiDAR alone holds it.
+        t.last_camera = Some(Stamp(0.75));
+        t.last_lidar = Some(Stamp(0.8));
+        t.refresh(Stamp(0.8));
+        assert_eq!(t.state, TargetState::Tracking);
+        t.last_lidar = Some(Stamp(1.5));
+        t.refresh(Stamp(1.5));
         assert_eq!(t.state, TargetState::LidarOnly);
         t.person_id = None;
         t.refresh(Stamp(6.0));
