@@ -250,28 +250,47 @@ impl PeopleTracker {
             cluster_seed[c] = Some(seeds[s].image_track_id);
         }
 
-        // Clusters ↔ tracks.
+        // Clusters ↔ tracks. Each track's nearest cluster: a seed carrying the track's own
+        // image id pulls it to a cluster only if no other cluster lies nearer to its
+        // prediction — when two people cross, the image tracker may swap ids, and geometry
+        // must then win over the id.
+        let nearest: Vec<Option<usize>> = self
+            .tracks
+            .iter()
+            .map(|tr| {
+                let p = tr.belief.position();
+                (0..people.len()).min_by(|&a, &b| {
+                    p.distance(people[a].centre)
+                        .total_cmp(&p.distance(people[b].centre))
+                })
+            })
+            .collect();
         let cost = CostMatrix::from_fn(self.tracks.len(), people.len(), |t, c| {
             let tr = &self.tracks[t];
             let z = people[c].centre;
             let d = tr.belief.position().distance(z);
+            let likelihood = || {
+                let m2 = self.ekf.mahalanobis2(&tr.belief, z);
+                if d > cfg.max_gate_distance || m2.is_nan() || m2 > cfg.gate_chi2 {
+                    f64::INFINITY
+                } else {
+                    m2 + spread_penalty(&self.ekf, &tr.belief)
+                }
+            };
             match (tr.image_track_id, cluster_seed[c]) {
-                (Some(a), Some(b)) if a == b => {
+                (Some(a), Some(b)) if a == b && nearest[t] == Some(c) => {
                     if d <= cfg.same_id_gate_distance {
                         0.0
                     } else {
                         f64::INFINITY
                     }
                 }
+                (Some(a), Some(b)) if a == b => likelihood(),
+                // Another image id on the cluster nearest to the track: the ids may have
+                // swapped in the image; the likelihood decides. Elsewhere they never match.
+                (Some(_), Some(_)) if nearest[t] == Some(c) => likelihood(),
                 (Some(_), Some(_)) => f64::INFINITY,
-                _ => {
-                    let m2 = self.ekf.mahalanobis2(&tr.belief, z);
-                    if d > cfg.max_gate_distance || m2.is_nan() || m2 > cfg.gate_chi2 {
-                        f64::INFINITY
-                    } else {
-                        m2 + spread_penalty(&self.ekf, &tr.belief)
-                    }
-                }
+                _ => likelihood(),
             }
         });
         // Gated by the Mahalanobis distance above; the assignment's own gate only bounds the
@@ -298,8 +317,11 @@ impl PeopleTracker {
                 if t.first.is_none() {
                     t.first = Some((z, stamp));
                 }
+                // A track keeps its image id against a conflicting seed (see above).
                 if let Some(img) = cluster_seed[ci] {
-                    bindings.push((t.id, img));
+                    if t.image_track_id.is_none_or(|own| own == img) {
+                        bindings.push((t.id, img));
+                    }
                 }
             }
         }
@@ -467,6 +489,54 @@ mod tests {
             "the walker kept its cluster"
         );
         assert!(!pt.track(stale).unwrap().measured);
+    }
+
+    #[test]
+    fn swapped_image_ids_do_not_swap_two_close_walkers() {
+        // Two walkers side by side 0.6 m apart, bound to image tracks 1 and 2. The image
+        // tracker swaps their ids for a frame: seed 1 lands on walker B, seed 2 on walker A.
+        // Each LiDAR track must stay on its own walker and keep its id.
+        let mut pt = tracker();
+        let in_view = |_: Point2| true;
+        let seeds_at = |t: f64, a: Point2, b: Point2| {
+            [
+                Seed {
+                    image_track_id: 1,
+                    position: a,
+                    stamp: Stamp(t),
+                },
+                Seed {
+                    image_track_id: 2,
+                    position: b,
+                    stamp: Stamp(t),
+                },
+            ]
+        };
+        let (mut a, mut b) = (Point2::ZERO, Point2::new(0.0, 0.6));
+        for k in 0..20 {
+            let t = k as f64 * 0.1;
+            a = Point2::new(0.3 * t, 0.0);
+            b = Point2::new(0.3 * t, 0.6);
+            pt.update(
+                Stamp(t),
+                &[cluster(a), cluster(b)],
+                &seeds_at(t, a, b),
+                &in_view,
+            );
+        }
+        let (ta, tb) = (pt.bound_to(1).unwrap().id, pt.bound_to(2).unwrap().id);
+        let t = 2.0;
+        let (a2, b2) = (Point2::new(a.x + 0.03, 0.0), Point2::new(b.x + 0.03, 0.6));
+        pt.update(
+            Stamp(t),
+            &[cluster(a2), cluster(b2)],
+            &seeds_at(t, b2, a2),
+            &in_view,
+        );
+        assert!(pt.track(ta).unwrap().belief.position().distance(a2) < 0.2);
+        assert!(pt.track(tb).unwrap().belief.position().distance(b2) < 0.2);
+        assert_eq!(pt.bound_to(1).map(|t| t.id), Some(ta), "ids kept");
+        assert_eq!(pt.bound_to(2).map(|t| t.id), Some(tb));
     }
 
     #[test]

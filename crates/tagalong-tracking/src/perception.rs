@@ -30,6 +30,10 @@ pub struct PerceptionConfig {
     pub camera: CameraIntrinsics,
 }
 
+/// A camera seed farther than this from the target's LiDAR estimate does not add to the
+/// target's appearance gallery, m (one body width plus localisation error).
+const GALLERY_AGREEMENT_M: f64 = 0.6;
+
 /// A seed with the detection it came from.
 #[derive(Debug, Clone, Copy)]
 struct FrameSeed {
@@ -218,8 +222,18 @@ impl Perception {
         // The target was seen in this frame.
         self.target.last_camera = Some(stamp);
         self.target.matched_detection = Some(fs.detection);
-        if let Some(f) = frame.detections.get(fs.detection).and_then(unit_embedding) {
-            self.target.add_feature(&f);
+        // Learn its appearance only where camera and LiDAR agree: when two people cross, the
+        // image track may have jumped to the other one, whose features must not enter the
+        // target's gallery.
+        let agrees = self
+            .target
+            .person_id
+            .and_then(|pid| self.people.track(pid))
+            .is_none_or(|t| t.belief.position().distance(fs.seed.position) <= GALLERY_AGREEMENT_M);
+        if agrees {
+            if let Some(f) = frame.detections.get(fs.detection).and_then(unit_embedding) {
+                self.target.add_feature(&f);
+            }
         }
         self.apply_camera_to_target_ekf(fs.seed, fs.reliable);
     }
