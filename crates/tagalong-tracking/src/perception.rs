@@ -30,9 +30,9 @@ pub struct PerceptionConfig {
     pub camera: CameraIntrinsics,
 }
 
-/// A camera seed farther than this from the target's LiDAR estimate does not add to the
-/// target's appearance gallery, m (one body width plus localisation error).
-const GALLERY_AGREEMENT_M: f64 = 0.6;
+/// A camera seed farther than this from the target's LiDAR-measured estimate disagrees with
+/// it, m (one body width plus localisation error).
+const CAMERA_LIDAR_AGREEMENT_M: f64 = 0.6;
 
 /// A seed with the detection it came from.
 #[derive(Debug, Clone, Copy)]
@@ -219,18 +219,29 @@ impl Perception {
                 }
             }
         }
-        // The target was seen in this frame.
-        self.target.last_camera = Some(stamp);
-        self.target.matched_detection = Some(fs.detection);
-        // Learn its appearance only where camera and LiDAR agree: when two people cross, the
-        // image track may have jumped to the other one, whose features must not enter the
-        // target's gallery.
-        let agrees = self
+        // Camera and LiDAR must agree. When two people cross, the image track may jump to the
+        // other one: if the LiDAR still measures the target elsewhere, the target lets go of
+        // that image track (the re-acquisition test then finds its own box again) and its
+        // features never enter the target's gallery.
+        let lidar_target = self
             .target
             .person_id
             .and_then(|pid| self.people.track(pid))
-            .is_none_or(|t| t.belief.position().distance(fs.seed.position) <= GALLERY_AGREEMENT_M);
-        if agrees {
+            .filter(|t| {
+                t.last_lidar
+                    .is_some_and(|l| stamp.since(l).abs() <= self.cfg.target.lidar_timeout)
+            });
+        let disagrees = lidar_target.is_some_and(|t| {
+            t.belief.position().distance(fs.seed.position) > CAMERA_LIDAR_AGREEMENT_M
+        });
+        if disagrees && fs.reliable {
+            self.target.image_track_id = None;
+            return;
+        }
+        // The target was seen in this frame.
+        self.target.last_camera = Some(stamp);
+        self.target.matched_detection = Some(fs.detection);
+        if !disagrees {
             if let Some(f) = frame.detections.get(fs.detection).and_then(unit_embedding) {
                 self.target.add_feature(&f);
             }
@@ -286,8 +297,14 @@ impl Perception {
                 let v = track.belief.speed() * back;
                 shifted.mean[0] += v * track.belief.heading().cos();
                 shifted.mean[1] += v * track.belief.heading().sin();
-                // A bound on the range is no measurement to reset to.
-                let reset = reliable
+                // The reset corrects a *coasting* EKF (paper §III-B): while the LiDAR still
+                // measures the person, a camera point 1 m away means the image track has
+                // jumped to someone else (two people crossing), not that the EKF drifted.
+                // And a bound on the range is no measurement to reset to.
+                let lidar_fresh = track
+                    .last_lidar
+                    .is_some_and(|t| seed.stamp.since(t).abs() <= self.cfg.target.lidar_timeout);
+                let reset = (reliable && !lidar_fresh)
                     .then(|| self.people.ekf.reset_if_drifted(&shifted, seed.position))
                     .flatten()
                     .map(|mut r| {
@@ -584,6 +601,7 @@ pub mod synthetic {
     use crate::deepsort::synthetic::{appearances, observe, SplitMix};
     use tagalong_core::{Detection, PixelBox};
 
+    #[derive(Clone)]
     pub struct Walker {
         pub start: Point2,
         pub velocity: Point2,
@@ -852,6 +870,54 @@ mod tests {
         assert!(
             states.iter().all(|s| *s == TargetState::Tracking),
             "camera and LiDAR both hold the close target: {states:?}"
+        );
+    }
+
+    #[test]
+    fn an_image_track_that_jumps_away_from_the_lidar_target_is_let_go() {
+        // After the tag, the target's box slides 1.2 m sideways over 1 s (the image tracker
+        // followed someone else through a crossing) while the LiDAR keeps seeing the target
+        // where it walks. The LiDAR estimate must stay on the target, the camera must not
+        // reset it, and the target must let go of the wandering image track.
+        let mut w = World::corridor(1, 4);
+        let mut ghost = w.walkers[0].clone();
+        ghost.velocity = Point2::new(0.8, 0.0);
+        w.walkers.push(ghost);
+        let mut p = Perception::new(PerceptionConfig::default());
+        let true_at = |t: f64| Point2::new(3.0 + 0.8 * t, 0.8);
+        let mut tagged_id = None;
+        let mut worst = 0.0_f64;
+        for k in 0..(5 * 80) {
+            let t = k as f64 / 80.0;
+            // The ghost (what the camera reports) leaves the target from t = 2 s to 3 s.
+            let side = ((t - 2.0).clamp(0.0, 1.0)) * -1.2;
+            w.walkers[1].start = Point2::new(3.0, 0.8 + side);
+            if k % 5 == 0 {
+                let hide = if t < 2.0 { [1] } else { [0] };
+                let (f, _) = w.frame(t, robot_at(t), &hide);
+                p.on_detections(&f, robot_at(t));
+            }
+            if k % 8 == 0 {
+                let sc = w.scan(t, robot_at(t), &[1]);
+                p.on_scan(&sc, robot_at(t), &w.grid);
+            }
+            p.predict_to(Stamp(t));
+            if k == 79 {
+                tagged_id = Some(tag_walker0(&mut p, &w, t));
+            }
+            if t >= 1.5 {
+                let e = p.target().estimate.expect("target estimate");
+                worst = worst.max(e.position.distance(true_at(t)));
+            }
+        }
+        assert!(
+            worst < 0.4,
+            "the LiDAR estimate left the target: {worst:.2} m"
+        );
+        assert_ne!(
+            p.target().image_track_id,
+            tagged_id,
+            "the wandering image track is no longer the target's"
         );
     }
 
