@@ -72,8 +72,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("detector_preprocess_640", |b| {
         b.iter(|| letterbox(&img, 640, 640))
     });
+    let kinds = backends();
     let mut boxes = Vec::new();
-    for backend in backends() {
+    for &backend in &kinds {
         let config = DetectorConfig {
             backend,
             ..Default::default()
@@ -117,7 +118,7 @@ fn bench(c: &mut Criterion) {
                     nms_class_aware(c, iou, usize::MAX)
                         .iter()
                         .map(|c| lb.to_source(&c.bbox))
-                        .count()
+                        .collect::<Vec<_>>()
                 })
             });
         }
@@ -126,7 +127,7 @@ fn bench(c: &mut Criterion) {
         }
     }
     let ten = ten_boxes(&boxes);
-    for backend in backends() {
+    for &backend in &kinds {
         for (w, h) in [(64u32, 128u32), (224, 224)] {
             let config = EmbedderConfig {
                 backend,

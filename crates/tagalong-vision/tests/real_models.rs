@@ -65,6 +65,32 @@ fn detector_raw_output_matches_python_onnxruntime() {
     }
 }
 
+/// `spin_wait` only changes how idle ONNX Runtime threads wait (a latency knob for shared
+/// cores, docs/vision.md), never the numbers.
+#[test]
+fn spin_waiting_does_not_change_the_output() {
+    let Some(cache) = fetched("spin_waiting_does_not_change_the_output") else {
+        return;
+    };
+    let input = astronaut_detector_input(&astronaut(&cache));
+    let outputs: Vec<Tensor> = [false, true]
+        .into_iter()
+        .map(|spin_wait| {
+            let config = DetectorConfig {
+                spin_wait,
+                ..Default::default()
+            };
+            Detector::new(config, &cache)
+                .unwrap()
+                .run_raw(&input)
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(outputs[0].shape, outputs[1].shape);
+    let err = max_rel_err(&outputs[0].data, &outputs[1].data);
+    assert!(err <= RAW_TOLERANCE_ORT, "spin on vs off: {err}");
+}
+
 #[test]
 fn detector_finds_the_people_in_real_photos() {
     let Some(cache) = fetched("detector_finds_the_people_in_real_photos") else {

@@ -40,8 +40,8 @@ pub struct BackendOptions {
     /// Intra-op threads (ONNX Runtime). Default 2: the machine this was measured on.
     pub threads: usize,
     /// Let ONNX Runtime's idle intra-op threads spin-wait between operators (its own default)
-    /// instead of sleeping. Spinning wins a little on idle cores and loses 2× or more when the
-    /// cores are shared with other work (measured in docs/vision.md); tract ignores it.
+    /// instead of sleeping. On cores shared with other work spinning made the detector up to
+    /// 2× slower (docs/vision.md); tract ignores it.
     pub spin_wait: bool,
     /// Input shape to fix when the model declares dynamic dimensions (tract must know it to
     /// optimise; ONNX Runtime ignores it).
