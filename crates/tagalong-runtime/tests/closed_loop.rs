@@ -82,6 +82,33 @@ fn follows_a_visible_target_without_collision() {
     );
 }
 
+#[test]
+fn a_slow_detector_leaves_the_lidar_ekf_to_carry_the_target() {
+    // This CPU runs the real detector at ≈3 FPS (docs/benchmarks.md, vision), not the
+    // simulated camera's 16.2: frames every 0.33 s, each delivered 0.3 s after its capture.
+    // Between frames the LiDAR EKF must carry the target at the scan rate.
+    let mut scenario = Scenario::builtin("follow-visible").expect("built-in scenario");
+    scenario.sensors.camera.rate_hz = 3.0;
+    scenario.sensors.camera.latency_s = 0.3;
+    let mut opts = RunOptions::new(FOLLOW_SEED, PredictorKind::Belief);
+    opts.duration_s = Some(60.0);
+    let out = run_scenario(&scenario, &opts, &mut |_| {}).expect("scenario runs");
+    let m = &out.metrics;
+    println!("{}", serde_json::to_string_pretty(m).unwrap_or_default());
+    assert_eq!(m.collisions.walls + m.collisions.people, 0, "collisions");
+    assert!(
+        m.following.tracked_fraction >= 0.9,
+        "tracked {:.3}",
+        m.following.tracked_fraction
+    );
+    let rmse = m
+        .tracking
+        .target_rmse_visible_m
+        .expect("tracked while visible");
+    assert!(rmse < 0.4, "target RMSE {rmse:.2} m");
+    assert_eq!(m.id_switches, 0, "id switches");
+}
+
 /// The follow-visible seed. Measured (release CLI, 60 s): ATE 0.097 m / 0.89°, tracked
 /// 100 %, in range 100 %. Other seeds localise worse in this featureless corridor (seed 3:
 /// 0.62 m, seed 5: 0.18 m), which the report names.
@@ -124,10 +151,11 @@ fn lost(s: &TraceSample) -> bool {
 
 #[test]
 fn none_predictor_holds_still_when_lost() {
-    // paper-7 seed 6 loses the target for good at ≈ 20.8 s (found with
-    // `tagalong sim --scenario paper-7 --seed 6 --predictor none`; most seeds only coast).
-    // Every tick recorded (trace period = control period).
-    let out = run("paper-7", 6, PredictorKind::None, 32.0, 0.1);
+    // paper-7 seed 28 loses the target for good at ≈ 22.4 s (found with
+    // `tagalong sim --scenario paper-7 --seed N --predictor none --duration 32` over seeds
+    // 1–30: since the tracking fixes, it is the only one that does). Every tick recorded
+    // (trace period = control period).
+    let out = run("paper-7", 28, PredictorKind::None, 32.0, 0.1);
     // The base decelerates within the acceleration limits (0.4 m/s at 0.8 m/s², 1.5 rad/s at
     // 3 rad/s²: 0.5 s); after that, a lost target means a standing robot.
     let settle = 0.6;
