@@ -24,9 +24,9 @@ pub struct BenchArgs {
     /// comma-separated list of scenario names/files.
     #[arg(long, default_value = "paper")]
     pub suite: String,
-    /// Seeds per scenario (1..=K). Default 20: ≥ 200 scored events of 1–7 s per predictor on
-    /// the paper suite (docs/benchmarks.md).
-    #[arg(long, default_value_t = 20)]
+    /// Seeds per scenario (1..=K). Default 24: ≥ 200 scored events of 1–7 s per predictor on
+    /// the paper suite, `none` included (docs/benchmarks.md).
+    #[arg(long, default_value_t = 24)]
     pub seeds: u64,
     /// Predictors to compare (all four by default, in the same run).
     #[arg(long, value_delimiter = ',', default_value = "none,cv,map,belief")]

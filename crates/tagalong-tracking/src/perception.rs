@@ -55,6 +55,8 @@ pub struct Perception {
     target: TargetTracker,
     views: Vec<ImageTrackView>,
     seeds: Vec<FrameSeed>,
+    /// A re-acquisition candidate (image track id) and the consecutive frames it passed.
+    pending_reacquisition: Option<(u64, u32)>,
     /// Person-like cluster centres of the latest scan, map frame (for bearing seeds).
     person_clusters: Vec<Point2>,
     last_frame: Option<Stamp>,
@@ -86,6 +88,7 @@ impl Perception {
             views: Vec::new(),
             seeds: Vec::new(),
             person_clusters: Vec::new(),
+            pending_reacquisition: None,
             last_frame: None,
             last_scan: None,
             now: None,
@@ -211,7 +214,12 @@ impl Perception {
             .last_camera
             .is_none_or(|t| stamp.since(t) > self.cfg.target.camera_timeout);
         if stale {
-            if let Some(d) = self.evaluate_image_track(id, fs.seed.position, stamp) {
+            // Judge what the track shows *now*: its older features are the target's own from
+            // before the gap, and would vouch for whoever DeepSORT re-matched it to.
+            let now_feature = frame.detections.get(fs.detection).and_then(unit_embedding);
+            if let Some(d) =
+                self.evaluate_image_track(id, fs.seed.position, stamp, now_feature.as_deref())
+            {
                 self.last_decisions.push((id, d));
                 if !d.accepted {
                     self.target.image_track_id = None;
@@ -336,9 +344,13 @@ impl Perception {
         id: u64,
         ground: Point2,
         stamp: Stamp,
+        only: Option<&[f32]>,
     ) -> Option<ReacquisitionDecision> {
         let track = self.deepsort.track(id)?;
-        let all: Vec<&[f32]> = track.gallery().collect();
+        let all: Vec<&[f32]> = match only {
+            Some(f) => vec![f],
+            None => track.gallery().collect(),
+        };
         let feats = &all[all.len().saturating_sub(self.cfg.target.candidate_features)..];
         if feats.is_empty() {
             return None;
@@ -370,7 +382,7 @@ impl Perception {
             .map(|fs| (fs.seed.image_track_id, fs.seed.position))
             .collect();
         for (id, ground) in candidates {
-            let Some(d) = self.evaluate_image_track(id, ground, stamp) else {
+            let Some(d) = self.evaluate_image_track(id, ground, stamp, None) else {
                 continue;
             };
             self.last_decisions.push((id, d));
@@ -378,7 +390,20 @@ impl Perception {
                 best = Some((id, d.appearance));
             }
         }
-        if let Some((id, _)) = best {
+        // The same image track must pass on `confirm_frames` consecutive frames: a look-alike
+        // passes one frame's test often, several in a row (moving where the belief says)
+        // much less.
+        self.pending_reacquisition = match (best, self.pending_reacquisition) {
+            (Some((id, _)), Some((p, n))) if p == id => Some((id, n + 1)),
+            (Some((id, _)), _) => Some((id, 1)),
+            (None, _) => None,
+        };
+        let confirmed = self
+            .pending_reacquisition
+            .filter(|&(_, n)| n >= self.cfg.target.confirm_frames.max(1))
+            .map(|(id, _)| id);
+        if let Some(id) = confirmed {
+            self.pending_reacquisition = None;
             self.target.reacquire(id);
             if let Some(pid) = self.target.person_id {
                 if self.people.track(pid).is_none() {
@@ -918,6 +943,43 @@ mod tests {
             p.target().image_track_id,
             tagged_id,
             "the wandering image track is no longer the target's"
+        );
+    }
+
+    /// When (s) the hidden walker 0 is re-acquired after a 6 s loss, with `confirm_frames`.
+    fn reacquired_at(confirm_frames: u32) -> Option<f64> {
+        let mut w = World::corridor(4, 2);
+        let mut cfg = PerceptionConfig::default();
+        cfg.target.confirm_frames = confirm_frames;
+        let mut p = Perception::new(cfg);
+        run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+        tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
+        run(&mut p, &mut w, 1.0, 8.0, &[0], |_, _| {});
+        let t_back = 9.0;
+        p.set_reacquisition_prior(Some(ReacquisitionPrior {
+            hypotheses: vec![WeightedPoint {
+                position: w.walkers[0].at(t_back + 0.5),
+                weight: 1.0,
+                sigma: 1.0,
+            }],
+        }));
+        let mut at = None;
+        run(&mut p, &mut w, t_back, 2.0, &[], |p, t| {
+            if at.is_none() && p.target().state == TargetState::Reacquired {
+                at = Some(t);
+            }
+        });
+        at
+    }
+
+    #[test]
+    fn reacquisition_waits_for_consecutive_confirming_frames() {
+        let one = reacquired_at(1).expect("re-acquired on the first passing frame");
+        let three = reacquired_at(3).expect("re-acquired after three");
+        // Frames come every 5/80 s: three confirming frames take two frame periods more.
+        assert!(
+            three - one >= 2.0 * 5.0 / 80.0 - 1e-9,
+            "one frame: {one:.3} s, three frames: {three:.3} s"
         );
     }
 

@@ -60,6 +60,9 @@ pub struct TargetConfig {
     pub prior_gate_sigmas: f64,
     /// Position gate against the coasting EKF (squared Mahalanobis). Default χ²₀.₉₉(2).
     pub ekf_gate_chi2: f64,
+    /// A new image track must pass the re-acquisition test on this many consecutive camera
+    /// frames before it is taken as the target. Default 3 (≈0.2 s at 16 Hz).
+    pub confirm_frames: u32,
 }
 
 impl Default for TargetConfig {
@@ -74,6 +77,7 @@ impl Default for TargetConfig {
             min_appearance_blind: 0.90,
             prior_gate_sigmas: 3.0,
             ekf_gate_chi2: CHI2_99_2DOF,
+            confirm_frames: 3,
         }
     }
 }
