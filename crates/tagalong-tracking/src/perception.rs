@@ -31,8 +31,11 @@ pub struct PerceptionConfig {
 }
 
 /// A camera seed farther than this from the target's LiDAR-measured estimate disagrees with
-/// it, m (one body width plus localisation error).
+/// it: its features do not enter the gallery, m (one body width plus localisation error).
 const CAMERA_LIDAR_AGREEMENT_M: f64 = 0.6;
+/// Farther than this, the image track has jumped to someone else and the target lets go of
+/// it, m (the paper's reset distance: closer, a homography seed at range is just noisy).
+const CAMERA_LIDAR_JUMP_M: f64 = 1.0;
 
 /// A seed with the detection it came from.
 #[derive(Debug, Clone, Copy)]
@@ -239,22 +242,34 @@ impl Perception {
                 t.last_lidar
                     .is_some_and(|l| stamp.since(l).abs() <= self.cfg.target.lidar_timeout)
             });
-        let disagrees = lidar_target.is_some_and(|t| {
-            t.belief.position().distance(fs.seed.position) > CAMERA_LIDAR_AGREEMENT_M
-        });
-        if disagrees && fs.reliable {
+        let gap = lidar_target.map(|t| t.belief.position().distance(fs.seed.position));
+        let disagrees = gap.is_some_and(|g| g > CAMERA_LIDAR_AGREEMENT_M);
+        // Who is right, the camera or the LiDAR? The box's appearance decides: the target's
+        // look → the LiDAR track slipped to someone else, reset it to the camera (paper's 1 m
+        // reset); another look → the image track jumped, let go of it.
+        let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
+        let looks_like_target = feature
+            .as_deref()
+            .and_then(|f| self.target.appearance_of(f))
+            .is_some_and(|a| a >= self.cfg.target.min_appearance);
+        let jumped = gap.is_some_and(|g| g > CAMERA_LIDAR_JUMP_M) && fs.reliable;
+        if jumped && !looks_like_target {
             self.target.image_track_id = None;
             return;
         }
         // The target was seen in this frame.
         self.target.last_camera = Some(stamp);
         self.target.matched_detection = Some(fs.detection);
-        if !disagrees {
-            if let Some(f) = frame.detections.get(fs.detection).and_then(unit_embedding) {
-                self.target.add_feature(&f);
+        // Learn only confident looks: a feature enters the gallery where camera and LiDAR
+        // agree and it already resembles the gallery (or the gallery is still young), so a
+        // person crossing close by cannot slowly become the target's appearance.
+        let young = self.target.gallery_len() < self.cfg.target.top_k;
+        if !disagrees && (young || looks_like_target) {
+            if let Some(f) = &feature {
+                self.target.add_feature(f);
             }
         }
-        self.apply_camera_to_target_ekf(fs.seed, fs.reliable);
+        self.apply_camera_to_target_ekf(fs.seed, fs.reliable, jumped && looks_like_target);
     }
 
     /// For a box cut by the image's bottom edge (a person closer than where the floor enters
@@ -290,7 +305,9 @@ impl Perception {
     }
 
     /// The 1 m reset (or a camera-born EKF when none exists).
-    fn apply_camera_to_target_ekf(&mut self, seed: Seed, reliable: bool) {
+    /// `trust_camera`: the camera's box looks like the target although the LiDAR measures it
+    /// elsewhere — reset even though the LiDAR is fresh.
+    fn apply_camera_to_target_ekf(&mut self, seed: Seed, reliable: bool, trust_camera: bool) {
         if self.target.person_id.is_none() {
             self.target.person_id = self.people.bound_to(seed.image_track_id).map(|t| t.id);
         }
@@ -312,7 +329,7 @@ impl Perception {
                 let lidar_fresh = track
                     .last_lidar
                     .is_some_and(|t| seed.stamp.since(t).abs() <= self.cfg.target.lidar_timeout);
-                let reset = (reliable && !lidar_fresh)
+                let reset = (reliable && (!lidar_fresh || trust_camera))
                     .then(|| self.people.ekf.reset_if_drifted(&shifted, seed.position))
                     .flatten()
                     .map(|mut r| {
@@ -527,7 +544,7 @@ impl Perception {
                 .find(|s| s.seed.image_track_id == track_id)
                 .copied()
             {
-                self.apply_camera_to_target_ekf(fs.seed, fs.reliable);
+                self.apply_camera_to_target_ekf(fs.seed, fs.reliable, false);
             }
         }
         self.rebuild_views();
@@ -904,9 +921,11 @@ mod tests {
         // followed someone else through a crossing) while the LiDAR keeps seeing the target
         // where it walks. The LiDAR estimate must stay on the target, the camera must not
         // reset it, and the target must let go of the wandering image track.
-        let mut w = World::corridor(1, 4);
+        // The ghost is someone else: walker 0's motion, another person's appearance.
+        let mut w = World::corridor(2, 4);
         let mut ghost = w.walkers[0].clone();
-        ghost.velocity = Point2::new(0.8, 0.0);
+        ghost.appearance = w.walkers[1].appearance.clone();
+        w.walkers.truncate(1);
         w.walkers.push(ghost);
         let mut p = Perception::new(PerceptionConfig::default());
         let true_at = |t: f64| Point2::new(3.0 + 0.8 * t, 0.8);

@@ -61,7 +61,9 @@ pub struct TargetConfig {
     /// Position gate against the coasting EKF (squared Mahalanobis). Default χ²₀.₉₉(2).
     pub ekf_gate_chi2: f64,
     /// A new image track must pass the re-acquisition test on this many consecutive camera
-    /// frames before it is taken as the target. Default 3 (≈0.2 s at 16 Hz).
+    /// frames before it is taken as the target. Default 1: in the closed loop with the
+    /// truth-following driver, 3 lowered re-acquisition (58.6 → 52.6 %) without fewer ID
+    /// switches (docs/benchmarks.md).
     pub confirm_frames: u32,
 }
 
@@ -77,7 +79,7 @@ impl Default for TargetConfig {
             min_appearance_blind: 0.90,
             prior_gate_sigmas: 3.0,
             ekf_gate_chi2: CHI2_99_2DOF,
-            confirm_frames: 3,
+            confirm_frames: 1,
         }
     }
 }
@@ -194,6 +196,15 @@ impl TargetTracker {
         while self.gallery.len() > self.config.gallery_budget {
             self.gallery.pop_front();
         }
+    }
+
+    /// Appearance score of one feature against the gallery (mean of the top-k similarities).
+    pub fn appearance_of(&self, feature: &[f32]) -> Option<f64> {
+        appearance_score(
+            &[feature],
+            self.gallery.iter().map(|v| v.as_slice()),
+            self.config.top_k,
+        )
     }
 
     pub fn gallery_len(&self) -> usize {
