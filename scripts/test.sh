@@ -16,3 +16,10 @@ cargo fmt --all -- --check
 
 echo "== cargo test --workspace =="
 cargo test --workspace --no-fail-fast "$@"
+
+# The pure-Rust tract backend's tests: opt-in, since tract adds ≈15 min to a clean build on
+# 2 cores (docs/benchmarks.md, vision).
+if [ "${TAGALONG_TEST_TRACT:-0}" = 1 ]; then
+  echo "== cargo test -p tagalong-vision --features tract =="
+  cargo test -p tagalong-vision --features tract --no-fail-fast
+fi
