@@ -965,6 +965,17 @@ mod tests {
         );
     }
 
+    /// The predictor's belief, in one hypothesis (σ 1 m), that walker 0 is where it truly is at `t`.
+    fn prior_on_walker0(w: &World, t: f64) -> ReacquisitionPrior {
+        ReacquisitionPrior {
+            hypotheses: vec![WeightedPoint {
+                position: w.walkers[0].at(t),
+                weight: 1.0,
+                sigma: 1.0,
+            }],
+        }
+    }
+
     /// When (s) the hidden walker 0 is re-acquired after a 6 s loss, with `confirm_frames`.
     fn reacquired_at(confirm_frames: u32) -> Option<f64> {
         let mut w = World::corridor(4, 2);
@@ -975,13 +986,7 @@ mod tests {
         tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
         run(&mut p, &mut w, 1.0, 8.0, &[0], |_, _| {});
         let t_back = 9.0;
-        p.set_reacquisition_prior(Some(ReacquisitionPrior {
-            hypotheses: vec![WeightedPoint {
-                position: w.walkers[0].at(t_back + 0.5),
-                weight: 1.0,
-                sigma: 1.0,
-            }],
-        }));
+        p.set_reacquisition_prior(Some(prior_on_walker0(&w, t_back + 0.5)));
         let mut at = None;
         run(&mut p, &mut w, t_back, 2.0, &[], |p, t| {
             if at.is_none() && p.target().state == TargetState::Reacquired {
@@ -1020,13 +1025,7 @@ mod tests {
         assert_eq!(*states.last().unwrap(), TargetState::Lost);
         // The predictor says where it should be now; it reappears there.
         let t_back = 9.0;
-        p.set_reacquisition_prior(Some(ReacquisitionPrior {
-            hypotheses: vec![WeightedPoint {
-                position: w.walkers[0].at(t_back + 0.5),
-                weight: 1.0,
-                sigma: 1.0,
-            }],
-        }));
+        p.set_reacquisition_prior(Some(prior_on_walker0(&w, t_back + 0.5)));
         p.predict_to(Stamp(t_back));
         assert_eq!(p.target().state, TargetState::Searching);
         let mut seen = Vec::new();
