@@ -124,6 +124,23 @@ impl OccupancyGrid {
             gx += dir.x * t;
             gy += dir.y * t;
         }
+        self.traverse_cells(gx, gy, dir, t, max_t).map(|t| t * res)
+    }
+
+    /// The Amanatides–Woo traversal behind [`Self::raycast`], in grid units: from the grid
+    /// point (`gx`, `gy`) (cells from the grid's corner, inside the grid) along the grid-frame
+    /// unit direction `dir`, with the ray parameter starting at `t0` cells, the parameter at
+    /// which the ray enters the first occupied cell, or `None` past `max_t` or out of the grid.
+    /// Exposed so faster casters (sphere tracing over a distance field) can finish exactly.
+    pub fn traverse_cells(
+        &self,
+        gx: f64,
+        gy: f64,
+        dir: Point2,
+        t0: f64,
+        max_t: f64,
+    ) -> Option<f64> {
+        let mut t = t0;
         let mut ix = (gx.floor() as isize).clamp(0, self.width as isize - 1);
         let mut iy = (gy.floor() as isize).clamp(0, self.height as isize - 1);
         let step_x: isize = if dir.x > 0.0 { 1 } else { -1 };
@@ -164,7 +181,7 @@ impl OccupancyGrid {
             }
             let idx = iy as usize * self.width + ix as usize;
             if self.cells[idx] == OccupancyState::Occupied {
-                return Some(t * res);
+                return Some(t);
             }
             if t_max_x < t_max_y {
                 ix += step_x;

@@ -2,7 +2,7 @@
 //! conservative clearance field, finished by an exact Amanatides–Woo traversal, so results equal
 //! `OccupancyGrid::raycast` while free space is crossed in a few big steps.
 
-use tagalong_core::{OccupancyGrid, OccupancyState, Point2};
+use tagalong_core::{OccupancyGrid, Point2};
 
 /// Below this clearance (cells) sphere tracing hands over to the exact grid traversal.
 const HANDOVER_CELLS: f64 = 2.0;
@@ -99,63 +99,10 @@ impl WallTracer {
             if c > HANDOVER_CELLS {
                 t += c;
             } else {
-                return self
-                    .traverse(px, py, dx, dy, max_t - t)
+                // Close to a wall: finish with the core's exact traversal.
+                return g
+                    .traverse_cells(px, py, Point2::new(dx, dy), 0.0, max_t - t)
                     .map(|r| (t + r) * res);
-            }
-        }
-    }
-
-    /// Amanatides–Woo from grid point (gx, gy) inside the grid along the unit (dx, dy): the
-    /// parameter (cells) where the ray enters the first occupied cell.
-    fn traverse(&self, gx: f64, gy: f64, dx: f64, dy: f64, max_t: f64) -> Option<f64> {
-        let g = &self.grid;
-        let (w, h) = (g.width as isize, g.height as isize);
-        let mut ix = (gx.floor() as isize).clamp(0, w - 1);
-        let mut iy = (gy.floor() as isize).clamp(0, h - 1);
-        let step_x: isize = if dx > 0.0 { 1 } else { -1 };
-        let step_y: isize = if dy > 0.0 { 1 } else { -1 };
-        let t_delta_x = if dx != 0.0 {
-            (1.0 / dx).abs()
-        } else {
-            f64::INFINITY
-        };
-        let t_delta_y = if dy != 0.0 {
-            (1.0 / dy).abs()
-        } else {
-            f64::INFINITY
-        };
-        let next_bx = if dx > 0.0 { ix as f64 + 1.0 } else { ix as f64 };
-        let next_by = if dy > 0.0 { iy as f64 + 1.0 } else { iy as f64 };
-        let mut t_max_x = if dx != 0.0 {
-            (next_bx - gx) / dx
-        } else {
-            f64::INFINITY
-        };
-        let mut t_max_y = if dy != 0.0 {
-            (next_by - gy) / dy
-        } else {
-            f64::INFINITY
-        };
-        let mut t = 0.0;
-        loop {
-            if t > max_t {
-                return None;
-            }
-            if g.cells[iy as usize * g.width + ix as usize] == OccupancyState::Occupied {
-                return Some(t);
-            }
-            if t_max_x < t_max_y {
-                ix += step_x;
-                t = t_max_x;
-                t_max_x += t_delta_x;
-            } else {
-                iy += step_y;
-                t = t_max_y;
-                t_max_y += t_delta_y;
-            }
-            if ix < 0 || iy < 0 || ix >= w || iy >= h {
-                return None;
             }
         }
     }
