@@ -4,6 +4,7 @@
 //! `cargo run --release -p tagalong-runtime --example loss_probe -- SCENARIO SEED PREDICTOR T0 T1 [CONFIG.toml]`
 
 use tagalong_core::{Point2, Twist};
+use tagalong_runtime::sim_driver::{deliver, target_click};
 use tagalong_runtime::{Stack, StackConfig};
 use tagalong_sim::{Scenario, SensorPayload, Simulator};
 use tagalong_tracking::clustering::Clusterer;
@@ -83,11 +84,10 @@ fn main() {
                     }
                     stack.on_scan(scan)
                 }
-                SensorPayload::Odometry(o) => stack.on_odometry(&o),
-                SensorPayload::Imu(i) => stack.on_imu(&i),
-                SensorPayload::Detections(frame, truth) => {
-                    stack.on_detections(frame.clone());
-                    last_frame = Some((frame, truth));
+                other => {
+                    if let Some(frame) = deliver(&mut stack, other) {
+                        last_frame = Some(frame);
+                    }
                 }
             }
         }
@@ -100,15 +100,11 @@ fn main() {
         last_pose = out.map_from_base;
         let truth = sim.truth();
         if !tagged {
-            if let Some((frame, ct)) = &last_frame {
-                if let Some(i) = ct
-                    .detection_person
-                    .iter()
-                    .position(|&p| p == Some(truth.target_id))
-                {
-                    let (u, v) = frame.detections[i].bbox.center();
-                    tagged = stack.tag_at_pixel(u, v);
-                }
+            if let Some((u, v)) = last_frame
+                .as_ref()
+                .and_then(|(frame, ct)| target_click(frame, ct, truth.target_id))
+            {
+                tagged = stack.tag_at_pixel(u, v);
             }
         }
         cmd = out.command;

@@ -265,6 +265,37 @@ fn people_clearance(truth: &TruthFrame, footprint: f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Hand one simulated sensor message to the stack; a camera frame comes back with its truth
+/// (for the operator and the evaluation).
+pub fn deliver(
+    stack: &mut Stack,
+    payload: SensorPayload,
+) -> Option<(tagalong_core::DetectionFrame, CameraTruth)> {
+    match payload {
+        SensorPayload::Scan(scan) => stack.on_scan(scan),
+        SensorPayload::Odometry(o) => stack.on_odometry(&o),
+        SensorPayload::Imu(i) => stack.on_imu(&i),
+        SensorPayload::Detections(frame, truth) => {
+            stack.on_detections(frame.clone());
+            return Some((frame, truth));
+        }
+    }
+    None
+}
+
+/// Where the operator clicks to tag `target_id`: the centre of its box in `frame`, if shown.
+pub fn target_click(
+    frame: &tagalong_core::DetectionFrame,
+    truth: &CameraTruth,
+    target_id: u32,
+) -> Option<(f64, f64)> {
+    let i = truth
+        .detection_person
+        .iter()
+        .position(|&p| p == Some(target_id))?;
+    frame.detections.get(i).map(|d| d.bbox.center())
+}
+
 /// Run one scenario to the end. `progress` is called with the fraction done now and then.
 pub fn run_scenario(
     scenario: &Scenario,
@@ -307,14 +338,8 @@ pub fn run_scenario(
 
     while !sim.is_done() {
         for msg in sim.step(cmd) {
-            match msg.payload {
-                SensorPayload::Scan(scan) => stack.on_scan(scan),
-                SensorPayload::Odometry(o) => stack.on_odometry(&o),
-                SensorPayload::Imu(i) => stack.on_imu(&i),
-                SensorPayload::Detections(frame, truth) => {
-                    stack.on_detections(frame.clone());
-                    last_frame = Some((frame, truth));
-                }
+            if let Some(frame) = deliver(&mut stack, msg.payload) {
+                last_frame = Some(frame);
             }
         }
         let now = sim.now();
@@ -337,12 +362,7 @@ pub fn run_scenario(
                 .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
         if !tagged || retag_due {
             if let Some((frame, ct)) = &last_frame {
-                if let Some(i) = ct
-                    .detection_person
-                    .iter()
-                    .position(|&p| p == Some(truth.target_id))
-                {
-                    let (u, v) = frame.detections[i].bbox.center();
+                if let Some((u, v)) = target_click(frame, ct, truth.target_id) {
                     let ok = stack.tag_at_pixel(u, v);
                     if ok && tagged {
                         operator.retagged(now.secs());
