@@ -3,35 +3,16 @@
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use tagalong_core::{
-    CameraIntrinsics, CellIndex, LaneSpec, LaserScan, NodeKind, OccupancyGrid, OccupancyState,
-    Point2, Pose2, Stamp, TopoMap, TopoNode, WalkingSide,
+    CameraIntrinsics, CellIndex, NodeKind, OccupancyGrid, OccupancyState, Point2, Pose2, Stamp,
+    TopoMap, WalkingSide,
 };
 use tagalong_prediction::{
     lanes, make_predictor, LostTarget, Observation, PredictionConfig, PredictorKind,
 };
 
-fn node(name: String, x: f64, y: f64, kind: NodeKind) -> TopoNode {
-    TopoNode {
-        name,
-        position: Point2::new(x, y),
-        kind,
-    }
-}
-
-fn two_way(a: &str, b: &str) -> [LaneSpec; 2] {
-    [
-        LaneSpec {
-            from: a.into(),
-            to: b.into(),
-            width: 2.0,
-        },
-        LaneSpec {
-            from: b.into(),
-            to: a.into(),
-            width: 2.0,
-        },
-    ]
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::{node, open_scan, two_way};
 
 /// A ring of corridors 60 m × 40 m with a cross through the middle: four corners, four T
 /// junctions, one X junction; 2 m corridors on a 0.05 m grid.
@@ -48,10 +29,7 @@ fn paper_like() -> (TopoMap, OccupancyGrid) {
         ("t12", 30.0, 40.0, Intersection),
         ("c22", 60.0, 40.0, Corner),
     ];
-    let nodes = spec
-        .iter()
-        .map(|&(n, x, y, k)| node(n.into(), x, y, k))
-        .collect();
+    let nodes = spec.iter().map(|&(n, x, y, k)| node(n, x, y, k)).collect();
     let pairs = [
         ("c00", "t10"),
         ("t10", "c20"),
@@ -66,7 +44,7 @@ fn paper_like() -> (TopoMap, OccupancyGrid) {
         ("t01", "x11"),
         ("x11", "t21"),
     ];
-    let lanes = pairs.iter().flat_map(|&(a, b)| two_way(a, b)).collect();
+    let lanes = two_way(&pairs);
     let map = TopoMap::build(WalkingSide::Left, nodes, lanes, None).expect("valid map");
     let res = 0.05;
     let (x0, y0) = (-2.0, -2.0);
@@ -99,16 +77,16 @@ fn lattice() -> (TopoMap, OccupancyGrid) {
     for j in 0..n {
         for i in 0..n {
             nodes.push(node(
-                name(i, j),
+                &name(i, j),
                 3.0 * i as f64,
                 3.0 * j as f64,
                 NodeKind::Intersection,
             ));
             if i + 1 < n {
-                lanes.extend(two_way(&name(i, j), &name(i + 1, j)));
+                lanes.extend(two_way(&[(&name(i, j), &name(i + 1, j))]));
             }
             if j + 1 < n {
-                lanes.extend(two_way(&name(i, j), &name(i, j + 1)));
+                lanes.extend(two_way(&[(&name(i, j), &name(i, j + 1))]));
             }
         }
     }
@@ -121,17 +99,6 @@ fn lattice() -> (TopoMap, OccupancyGrid) {
         OccupancyState::Free,
     );
     (map, grid)
-}
-
-fn open_scan(t: f64) -> LaserScan {
-    LaserScan {
-        stamp: Stamp(t),
-        angle_min: -std::f64::consts::PI,
-        angle_increment: std::f64::consts::TAU / 720.0,
-        range_min: 0.1,
-        range_max: 30.0,
-        ranges: vec![f32::INFINITY; 720],
-    }
 }
 
 fn bench_predict(c: &mut Criterion) {
