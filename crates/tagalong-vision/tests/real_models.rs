@@ -36,6 +36,21 @@ fn astronaut_detector_input(img: &RgbImage) -> Tensor {
     t
 }
 
+/// The fetched default detector on `backend`.
+fn default_detector(
+    backend: tagalong_vision::BackendKind,
+    cache: &tagalong_vision::ModelCache,
+) -> Detector {
+    Detector::new(
+        DetectorConfig {
+            backend,
+            ..Default::default()
+        },
+        cache,
+    )
+    .unwrap()
+}
+
 #[test]
 fn detector_raw_output_matches_python_onnxruntime() {
     let Some(cache) = fetched("detector_raw_output_matches_python_onnxruntime") else {
@@ -44,14 +59,7 @@ fn detector_raw_output_matches_python_onnxruntime() {
     let reference = read_f32(cache.reference().join("detector_astronaut.f32"));
     let input = astronaut_detector_input(&astronaut(&cache));
     for backend in backends() {
-        let mut det = Detector::new(
-            DetectorConfig {
-                backend,
-                ..Default::default()
-            },
-            &cache,
-        )
-        .unwrap();
+        let mut det = default_detector(backend, &cache);
         let out = det.run_raw(&input).unwrap();
         assert_eq!(out.shape, vec![1, 6, 8400]);
         let err = max_rel_err(&out.data, &reference);
@@ -100,14 +108,7 @@ fn detector_finds_the_people_in_real_photos() {
     // edge); zidane.jpg: two men.
     let expected = [("astronaut.png", 1usize), ("bus.jpg", 3), ("zidane.jpg", 2)];
     for backend in backends() {
-        let mut det = Detector::new(
-            DetectorConfig {
-                backend,
-                ..Default::default()
-            },
-            &cache,
-        )
-        .unwrap();
+        let mut det = default_detector(backend, &cache);
         for (name, at_least) in expected {
             let img = image::open(cache.assets().join(name)).unwrap().to_rgb8();
             let people = det.detect(&img).unwrap();
