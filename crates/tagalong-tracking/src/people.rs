@@ -265,32 +265,37 @@ impl PeopleTracker {
                 })
             })
             .collect();
+        let spread: Vec<f64> = self
+            .tracks
+            .iter()
+            .map(|tr| spread_penalty(&self.ekf, &tr.belief))
+            .collect();
         let cost = CostMatrix::from_fn(self.tracks.len(), people.len(), |t, c| {
             let tr = &self.tracks[t];
             let z = people[c].centre;
             let d = tr.belief.position().distance(z);
-            let likelihood = || {
-                let m2 = self.ekf.mahalanobis2(&tr.belief, z);
-                if d > cfg.max_gate_distance || m2.is_nan() || m2 > cfg.gate_chi2 {
-                    f64::INFINITY
-                } else {
-                    m2 + spread_penalty(&self.ekf, &tr.belief)
-                }
-            };
+            let is_nearest = nearest[t] == Some(c);
             match (tr.image_track_id, cluster_seed[c]) {
-                (Some(a), Some(b)) if a == b && nearest[t] == Some(c) => {
+                // The track's own id on its nearest cluster: the camera vouches for it.
+                (Some(a), Some(b)) if a == b && is_nearest => {
                     if d <= cfg.same_id_gate_distance {
                         0.0
                     } else {
                         f64::INFINITY
                     }
                 }
-                (Some(a), Some(b)) if a == b => likelihood(),
-                // Another image id on the cluster nearest to the track: the ids may have
-                // swapped in the image; the likelihood decides. Elsewhere they never match.
-                (Some(_), Some(_)) if nearest[t] == Some(c) => likelihood(),
-                (Some(_), Some(_)) => f64::INFINITY,
-                _ => likelihood(),
+                // Another id on a cluster that is not the track's nearest never matches; on
+                // the nearest one the ids may have swapped in the image, so (as for an own id
+                // elsewhere, or no id) the likelihood decides.
+                (Some(a), Some(b)) if a != b && !is_nearest => f64::INFINITY,
+                _ => {
+                    let m2 = self.ekf.mahalanobis2(&tr.belief, z);
+                    if d > cfg.max_gate_distance || m2.is_nan() || m2 > cfg.gate_chi2 {
+                        f64::INFINITY
+                    } else {
+                        m2 + spread[t]
+                    }
+                }
             }
         });
         // Gated by the Mahalanobis distance above; the assignment's own gate only bounds the

@@ -216,12 +216,12 @@ impl Perception {
             .target
             .last_camera
             .is_none_or(|t| stamp.since(t) > self.cfg.target.camera_timeout);
+        let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
         if stale {
             // Judge what the track shows *now*: its older features are the target's own from
             // before the gap, and would vouch for whoever DeepSORT re-matched it to.
-            let now_feature = frame.detections.get(fs.detection).and_then(unit_embedding);
             if let Some(d) =
-                self.evaluate_image_track(id, fs.seed.position, stamp, now_feature.as_deref())
+                self.evaluate_image_track(id, fs.seed.position, stamp, feature.as_deref())
             {
                 self.last_decisions.push((id, d));
                 if !d.accepted {
@@ -238,16 +238,12 @@ impl Perception {
             .target
             .person_id
             .and_then(|pid| self.people.track(pid))
-            .filter(|t| {
-                t.last_lidar
-                    .is_some_and(|l| stamp.since(l).abs() <= self.cfg.target.lidar_timeout)
-            });
+            .filter(|t| self.lidar_fresh(t, stamp));
         let gap = lidar_target.map(|t| t.belief.position().distance(fs.seed.position));
         let disagrees = gap.is_some_and(|g| g > CAMERA_LIDAR_AGREEMENT_M);
         // Who is right, the camera or the LiDAR? The box's appearance decides: the target's
         // look → the LiDAR track slipped to someone else, reset it to the camera (paper's 1 m
         // reset); another look → the image track jumped, let go of it.
-        let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
         let looks_like_target = feature
             .as_deref()
             .and_then(|f| self.target.appearance_of(f))
@@ -270,6 +266,13 @@ impl Perception {
             }
         }
         self.apply_camera_to_target_ekf(fs.seed, fs.reliable, jumped && looks_like_target);
+    }
+
+    /// Whether the LiDAR measured `track` within the target's `lidar_timeout` of `stamp`.
+    fn lidar_fresh(&self, track: &crate::people::PersonTrack, stamp: Stamp) -> bool {
+        track
+            .last_lidar
+            .is_some_and(|l| stamp.since(l).abs() <= self.cfg.target.lidar_timeout)
     }
 
     /// For a box cut by the image's bottom edge (a person closer than where the floor enters
@@ -323,12 +326,10 @@ impl Perception {
                 shifted.mean[0] += v * track.belief.heading().cos();
                 shifted.mean[1] += v * track.belief.heading().sin();
                 // The reset corrects a *coasting* EKF (paper §III-B): while the LiDAR still
-                // measures the person, a camera point 1 m away means the image track has
-                // jumped to someone else (two people crossing), not that the EKF drifted.
-                // And a bound on the range is no measurement to reset to.
-                let lidar_fresh = track
-                    .last_lidar
-                    .is_some_and(|t| seed.stamp.since(t).abs() <= self.cfg.target.lidar_timeout);
+                // measures the person, a camera point 1 m away means one of the two jumped to
+                // someone else, and only `trust_camera` (the box looks like the target) says
+                // it was the LiDAR. A bound on the range is no measurement to reset to.
+                let lidar_fresh = self.lidar_fresh(track, seed.stamp);
                 let reset = (reliable && (!lidar_fresh || trust_camera))
                     .then(|| self.people.ekf.reset_if_drifted(&shifted, seed.position))
                     .flatten()
