@@ -71,6 +71,18 @@ pub struct TimelineSample {
     pub people_clearance_m: f64,
 }
 
+impl TimelineSample {
+    /// Whether the stack holds the *true* target here: tracked, its measurements from the
+    /// target, its estimate within the re-acquisition radius.
+    pub fn holds_true_target(&self, cfg: &EvalConfig) -> bool {
+        self.tracked
+            && self.estimate_person == Some(self.target_id)
+            && self
+                .estimate
+                .is_some_and(|e| e.distance(self.target_position) <= cfg.reacquire_radius_m)
+    }
+}
+
 /// How one occlusion event ended.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -167,14 +179,6 @@ impl TimelineScore {
     }
 }
 
-/// Whether the stack holds the *true* target at sample `s`.
-fn correct(s: &TimelineSample, cfg: &EvalConfig) -> bool {
-    s.tracked
-        && s.estimate_person == Some(s.target_id)
-        && s.estimate
-            .is_some_and(|e| e.distance(s.target_position) <= cfg.reacquire_radius_m)
-}
-
 /// The dominant failure in `window` (samples from the end of an event up to `until`).
 fn failure_cause(window: &[TimelineSample], until: f64, cfg: &EvalConfig) -> Option<FailureCause> {
     let mut counts = [0usize; 4];
@@ -212,7 +216,7 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
     // Evaluation starts once the stack first holds the true target (the operator's tag).
     let first = samples
         .iter()
-        .position(|s| correct(s, cfg))
+        .position(|s| s.holds_true_target(cfg))
         .unwrap_or(samples.len());
     let samples = &samples[first..];
 
@@ -237,7 +241,7 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
                     let reacq = samples[j..]
                         .iter()
                         .take_while(|s| s.t <= start + cfg.retag_timeout_s + 1e-9)
-                        .find(|s| correct(s, cfg))
+                        .find(|s| s.holds_true_target(cfg))
                         .map(|s| s.t);
                     match reacq {
                         Some(t) if t <= end_t + cfg.reacquire_window_s + 1e-9 => {
@@ -261,7 +265,7 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
                 duration,
                 outcome,
                 failure,
-                held_at_start: i > 0 && correct(&samples[i - 1], cfg),
+                held_at_start: i > 0 && samples[i - 1].holds_true_target(cfg),
                 robot_distance_at_end_m: samples
                     .get(j)
                     .map(|s| s.robot_position.distance(s.target_position)),

@@ -398,15 +398,7 @@ pub fn run_scenario(
                 tgt_n += 1;
             }
         }
-        if tagged {
-            let held = tracked
-                && person == Some(truth.target_id)
-                && out.target.estimate.as_ref().is_some_and(|e| {
-                    e.position.distance(target_truth) <= opts.eval.reacquire_radius_m
-                });
-            operator.observe(now.secs(), truth.target_view.observable, held, &opts.eval);
-        }
-        timeline.push(TimelineSample {
+        let sample = TimelineSample {
             t: now.secs(),
             observable: truth.target_view.observable,
             target_position: target_truth,
@@ -416,7 +408,12 @@ pub fn run_scenario(
             estimate_person: person,
             target_id: truth.target_id,
             people_clearance_m: people_clearance(truth, footprint),
-        });
+        };
+        if tagged {
+            let held = sample.holds_true_target(&opts.eval);
+            operator.observe(sample.t, sample.observable, held, &opts.eval);
+        }
+        timeline.push(sample);
         if now.secs() >= next_mot {
             next_mot += 0.2;
             let robot = truth.robot;
