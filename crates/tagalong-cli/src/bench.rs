@@ -12,6 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use tagalong_eval::stats::{mean, quantile, wilson_interval};
+use tagalong_eval::FailureCause;
 use tagalong_prediction::PredictorKind;
 use tagalong_runtime::sim_driver::RunMetrics;
 use tagalong_runtime::{run_scenario, RunOptions, RunOutput};
@@ -130,7 +131,7 @@ struct PredictorSummary {
     /// Re-tags by the simulated operator after failed events.
     operator_retags: usize,
     /// Failed (late or re-tag) events by what the stack did after the target reappeared.
-    failures_by_cause: BTreeMap<String, usize>,
+    failures_by_cause: BTreeMap<FailureCause, usize>,
     /// Median robot–target distance when the target reappeared: successes, failures, m.
     median_distance_at_reappearance_m: (Option<f64>, Option<f64>),
 }
@@ -141,7 +142,7 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
     let successes: usize = ms.iter().map(|m| m.reacquisition.successes).sum();
     let mut in_band = 0;
     let mut in_band_ok = 0;
-    let mut failures_by_cause: BTreeMap<String, usize> = BTreeMap::new();
+    let mut failures_by_cause: BTreeMap<FailureCause, usize> = BTreeMap::new();
     let (mut d_ok, mut d_fail) = (Vec::new(), Vec::new());
     let (mut held, mut held_ok) = (0, 0);
     for r in runs {
@@ -151,11 +152,7 @@ fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
                 held_ok += usize::from(e.is_success());
             }
             if let Some(c) = e.failure {
-                let name = serde_json::to_value(c)
-                    .ok()
-                    .and_then(|v| v.as_str().map(str::to_owned))
-                    .unwrap_or_default();
-                *failures_by_cause.entry(name).or_default() += 1;
+                *failures_by_cause.entry(c).or_default() += 1;
             }
             if let Some(d) = e.robot_distance_at_end_m {
                 if e.is_success() {
@@ -503,7 +500,6 @@ fn write_report(
             opt(s.tick_latency_p99_us, " µs"),
         );
     }
-    let causes = ["wrong_person", "ghost", "imprecise", "not_reacquired"];
     let _ = writeln!(
         md,
         "\n## Why events failed (late or re-tag failure), by what the stack did after the target reappeared\n"
@@ -528,16 +524,16 @@ fn write_report(
     let _ = writeln!(md, "| predictor | failed | on another person | on nobody (ghost) | on the target, > 0.5 m off | not tracked | robot–target distance at reappearance: successes / failures (median) |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for s in &summaries {
-        let n = |c: &str| s.failures_by_cause.get(c).copied().unwrap_or(0);
+        let n = |c: FailureCause| s.failures_by_cause.get(&c).copied().unwrap_or(0);
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {} / {} |",
             s.predictor,
-            causes.iter().map(|c| n(c)).sum::<usize>(),
-            n(causes[0]),
-            n(causes[1]),
-            n(causes[2]),
-            n(causes[3]),
+            FailureCause::ALL.into_iter().map(n).sum::<usize>(),
+            n(FailureCause::WrongPerson),
+            n(FailureCause::Ghost),
+            n(FailureCause::Imprecise),
+            n(FailureCause::NotReacquired),
             opt(s.median_distance_at_reappearance_m.0, " m"),
             opt(s.median_distance_at_reappearance_m.1, " m"),
         );

@@ -99,7 +99,7 @@ pub enum EventOutcome {
 
 /// Why an event that was not re-acquired in time failed: what the stack did most of the time
 /// in the window after the target became observable again (for diagnosis, not scoring).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FailureCause {
     /// The estimate followed another person (an ID switch or a wrong re-acquisition).
@@ -111,6 +111,16 @@ pub enum FailureCause {
     Imprecise,
     /// The stack did not report the target tracked (coasting, lost or searching).
     NotReacquired,
+}
+
+impl FailureCause {
+    /// Every cause, in declaration (and priority-tie) order.
+    pub const ALL: [FailureCause; 4] = [
+        FailureCause::WrongPerson,
+        FailureCause::Ghost,
+        FailureCause::Imprecise,
+        FailureCause::NotReacquired,
+    ];
 }
 
 /// One occlusion event and its outcome.
@@ -196,18 +206,12 @@ fn failure_cause(window: &[TimelineSample], until: f64, cfg: &EvalConfig) -> Opt
         };
         counts[cause as usize] += 1;
     }
-    const ORDER: [FailureCause; 4] = [
-        FailureCause::WrongPerson,
-        FailureCause::Ghost,
-        FailureCause::Imprecise,
-        FailureCause::NotReacquired,
-    ];
     // Any stretch on another person is the failure that matters most (it is an ID switch).
     if counts[FailureCause::WrongPerson as usize] >= 10 {
         return Some(FailureCause::WrongPerson);
     }
     let best = (0..4).max_by_key(|&k| (counts[k], std::cmp::Reverse(k)))?;
-    (counts[best] > 0).then_some(ORDER[best])
+    (counts[best] > 0).then_some(FailureCause::ALL[best])
 }
 
 /// Score a timeline (samples in increasing time, uniformly or not).
