@@ -246,7 +246,7 @@ impl Perception {
         // reset); another look → the image track jumped, let go of it.
         let looks_like_target = feature
             .as_deref()
-            .and_then(|f| self.target.appearance_of(f))
+            .and_then(|f| self.target.appearance_of(&[f]))
             .is_some_and(|a| a >= self.cfg.target.min_appearance);
         let jumped = gap.is_some_and(|g| g > CAMERA_LIDAR_JUMP_M) && fs.reliable;
         if jumped && !looks_like_target {

@@ -198,10 +198,11 @@ impl TargetTracker {
         }
     }
 
-    /// Appearance score of one feature against the gallery (mean of the top-k similarities).
-    pub fn appearance_of(&self, feature: &[f32]) -> Option<f64> {
+    /// Appearance score of a candidate's features against the gallery (mean of the top-k
+    /// similarities).
+    pub fn appearance_of(&self, features: &[&[f32]]) -> Option<f64> {
         appearance_score(
-            &[feature],
+            features,
             self.gallery.iter().map(|v| v.as_slice()),
             self.config.top_k,
         )
@@ -227,12 +228,7 @@ impl TargetTracker {
         ground: Point2,
         coasting: Option<(&PersonEkf, &PersonBelief)>,
     ) -> ReacquisitionDecision {
-        let appearance = appearance_score(
-            features,
-            self.gallery.iter().map(|v| v.as_slice()),
-            self.config.top_k,
-        )
-        .unwrap_or(f64::NEG_INFINITY);
+        let appearance = self.appearance_of(features).unwrap_or(f64::NEG_INFINITY);
         let position = match (&self.prior, coasting) {
             _ if !ground.is_finite() => PositionEvidence::Prior {
                 sigmas: f64::INFINITY,
