@@ -10,8 +10,7 @@
 //! under 0.5 s within its own loop, and stopping is the one command that needs no map of the
 //! world to be safe.
 
-use crate::dwa::Plan;
-use crate::dwa::PlanOutcome;
+use crate::plan::{Plan, PlanOutcome, Verdict};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{DistanceField, Point2, Stamp, Twist, VelocityLimits};
 
@@ -146,7 +145,7 @@ impl SafetySupervisor {
         let Some(chosen) = plan.chosen_candidate().filter(|c| {
             plan.outcome == PlanOutcome::Moving
                 && c.twist == plan.command
-                && matches!(c.verdict, crate::dwa::Verdict::Admissible { .. })
+                && matches!(c.verdict, Verdict::Admissible { .. })
         }) else {
             return SafetyDecision::stop(SafetyState::UnverifiedCommand);
         };

@@ -1,0 +1,215 @@
+//! The static-map clearance critic: the footprint against the map's distance field.
+
+use super::{score_clearance, Critic, CriticResult, CycleInfo, Rollout};
+use crate::plan::PlannerInput;
+use serde::{Deserialize, Serialize};
+use tagalong_core::{Point2, Pose2};
+
+/// Static-map clearance from the distance field. Raw cost ∈ [0, 1] as for scan points.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StaticMapClearanceConfig {
+    /// Default 1.0.
+    pub weight: f64,
+    /// Clearance beyond which walls cost nothing, m. Default 0.3.
+    pub margin_m: f64,
+}
+
+impl Default for StaticMapClearanceConfig {
+    fn default() -> Self {
+        Self {
+            weight: 1.0,
+            margin_m: 0.3,
+        }
+    }
+}
+
+/// The static map's distance field vs the footprint (inflation by the footprint radius).
+/// The field measures to occupied cell centres, so half a cell diagonal is taken off to stay
+/// conservative. Poses outside the map carry no information (the scan still guards them).
+/// `prepare` copies the window of the field the rollouts can reach, so the critic holds no
+/// borrow across cycles.
+#[derive(Debug, Clone, Default)]
+pub struct StaticMapClearance {
+    cfg: StaticMapClearanceConfig,
+    footprint: f64,
+    local: LocalField,
+}
+
+#[derive(Debug, Clone, Default)]
+struct LocalField {
+    valid: bool,
+    resolution: f64,
+    origin: Pose2,
+    /// first cell of the copied window
+    ix0: usize,
+    iy0: usize,
+    w: usize,
+    h: usize,
+    distances: Vec<f32>,
+}
+
+impl LocalField {
+    fn copy_window(&mut self, field: &tagalong_core::DistanceField, center: Point2, radius: f64) {
+        self.valid = false;
+        self.distances.clear();
+        let res = field.resolution;
+        if !(res.is_finite() && res > 0.0 && field.origin.is_finite() && center.is_finite()) {
+            return;
+        }
+        if field.distances.len() != field.width * field.height {
+            return;
+        }
+        let q = field.origin.inverse() * center;
+        let r = radius / res + 2.0;
+        let clampi = |v: f64, n: usize| v.floor().clamp(0.0, n as f64) as usize;
+        let (ix0, ix1) = (
+            clampi(q.x / res - r, field.width),
+            clampi(q.x / res + r, field.width),
+        );
+        let (iy0, iy1) = (
+            clampi(q.y / res - r, field.height),
+            clampi(q.y / res + r, field.height),
+        );
+        self.resolution = res;
+        self.origin = field.origin;
+        self.ix0 = ix0;
+        self.iy0 = iy0;
+        self.w = ix1 - ix0;
+        self.h = iy1 - iy0;
+        for iy in iy0..iy1 {
+            let row = iy * field.width;
+            self.distances
+                .extend_from_slice(&field.distances[row + ix0..row + ix1]);
+        }
+        self.valid = true;
+    }
+
+    /// Distance to the nearest occupied cell centre from the cell holding `p`, m.
+    fn distance_at(&self, p: Point2) -> Option<f64> {
+        if !self.valid {
+            return None;
+        }
+        let q = self.origin.inverse() * p;
+        let fx = (q.x / self.resolution).floor() - self.ix0 as f64;
+        let fy = (q.y / self.resolution).floor() - self.iy0 as f64;
+        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+            return None;
+        }
+        let (ix, iy) = (fx as usize, fy as usize);
+        (ix < self.w && iy < self.h).then(|| self.distances[iy * self.w + ix] as f64)
+    }
+}
+
+impl StaticMapClearance {
+    pub fn new(cfg: StaticMapClearanceConfig) -> Self {
+        Self {
+            cfg,
+            ..Self::default()
+        }
+    }
+}
+
+impl Critic for StaticMapClearance {
+    fn name(&self) -> &'static str {
+        "StaticMapClearance"
+    }
+    fn weight(&self) -> f64 {
+        self.cfg.weight
+    }
+    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
+        self.footprint = cycle.footprint_radius_m;
+        self.local.valid = false;
+        if let Some(field) = input.static_map {
+            let radius = cycle.reach_m + self.footprint + self.cfg.margin_m.max(0.0);
+            self.local
+                .copy_window(field, cycle.start.translation(), radius);
+        }
+    }
+    fn score(&self, r: &Rollout<'_>) -> CriticResult {
+        if !self.local.valid {
+            return CriticResult::Cost(0.0);
+        }
+        let margin = self.cfg.margin_m.max(0.0);
+        let slack = 0.5 * std::f64::consts::SQRT_2 * self.local.resolution;
+        score_clearance(r, margin, |pose| {
+            let d = self.local.distance_at(pose.translation())?;
+            Some(d - slack - self.footprint)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::critics::testing::{cost, cycle, input, score};
+    use crate::goal::GoalView;
+    use crate::plan::RejectReason;
+    use tagalong_core::{
+        CellIndex, DistanceField, OccupancyGrid, OccupancyState, PursuitGoal, Twist,
+    };
+
+    const AHEAD: GoalView = GoalView::Aim {
+        aim: Point2::new(2.0, 0.0),
+        is_final: true,
+    };
+
+    /// A 5 m × 5 m free map centred on the origin with a wall along x = `wall_x`.
+    fn field(wall_x: f64) -> DistanceField {
+        let res = 0.05;
+        let mut grid = OccupancyGrid::new(
+            100,
+            100,
+            res,
+            Pose2::new(-2.5, -2.5, 0.0),
+            OccupancyState::Free,
+        );
+        let ix = ((wall_x + 2.5) / res).floor() as usize;
+        for iy in 0..100 {
+            grid.set(CellIndex { ix, iy }, OccupancyState::Occupied);
+        }
+        DistanceField::from_grid(&grid)
+    }
+
+    fn scored(field: Option<&DistanceField>, start: Pose2, twist: Twist) -> CriticResult {
+        let goal = PursuitGoal::Hold;
+        let input = input(start, &goal, &[], field, &[]);
+        let mut critic = StaticMapClearance::new(StaticMapClearanceConfig::default());
+        score(&mut critic, &input, &cycle(start, AHEAD), twist)
+    }
+
+    #[test]
+    fn rejects_a_rollout_into_a_wall() {
+        let f = field(1.0);
+        assert!(matches!(
+            scored(Some(&f), Pose2::IDENTITY, Twist::new(0.4, 0.0)),
+            CriticResult::Reject(RejectReason::Contact { time_s, .. }) if time_s > 0.0
+        ));
+        // Turning in place where it stands is admissible.
+        assert!(cost(scored(Some(&f), Pose2::IDENTITY, Twist::new(0.0, 1.0))) < 1.0);
+    }
+
+    #[test]
+    fn cost_falls_with_clearance_and_is_zero_without_a_map() {
+        let f = field(1.5);
+        let along_the_wall = Twist::new(0.2, 0.0);
+        let heading_y = |x: f64| Pose2::new(x, -1.0, std::f64::consts::FRAC_PI_2);
+        // Parallel to the wall, about 0.17 m and 1 m of clearance.
+        let near = cost(scored(Some(&f), heading_y(0.85), along_the_wall));
+        let far = cost(scored(Some(&f), heading_y(0.0), along_the_wall));
+        assert!(near > 0.2 && near < 1.0, "{near}");
+        assert_eq!(far, 0.0, "beyond the margin walls cost nothing");
+        assert_eq!(
+            cost(scored(None, Pose2::IDENTITY, Twist::new(0.4, 0.0))),
+            0.0
+        );
+    }
+
+    #[test]
+    fn poses_outside_the_map_carry_no_information() {
+        let f = field(1.0);
+        // 10 m off the map: nothing known, nothing rejected.
+        let start = Pose2::new(10.0, 10.0, 0.0);
+        assert_eq!(cost(scored(Some(&f), start, Twist::new(0.4, 0.0))), 0.0);
+    }
+}
