@@ -4,8 +4,9 @@
 
 use crate::config::PredictionConfig;
 use crate::lanes::{cv_points, cv_velocity};
-use crate::PursuitMode;
-use crate::{Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor};
+use crate::predictor::{
+    Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor, PursuitMode,
+};
 use tagalong_core::{
     OccupancyGrid, Point2, PursuitGoal, ReacquisitionPrior, Stamp, TopoMap, WeightedPoint,
 };

@@ -19,10 +19,11 @@ use crate::baseline::{advance, elapsed, mixture_prior};
 use crate::config::PredictionConfig;
 use crate::index::LaneIndex;
 use crate::lanes::{map_candidates, Candidate};
+use crate::predictor::{
+    Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor, PursuitMode,
+};
 use crate::search::{junction_points, Search};
 use crate::visibility::{EmptinessTest, Sight};
-use crate::PursuitMode;
-use crate::{Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor};
 use tagalong_core::{NodeId, OccupancyGrid, Point2, PursuitGoal, Stamp, TimedPoint, TopoMap};
 
 /// The belief predictor.

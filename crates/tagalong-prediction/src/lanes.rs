@@ -4,94 +4,14 @@
 
 use crate::config::{LaneSearchConfig, NodeTurnPriors, PredictionConfig, TurnPriors};
 use crate::index::LaneIndex;
+use crate::predictor::{Hypothesis, HypothesisStatus, LostTarget};
+use crate::seg::Seg;
 use crate::visibility::{continuation_in_sight, Sight};
-use crate::{Hypothesis, HypothesisStatus, LostTarget};
 use std::collections::VecDeque;
 use tagalong_core::{
     point_segment_distance, wrap_angle, LaneId, NodeId, NodeKind, OccupancyGrid, Point2, Stamp,
     TimedPoint, TopoMap,
 };
-
-/// A lane travelled along (or, `reversed`, against) its direction. A reversed lane stands in
-/// for the reverse lane a one-way corridor lacks; its walking line lies to the walking side of
-/// *its* direction of travel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Seg {
-    pub lane: LaneId,
-    pub reversed: bool,
-}
-
-impl Seg {
-    pub fn forward(lane: LaneId) -> Self {
-        Self {
-            lane,
-            reversed: false,
-        }
-    }
-
-    pub fn from_node(self, map: &TopoMap) -> NodeId {
-        let l = &map.lanes[self.lane];
-        if self.reversed {
-            l.to
-        } else {
-            l.from
-        }
-    }
-
-    pub fn to_node(self, map: &TopoMap) -> NodeId {
-        let l = &map.lanes[self.lane];
-        if self.reversed {
-            l.from
-        } else {
-            l.to
-        }
-    }
-
-    /// Unit direction of travel.
-    pub fn direction(self, map: &TopoMap) -> Point2 {
-        let d = map.lane_direction(self.lane);
-        if self.reversed {
-            -d
-        } else {
-            d
-        }
-    }
-
-    pub fn length(self, map: &TopoMap) -> f64 {
-        map.lane_length(self.lane)
-    }
-
-    /// The walking line in the direction of travel (core `TopoMap::lane_line` for a forward
-    /// lane; mirrored to the walking side of travel for a reversed one).
-    pub fn line(self, map: &TopoMap) -> (Point2, Point2) {
-        if !self.reversed {
-            return map.lane_line(self.lane);
-        }
-        let (a, b) = map.lane_centerline(self.lane);
-        let n = self.direction(map).perp_left() * map.lane_offset(self.lane);
-        (b + n, a + n)
-    }
-
-    /// The opposite way along the same corridor: the map's reverse lane if it has one, else
-    /// this lane reversed.
-    pub fn opposite(self, map: &TopoMap) -> Seg {
-        if self.reversed {
-            return Seg::forward(self.lane);
-        }
-        let l = &map.lanes[self.lane];
-        map.outgoing(l.to)
-            .iter()
-            .copied()
-            .find(|&r| map.lanes[r].to == l.from)
-            .map_or(
-                Seg {
-                    lane: self.lane,
-                    reversed: true,
-                },
-                Seg::forward,
-            )
-    }
-}
 
 /// Where the person joins the lane graph.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -439,30 +359,6 @@ pub fn sample_polyline(
     out
 }
 
-/// Position along timed points at `t`: interpolated, clamped to the first and last point.
-pub fn position_at(points: &[TimedPoint], t: Stamp) -> Option<Point2> {
-    let (first, last) = (points.first()?, points.last()?);
-    if !t.is_finite() {
-        return None;
-    }
-    let i = points.partition_point(|p| p.stamp.0 <= t.0);
-    if i == 0 {
-        return Some(first.position);
-    }
-    if i == points.len() {
-        return Some(last.position);
-    }
-    let (p0, p1) = (points[i - 1], points[i]);
-    let dt = p1.stamp.since(p0.stamp);
-    if dt <= 0.0 {
-        return Some(p1.position);
-    }
-    Some(
-        p0.position
-            .lerp(p1.position, (t.since(p0.stamp) / dt).clamp(0.0, 1.0)),
-    )
-}
-
 /// The walking speed used to time branches: the tracker's speed clamped to the configured
 /// range (the default speed when it is not finite), m/s.
 pub fn timing_speed(speed: f64, cfg: &LaneSearchConfig) -> f64 {
@@ -636,6 +532,7 @@ fn cv_candidate(lost: &LostTarget, cfg: &LaneSearchConfig) -> Option<Candidate> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::predictor::position_at;
     use proptest::prelude::*;
 
     proptest! {

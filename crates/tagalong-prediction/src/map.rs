@@ -8,10 +8,11 @@ use crate::baseline::{advance, elapsed, mixture_prior};
 use crate::config::PredictionConfig;
 use crate::index::LaneIndex;
 use crate::lanes::map_candidates;
+use crate::predictor::{
+    Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor, PursuitMode,
+};
 use crate::search::{junction_points, Search};
 use crate::visibility::Sight;
-use crate::PursuitMode;
-use crate::{Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor};
 use tagalong_core::{NodeId, OccupancyGrid, PursuitGoal, Stamp, TopoMap};
 
 /// The paper's predictor: a rule over BFS branches.

@@ -4,8 +4,7 @@
 //! hypothesis was within `hit_radius_m` of the truth at that time; then the mean over losses.
 //! Pure math: the caller (the simulator's evaluation) supplies hypotheses and truth.
 
-use crate::lanes::position_at;
-use crate::Hypothesis;
+use crate::predictor::{position_at, Hypothesis};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{Stamp, TimedPoint};
 
@@ -176,7 +175,7 @@ pub fn aggregate(scores: &[LossScore], cfg: &QualityConfig) -> Vec<HorizonSummar
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::HypothesisStatus;
+    use crate::predictor::HypothesisStatus;
     use tagalong_core::Point2;
 
     fn line(t0: f64, from: Point2, v: Point2, secs: f64) -> Vec<TimedPoint> {

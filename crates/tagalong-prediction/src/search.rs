@@ -4,7 +4,7 @@
 //! hidden fix inside the pursuit.
 
 use crate::config::SearchConfig;
-use crate::{PursuitMode, SearchPhase};
+use crate::predictor::{PursuitMode, SearchPhase};
 use tagalong_core::{NodeId, NodeKind, Point2, PursuitGoal, Stamp, TopoMap};
 
 /// State of one search.

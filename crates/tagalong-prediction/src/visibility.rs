@@ -3,8 +3,8 @@
 //! (camera FOV and range, a scan beam reaching past the point, nobody tracked near it).
 
 use crate::config::{BeliefConfig, LaneSearchConfig, OcclusionConfig};
-use crate::lanes::Seg;
-use crate::Observation;
+use crate::predictor::Observation;
+use crate::seg::Seg;
 use tagalong_core::{wrap_angle, LaserScan, OccupancyGrid, Point2, Pose2, TopoMap, TrackedPerson};
 
 /// The camera's position in the map and how far it finds people.
