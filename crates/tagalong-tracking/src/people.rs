@@ -124,7 +124,7 @@ fn spread_penalty(ekf: &PersonEkf, b: &PersonBelief) -> f64 {
 /// All LiDAR person tracks.
 #[derive(Debug, Clone)]
 pub struct PeopleTracker {
-    pub ekf: PersonEkf,
+    ekf: PersonEkf,
     pub config: FusionConfig,
     tracks: Vec<PersonTrack>,
     next_id: u64,
@@ -371,6 +371,45 @@ impl PeopleTracker {
             .iter()
             .map(PersonTrack::to_tracked_person)
             .collect()
+    }
+
+    /// The paper's per-person EKF every track runs (read-only).
+    pub fn ekf(&self) -> &PersonEkf {
+        &self.ekf
+    }
+
+    /// Track `id`'s belief coasted to `stamp` (as it is when `stamp` is not later).
+    pub fn belief_at(&self, id: u64, stamp: Stamp) -> Option<PersonBelief> {
+        self.track(id).map(|t| {
+            let dt = stamp.since(t.stamp);
+            if dt > 0.0 {
+                self.ekf.predict(&t.belief, dt)
+            } else {
+                t.belief.clone()
+            }
+        })
+    }
+
+    /// The paper's 1 m camera reset (§III-B) of track `id` against a camera point taken at
+    /// `stamp`. Frames arrive late: the track is compared where it was at the capture time
+    /// (shifted back along its motion) and the reset belief is shifted forward again.
+    /// Returns whether the track was reset.
+    pub fn reset_to_camera(&mut self, id: u64, position: Point2, stamp: Stamp) -> bool {
+        let Some(track) = self.tracks.iter_mut().find(|t| t.id == id) else {
+            return false;
+        };
+        let back = stamp.since(track.stamp);
+        let mut shifted = track.belief.clone();
+        let v = track.belief.speed() * back;
+        shifted.mean[0] += v * track.belief.heading().cos();
+        shifted.mean[1] += v * track.belief.heading().sin();
+        let Some(mut reset) = self.ekf.reset_if_drifted(&shifted, position) else {
+            return false;
+        };
+        reset.mean[0] -= v * reset.mean[2].cos();
+        reset.mean[1] -= v * reset.mean[2].sin();
+        track.belief = reset;
+        true
     }
 }
 

@@ -1,15 +1,15 @@
 //! The top-level perception the runtime calls (paper §III-A/B, Fig. 2): camera frames feed
 //! DeepSORT and the homography seeds; scans feed clustering and the per-person EKFs; the
-//! target's state machine ties an image track to a LiDAR track. Each entry point ignores
+//! target ([`TargetTracker`]) ties an image track to a LiDAR track. Each entry point ignores
 //! input stamped earlier than its previous input (time going backwards) and non-finite data.
 
 use crate::clustering::{Clusterer, ClusteringConfig};
-use crate::deepsort::{unit_embedding, DeepSort, DeepSortConfig};
+use crate::deepsort::{DeepSort, DeepSortConfig};
 use crate::homography::GroundHomography;
 use crate::people::{FusionConfig, PeopleTracker, Seed};
 use crate::person_ekf::{PersonEkf, PersonEkfConfig};
 use crate::tagging::{check_tag, track_at_pixel, ImageTrackView, TagError};
-use crate::target::{ReacquisitionDecision, TargetConfig, TargetReport, TargetTracker};
+use crate::target::{FrameSeed, ReacquisitionDecision, TargetConfig, TargetReport, TargetTracker};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
     CameraIntrinsics, DetectionFrame, LaserScan, OccupancyGrid, Point2, Pose2, ReacquisitionPrior,
@@ -30,23 +30,6 @@ pub struct PerceptionConfig {
     pub camera: CameraIntrinsics,
 }
 
-/// A camera seed farther than this from the target's LiDAR-measured estimate disagrees with
-/// it: its features do not enter the gallery, m (one body width plus localisation error).
-const CAMERA_LIDAR_AGREEMENT_M: f64 = 0.6;
-/// Farther than this, the image track has jumped to someone else and the target lets go of
-/// it, m (the paper's reset distance: closer, a homography seed at range is just noisy).
-const CAMERA_LIDAR_JUMP_M: f64 = 1.0;
-
-/// A seed with the detection it came from.
-#[derive(Debug, Clone, Copy)]
-struct FrameSeed {
-    seed: Seed,
-    detection: usize,
-    /// False when the box was cut by the image's bottom edge and no LiDAR cluster lay on its
-    /// bearing: the feet are out of view, so the floor point is only a bound on the range.
-    reliable: bool,
-}
-
 /// Camera + LiDAR perception of people and of the tagged target.
 #[derive(Debug, Clone)]
 pub struct Perception {
@@ -58,14 +41,11 @@ pub struct Perception {
     target: TargetTracker,
     views: Vec<ImageTrackView>,
     seeds: Vec<FrameSeed>,
-    /// A re-acquisition candidate (image track id) and the consecutive frames it passed.
-    pending_reacquisition: Option<(u64, u32)>,
     /// Person-like cluster centres of the latest scan, map frame (for bearing seeds).
     person_clusters: Vec<Point2>,
     last_frame: Option<Stamp>,
     last_scan: Option<Stamp>,
     now: Option<Stamp>,
-    last_decisions: Vec<(u64, ReacquisitionDecision)>,
 }
 
 impl Perception {
@@ -91,11 +71,9 @@ impl Perception {
             views: Vec::new(),
             seeds: Vec::new(),
             person_clusters: Vec::new(),
-            pending_reacquisition: None,
             last_frame: None,
             last_scan: None,
             now: None,
-            last_decisions: Vec::new(),
         }
     }
 
@@ -110,7 +88,7 @@ impl Perception {
 
     /// The re-acquisition verdicts of the latest camera frame, per candidate image track.
     pub fn last_reacquisition_decisions(&self) -> &[(u64, ReacquisitionDecision)] {
-        &self.last_decisions
+        self.target.last_decisions()
     }
 
     fn advance_now(&mut self, stamp: Stamp) {
@@ -136,6 +114,19 @@ impl Perception {
         self.last_frame = Some(stamp);
         self.advance_now(stamp);
         // Project: every confirmed track matched in this frame gives a floor seed.
+        self.project_seeds(frame, map_from_base_at_capture);
+        // Bind: the target keeps, lets go of or re-acquires its image track and LiDAR track.
+        let (seeds, people) = (&self.seeds, &mut self.people);
+        self.target
+            .on_frame(frame, seeds, &self.deepsort, people, self.now);
+        self.rebuild_views();
+        let now = self.now.unwrap_or(stamp);
+        self.target.refresh(now);
+    }
+
+    /// The floor seed of every confirmed image track matched in `frame` (map frame).
+    fn project_seeds(&mut self, frame: &DetectionFrame, map_from_base_at_capture: Pose2) {
+        let stamp = frame.stamp;
         self.seeds.clear();
         for t in self
             .deepsort
@@ -178,101 +169,6 @@ impl Perception {
                 reliable,
             });
         }
-        self.update_target_from_frame(frame, stamp);
-        self.rebuild_views();
-        let now = self.now.unwrap_or(stamp);
-        self.target.refresh(now);
-    }
-
-    fn update_target_from_frame(&mut self, frame: &DetectionFrame, stamp: Stamp) {
-        self.target.matched_detection = None;
-        self.last_decisions.clear();
-        if !self.target.is_tagged() {
-            return;
-        }
-        if let Some(id) = self.target.image_track_id {
-            if self.deepsort.track(id).is_none() {
-                self.target.image_track_id = None;
-            }
-        }
-        if self.target.image_track_id.is_none() {
-            self.try_reacquire(stamp);
-        }
-        let Some(id) = self.target.image_track_id else {
-            return;
-        };
-        let Some(fs) = self
-            .seeds
-            .iter()
-            .find(|s| s.seed.image_track_id == id)
-            .copied()
-        else {
-            return;
-        };
-        // After the camera went stale, the image track coming back is re-acquisition evidence
-        // like any other (DeepSORT may have re-matched it to someone else): it must pass the
-        // same test, or the target lets go of it.
-        let stale = self
-            .target
-            .last_camera
-            .is_none_or(|t| stamp.since(t) > self.cfg.target.camera_timeout);
-        let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
-        if stale {
-            // Judge what the track shows *now*: its older features are the target's own from
-            // before the gap, and would vouch for whoever DeepSORT re-matched it to.
-            if let Some(d) =
-                self.evaluate_image_track(id, fs.seed.position, stamp, feature.as_deref())
-            {
-                self.last_decisions.push((id, d));
-                if !d.accepted {
-                    self.target.image_track_id = None;
-                    return;
-                }
-            }
-        }
-        // Camera and LiDAR must agree. When two people cross, the image track may jump to the
-        // other one: if the LiDAR still measures the target elsewhere, the target lets go of
-        // that image track (the re-acquisition test then finds its own box again) and its
-        // features never enter the target's gallery.
-        let lidar_target = self
-            .target
-            .person_id
-            .and_then(|pid| self.people.track(pid))
-            .filter(|t| self.lidar_fresh(t, stamp));
-        let gap = lidar_target.map(|t| t.belief.position().distance(fs.seed.position));
-        let disagrees = gap.is_some_and(|g| g > CAMERA_LIDAR_AGREEMENT_M);
-        // Who is right, the camera or the LiDAR? The box's appearance decides: the target's
-        // look → the LiDAR track slipped to someone else, reset it to the camera (paper's 1 m
-        // reset); another look → the image track jumped, let go of it.
-        let looks_like_target = feature
-            .as_deref()
-            .and_then(|f| self.target.appearance_of(&[f]))
-            .is_some_and(|a| a >= self.cfg.target.min_appearance);
-        let jumped = gap.is_some_and(|g| g > CAMERA_LIDAR_JUMP_M) && fs.reliable;
-        if jumped && !looks_like_target {
-            self.target.image_track_id = None;
-            return;
-        }
-        // The target was seen in this frame.
-        self.target.last_camera = Some(stamp);
-        self.target.matched_detection = Some(fs.detection);
-        // Learn only confident looks: a feature enters the gallery where camera and LiDAR
-        // agree and it already resembles the gallery (or the gallery is still young), so a
-        // person crossing close by cannot slowly become the target's appearance.
-        let young = self.target.gallery_len() < self.cfg.target.top_k;
-        if !disagrees && (young || looks_like_target) {
-            if let Some(f) = &feature {
-                self.target.add_feature(f);
-            }
-        }
-        self.apply_camera_to_target_ekf(fs.seed, fs.reliable, jumped && looks_like_target);
-    }
-
-    /// Whether the LiDAR measured `track` within the target's `lidar_timeout` of `stamp`.
-    fn lidar_fresh(&self, track: &crate::people::PersonTrack, stamp: Stamp) -> bool {
-        track
-            .last_lidar
-            .is_some_and(|l| stamp.since(l).abs() <= self.cfg.target.lidar_timeout)
     }
 
     /// For a box cut by the image's bottom edge (a person closer than where the floor enters
@@ -305,139 +201,6 @@ impl Perception {
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, c)| c)
-    }
-
-    /// The 1 m reset (or a camera-born EKF when none exists).
-    /// `trust_camera`: the camera's box looks like the target although the LiDAR measures it
-    /// elsewhere — reset even though the LiDAR is fresh.
-    fn apply_camera_to_target_ekf(&mut self, seed: Seed, reliable: bool, trust_camera: bool) {
-        if self.target.person_id.is_none() {
-            self.target.person_id = self.people.bound_to(seed.image_track_id).map(|t| t.id);
-        }
-        let existing = self
-            .target
-            .person_id
-            .and_then(|pid| self.people.track(pid))
-            .map(|track| {
-                // Compare at the frame's capture time (frames arrive late).
-                let back = seed.stamp.since(track.stamp);
-                let mut shifted = track.belief.clone();
-                let v = track.belief.speed() * back;
-                shifted.mean[0] += v * track.belief.heading().cos();
-                shifted.mean[1] += v * track.belief.heading().sin();
-                // The reset corrects a *coasting* EKF (paper §III-B): while the LiDAR still
-                // measures the person, a camera point 1 m away means one of the two jumped to
-                // someone else, and only `trust_camera` (the box looks like the target) says
-                // it was the LiDAR. A bound on the range is no measurement to reset to.
-                let lidar_fresh = self.lidar_fresh(track, seed.stamp);
-                let reset = (reliable && (!lidar_fresh || trust_camera))
-                    .then(|| self.people.ekf.reset_if_drifted(&shifted, seed.position))
-                    .flatten()
-                    .map(|mut r| {
-                        r.mean[0] -= v * r.mean[2].cos();
-                        r.mean[1] -= v * r.mean[2].sin();
-                        r
-                    });
-                (track.id, reset)
-            });
-        match existing {
-            Some((pid, reset)) => {
-                if let (Some(r), Some(track)) = (reset, self.people.track_mut(pid)) {
-                    track.belief = r;
-                }
-                self.people.bind(pid, seed.image_track_id);
-            }
-            None => {
-                let at = self.now.unwrap_or(seed.stamp).max_stamp(seed.stamp);
-                self.target.person_id =
-                    self.people
-                        .spawn_from_camera(seed.position, at, seed.image_track_id);
-            }
-        }
-    }
-
-    /// The re-acquisition verdict for an image track seen at `ground` (map frame).
-    fn evaluate_image_track(
-        &self,
-        id: u64,
-        ground: Point2,
-        stamp: Stamp,
-        only: Option<&[f32]>,
-    ) -> Option<ReacquisitionDecision> {
-        let track = self.deepsort.track(id)?;
-        let all: Vec<&[f32]> = match only {
-            Some(f) => vec![f],
-            None => track.gallery().collect(),
-        };
-        let feats = &all[all.len().saturating_sub(self.cfg.target.candidate_features)..];
-        if feats.is_empty() {
-            return None;
-        }
-        let coasting = self
-            .target
-            .person_id
-            .and_then(|pid| self.people.track(pid))
-            .map(|t| {
-                let dt = stamp.since(t.stamp);
-                if dt > 0.0 {
-                    self.people.ekf.predict(&t.belief, dt)
-                } else {
-                    t.belief.clone()
-                }
-            });
-        let ekf = &self.people.ekf;
-        Some(
-            self.target
-                .evaluate_candidate(feats, ground, coasting.as_ref().map(|b| (ekf, b))),
-        )
-    }
-
-    fn try_reacquire(&mut self, stamp: Stamp) {
-        let mut best: Option<(u64, f64)> = None;
-        let candidates: Vec<(u64, Point2)> = self
-            .seeds
-            .iter()
-            .map(|fs| (fs.seed.image_track_id, fs.seed.position))
-            .collect();
-        for (id, ground) in candidates {
-            let Some(d) = self.evaluate_image_track(id, ground, stamp, None) else {
-                continue;
-            };
-            self.last_decisions.push((id, d));
-            if d.accepted && best.is_none_or(|(_, a)| d.appearance > a) {
-                best = Some((id, d.appearance));
-            }
-        }
-        // The same image track must pass on `confirm_frames` consecutive frames: a look-alike
-        // passes one frame's test often, several in a row (moving where the belief says)
-        // much less.
-        self.pending_reacquisition = match (best, self.pending_reacquisition) {
-            (Some((id, _)), Some((p, n))) if p == id => Some((id, n + 1)),
-            (Some((id, _)), _) => Some((id, 1)),
-            (None, _) => None,
-        };
-        let confirmed = self
-            .pending_reacquisition
-            .filter(|&(_, n)| n >= self.cfg.target.confirm_frames.max(1))
-            .map(|(id, _)| id);
-        if let Some(id) = confirmed {
-            self.pending_reacquisition = None;
-            self.target.reacquire(id);
-            if let Some(pid) = self.target.person_id {
-                if self.people.track(pid).is_none() {
-                    self.target.person_id = None;
-                }
-            }
-            if self.target.person_id.is_none() {
-                self.target.person_id = self.people.bound_to(id).map(|t| t.id);
-            }
-            if let Some(track) = self.deepsort.track(id) {
-                let feats: Vec<Vec<f32>> = track.gallery().map(|f| f.to_vec()).collect();
-                for f in &feats {
-                    self.target.add_feature(f);
-                }
-            }
-        }
     }
 
     /// Whether a map point is inside the camera's horizontal field of view.
@@ -490,25 +253,9 @@ impl Perception {
             self.cfg.fusion.max_seed_range,
         );
         self.people.update(stamp, &clusters, &seeds, &in_view);
-        self.sync_target_with_people();
+        // The target follows its LiDAR track.
+        self.target.follow_people(&self.people);
         self.target.refresh(self.now.unwrap_or(stamp));
-    }
-
-    fn sync_target_with_people(&mut self) {
-        if let Some(pid) = self.target.person_id {
-            match self.people.track(pid) {
-                Some(t) => self.target.last_lidar = t.last_lidar.or(self.target.last_lidar),
-                None => self.target.person_id = None,
-            }
-        }
-        if self.target.person_id.is_none() {
-            if let Some(img) = self.target.image_track_id {
-                if let Some(t) = self.people.bound_to(img) {
-                    self.target.person_id = Some(t.id);
-                    self.target.last_lidar = t.last_lidar;
-                }
-            }
-        }
     }
 
     /// Coast everything to `stamp` (earlier stamps are ignored).
@@ -519,7 +266,7 @@ impl Perception {
         self.advance_now(stamp);
         self.people.predict_to(stamp);
         self.people.prune(stamp);
-        self.sync_target_with_people();
+        self.target.follow_people(&self.people);
         self.target.refresh(stamp);
     }
 
@@ -530,24 +277,8 @@ impl Perception {
             .deepsort
             .track(track_id)
             .ok_or(TagError::UnknownTrack(track_id))?;
-        let person = self.people.bound_to(track_id).map(|t| t.id);
-        let feats: Vec<Vec<f32>> = track.gallery().map(|f| f.to_vec()).collect();
         self.target
-            .tag(track_id, person, feats.iter().map(|f| f.as_slice()));
-        self.target.last_camera = Some(track.last_update);
-        self.target.last_lidar = person
-            .and_then(|p| self.people.track(p))
-            .and_then(|t| t.last_lidar);
-        if person.is_none() {
-            if let Some(fs) = self
-                .seeds
-                .iter()
-                .find(|s| s.seed.image_track_id == track_id)
-                .copied()
-            {
-                self.apply_camera_to_target_ekf(fs.seed, fs.reliable, false);
-            }
-        }
+            .tag_image_track(track, &self.seeds, &mut self.people, self.now);
         self.rebuild_views();
         if let Some(now) = self.now {
             self.target.refresh(now);
@@ -563,7 +294,7 @@ impl Perception {
     }
 
     fn rebuild_views(&mut self) {
-        let target = self.target.image_track_id;
+        let target = self.target.image_track_id();
         self.views = self
             .deepsort
             .tracks()
@@ -595,43 +326,17 @@ impl Perception {
 
     /// The LiDAR track currently carrying the target, if any.
     pub fn target_person_id(&self) -> Option<u64> {
-        self.target.person_id
+        self.target.person_id()
     }
 
     /// The target's state and estimate.
     pub fn target(&self) -> TargetReport {
-        let estimate = self
-            .target
-            .person_id
-            .and_then(|pid| self.people.track(pid))
-            .map(|t| t.to_tracked_person());
-        TargetReport {
-            state: self.target.state,
-            estimate,
-            image_track_id: self.target.image_track_id,
-            last_lidar_update: self.target.last_lidar,
-            last_camera_update: self.target.last_camera,
-            matched_detection: self.target.matched_detection,
-        }
+        self.target.report(&self.people)
     }
 
     /// The predictor's belief of where the lost target may be (None clears it).
     pub fn set_reacquisition_prior(&mut self, prior: Option<ReacquisitionPrior>) {
         self.target.set_prior(prior);
-    }
-}
-
-trait MaxStamp {
-    fn max_stamp(self, other: Stamp) -> Stamp;
-}
-
-impl MaxStamp for Stamp {
-    fn max_stamp(self, other: Stamp) -> Stamp {
-        if other > self {
-            other
-        } else {
-            self
-        }
     }
 }
 

@@ -14,11 +14,29 @@
 //! position inside the prior (in sigmas of its nearest hypothesis) or, with no prior, inside
 //! the coasting EKF's gate. A look-alike in the wrong place is refused.
 
-use crate::people::CHI2_99_2DOF;
+use crate::deepsort::{unit_embedding, DeepSort, ImageTrack};
+use crate::people::{PeopleTracker, PersonTrack, Seed, CHI2_99_2DOF};
 use crate::person_ekf::{PersonBelief, PersonEkf};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-use tagalong_core::{Point2, ReacquisitionPrior, Stamp, TrackedPerson};
+use tagalong_core::{DetectionFrame, Point2, ReacquisitionPrior, Stamp, TrackedPerson};
+
+/// A camera seed farther than this from the target's LiDAR-measured estimate disagrees with
+/// it: its features do not enter the gallery, m (one body width plus localisation error).
+const CAMERA_LIDAR_AGREEMENT_M: f64 = 0.6;
+/// Farther than this, the image track has jumped to someone else and the target lets go of
+/// it, m (the paper's reset distance: closer, a homography seed at range is just noisy).
+const CAMERA_LIDAR_JUMP_M: f64 = 1.0;
+
+/// A camera frame's floor seed with the detection it came from.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FrameSeed {
+    pub seed: Seed,
+    pub detection: usize,
+    /// False when the box was cut by the image's bottom edge and no LiDAR cluster lay on its
+    /// bearing: the feet are out of view, so the floor point is only a bound on the range.
+    pub reliable: bool,
+}
 
 /// The target's named states.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -127,19 +145,27 @@ pub fn appearance_score<'g>(
     Some(sims[..k].iter().sum::<f64>() / k as f64)
 }
 
-/// The target: its tag, gallery, bindings and state. The caller (perception) feeds events.
+/// The target: its tag, gallery, bindings and state. The caller (perception) feeds each
+/// camera frame ([`TargetTracker::on_frame`]) and each LiDAR update
+/// ([`TargetTracker::follow_people`]); the target binds itself to an image track and a LiDAR
+/// track, lets go of them and re-acquires.
 #[derive(Debug, Clone)]
 pub struct TargetTracker {
-    pub config: TargetConfig,
-    pub state: TargetState,
+    config: TargetConfig,
+    state: TargetState,
     tagged: bool,
     /// Image track currently carrying the target.
-    pub image_track_id: Option<u64>,
+    image_track_id: Option<u64>,
     /// LiDAR person track carrying the target.
-    pub person_id: Option<u64>,
-    pub last_camera: Option<Stamp>,
-    pub last_lidar: Option<Stamp>,
-    pub matched_detection: Option<usize>,
+    person_id: Option<u64>,
+    last_camera: Option<Stamp>,
+    last_lidar: Option<Stamp>,
+    /// Index in the latest frame of the detection that fed the target.
+    matched_detection: Option<usize>,
+    /// A re-acquisition candidate (image track id) and the consecutive frames it passed.
+    pending_reacquisition: Option<(u64, u32)>,
+    /// The re-acquisition verdicts of the latest camera frame, per candidate image track.
+    last_decisions: Vec<(u64, ReacquisitionDecision)>,
     prior: Option<ReacquisitionPrior>,
     gallery: VecDeque<Vec<f32>>,
     reacquired_pending: bool,
@@ -160,6 +186,8 @@ impl TargetTracker {
             last_camera: None,
             last_lidar: None,
             matched_detection: None,
+            pending_reacquisition: None,
+            last_decisions: Vec::new(),
             prior: None,
             gallery: VecDeque::new(),
             reacquired_pending: false,
@@ -169,6 +197,29 @@ impl TargetTracker {
 
     pub fn is_tagged(&self) -> bool {
         self.tagged
+    }
+
+    pub fn config(&self) -> &TargetConfig {
+        &self.config
+    }
+
+    pub fn state(&self) -> TargetState {
+        self.state
+    }
+
+    /// The image track carrying the target, if any.
+    pub fn image_track_id(&self) -> Option<u64> {
+        self.image_track_id
+    }
+
+    /// The LiDAR track carrying the target, if any.
+    pub fn person_id(&self) -> Option<u64> {
+        self.person_id
+    }
+
+    /// The re-acquisition verdicts of the latest camera frame, per candidate image track.
+    pub fn last_decisions(&self) -> &[(u64, ReacquisitionDecision)] {
+        &self.last_decisions
     }
 
     /// Tag an image track (and, if known, its LiDAR track); the gallery restarts from
@@ -298,6 +349,293 @@ impl TargetTracker {
             (false, _, _) if self.prior.is_some() => TargetState::Searching,
             (false, _, _) => TargetState::Lost,
         };
+    }
+}
+
+/// The bindings: which image track and which LiDAR track carry the target, kept up to date
+/// from each camera frame and each LiDAR update (paper §III-B: the camera selects the person,
+/// the LiDAR measures them, the 1 m camera reset corrects a coasting EKF).
+impl TargetTracker {
+    /// Tag `track` (it must be confirmed; the caller checks) and bind the LiDAR track it is
+    /// bound to, or start one from its seed in the latest frame.
+    pub(crate) fn tag_image_track(
+        &mut self,
+        track: &ImageTrack,
+        seeds: &[FrameSeed],
+        people: &mut PeopleTracker,
+        now: Option<Stamp>,
+    ) {
+        let person = people.bound_to(track.id).map(|t| t.id);
+        let feats: Vec<Vec<f32>> = track.gallery().map(|f| f.to_vec()).collect();
+        self.tag(track.id, person, feats.iter().map(|f| f.as_slice()));
+        self.last_camera = Some(track.last_update);
+        self.last_lidar = person
+            .and_then(|p| people.track(p))
+            .and_then(|t| t.last_lidar);
+        if person.is_none() {
+            if let Some(fs) = seeds
+                .iter()
+                .find(|s| s.seed.image_track_id == track.id)
+                .copied()
+            {
+                self.bind_camera_seed(fs.seed, fs.reliable, false, people, now);
+            }
+        }
+    }
+
+    /// One camera frame: keep, let go of or re-acquire the target's image track; when the
+    /// target is seen, learn its look and bind (or reset) its LiDAR track from the seed.
+    pub(crate) fn on_frame(
+        &mut self,
+        frame: &DetectionFrame,
+        seeds: &[FrameSeed],
+        deepsort: &DeepSort,
+        people: &mut PeopleTracker,
+        now: Option<Stamp>,
+    ) {
+        let stamp = frame.stamp;
+        self.matched_detection = None;
+        self.last_decisions.clear();
+        if !self.tagged {
+            return;
+        }
+        if let Some(id) = self.image_track_id {
+            if deepsort.track(id).is_none() {
+                self.image_track_id = None;
+            }
+        }
+        if self.image_track_id.is_none() {
+            self.try_reacquire(stamp, seeds, deepsort, people);
+        }
+        let Some(id) = self.image_track_id else {
+            return;
+        };
+        let Some(fs) = seeds.iter().find(|s| s.seed.image_track_id == id).copied() else {
+            return;
+        };
+        // After the camera went stale, the image track coming back is re-acquisition evidence
+        // like any other (DeepSORT may have re-matched it to someone else): it must pass the
+        // same test, or the target lets go of it.
+        let stale = self
+            .last_camera
+            .is_none_or(|t| stamp.since(t) > self.config.camera_timeout);
+        let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
+        if stale {
+            // Judge what the track shows *now*: its older features are the target's own from
+            // before the gap, and would vouch for whoever DeepSORT re-matched it to.
+            if let Some(d) = self.evaluate_image_track(
+                id,
+                fs.seed.position,
+                stamp,
+                feature.as_deref(),
+                deepsort,
+                people,
+            ) {
+                self.last_decisions.push((id, d));
+                if !d.accepted {
+                    self.image_track_id = None;
+                    return;
+                }
+            }
+        }
+        // Camera and LiDAR must agree. When two people cross, the image track may jump to the
+        // other one: if the LiDAR still measures the target elsewhere, the target lets go of
+        // that image track (the re-acquisition test then finds its own box again) and its
+        // features never enter the target's gallery.
+        let lidar_target = self
+            .person_id
+            .and_then(|pid| people.track(pid))
+            .filter(|t| self.lidar_fresh(t, stamp));
+        let gap = lidar_target.map(|t| t.belief.position().distance(fs.seed.position));
+        let disagrees = gap.is_some_and(|g| g > CAMERA_LIDAR_AGREEMENT_M);
+        // Who is right, the camera or the LiDAR? The box's appearance decides: the target's
+        // look → the LiDAR track slipped to someone else, reset it to the camera (paper's 1 m
+        // reset); another look → the image track jumped, let go of it.
+        let looks_like_target = feature
+            .as_deref()
+            .and_then(|f| self.appearance_of(&[f]))
+            .is_some_and(|a| a >= self.config.min_appearance);
+        let jumped = gap.is_some_and(|g| g > CAMERA_LIDAR_JUMP_M) && fs.reliable;
+        if jumped && !looks_like_target {
+            self.image_track_id = None;
+            return;
+        }
+        // The target was seen in this frame.
+        self.last_camera = Some(stamp);
+        self.matched_detection = Some(fs.detection);
+        // Learn only confident looks: a feature enters the gallery where camera and LiDAR
+        // agree and it already resembles the gallery (or the gallery is still young), so a
+        // person crossing close by cannot slowly become the target's appearance.
+        let young = self.gallery_len() < self.config.top_k;
+        if !disagrees && (young || looks_like_target) {
+            if let Some(f) = &feature {
+                self.add_feature(f);
+            }
+        }
+        let trust_camera = jumped && looks_like_target;
+        self.bind_camera_seed(fs.seed, fs.reliable, trust_camera, people, now);
+    }
+
+    /// After a LiDAR update (or a coast and prune): follow the target's LiDAR track, drop it
+    /// when it was pruned, and pick up the track bound to the target's image track.
+    pub fn follow_people(&mut self, people: &PeopleTracker) {
+        if let Some(pid) = self.person_id {
+            match people.track(pid) {
+                Some(t) => self.last_lidar = t.last_lidar.or(self.last_lidar),
+                None => self.person_id = None,
+            }
+        }
+        if self.person_id.is_none() {
+            if let Some(img) = self.image_track_id {
+                if let Some(t) = people.bound_to(img) {
+                    self.person_id = Some(t.id);
+                    self.last_lidar = t.last_lidar;
+                }
+            }
+        }
+    }
+
+    /// The state, the estimate (the LiDAR track's EKF) and the bindings, for the runtime.
+    pub fn report(&self, people: &PeopleTracker) -> TargetReport {
+        let estimate = self
+            .person_id
+            .and_then(|pid| people.track(pid))
+            .map(|t| t.to_tracked_person());
+        TargetReport {
+            state: self.state,
+            estimate,
+            image_track_id: self.image_track_id,
+            last_lidar_update: self.last_lidar,
+            last_camera_update: self.last_camera,
+            matched_detection: self.matched_detection,
+        }
+    }
+
+    /// Whether the LiDAR measured `track` within `lidar_timeout` of `stamp`.
+    fn lidar_fresh(&self, track: &PersonTrack, stamp: Stamp) -> bool {
+        track
+            .last_lidar
+            .is_some_and(|l| stamp.since(l).abs() <= self.config.lidar_timeout)
+    }
+
+    /// Bind the target's LiDAR track to the camera seed: the 1 m reset (or a camera-born EKF
+    /// when none exists). `trust_camera`: the camera's box looks like the target although the
+    /// LiDAR measures it elsewhere — reset even though the LiDAR is fresh.
+    fn bind_camera_seed(
+        &mut self,
+        seed: Seed,
+        reliable: bool,
+        trust_camera: bool,
+        people: &mut PeopleTracker,
+        now: Option<Stamp>,
+    ) {
+        if self.person_id.is_none() {
+            self.person_id = people.bound_to(seed.image_track_id).map(|t| t.id);
+        }
+        // The reset corrects a *coasting* EKF (paper §III-B): while the LiDAR still measures
+        // the person, a camera point 1 m away means one of the two jumped to someone else,
+        // and only `trust_camera` (the box looks like the target) says it was the LiDAR. A
+        // bound on the range is no measurement to reset to.
+        let existing = self
+            .person_id
+            .and_then(|pid| people.track(pid))
+            .map(|track| {
+                let may_reset = reliable && (!self.lidar_fresh(track, seed.stamp) || trust_camera);
+                (track.id, may_reset)
+            });
+        match existing {
+            Some((pid, may_reset)) => {
+                if may_reset {
+                    people.reset_to_camera(pid, seed.position, seed.stamp);
+                }
+                people.bind(pid, seed.image_track_id);
+            }
+            None => {
+                // Born no earlier than the latest input (frames arrive late).
+                let now = now.unwrap_or(seed.stamp);
+                let at = if seed.stamp > now { seed.stamp } else { now };
+                self.person_id = people.spawn_from_camera(seed.position, at, seed.image_track_id);
+            }
+        }
+    }
+
+    /// The re-acquisition verdict for image track `id` seen at `ground` (map frame): its
+    /// latest features (or only `only`) against the gallery, its position against the prior
+    /// or the target's EKF coasted to `stamp`.
+    fn evaluate_image_track(
+        &self,
+        id: u64,
+        ground: Point2,
+        stamp: Stamp,
+        only: Option<&[f32]>,
+        deepsort: &DeepSort,
+        people: &PeopleTracker,
+    ) -> Option<ReacquisitionDecision> {
+        let track = deepsort.track(id)?;
+        let all: Vec<&[f32]> = match only {
+            Some(f) => vec![f],
+            None => track.gallery().collect(),
+        };
+        let feats = &all[all.len().saturating_sub(self.config.candidate_features)..];
+        if feats.is_empty() {
+            return None;
+        }
+        let coasting = self.person_id.and_then(|pid| people.belief_at(pid, stamp));
+        let ekf = people.ekf();
+        Some(self.evaluate_candidate(feats, ground, coasting.as_ref().map(|b| (ekf, b))))
+    }
+
+    /// Test every seeded image track of this frame; take the best-looking one that passes on
+    /// `confirm_frames` consecutive frames.
+    fn try_reacquire(
+        &mut self,
+        stamp: Stamp,
+        seeds: &[FrameSeed],
+        deepsort: &DeepSort,
+        people: &PeopleTracker,
+    ) {
+        let mut best: Option<(u64, f64)> = None;
+        for fs in seeds {
+            let (id, ground) = (fs.seed.image_track_id, fs.seed.position);
+            let Some(d) = self.evaluate_image_track(id, ground, stamp, None, deepsort, people)
+            else {
+                continue;
+            };
+            self.last_decisions.push((id, d));
+            if d.accepted && best.is_none_or(|(_, a)| d.appearance > a) {
+                best = Some((id, d.appearance));
+            }
+        }
+        // The same image track must pass on `confirm_frames` consecutive frames: a look-alike
+        // passes one frame's test often, several in a row (moving where the belief says)
+        // much less.
+        self.pending_reacquisition = match (best, self.pending_reacquisition) {
+            (Some((id, _)), Some((p, n))) if p == id => Some((id, n + 1)),
+            (Some((id, _)), _) => Some((id, 1)),
+            (None, _) => None,
+        };
+        let confirmed = self
+            .pending_reacquisition
+            .filter(|&(_, n)| n >= self.config.confirm_frames.max(1))
+            .map(|(id, _)| id);
+        if let Some(id) = confirmed {
+            self.pending_reacquisition = None;
+            self.reacquire(id);
+            if let Some(pid) = self.person_id {
+                if people.track(pid).is_none() {
+                    self.person_id = None;
+                }
+            }
+            if self.person_id.is_none() {
+                self.person_id = people.bound_to(id).map(|t| t.id);
+            }
+            if let Some(track) = deepsort.track(id) {
+                let feats: Vec<Vec<f32>> = track.gallery().map(|f| f.to_vec()).collect();
+                for f in &feats {
+                    self.add_feature(f);
+                }
+            }
+        }
     }
 }
 
