@@ -378,7 +378,7 @@ pub struct TrackArgs {
     #[arg(long)]
     pub fps: Option<f64>,
     #[command(flatten)]
-    pub models: tagalong_vision::cli::ModelOptions,
+    pub models: crate::vision_cmd::ModelOptions,
     /// Appearance embedder ONNX (default: the fetched MobileNetV2).
     #[arg(long)]
     pub embedder_model: Option<PathBuf>,
@@ -392,7 +392,7 @@ pub struct TrackArgs {
 
 pub fn track(a: &TrackArgs) -> Result<()> {
     if let Some(images) = &a.images {
-        return tagalong_vision::run_track_images(&tagalong_vision::TrackImagesArgs {
+        return crate::vision_cmd::run_track_images(&crate::vision_cmd::TrackImagesArgs {
             models: a.models.clone(),
             images: images.clone(),
             out: a.out.clone(),

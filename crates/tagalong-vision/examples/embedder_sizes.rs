@@ -9,7 +9,7 @@ use std::time::Instant;
 use tagalong_vision::frames::VideoFrames;
 use tagalong_vision::{cosine, Detector, DetectorConfig, Embedder, EmbedderConfig, ModelCache};
 
-fn main() -> anyhow::Result<()> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cache = ModelCache::from_env();
     let mut video = VideoFrames::open(&cache.assets().join("vtest.avi"))?;
     let mut frames = Vec::new();

@@ -22,6 +22,22 @@ pub enum VisionError {
     BackendUnavailable(&'static str),
     #[error("bad image: {0}")]
     BadImage(String),
+    #[error("could not decode image {path}: {reason}")]
+    ImageDecode { path: PathBuf, reason: String },
+    #[error("could not write image {path}: {reason}")]
+    ImageWrite { path: PathBuf, reason: String },
+    #[error("{path} is neither an image file nor a folder")]
+    NotAnImageOrFolder { path: PathBuf },
+    #[error("reading {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("video {path}: {reason}")]
+    Video { path: PathBuf, reason: String },
+    #[error("model manifest: {0}")]
+    Manifest(String),
 }
 
 pub type Result<T> = std::result::Result<T, VisionError>;

@@ -1,12 +1,13 @@
-//! Frame sources for the commands: image files / folders (sorted by name), and video files
-//! decoded by the `ffmpeg` command into raw RGB frames on a pipe.
+//! Frame sources: image files / folders (sorted by name), and video files decoded by the
+//! `ffmpeg` command into raw RGB frames on a pipe; and writing an annotated frame back.
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdout, Command, Stdio};
 
-use anyhow::{bail, Context};
-use image::RgbImage;
+pub use image::RgbImage;
+
+use crate::error::{Result, VisionError};
 
 const IMAGE_EXTENSIONS: [&str; 5] = ["jpg", "jpeg", "png", "bmp", "ppm"];
 
@@ -18,12 +19,15 @@ fn has_ext(p: &Path, exts: &[&str]) -> bool {
 
 /// Image files named on the command line or inside the folders named (not recursive), in
 /// the order given, each folder's files sorted by name.
-pub fn list_images(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
+pub fn list_images(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for p in inputs {
         if p.is_dir() {
             let mut files: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("reading folder {}", p.display()))?
+                .map_err(|source| VisionError::Io {
+                    path: p.clone(),
+                    source,
+                })?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| f.is_file() && has_ext(f, &IMAGE_EXTENSIONS))
                 .collect();
@@ -32,20 +36,33 @@ pub fn list_images(inputs: &[PathBuf]) -> anyhow::Result<Vec<PathBuf>> {
         } else if p.is_file() {
             out.push(p.clone());
         } else {
-            bail!("{} is neither an image file nor a folder", p.display());
+            return Err(VisionError::NotAnImageOrFolder { path: p.clone() });
         }
     }
     Ok(out)
 }
 
-pub fn load_rgb(path: &Path) -> anyhow::Result<RgbImage> {
-    Ok(image::open(path)
-        .with_context(|| format!("decoding {}", path.display()))?
-        .to_rgb8())
+/// Decode an image file into RGB.
+pub fn load_rgb(path: &Path) -> Result<RgbImage> {
+    image::open(path)
+        .map(|img| img.to_rgb8())
+        .map_err(|e| VisionError::ImageDecode {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })
+}
+
+/// Write `img` to `path` (the format from the extension).
+pub fn save_rgb(img: &RgbImage, path: &Path) -> Result<()> {
+    img.save(path).map_err(|e| VisionError::ImageWrite {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
 }
 
 /// A video decoded by `ffmpeg -f rawvideo -pix_fmt rgb24`.
 pub struct VideoFrames {
+    path: PathBuf,
     child: Child,
     stdout: ChildStdout,
     pub width: u32,
@@ -63,20 +80,23 @@ fn parse_rate(s: &str) -> Option<f64> {
 }
 
 impl VideoFrames {
-    pub fn open(path: &Path) -> anyhow::Result<Self> {
+    pub fn open(path: &Path) -> Result<Self> {
+        let video = |reason: String| VisionError::Video {
+            path: path.to_path_buf(),
+            reason,
+        };
         let probe = Command::new("ffprobe")
             .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
             .arg("stream=width,height,r_frame_rate,nb_frames")
             .args(["-of", "default=noprint_wrappers=1"])
             .arg(path)
             .output()
-            .context("running ffprobe (apt-get install ffmpeg)")?;
+            .map_err(|e| video(format!("running ffprobe (apt-get install ffmpeg): {e}")))?;
         if !probe.status.success() {
-            bail!(
-                "ffprobe failed on {}: {}",
-                path.display(),
+            return Err(video(format!(
+                "ffprobe failed: {}",
                 String::from_utf8_lossy(&probe.stderr)
-            );
+            )));
         }
         let text = String::from_utf8_lossy(&probe.stdout);
         let field = |k: &str| {
@@ -85,10 +105,10 @@ impl VideoFrames {
         };
         let width: u32 = field("width")
             .and_then(|v| v.parse().ok())
-            .context("no video width")?;
+            .ok_or_else(|| video("no video width".into()))?;
         let height: u32 = field("height")
             .and_then(|v| v.parse().ok())
-            .context("no video height")?;
+            .ok_or_else(|| video("no video height".into()))?;
         let fps = field("r_frame_rate").and_then(parse_rate);
         let frame_count = field("nb_frames").and_then(|v| v.parse().ok());
         let mut child = Command::new("ffmpeg")
@@ -98,9 +118,13 @@ impl VideoFrames {
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
             .spawn()
-            .context("running ffmpeg (apt-get install ffmpeg)")?;
-        let stdout = child.stdout.take().context("ffmpeg has no stdout")?;
+            .map_err(|e| video(format!("running ffmpeg (apt-get install ffmpeg): {e}")))?;
+        let stdout = child
+            .stdout
+            .take()
+            .ok_or_else(|| video("ffmpeg has no stdout".into()))?;
         Ok(Self {
+            path: path.to_path_buf(),
             child,
             stdout,
             width,
@@ -111,11 +135,17 @@ impl VideoFrames {
     }
 
     /// The next frame, `None` at the end of the stream.
-    pub fn next_frame(&mut self) -> anyhow::Result<Option<RgbImage>> {
+    pub fn next_frame(&mut self) -> Result<Option<RgbImage>> {
         let mut buf = vec![0u8; (self.width * self.height * 3) as usize];
         let mut filled = 0;
         while filled < buf.len() {
-            let n = self.stdout.read(&mut buf[filled..])?;
+            let n = self
+                .stdout
+                .read(&mut buf[filled..])
+                .map_err(|source| VisionError::Io {
+                    path: self.path.clone(),
+                    source,
+                })?;
             if n == 0 {
                 break;
             }
@@ -154,5 +184,18 @@ mod tests {
         assert!((parse_rate("30000/1001").unwrap() - 29.97).abs() < 0.01);
         assert_eq!(parse_rate("0/0"), None);
         assert_eq!(parse_rate("x"), None);
+    }
+
+    #[test]
+    fn missing_inputs_are_typed_errors_naming_the_path() {
+        let missing = PathBuf::from("/nonexistent/tagalong/frame.png");
+        match list_images(std::slice::from_ref(&missing)) {
+            Err(VisionError::NotAnImageOrFolder { path }) => assert_eq!(path, missing),
+            other => panic!("{other:?}"),
+        }
+        match load_rgb(&missing) {
+            Err(VisionError::ImageDecode { path, .. }) => assert_eq!(path, missing),
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+use crate::error::VisionError;
+
 /// The checked-in manifest: expected sha256 of each fetched or converted artefact.
 pub const MANIFEST_JSON: &str = include_str!("../../../scripts/models/manifest.json");
 /// The fetch and conversion scripts, embedded so that `models fetch` works from any folder.
@@ -93,11 +95,12 @@ impl ArtefactCheck {
 }
 
 /// Checks every artefact of the manifest in `cache`.
-pub fn verify(cache: &ModelCache) -> anyhow::Result<Vec<ArtefactCheck>> {
-    let manifest: serde_json::Value = serde_json::from_str(MANIFEST_JSON)?;
+pub fn verify(cache: &ModelCache) -> crate::error::Result<Vec<ArtefactCheck>> {
+    let manifest: serde_json::Value =
+        serde_json::from_str(MANIFEST_JSON).map_err(|e| VisionError::Manifest(e.to_string()))?;
     let artefacts = manifest["artefacts"]
         .as_array()
-        .ok_or_else(|| anyhow::anyhow!("manifest has no artefacts"))?;
+        .ok_or_else(|| VisionError::Manifest("no artefacts".into()))?;
     let mut out = Vec::new();
     for a in artefacts {
         let file = a["file"].as_str().unwrap_or_default().to_string();

@@ -14,7 +14,7 @@ pub mod ort_backend;
 pub mod tract_backend;
 
 /// Which inference engine runs a model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
     /// ONNX Runtime through `ort` (fast; needs the shared library from `models fetch`).
@@ -25,11 +25,36 @@ pub enum BackendKind {
 }
 
 impl BackendKind {
+    pub const ALL: [BackendKind; 2] = [BackendKind::Ort, BackendKind::Tract];
+
     pub fn name(self) -> &'static str {
         match self {
             BackendKind::Ort => "onnxruntime",
             BackendKind::Tract => "tract",
         }
+    }
+
+    /// The lowercase name used in configs and on the command line (`ort`, `tract`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BackendKind::Ort => "ort",
+            BackendKind::Tract => "tract",
+        }
+    }
+}
+
+/// An unknown backend name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown backend {0:?} (expected ort or tract)")]
+pub struct UnknownBackend(pub String);
+
+impl std::str::FromStr for BackendKind {
+    type Err = UnknownBackend;
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        BackendKind::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s.trim().to_ascii_lowercase())
+            .ok_or_else(|| UnknownBackend(s.to_string()))
     }
 }
 
@@ -88,4 +113,20 @@ pub fn open(path: &Path, options: &BackendOptions) -> Result<Box<dyn InferenceBa
         });
     }
     Ok(backend)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn backend_names_parse_as_the_config_spells_them() {
+        for kind in BackendKind::ALL {
+            assert_eq!(kind.as_str().parse::<BackendKind>(), Ok(kind));
+            let toml_name = serde_json::to_string(&kind).unwrap();
+            assert_eq!(toml_name, format!("\"{}\"", kind.as_str()));
+        }
+        assert_eq!(" ORT ".parse::<BackendKind>(), Ok(BackendKind::Ort));
+        assert!("cuda".parse::<BackendKind>().is_err());
+    }
 }

@@ -1,24 +1,23 @@
-//! The commands the `tagalong` binary exposes: `detect`, `track`, `models fetch`. A thin
-//! adapter: files and progress bars here, algorithms in the library modules.
+//! The vision commands: `detect`, `track --images`, `models fetch`. A thin adapter over
+//! tagalong-vision (detector, embedder, frames, model cache) and the tracker's DeepSORT:
+//! arguments, the TOML config, progress bars and output files here, algorithms in the
+//! libraries.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{bail, Context};
-use image::RgbImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use tagalong_core::Stamp;
 use tagalong_tracking::deepsort::{DeepSort, DeepSortConfig};
-
-use crate::backend::BackendKind;
-use crate::detector::{Detector, DetectorConfig, PersonDetection};
-use crate::draw;
-use crate::embedder::{Embedder, EmbedderConfig};
-use crate::frames::{is_video, list_images, load_rgb, VideoFrames};
-use crate::models::{self, ModelCache};
-use crate::mot::mot_line;
+use tagalong_vision::frames::{is_video, list_images, load_rgb, save_rgb, RgbImage, VideoFrames};
+use tagalong_vision::models::{self, ModelCache};
+use tagalong_vision::mot::mot_line;
+use tagalong_vision::{
+    draw, BackendKind, Detector, DetectorConfig, Embedder, EmbedderConfig, PersonDetection,
+};
 
 /// Everything vision reads from one TOML file; every field optional (defaults in code).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -48,8 +47,8 @@ pub struct ModelOptions {
     /// YOLOv8-format ONNX detector (default: the fetched one in the cache).
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Inference backend.
-    #[arg(long, value_enum)]
+    /// Inference backend: `ort` (ONNX Runtime) or `tract`.
+    #[arg(long)]
     pub backend: Option<BackendKind>,
     /// Intra-op threads.
     #[arg(long)]
@@ -163,8 +162,7 @@ struct ImageDetections {
 }
 
 fn save_annotated(img: &RgbImage, path: &Path) -> anyhow::Result<()> {
-    img.save(path)
-        .with_context(|| format!("writing {}", path.display()))
+    Ok(save_rgb(img, path)?)
 }
 
 pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
@@ -275,9 +273,9 @@ impl Source {
                     return Ok(None);
                 };
                 *i += 1;
-                load_rgb(f).map(Some)
+                Ok(Some(load_rgb(f)?))
             }
-            Source::Video(v) => v.next_frame(),
+            Source::Video(v) => Ok(v.next_frame()?),
         }
     }
 }
