@@ -9,8 +9,8 @@
 //! Both then add dead-end spurs at a `dead_end_fraction` of the junctions, along a direction
 //! with no corridor, short enough to keep ≥ 1 m of wall to anything else.
 
+use crate::world::World;
 use crate::worlds::{Corridor, CorridorLayout, LayoutNode};
-use crate::World;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -3,7 +3,8 @@
 //! Map files and buildings: the ROS map_server occupancy format (load and save), the
 //! topological lane map file (`*.topo.yaml`), the built-in worlds and a procedural building
 //! generator. This crate knows nothing of sensors, the simulator, tracking or planning; it
-//! turns files (or a seed) into core's [`OccupancyGrid`] and [`TopoMap`] and back.
+//! turns files (or a seed) into core's [`OccupancyGrid`](tagalong_core::OccupancyGrid) and
+//! [`TopoMap`](tagalong_core::TopoMap) and back.
 //!
 //! Every error is a [`MapError`] naming the file (or the `origin` string given for in-memory
 //! input), the field and the problem. File formats are described in `docs/maps.md`.
@@ -13,24 +14,16 @@ pub mod generator;
 pub mod grid_io;
 mod image;
 pub mod topo_io;
+pub mod world;
 pub mod worlds;
 mod yaml;
 
 pub use error::MapError;
 pub use grid_io::{load_occupancy_grid, parse_occupancy_grid, save_occupancy_grid};
 pub use topo_io::{load_topo_map, parse_topo_map, topo_map_to_string};
+pub use world::World;
 
 use std::path::Path;
-use tagalong_core::{OccupancyGrid, TopoMap};
-
-/// A building: its occupancy grid and its topological lane map, in the same map frame.
-#[derive(Debug, Clone, PartialEq)]
-pub struct World {
-    /// Short name; also the file stem when saved (`<name>.yaml`, `.pgm`, `.topo.yaml`).
-    pub name: String,
-    pub grid: OccupancyGrid,
-    pub topo: TopoMap,
-}
 
 const BUILTIN_NAMES: &[&str] = &["paper", "grid", "tree"];
 

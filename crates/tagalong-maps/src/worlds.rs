@@ -8,7 +8,7 @@
 //! from degree and angle (§III-D: intersections, corners, ends).
 
 use crate::error::MapError;
-use crate::World;
+use crate::world::World;
 use tagalong_core::{
     CellIndex, LaneSpec, NodeKind, OccupancyGrid, OccupancyState, Point2, Pose2, TopoMap, TopoNode,
     WalkingSide,
