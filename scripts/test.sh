@@ -14,6 +14,9 @@ fi
 echo "== cargo fmt --check =="
 cargo fmt --all -- --check
 
+echo "== no two modules import each other =="
+python3 scripts/check_module_cycles.py
+
 echo "== cargo test --workspace =="
 cargo test --workspace --no-fail-fast "$@"
 
