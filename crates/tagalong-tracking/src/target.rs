@@ -778,6 +778,66 @@ mod tests {
         );
     }
 
+    fn people() -> PeopleTracker {
+        let ekf = PersonEkf::new(PersonEkfConfig::default());
+        PeopleTracker::new(ekf, crate::people::FusionConfig::default())
+    }
+
+    #[test]
+    fn target_follows_the_lidar_track_bound_to_its_image_track_and_drops_a_pruned_one() {
+        let mut people = people();
+        let mut t = TargetTracker::new(TargetConfig::default());
+        t.tag(4, None, std::iter::empty());
+        let pid = people
+            .spawn_from_camera(Point2::new(2.0, 0.0), Stamp(1.0), 4)
+            .unwrap();
+        t.follow_people(&people);
+        assert_eq!(
+            t.person_id(),
+            Some(pid),
+            "picked up through the image track"
+        );
+        let report = t.report(&people);
+        assert_eq!(report.estimate.map(|e| e.id), Some(pid));
+        // The 5 s prune removes the LiDAR track: the target lets go of it.
+        people.predict_to(Stamp(7.0));
+        people.prune(Stamp(7.0));
+        t.follow_people(&people);
+        assert_eq!(t.person_id(), None);
+        assert_eq!(t.report(&people).estimate, None);
+        t.refresh(Stamp(7.0));
+        assert_eq!(t.state(), TargetState::Lost);
+    }
+
+    #[test]
+    fn a_camera_seed_far_from_a_coasting_track_resets_it_and_binds_it() {
+        let mut people = people();
+        let mut t = TargetTracker::new(TargetConfig::default());
+        let pid = people
+            .spawn_from_camera(Point2::new(2.0, 0.0), Stamp(0.0), 7)
+            .unwrap();
+        t.tag(4, Some(pid), std::iter::empty());
+        let seed = Seed {
+            image_track_id: 4,
+            position: Point2::new(3.5, 0.0),
+            stamp: Stamp(0.0),
+        };
+        // No LiDAR update ever: the track coasts, so the camera point 1.5 m away resets it
+        // (the paper's 1 m reset), and the target's image track binds to it.
+        t.bind_camera_seed(seed, true, false, &mut people, Some(Stamp(0.0)));
+        let track = people.track(pid).unwrap();
+        assert!(track.belief.position().distance(seed.position) < 1e-9);
+        assert_eq!(track.image_track_id, Some(4));
+        // An unreliable seed (feet cut off) only bounds the range: no reset.
+        let far = Seed {
+            position: Point2::new(6.0, 0.0),
+            ..seed
+        };
+        t.bind_camera_seed(far, false, false, &mut people, Some(Stamp(0.0)));
+        let track = people.track(pid).unwrap();
+        assert!(track.belief.position().distance(seed.position) < 1e-9);
+    }
+
     #[test]
     fn state_follows_sensor_freshness() {
         let mut t = TargetTracker::new(TargetConfig::default());
