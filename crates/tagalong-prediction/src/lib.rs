@@ -5,8 +5,9 @@
 //! and tell the planner what to pursue and the tracker where to look for the person again.
 //!
 //! The predictor knows nothing of the runtime, the tracker's internals, the simulator or any
-//! file: it sees plain data (a [`TopoMap`], an [`OccupancyGrid`], the robot's pose, a scan and
-//! the tracked people) handed in with a [`Stamp`] at every update.
+//! file: it sees plain data (a [`TopoMap`](tagalong_core::TopoMap), an
+//! [`OccupancyGrid`](tagalong_core::OccupancyGrid), the robot's pose, a scan and the tracked
+//! people) handed in with a [`Stamp`](tagalong_core::Stamp) at every update.
 //!
 //! - [`NonePredictor`] (`none`): the freezing robot, holds.
 //! - [`CvPredictor`] (`cv`): the EKF's constant-velocity coast.

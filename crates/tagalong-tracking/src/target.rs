@@ -146,7 +146,7 @@ pub fn appearance_score<'g>(
 }
 
 /// The target: its tag, gallery, bindings and state. The caller (perception) feeds each
-/// camera frame ([`TargetTracker::on_frame`]) and each LiDAR update
+/// camera frame (`on_frame`) and each LiDAR update
 /// ([`TargetTracker::follow_people`]); the target binds itself to an image track and a LiDAR
 /// track, lets go of them and re-acquires.
 #[derive(Debug, Clone)]
