@@ -8,6 +8,21 @@
 use crate::geometry::{Point2, Pose2};
 use serde::{Deserialize, Serialize};
 
+/// The most cells a grid read from outside (a map file, a generated building) may have:
+/// 2^26 = 67 108 864, e.g. 8192 × 8192 cells (410 m square at 5 cm). A grid costs 1 byte a
+/// cell and its distance field 4 more, so this keeps a map and everything derived from it
+/// well under 1 GiB; loaders refuse larger sizes before allocating (docs/maps.md, Limits).
+pub const MAX_GRID_CELLS: usize = 1 << 26;
+
+/// The finest and coarsest grid resolution a loader accepts, m per cell. Finer cells would
+/// make every metre-sized loop (inflation, lane checks, ray steps) take ~10⁴ steps per metre.
+pub const GRID_RESOLUTION_RANGE_M: (f64, f64) = (1e-4, 1e3);
+
+/// The largest |x| or |y| (m) of a map-frame coordinate read from outside (a grid origin, a
+/// topological node): 10 000 km. Anything farther is a corrupt file, and keeping every
+/// coordinate this small keeps distances and lane lengths finite.
+pub const MAX_MAP_COORDINATE_M: f64 = 1e7;
+
 /// What a cell holds, after map_server's thresholds were applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum OccupancyState {

@@ -20,7 +20,10 @@ pub mod topo;
 
 pub use command::{Twist, VelocityLimits};
 pub use geometry::{point_segment_distance, wrap_angle, Point2, Pose2};
-pub use grid::{CellIndex, DistanceField, OccupancyGrid, OccupancyState};
+pub use grid::{
+    CellIndex, DistanceField, OccupancyGrid, OccupancyState, GRID_RESOLUTION_RANGE_M,
+    MAX_GRID_CELLS, MAX_MAP_COORDINATE_M,
+};
 pub use interfaces::{PursuitGoal, ReacquisitionPrior, TimedPoint, TrackedPerson, WeightedPoint};
 pub use sensor::{
     CameraIntrinsics, Detection, DetectionFrame, ImuSample, LaserScan, PixelBox, WheelOdometry,

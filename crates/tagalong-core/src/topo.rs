@@ -8,7 +8,7 @@
 //! validates everything and reports the offending field.
 
 use crate::geometry::{point_segment_distance, Point2};
-use crate::grid::OccupancyGrid;
+use crate::grid::{OccupancyGrid, MAX_MAP_COORDINATE_M};
 use serde::{Deserialize, Serialize};
 
 pub type NodeId = usize;
@@ -66,6 +66,9 @@ pub struct Lane {
     pub width: f64,
 }
 
+/// The widest corridor a lane may run through, m.
+pub const MAX_LANE_WIDTH_M: f64 = 1e3;
+
 /// Errors found while building a topological map. Each names the field it is about, in the
 /// file's own terms (`nodes[3].x`, `lanes[7].to`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -80,13 +83,19 @@ pub enum TopoError {
     UnknownNode { field: String, id: String },
     #[error("{field}: value {value} is not a finite number")]
     NonFinite { field: String, value: f64 },
+    #[error("{field}: coordinate {value:?} m is outside ±{limit} m")]
+    OutOfRange {
+        field: String,
+        value: f64,
+        limit: f64,
+    },
     #[error("{field}: lane from {from:?} to {to:?} has zero length")]
     ZeroLengthLane {
         field: String,
         from: String,
         to: String,
     },
-    #[error("{field}: corridor width {value} m must be positive")]
+    #[error("{field}: corridor width {value} m must be positive and at most {MAX_LANE_WIDTH_M} m")]
     BadWidth { field: String, value: f64 },
     #[error("{field}: lane from {from:?} to {to:?} crosses a wall near ({x:.2}, {y:.2})")]
     LaneCrossesWall {
@@ -145,6 +154,13 @@ impl TopoMap {
                         value: v,
                     });
                 }
+                if v.abs() > MAX_MAP_COORDINATE_M {
+                    return Err(TopoError::OutOfRange {
+                        field: format!("nodes[{i}].{axis}"),
+                        value: v,
+                        limit: MAX_MAP_COORDINATE_M,
+                    });
+                }
             }
             if let Some(&first) = index.get(n.name.as_str()) {
                 return Err(TopoError::DuplicateNodeId {
@@ -176,7 +192,7 @@ impl TopoMap {
                     value: l.width,
                 });
             }
-            if l.width <= 0.0 {
+            if l.width <= 0.0 || l.width > MAX_LANE_WIDTH_M {
                 return Err(TopoError::BadWidth {
                     field: format!("lanes[{i}].width"),
                     value: l.width,
@@ -295,14 +311,52 @@ impl TopoMap {
     }
 }
 
-/// The first occupied point on segment a–b (sampled at a quarter cell), if any.
+/// The first occupied point on segment a–b (sampled at a quarter cell), if any. Only the part
+/// of the segment over the grid is sampled (nothing outside it is occupied), so the number of
+/// samples is bounded by the grid's size, whatever the coordinates and resolution.
 fn first_wall_on_segment(grid: &OccupancyGrid, a: Point2, b: Point2) -> Option<Point2> {
-    let len = a.distance(b);
+    let (t0, t1) = segment_over_grid(grid, a, b)?;
+    let len = a.distance(b) * (t1 - t0);
     let step = grid.resolution * 0.25;
-    let n = (len / step).ceil().max(1.0) as usize;
+    let n = (len / step).ceil().max(1.0);
+    // The clipped part is at most the grid's diagonal: ≤ 4·√2·(w + h) samples.
+    if !n.is_finite() || n > 8.0 * (grid.width + grid.height + 1) as f64 {
+        return None;
+    }
+    let n = n as usize;
+    // A segment wholly over the grid is sampled exactly as written.
+    let (a, b) = if (t0, t1) == (0.0, 1.0) {
+        (a, b)
+    } else {
+        (a.lerp(b, t0), a.lerp(b, t1))
+    };
     (0..=n)
         .map(|k| a.lerp(b, k as f64 / n as f64))
         .find(|&p| grid.is_occupied(p))
+}
+
+/// The parameter interval [t0, t1] ⊆ [0, 1] of segment a–b that lies over the grid's
+/// rectangle (slab clipping in the grid's corner frame), or `None` if it misses the grid.
+fn segment_over_grid(grid: &OccupancyGrid, a: Point2, b: Point2) -> Option<(f64, f64)> {
+    let to_local = grid.origin.inverse();
+    let (la, lb) = (to_local * a, to_local * b);
+    let (w, h) = grid.extent();
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, d, hi) in [(la.x, lb.x - la.x, w), (la.y, lb.y - la.y, h)] {
+        if !(p.is_finite() && d.is_finite()) {
+            return None;
+        }
+        if d == 0.0 {
+            if p < 0.0 || p > hi {
+                return None;
+            }
+        } else {
+            let (u, v) = ((0.0 - p) / d, (hi - p) / d);
+            t0 = t0.max(u.min(v));
+            t1 = t1.min(u.max(v));
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
 }
 
 #[cfg(test)]

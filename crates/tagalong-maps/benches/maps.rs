@@ -15,7 +15,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| encode_world(black_box(&paper)).unwrap())
     });
     c.bench_function("generate_building(default)", |b| {
-        b.iter(|| generate_building(black_box(&BuildingParams::default())))
+        b.iter(|| generate_building(black_box(&BuildingParams::default())).unwrap())
     });
     let big = BuildingParams {
         cols: 100,

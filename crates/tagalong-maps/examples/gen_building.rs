@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         seed,
         style,
         ..Default::default()
-    });
+    })?;
     tagalong_maps::save_world(&world, std::path::Path::new(dir))?;
     println!(
         "wrote {dir}/{}.* ({} nodes, {} lanes)",

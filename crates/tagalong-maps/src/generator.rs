@@ -10,12 +10,12 @@
 //! with no corridor, short enough to keep ≥ 1 m of wall to anything else.
 
 use crate::worlds::{Corridor, CorridorLayout, LayoutNode};
-use crate::World;
+use crate::{MapError, World};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tagalong_core::{Point2, TopoMap, WalkingSide};
+use tagalong_core::{Point2, TopoMap, WalkingSide, MAX_GRID_CELLS};
 
 /// How the junction lattice is thinned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -353,18 +353,33 @@ pub fn building_layout(params: &BuildingParams) -> CorridorLayout {
 
 /// A building: carved occupancy grid and its topological map (lanes both ways, node kinds
 /// from degree and angle). The grid grows with the building's area (0.05 m cells: about
-/// 0.4 M cells per 1000 m²); use [`generate_topology`] for large graphs.
-pub fn generate_building(params: &BuildingParams) -> World {
+/// 0.4 M cells per 1000 m²); a building whose grid would exceed
+/// [`tagalong_core::MAX_GRID_CELLS`] is refused before it is allocated (at 0.05 m cells and
+/// the default spacing, about 30 × 30 junctions fit). Use [`generate_topology`] for large
+/// graphs.
+pub fn generate_building(params: &BuildingParams) -> Result<World, MapError> {
     let layout = building_layout(params);
+    let (w, h) = layout.grid_size();
+    if w.checked_mul(h).is_none_or(|n| n > MAX_GRID_CELLS) {
+        let p = params.sanitized();
+        return Err(MapError::Field {
+            origin: format!("generated building {}", layout.name),
+            field: "cols × rows".to_string(),
+            problem: format!(
+                "{} × {} junctions at {} m per cell need a {w} × {h} grid, over the limit of {MAX_GRID_CELLS} cells (use fewer junctions or a coarser resolution)",
+                p.cols, p.rows, p.resolution
+            ),
+        });
+    }
     let grid = layout.grid();
     let topo = layout
         .topology(None)
         .expect("generated layouts are valid by construction");
-    World {
+    Ok(World {
         name: layout.name,
         grid,
         topo,
-    }
+    })
 }
 
 /// The topological map of [`generate_building`] without rasterising a grid; a 100 × 100

@@ -6,11 +6,15 @@
 //! Image row 0 is the top of the map; core's grid row 0 is the bottom, so rows are flipped.
 
 use crate::error::MapError;
-use crate::image::{self, GrayImage};
+use crate::file::{read_limited, read_to_string_limited, MAX_IMAGE_BYTES, MAX_MAP_YAML_BYTES};
+use crate::image;
 use crate::yaml::{self, Obj};
 use serde_yaml::Value;
 use std::path::{Path, PathBuf};
-use tagalong_core::{OccupancyGrid, OccupancyState, Pose2};
+use tagalong_core::{
+    OccupancyGrid, OccupancyState, Pose2, GRID_RESOLUTION_RANGE_M, MAX_GRID_CELLS,
+    MAX_MAP_COORDINATE_M,
+};
 
 /// How pixel values become cell states (map_server's `mode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -85,6 +89,14 @@ pub fn parse_map_yaml(text: &str, origin: &str) -> Result<MapServerYaml, MapErro
             format!("must be a positive number, got {resolution}"),
         ));
     }
+    let (res_lo, res_hi) = GRID_RESOLUTION_RANGE_M;
+    if !(res_lo..=res_hi).contains(&resolution) {
+        return Err(MapError::field(
+            origin,
+            "resolution",
+            format!("must be in [{res_lo}, {res_hi}] m per cell, got {resolution:?}"),
+        ));
+    }
     let o = yaml::as_seq(obj.req("origin")?, origin, "origin")?;
     if o.len() != 3 {
         return Err(MapError::field(
@@ -105,6 +117,13 @@ pub fn parse_map_yaml(text: &str, origin: &str) -> Result<MapServerYaml, MapErro
                 origin,
                 f,
                 format!("must be a finite number, got {}", xyz[k]),
+            ));
+        }
+        if k < 2 && xyz[k].abs() > MAX_MAP_COORDINATE_M {
+            return Err(MapError::field(
+                origin,
+                f,
+                format!("must be within ±{MAX_MAP_COORDINATE_M} m, got {:?}", xyz[k]),
             ));
         }
     }
@@ -197,24 +216,26 @@ pub fn classify_pixel(
     }
 }
 
-fn grid_from_image(meta: &MapServerYaml, img: &GrayImage) -> OccupancyGrid {
-    let mut grid = OccupancyGrid::new(
-        img.width,
-        img.height,
-        meta.resolution,
-        meta.origin,
-        OccupancyState::Unknown,
-    );
-    for row in 0..img.height {
-        // Image row 0 is the top of the map, grid row 0 the bottom.
-        let iy = img.height - 1 - row;
-        for ix in 0..img.width {
-            let k = row * img.width + ix;
-            grid.cells[iy * img.width + ix] =
-                classify_pixel(meta, img.value[k], img.maxval, img.opaque[k]);
-        }
+/// Decode the image and threshold every pixel into a grid (at most [`MAX_GRID_CELLS`] cells,
+/// refused from the header before anything is allocated).
+fn grid_from_image(meta: &MapServerYaml, bytes: &[u8]) -> Result<OccupancyGrid, String> {
+    let img = image::decode(bytes, MAX_GRID_CELLS, &mut |v, maxval, opaque| {
+        classify_pixel(meta, v, maxval, opaque)
+    })?;
+    let (w, h) = (img.width, img.height);
+    let mut cells = img.cells;
+    // Image row 0 is the top of the map, grid row 0 the bottom: flip the rows in place.
+    for row in 0..h / 2 {
+        let (top, bottom) = cells.split_at_mut((h - 1 - row) * w);
+        top[row * w..(row + 1) * w].swap_with_slice(&mut bottom[..w]);
     }
-    grid
+    Ok(OccupancyGrid {
+        resolution: meta.resolution,
+        origin: meta.origin,
+        width: w,
+        height: h,
+        cells,
+    })
 }
 
 /// Build a grid from map_server YAML text and the bytes of the image it names (the `image`
@@ -225,34 +246,33 @@ pub fn parse_occupancy_grid(
     origin: &str,
 ) -> Result<OccupancyGrid, MapError> {
     let meta = parse_map_yaml(yaml_text, origin)?;
-    let img = image::decode(image_bytes).map_err(|problem| MapError::Image {
+    grid_from_image(&meta, image_bytes).map_err(|problem| MapError::Image {
         origin: origin.to_string(),
         image: meta.image.clone(),
         problem,
-    })?;
-    Ok(grid_from_image(&meta, &img))
+    })
 }
 
 /// Load a map_server map: the YAML file and the image it names (relative to its folder).
 pub fn load_occupancy_grid(yaml_path: &Path) -> Result<OccupancyGrid, MapError> {
     let origin = yaml_path.display().to_string();
-    let text = std::fs::read_to_string(yaml_path).map_err(|source| MapError::Read {
-        origin: origin.clone(),
-        source,
-    })?;
+    let text =
+        read_to_string_limited(yaml_path, MAX_MAP_YAML_BYTES).map_err(|source| MapError::Read {
+            origin: origin.clone(),
+            source,
+        })?;
     let meta = parse_map_yaml(&text, &origin)?;
     let image_path = resolve_image(yaml_path, &meta.image);
-    let bytes = std::fs::read(&image_path).map_err(|e| MapError::Image {
+    let bytes = read_limited(&image_path, MAX_IMAGE_BYTES).map_err(|e| MapError::Image {
         origin: origin.clone(),
         image: meta.image.clone(),
         problem: format!("cannot read {}: {e}", image_path.display()),
     })?;
-    let img = image::decode(&bytes).map_err(|problem| MapError::Image {
+    grid_from_image(&meta, &bytes).map_err(|problem| MapError::Image {
         origin: origin.clone(),
         image: meta.image.clone(),
         problem,
-    })?;
-    Ok(grid_from_image(&meta, &img))
+    })
 }
 
 fn resolve_image(yaml_path: &Path, image: &str) -> PathBuf {

@@ -2,34 +2,52 @@
 //! to 255) and PNG (8-bit after expansion; gray, gray+alpha, RGB, RGBA; colour channels are
 //! averaged, as map_server does). Errors are plain strings; the caller adds file and image.
 
-/// Pixels larger than this (cells) are refused, to keep hostile headers from allocating.
-const MAX_PIXELS: usize = 1 << 28;
-
-/// A decoded image, rows from the top as stored in the file.
+/// A decoded image, one `T` per pixel (what the caller's pixel function made of it), rows
+/// from the top as stored in the file. Decoding never holds more than the file, the output
+/// cells and (for PNG) one 8-bit frame, so memory is bounded by `max_pixels` × 5 bytes plus
+/// the file.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct GrayImage {
+pub(crate) struct Raster<T> {
     pub width: usize,
     pub height: usize,
-    /// Largest sample value (255 for PNG).
-    pub maxval: f64,
-    /// Mean of the colour channels per pixel, in `0..=maxval`, row-major from the top.
-    pub value: Vec<f64>,
-    /// Whether each pixel is fully opaque (always true without an alpha channel).
-    pub opaque: Vec<bool>,
+    /// Row-major from the top row.
+    pub cells: Vec<T>,
 }
 
-pub(crate) fn decode(bytes: &[u8]) -> Result<GrayImage, String> {
+/// What the caller is told about each pixel: the mean of its colour channels in
+/// `0..=maxval`, the largest sample value (255 for PNG), and whether it is fully opaque.
+pub(crate) type PixelFn<'a, T> = &'a mut dyn FnMut(f64, f64, bool) -> T;
+
+/// Decode a PGM or PNG image of at most `max_pixels` pixels (larger headers are refused
+/// before anything is allocated), turning each pixel into a `T` with `pixel`.
+pub(crate) fn decode<T>(
+    bytes: &[u8],
+    max_pixels: usize,
+    pixel: PixelFn<'_, T>,
+) -> Result<Raster<T>, String> {
     if bytes.starts_with(b"P5") {
-        decode_pgm(bytes, true)
+        decode_pgm(bytes, true, max_pixels, pixel)
     } else if bytes.starts_with(b"P2") {
-        decode_pgm(bytes, false)
+        decode_pgm(bytes, false, max_pixels, pixel)
     } else if bytes.starts_with(&[0x89, b'P', b'N', b'G']) {
-        decode_png(bytes)
+        decode_png(bytes, max_pixels, pixel)
     } else if bytes.is_empty() {
         Err("image file is empty".to_string())
     } else {
         Err("unsupported image format (expected PGM P5/P2 or PNG)".to_string())
     }
+}
+
+fn check_size(width: usize, height: usize, max_pixels: usize) -> Result<usize, String> {
+    if width == 0 || height == 0 {
+        return Err(format!("zero-size image ({width}×{height})"));
+    }
+    width
+        .checked_mul(height)
+        .filter(|&n| n <= max_pixels)
+        .ok_or_else(|| {
+            format!("image too large ({width}×{height} pixels; the limit is {max_pixels} pixels)")
+        })
 }
 
 /// Reads whitespace-separated header tokens, skipping `#` comments (Netpbm rules).
@@ -77,7 +95,12 @@ impl<'a> Tokens<'a> {
     }
 }
 
-fn decode_pgm(bytes: &[u8], binary: bool) -> Result<GrayImage, String> {
+fn decode_pgm<T>(
+    bytes: &[u8],
+    binary: bool,
+    max_pixels: usize,
+    pixel: PixelFn<'_, T>,
+) -> Result<Raster<T>, String> {
     let mut t = Tokens { b: bytes, pos: 2 };
     let width = t.next_uint("width")?;
     let height = t.next_uint("height")?;
@@ -90,11 +113,9 @@ fn decode_pgm(bytes: &[u8], binary: bool) -> Result<GrayImage, String> {
             "unsupported PGM maxval {maxval} (expected 1..=255)"
         ));
     }
-    let n = width
-        .checked_mul(height)
-        .filter(|&n| n <= MAX_PIXELS)
-        .ok_or_else(|| format!("image too large ({width}×{height})"))?;
-    let value: Vec<f64> = if binary {
+    let n = check_size(width, height, max_pixels)?;
+    let m = maxval as f64;
+    let cells: Vec<T> = if binary {
         // Exactly one whitespace byte separates maxval from the raster.
         if t.pos >= bytes.len() || !bytes[t.pos].is_ascii_whitespace() {
             return Err(format!(
@@ -108,9 +129,13 @@ fn decode_pgm(bytes: &[u8], binary: bool) -> Result<GrayImage, String> {
                 data.len()
             ));
         }
-        data[..n].iter().map(|&v| v as f64).collect()
+        data[..n]
+            .iter()
+            .map(|&v| pixel(v as f64, m, true))
+            .collect()
     } else {
-        let mut out = Vec::with_capacity(n.min(bytes.len()));
+        // Every ASCII value takes at least two bytes, so the file bounds the allocation.
+        let mut out = Vec::with_capacity(n.min(bytes.len() / 2 + 1));
         for k in 0..n {
             t.skip_space();
             if t.pos >= bytes.len() {
@@ -122,32 +147,34 @@ fn decode_pgm(bytes: &[u8], binary: bool) -> Result<GrayImage, String> {
             if v > maxval {
                 return Err(format!("pixel value {v} exceeds maxval {maxval}"));
             }
-            out.push(v as f64);
+            out.push(pixel(v as f64, m, true));
         }
         out
     };
-    Ok(GrayImage {
+    Ok(Raster {
         width,
         height,
-        maxval: maxval as f64,
-        value,
-        opaque: vec![true; n],
+        cells,
     })
 }
 
-fn decode_png(bytes: &[u8]) -> Result<GrayImage, String> {
+fn decode_png<T>(
+    bytes: &[u8],
+    max_pixels: usize,
+    pixel: PixelFn<'_, T>,
+) -> Result<Raster<T>, String> {
     let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     // Palette and low bit depths expand to 8-bit, 16-bit samples are stripped to 8.
     decoder.set_transformations(png::Transformations::normalize_to_color8());
     let mut reader = decoder.read_info().map_err(|e| format!("PNG: {e}"))?;
     let (w, h) = (reader.info().width as usize, reader.info().height as usize);
-    if w == 0 || h == 0 {
-        return Err(format!("zero-size image ({w}×{h})"));
+    let n = check_size(w, h, max_pixels)?;
+    // At most 4 bytes a pixel after normalising to 8-bit colour.
+    let size = reader.output_buffer_size();
+    if size > n.saturating_mul(4) {
+        return Err(format!("PNG: frame of {size} bytes for {w}×{h} pixels"));
     }
-    if w.checked_mul(h).is_none_or(|n| n > MAX_PIXELS) {
-        return Err(format!("image too large ({w}×{h})"));
-    }
-    let mut buf = vec![0u8; reader.output_buffer_size()];
+    let mut buf = vec![0u8; size];
     let frame = reader
         .next_frame(&mut buf)
         .map_err(|e| format!("PNG: {e}"))?;
@@ -168,22 +195,19 @@ fn decode_png(bytes: &[u8]) -> Result<GrayImage, String> {
     if line < w * channels || buf.len() < line * h {
         return Err("PNG: decoded frame is shorter than its header says".to_string());
     }
-    let mut value = Vec::with_capacity(w * h);
-    let mut opaque = Vec::with_capacity(w * h);
+    let mut cells = Vec::with_capacity(n);
     for row in 0..h {
         let r = &buf[row * line..row * line + w * channels];
         for px in r.chunks_exact(channels) {
             let sum: u32 = px[..colour].iter().map(|&c| c as u32).sum();
-            value.push(sum as f64 / colour as f64);
-            opaque.push(!has_alpha || px[channels - 1] == 255);
+            let opaque = !has_alpha || px[channels - 1] == 255;
+            cells.push(pixel(sum as f64 / colour as f64, 255.0, opaque));
         }
     }
-    Ok(GrayImage {
+    Ok(Raster {
         width: w,
         height: h,
-        maxval: 255.0,
-        value,
-        opaque,
+        cells,
     })
 }
 
@@ -204,6 +228,21 @@ pub(crate) fn encode_pgm(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A decoded image as values and opacity, for the tests.
+    #[derive(Debug, PartialEq)]
+    struct GrayImage {
+        value: Vec<f64>,
+        opaque: Vec<bool>,
+    }
+
+    fn decode(bytes: &[u8]) -> Result<GrayImage, String> {
+        let r = super::decode(bytes, 1 << 20, &mut |v, _, o| (v, o))?;
+        Ok(GrayImage {
+            value: r.cells.iter().map(|c| c.0).collect(),
+            opaque: r.cells.iter().map(|c| c.1).collect(),
+        })
+    }
 
     #[test]
     fn pgm_p5_and_p2_decode_to_the_same_pixels() {

@@ -9,6 +9,7 @@
 //! input), the field and the problem. File formats are described in `docs/maps.md`.
 
 pub mod error;
+pub mod file;
 pub mod generator;
 pub mod grid_io;
 mod image;
@@ -76,7 +77,7 @@ pub fn builtin_world(name: &str) -> Result<World, MapError> {
             let mut world = generator::generate_building(&generator::BuildingParams {
                 style,
                 ..Default::default()
-            });
+            })?;
             world.name = name.to_string();
             Ok(world)
         }

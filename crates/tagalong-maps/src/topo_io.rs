@@ -218,6 +218,7 @@ fn remap(mut e: TopoError, sources: &[LaneSource]) -> TopoError {
     match &mut e {
         TopoError::UnknownNode { field, .. }
         | TopoError::NonFinite { field, .. }
+        | TopoError::OutOfRange { field, .. }
         | TopoError::ZeroLengthLane { field, .. }
         | TopoError::BadWidth { field, .. }
         | TopoError::LaneCrossesWall { field, .. }
@@ -234,10 +235,12 @@ pub fn load_topo_map(
     grid: Option<&tagalong_core::OccupancyGrid>,
 ) -> Result<TopoMap, MapError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| MapError::Read {
-        origin: origin.clone(),
-        source,
-    })?;
+    let text = crate::file::read_to_string_limited(path, crate::file::MAX_TOPO_BYTES).map_err(
+        |source| MapError::Read {
+            origin: origin.clone(),
+            source,
+        },
+    )?;
     parse_topo_map(&text, &origin, grid)
 }
 

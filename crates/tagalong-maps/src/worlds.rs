@@ -127,10 +127,17 @@ impl CorridorLayout {
     }
 
     /// Rasterise the corridors into an occupancy grid (see the module docs).
-    pub fn grid(&self) -> OccupancyGrid {
+    /// The grid's size in cells (width, height), as [`Self::grid`] will allocate it.
+    pub fn grid_size(&self) -> (usize, usize) {
         let res = self.resolution;
         let w = (self.size_m.0 / res).round().max(1.0) as usize;
         let h = (self.size_m.1 / res).round().max(1.0) as usize;
+        (w, h)
+    }
+
+    pub fn grid(&self) -> OccupancyGrid {
+        let res = self.resolution;
+        let (w, h) = self.grid_size();
         let mut grid = OccupancyGrid::new(w, h, res, Pose2::IDENTITY, OccupancyState::Unknown);
         let rects: Vec<Rect> = self
             .corridors

@@ -53,10 +53,10 @@ fn generated_buildings_are_connected_both_ways() {
 
 #[test]
 fn same_seed_same_building_and_different_seeds_differ() {
-    let a = generate_building(&params(7, BuildingStyle::Grid));
-    let b = generate_building(&params(7, BuildingStyle::Grid));
+    let a = generate_building(&params(7, BuildingStyle::Grid)).unwrap();
+    let b = generate_building(&params(7, BuildingStyle::Grid)).unwrap();
     assert_eq!(a, b);
-    let c = generate_building(&params(8, BuildingStyle::Grid));
+    let c = generate_building(&params(8, BuildingStyle::Grid)).unwrap();
     assert_ne!(a.topo, c.topo);
     assert_ne!(a.grid, c.grid);
     assert_eq!(generate_topology(&params(7, BuildingStyle::Grid)), a.topo);
@@ -66,7 +66,7 @@ fn same_seed_same_building_and_different_seeds_differ() {
 fn every_lane_is_valid_against_the_generated_grid() {
     for seed in 0..4 {
         for style in [BuildingStyle::Grid, BuildingStyle::Tree] {
-            let w = generate_building(&params(seed, style));
+            let w = generate_building(&params(seed, style)).unwrap();
             // Parsing with the grid runs core's wall check and the off-grid check.
             let text = topo_map_to_string(&w.topo);
             let back = parse_topo_map(&text, "gen.topo.yaml", Some(&w.grid));
@@ -141,7 +141,7 @@ fn tree_style_has_no_loops_and_grid_style_has_some() {
 
 #[test]
 fn default_building_is_40_to_80_m_with_paper_width_corridors() {
-    let w = generate_building(&BuildingParams::default());
+    let w = generate_building(&BuildingParams::default()).unwrap();
     let (ex, ey) = w.grid.extent();
     assert!(
         (40.0..=90.0).contains(&ex) && (40.0..=90.0).contains(&ey),
@@ -171,7 +171,8 @@ fn hostile_parameters_are_clamped_not_panicking() {
     let w = generate_building(&BuildingParams {
         resolution: 0.1,
         ..p
-    });
+    })
+    .unwrap();
     assert!(parse_topo_map(&topo_map_to_string(&w.topo), "h", Some(&w.grid)).is_ok());
 }
 

@@ -1,13 +1,21 @@
 //! Parsers never panic on hostile input (random bytes, mutated valid files), and both
-//! formats round-trip exactly.
+//! formats round-trip exactly. Sizes are taken on trust nowhere: headers claiming huge
+//! images, generator parameters asking for huge grids, devices named as files, resolutions
+//! and coordinates that would make a loop run forever all get a clear error (or a bounded,
+//! correct run), and the whole test binary stays under 1 GiB of peak memory.
 
 use proptest::prelude::*;
+use std::time::{Duration, Instant};
 use tagalong_core::{
     LaneSpec, NodeKind, OccupancyGrid, OccupancyState, Point2, Pose2, TopoMap, TopoNode,
     WalkingSide,
 };
+use tagalong_maps::generator::{generate_building, generate_topology, BuildingParams};
 use tagalong_maps::grid_io::encode_occupancy_grid;
-use tagalong_maps::{parse_occupancy_grid, parse_topo_map, topo_map_to_string};
+use tagalong_maps::{
+    load_occupancy_grid, load_topo_map, parse_occupancy_grid, parse_topo_map, topo_map_to_string,
+    MapError,
+};
 
 const MAP_YAML: &str = "image: m.pgm\nmode: trinary\nresolution: 0.05\norigin: [-1.5, 2.0, 0.1]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n";
 const PGM: &[u8] = b"P5\n# c\n4 3\n255\n\x00\xfe\xcd\x00\xfe\xfe\xfe\xfe\x00\x00\xcd\xcd";
@@ -120,5 +128,248 @@ proptest! {
             prop_assert!(back.is_ok(), "{:?}\n{}", back, text);
             prop_assert_eq!(back.unwrap(), map);
         }
+    }
+}
+
+/// A scratch folder for one test.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("tagalong-hostile-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// CRC-32 (PNG's chunk checksum), bit by bit: enough for patching one header.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
+
+/// A valid 1 × 1 gray PNG whose IHDR then claims `w × h` (checksum fixed up, so only the
+/// size is a lie).
+fn png_claiming(w: u32, h: u32) -> Vec<u8> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, 1, 1);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.write_header().unwrap().write_image_data(&[0]).unwrap();
+    }
+    // Signature (8), IHDR length (4), "IHDR" (4), width (4), height (4), ..., CRC at 29.
+    out[16..20].copy_from_slice(&w.to_be_bytes());
+    out[20..24].copy_from_slice(&h.to_be_bytes());
+    let crc = crc32(&out[12..29]);
+    out[29..33].copy_from_slice(&crc.to_be_bytes());
+    out
+}
+
+fn image_problem(e: MapError) -> String {
+    match e {
+        MapError::Image { problem, .. } => problem,
+        other => panic!("expected an image error, got {other}"),
+    }
+}
+
+#[test]
+fn images_claiming_huge_sizes_are_refused_before_allocating() {
+    // The case: a small PNG whose header claims 16000 × 16000 pixels.
+    let e = parse_occupancy_grid(MAP_YAML, &png_claiming(16_000, 16_000), "big.yaml").unwrap_err();
+    let p = image_problem(e);
+    assert!(
+        p.starts_with("image too large (16000×16000 pixels; the limit is 67108864"),
+        "{p}"
+    );
+    let e = parse_occupancy_grid(MAP_YAML, &png_claiming(1 << 30, 3), "big.yaml").unwrap_err();
+    let p = image_problem(e);
+    assert!(
+        p.starts_with("image too large") || p.starts_with("PNG:"),
+        "{p}"
+    );
+    for header in [
+        "P5\n100000 100000\n255\n",
+        "P2 70000 70000 255 0 0 0",
+        "P5 99999999999999999999 1 255\n",
+    ] {
+        let e = parse_occupancy_grid(MAP_YAML, header.as_bytes(), "big.yaml").unwrap_err();
+        let p = image_problem(e);
+        assert!(p.contains("too large"), "{header:?}: {p}");
+    }
+    // Within the limit but with no data behind the header: a size mismatch, not 64 M cells.
+    let e = parse_occupancy_grid(MAP_YAML, b"P2 8000 8000 255 1 2 3", "big.yaml").unwrap_err();
+    assert!(image_problem(e).starts_with("image size mismatch"));
+    // A header within the limit whose pixel data does exist decodes (4096 × 4096 = 16 M cells).
+    let mut p5 = b"P5\n4096 4096\n255\n".to_vec();
+    p5.resize(p5.len() + 4096 * 4096, 254);
+    let g = parse_occupancy_grid(MAP_YAML, &p5, "ok.yaml").unwrap();
+    assert_eq!((g.width, g.height), (4096, 4096));
+    assert!(g.cells.iter().all(|&c| c == OccupancyState::Free));
+}
+
+#[test]
+fn a_device_or_folder_named_as_a_file_is_a_clear_error() {
+    let dir = scratch("dev");
+    let yaml = dir.join("m.yaml");
+    std::fs::write(&yaml, MAP_YAML.replace("m.pgm", "/dev/zero")).unwrap();
+    let t0 = Instant::now();
+    let e = load_occupancy_grid(&yaml).unwrap_err().to_string();
+    assert!(
+        e.contains("/dev/zero") && e.contains("not a regular file"),
+        "{e}"
+    );
+    assert!(t0.elapsed() < Duration::from_secs(5));
+    let e = load_occupancy_grid(std::path::Path::new("/dev/zero"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("/dev/zero: cannot read: not a regular file"),
+        "{e}"
+    );
+    let e = load_topo_map(std::path::Path::new("/dev/zero"), None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a regular file"), "{e}");
+    std::fs::write(&yaml, MAP_YAML.replace("m.pgm", dir.to_str().unwrap())).unwrap();
+    let e = load_occupancy_grid(&yaml).unwrap_err().to_string();
+    assert!(e.contains("folder"), "{e}");
+    // A topological map over its size limit is refused before it is parsed.
+    let big = dir.join("big.topo.yaml");
+    std::fs::write(
+        &big,
+        vec![b'#'; (tagalong_maps::file::MAX_TOPO_BYTES + 1) as usize],
+    )
+    .unwrap();
+    let e = load_topo_map(&big, None).unwrap_err().to_string();
+    assert!(e.contains("too large"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn resolutions_and_coordinates_that_would_loop_forever_are_refused() {
+    let e =
+        parse_occupancy_grid(&MAP_YAML.replace("0.05", "1e-300"), PGM, "tiny.yaml").unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "tiny.yaml: field `resolution`: must be in [0.0001, 1000] m per cell, got 1e-300"
+    );
+    let e = parse_occupancy_grid(&MAP_YAML.replace("0.05", "1e300"), PGM, "huge.yaml").unwrap_err();
+    assert!(e.to_string().contains("field `resolution`"), "{e}");
+    let e = parse_occupancy_grid(
+        &MAP_YAML.replace("[-1.5, 2.0, 0.1]", "[1e300, 0, 0]"),
+        PGM,
+        "o.yaml",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("field `origin[0]`: must be within"),
+        "{e}"
+    );
+    // The case: a topological node at 1e308.
+    let text = "nodes:\n  - { id: a, x: 0, y: 0 }\n  - { id: b, x: 1e308, y: 0 }\nlanes:\n  - { from: a, to: b, width: 2 }\n";
+    let e = parse_topo_map(text, "far.topo.yaml", None)
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "far.topo.yaml: nodes[1].x: coordinate 1e308 m is outside ±10000000 m"
+    );
+    let e = parse_topo_map(
+        &text
+            .replace("width: 2", "width: 1e300")
+            .replace("1e308", "5"),
+        "w.topo.yaml",
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("lanes[0].width") && e.contains("at most 1000 m"),
+        "{e}"
+    );
+}
+
+#[test]
+fn lane_checks_against_a_grid_are_bounded_by_the_grid_not_the_lane() {
+    // A 10 km lane over a 5 m grid of 0.1 mm cells (the finest allowed): only the part over
+    // the grid is sampled.
+    let grid = OccupancyGrid::new(50_000, 10, 1e-4, Pose2::IDENTITY, OccupancyState::Free);
+    let far = "nodes:\n  - { id: a, x: -5000, y: 0.0005 }\n  - { id: b, x: 5000, y: 0.0005 }\nlanes:\n  - { from: a, to: b, width: 0.0001 }\n";
+    let t0 = Instant::now();
+    let e = parse_topo_map(far, "long.topo.yaml", Some(&grid))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("outside the grid"), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
+    // A wall in the middle of that grid is still found.
+    let mut walled = grid.clone();
+    for iy in 0..10 {
+        walled.set(
+            tagalong_core::CellIndex { ix: 25_000, iy },
+            OccupancyState::Occupied,
+        );
+    }
+    let e = parse_topo_map(far, "long.topo.yaml", Some(&walled))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("crosses a wall near (2.50"), "{e}");
+}
+
+#[test]
+fn generated_buildings_too_big_to_hold_are_refused_before_allocating() {
+    // The case: `world generate --cols 1000 --rows 1000` asked for a 58 GB grid.
+    let t0 = Instant::now();
+    let e = generate_building(&BuildingParams {
+        cols: 1000,
+        rows: 1000,
+        ..BuildingParams::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("field `cols × rows`") && e.contains("over the limit of 67108864 cells"),
+        "{e}"
+    );
+    assert!(t0.elapsed() < Duration::from_secs(30), "{:?}", t0.elapsed());
+    // The topology alone (no grid) of a large lattice is fine.
+    let m = generate_topology(&BuildingParams {
+        cols: 200,
+        rows: 200,
+        ..BuildingParams::default()
+    });
+    assert!(m.nodes.len() >= 40_000);
+}
+
+/// Peak resident memory of this test process, bytes (Linux `VmHWM`).
+fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+#[test]
+fn hostile_inputs_stay_under_one_gib_of_peak_memory() {
+    // Run the large cases here too (tests share the process, so this bounds them all).
+    let _ = parse_occupancy_grid(MAP_YAML, &png_claiming(16_000, 16_000), "big.yaml");
+    let _ = generate_building(&BuildingParams {
+        cols: 1000,
+        rows: 1000,
+        ..BuildingParams::default()
+    });
+    let mut p5 = b"P5\n8192 8192\n255\n".to_vec();
+    p5.resize(p5.len() + 8192 * 8192, 0);
+    let g = parse_occupancy_grid(MAP_YAML, &p5, "max.yaml").unwrap();
+    assert_eq!(g.cells.len(), tagalong_core::MAX_GRID_CELLS);
+    drop((g, p5));
+    if let Some(peak) = peak_rss_bytes() {
+        assert!(peak < 1 << 30, "peak RSS {} MiB", peak >> 20);
     }
 }
