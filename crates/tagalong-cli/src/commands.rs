@@ -327,7 +327,8 @@ pub fn world(a: &WorldArgs) -> Result<()> {
                 rows: *rows,
                 ..Default::default()
             };
-            let w = maps::generator::generate_building(&params);
+            let w =
+                maps::generator::generate_building(&params).map_err(|e| anyhow::anyhow!("{e}"))?;
             maps::save_world(&w, out).map_err(|e| anyhow::anyhow!("{e}"))?;
             println!(
                 "generated {} ({} nodes, {} lanes) into {}",

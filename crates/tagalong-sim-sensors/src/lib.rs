@@ -14,6 +14,7 @@ pub mod odometry;
 mod sanitize;
 mod trace;
 pub mod truth;
+pub mod validate;
 
 pub use appearance::{AppearanceModel, EmbeddingConfig};
 pub use camera::{visible_fraction, CameraConfig, CameraSim, CameraTruth, PersonView};
@@ -21,6 +22,7 @@ pub use imu::{ImuConfig, ImuSim};
 pub use lidar::{LidarConfig, LidarSim, LidarTruth};
 pub use odometry::{OdometryConfig, WheelOdometer};
 pub use truth::{PersonTruth, RobotTruth};
+pub use validate::SensorConfigError;
 
 use serde::{Deserialize, Serialize};
 

@@ -2,6 +2,7 @@
 //! misbehaves, how many other people walk about, and the sensor and physics settings. Every
 //! field has a default, so a scenario file only overrides; unknown fields are errors.
 
+use crate::faults::{FaultKind, FaultSpec, MAX_FAULTS, MAX_TIME_JUMP_S};
 use crate::world::corridor_world;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -55,6 +56,9 @@ pub struct Scenario {
     pub crowd: CrowdSpec,
     pub sensors: SensorsConfig,
     pub physics: PhysicsConfig,
+    /// Sensor faults to inject (`[[faults]]`, see [`FaultSpec`]). Default: none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultSpec>,
 }
 
 impl Default for Scenario {
@@ -69,6 +73,7 @@ impl Default for Scenario {
             crowd: CrowdSpec::default(),
             sensors: SensorsConfig::default(),
             physics: PhysicsConfig::default(),
+            faults: Vec::new(),
         }
     }
 }
@@ -372,6 +377,17 @@ impl Default for PhysicsConfig {
     }
 }
 
+/// The cap on every positive parameter that has no tighter range of its own (rates,
+/// durations, gains, radii): far beyond any sensible value, small enough that products and
+/// sums of a few stay finite.
+pub const MAX_PARAMETER: f64 = 1e6;
+
+/// Largest scenario file, bytes (a full scenario is about 3 KB).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
+/// Longest trial, s (24 h): the simulator steps `duration_s / dt_s` times.
+pub const MAX_DURATION_S: f64 = 86_400.0;
+
 const BUILTIN_NAMES: &[&str] = &[
     "paper-1",
     "paper-4",
@@ -473,10 +489,12 @@ impl Scenario {
     /// Read a scenario file. Relative paths in a `files` world are resolved against the
     /// file's folder.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = tagalong_maps::file::read_to_string_limited(path, MAX_SCENARIO_BYTES).map_err(
+            |source| ScenarioError::Io {
+                path: path.display().to_string(),
+                source,
+            },
+        )?;
         let origin = path.file_name().map_or_else(
             || path.display().to_string(),
             |n| n.to_string_lossy().into_owned(),
@@ -508,7 +526,7 @@ impl Scenario {
                 tagalong_maps::load_world(map_yaml, topo).map_err(|e| err(e.to_string()))
             }
             WorldRef::Generated { params } => {
-                Ok(tagalong_maps::generator::generate_building(params))
+                tagalong_maps::generator::generate_building(params).map_err(|e| err(e.to_string()))
             }
             WorldRef::Corridor { length_m, width_m } => {
                 corridor_world(*length_m, *width_m).map_err(err)
@@ -522,7 +540,7 @@ impl Scenario {
             origin,
             error: None,
         };
-        v.positive("duration_s", self.duration_s);
+        v.range("duration_s", self.duration_s, 1e-3, MAX_DURATION_S);
         if let WorldRef::Corridor { length_m, width_m } = &self.world {
             v.range("world.length_m", *length_m, 4.0, 1000.0);
             v.range("world.width_m", *width_m, 1.2, 20.0);
@@ -567,20 +585,28 @@ impl Scenario {
                 v.range("robot.start.distance_m", *distance_m, 0.5, 20.0)
             }
             RobotStart::Pose { x, y, theta } => {
-                v.finite("robot.start.x", *x);
-                v.finite("robot.start.y", *y);
-                v.finite("robot.start.theta", *theta);
+                let far = tagalong_core::MAX_MAP_COORDINATE_M;
+                v.range("robot.start.x", *x, -far, far);
+                v.range("robot.start.y", *y, -far, far);
+                v.range("robot.start.theta", *theta, -100.0, 100.0);
             }
             RobotStart::Node { heading_rad, .. } => {
-                v.finite("robot.start.heading_rad", *heading_rad)
+                v.range("robot.start.heading_rad", *heading_rad, -100.0, 100.0)
             }
         }
-        v.positive("robot.limits.v_max", r.limits.v_max);
-        v.non_negative("robot.limits.v_reverse_max", r.limits.v_reverse_max);
-        v.positive("robot.limits.omega_max", r.limits.omega_max);
-        v.positive("robot.limits.accel_v", r.limits.accel_v);
-        v.positive("robot.limits.accel_omega", r.limits.accel_omega);
-        v.positive("robot.wheelbase_m", r.wheelbase_m);
+        // A base that could do 1e300 m/s would leave the map in one step: keep the limits
+        // to what a person-following base can physically do.
+        v.range("robot.limits.v_max", r.limits.v_max, 1e-3, 5.0);
+        v.range(
+            "robot.limits.v_reverse_max",
+            r.limits.v_reverse_max,
+            0.0,
+            5.0,
+        );
+        v.range("robot.limits.omega_max", r.limits.omega_max, 1e-3, 10.0);
+        v.range("robot.limits.accel_v", r.limits.accel_v, 1e-3, 20.0);
+        v.range("robot.limits.accel_omega", r.limits.accel_omega, 1e-3, 50.0);
+        v.range("robot.wheelbase_m", r.wheelbase_m, 0.05, 5.0);
         v.range("robot.footprint_radius_m", r.footprint_radius_m, 0.05, 2.0);
         let t = &self.target;
         v.non_negative("target.start_offset_m", t.start_offset_m);
@@ -719,17 +745,72 @@ impl Scenario {
             1000.0,
         );
         validate_sensors(&mut v, &self.sensors);
+        validate_faults(&mut v, &self.faults, self.duration_s);
         v.error.map_or(Ok(()), Err)
     }
 }
 
-/// The sensor rates and latency the scheduler relies on; the sensors crate checks the rest.
+/// The sensor rates and latency the scheduler relies on, then every other sensor parameter
+/// (the sensors crate's [`SensorsConfig::validate`]).
 fn validate_sensors(v: &mut Validator<'_>, s: &SensorsConfig) {
     v.range("sensors.lidar.rate_hz", s.lidar.rate_hz, 0.1, 1000.0);
     v.range("sensors.camera.rate_hz", s.camera.rate_hz, 0.1, 1000.0);
     v.range("sensors.camera.latency_s", s.camera.latency_s, 0.0, 10.0);
     v.range("sensors.odometry.rate_hz", s.odometry.rate_hz, 0.1, 1000.0);
     v.range("sensors.imu.rate_hz", s.imu.rate_hz, 0.1, 1000.0);
+    if let Err(e) = s.validate() {
+        v.fail(&format!("sensors.{}", e.field), e.problem);
+    }
+}
+
+/// Each `[[faults]]` entry: a window inside the run; `jump_s` only (and always) for
+/// `time_jump`.
+fn validate_faults(v: &mut Validator<'_>, faults: &[FaultSpec], duration_s: f64) {
+    if faults.len() > MAX_FAULTS {
+        v.fail(
+            "faults",
+            format!("at most {MAX_FAULTS} entries, got {}", faults.len()),
+        );
+        return;
+    }
+    let end = if duration_s.is_finite() {
+        duration_s.clamp(0.0, MAX_DURATION_S)
+    } else {
+        MAX_DURATION_S
+    };
+    for (i, f) in faults.iter().enumerate() {
+        v.range(&format!("faults[{i}].start_s"), f.start_s, 0.0, end);
+        v.range(
+            &format!("faults[{i}].duration_s"),
+            f.duration_s,
+            1e-6,
+            MAX_DURATION_S,
+        );
+        let jump = format!("faults[{i}].jump_s");
+        if f.kind == FaultKind::TimeJump {
+            if !(f.jump_s.is_finite() && f.jump_s != 0.0 && f.jump_s.abs() <= MAX_TIME_JUMP_S) {
+                v.fail(
+                    &jump,
+                    format!(
+                        "a time_jump needs a non-zero jump_s within ±{MAX_TIME_JUMP_S} s, got {}",
+                        f.jump_s
+                    ),
+                );
+            }
+        } else if f.jump_s != 0.0 {
+            v.fail(&jump, "only a time_jump fault takes jump_s".to_string());
+        }
+    }
+}
+
+/// A number for an error message: whole numbers as written (`-1`, `61`), everything else in
+/// Rust's shortest round-trip form, so `1e300` stays short.
+fn num(x: f64) -> String {
+    if x.is_finite() && x == x.trunc() && x.abs() < 1e15 {
+        format!("{x}")
+    } else {
+        format!("{x:?}")
+    }
 }
 
 /// Collects the first validation failure.
@@ -748,27 +829,34 @@ impl Validator<'_> {
             });
         }
     }
-    fn finite(&mut self, field: &str, x: f64) {
-        if !x.is_finite() {
-            self.fail(field, format!("must be a finite number, got {x}"));
-        }
-    }
+    /// `0 < x ≤ MAX_PARAMETER`.
     fn positive(&mut self, field: &str, x: f64) {
         if !(x.is_finite() && x > 0.0) {
-            self.fail(field, format!("must be positive, got {x}"));
+            self.fail(field, format!("must be positive, got {}", num(x)));
+        } else if x > MAX_PARAMETER {
+            self.fail(
+                field,
+                format!("must be at most {MAX_PARAMETER}, got {}", num(x)),
+            );
         }
     }
+    /// `0 ≤ x ≤ MAX_PARAMETER`.
     fn non_negative(&mut self, field: &str, x: f64) {
         if !(x.is_finite() && x >= 0.0) {
-            self.fail(field, format!("must be zero or positive, got {x}"));
+            self.fail(field, format!("must be zero or positive, got {}", num(x)));
+        } else if x > MAX_PARAMETER {
+            self.fail(
+                field,
+                format!("must be at most {MAX_PARAMETER}, got {}", num(x)),
+            );
         }
     }
     fn range(&mut self, field: &str, x: f64, lo: f64, hi: f64) {
         if !(x.is_finite() && x >= lo && x <= hi) {
             if x.is_finite() && x <= 0.0 && lo > 0.0 {
-                self.fail(field, format!("must be positive, got {x}"));
+                self.fail(field, format!("must be positive, got {}", num(x)));
             } else {
-                self.fail(field, format!("must be in [{lo}, {hi}], got {x}"));
+                self.fail(field, format!("must be in [{lo}, {hi}], got {}", num(x)));
             }
         }
     }

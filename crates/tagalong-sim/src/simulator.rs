@@ -1,5 +1,6 @@
 //! The fixed-step closed loop: robot, people, sensor scheduling and ground truth.
 
+use crate::faults::FaultInjector;
 use crate::observe::{target_observability, TargetObservability};
 use crate::people::People;
 use crate::robot::Robot;
@@ -162,6 +163,7 @@ pub struct Simulator {
     rng_camera: ChaCha8Rng,
     rng_odometry: ChaCha8Rng,
     rng_imu: ChaCha8Rng,
+    faults: FaultInjector,
 }
 
 fn invalid(s: &Scenario, field: &str, problem: String) -> ScenarioError {
@@ -455,6 +457,7 @@ impl Simulator {
             rng_camera: stream(seed, Stream::Camera),
             rng_odometry,
             rng_imu,
+            faults: FaultInjector::new(s.faults.clone()),
             world,
         };
         sim.update_contacts();
@@ -597,6 +600,21 @@ impl Simulator {
         self.min_clearance_so_far = self.min_clearance_so_far.min(clearance);
     }
 
+    /// A message captured at `now` s as the (possibly faulty) sensor delivers it.
+    fn deliver(
+        &mut self,
+        now: f64,
+        deliver_at: Stamp,
+        payload: SensorPayload,
+    ) -> Option<SensorMessage> {
+        self.faults
+            .apply(now, payload)
+            .map(|payload| SensorMessage {
+                deliver_at,
+                payload,
+            })
+    }
+
     fn sample_sensors(&mut self, now: f64) -> Vec<SensorMessage> {
         let stamp = Stamp::from_secs(now);
         let mut out = Vec::new();
@@ -604,19 +622,13 @@ impl Simulator {
             let m = self
                 .odometer
                 .measure(stamp, &self.truth.robot, dt, &mut self.rng_odometry);
-            out.push(SensorMessage {
-                deliver_at: stamp,
-                payload: SensorPayload::Odometry(m),
-            });
+            out.extend(self.deliver(now, stamp, SensorPayload::Odometry(m)));
         }
         if let Some(dt) = self.imu_schedule.due(now) {
             let m = self
                 .imu
                 .measure(stamp, &self.truth.robot, dt, &mut self.rng_imu);
-            out.push(SensorMessage {
-                deliver_at: stamp,
-                payload: SensorPayload::Imu(m),
-            });
+            out.extend(self.deliver(now, stamp, SensorPayload::Imu(m)));
         }
         if self.lidar_schedule.due(now).is_some() {
             let (scan, _) = self.lidar.scan(
@@ -625,10 +637,7 @@ impl Simulator {
                 &self.truth.people,
                 &mut self.rng_lidar,
             );
-            out.push(SensorMessage {
-                deliver_at: stamp,
-                payload: SensorPayload::Scan(scan),
-            });
+            out.extend(self.deliver(now, stamp, SensorPayload::Scan(scan)));
         }
         if self.camera_schedule.due(now).is_some() {
             let (frame, truth) = self.camera.capture(
@@ -638,10 +647,8 @@ impl Simulator {
                 &mut self.rng_camera,
             );
             let deliver_at = stamp.offset(self.sensors.camera.latency_s);
-            self.pending_frames.push_back(SensorMessage {
-                deliver_at,
-                payload: SensorPayload::Detections(frame, truth),
-            });
+            let frame = self.deliver(now, deliver_at, SensorPayload::Detections(frame, truth));
+            self.pending_frames.extend(frame);
         }
         while self
             .pending_frames
