@@ -41,7 +41,21 @@ pub enum MotError {
     },
     #[error("frames per second must be positive and finite, got {0}")]
     BadFps(f64),
+    #[error("frame {frame}: {count} detections, more than the limit of {limit} per frame")]
+    TooManyDetections {
+        frame: u32,
+        count: usize,
+        limit: usize,
+    },
 }
+
+/// Most detections in one frame [`run_tracker_on_sequence`] takes: the assignment's cost
+/// matrices grow with tracks × detections (about 16 bytes each, twice), so 1000 keeps a
+/// frame's matching to tens of MB. MOT17's busiest frames hold under 200 boxes.
+pub const MAX_DETECTIONS_PER_FRAME: usize = 1000;
+
+/// Longest embedding row [`parse_embeddings`] takes (re-ID embedders use 128–2048).
+pub const MAX_EMBEDDING_DIM: usize = 4096;
 
 fn field<T: std::str::FromStr>(
     s: &str,
@@ -100,10 +114,36 @@ pub fn parse_mot(text: &str) -> Result<Vec<MotRow>, MotError> {
         {
             v[k] = field(cols[2 + k], line, 3 + k, name)?;
         }
-        let mut world = [-1.0; 3];
+        // Boxes must be real boxes: finite corners, positive size (a NaN or negative box
+        // would be dropped by the tracker without a word).
+        for (k, name) in ["bb_left", "bb_top", "bb_width", "bb_height", "conf"]
+            .iter()
+            .enumerate()
+        {
+            let sized = k == 2 || k == 3;
+            if !v[k].is_finite() || (sized && v[k] <= 0.0) {
+                return Err(MotError::Parse {
+                    line,
+                    column: 3 + k,
+                    message: format!(
+                        "{name} must be a {}number, got {}",
+                        if sized { "positive " } else { "finite " },
+                        v[k]
+                    ),
+                });
+            }
+        }
+        let mut world = [-1.0f64; 3];
         for (k, w) in world.iter_mut().enumerate() {
             if let Some(c) = cols.get(7 + k) {
                 *w = field(c, line, 8 + k, "a number")?;
+                if !w.is_finite() {
+                    return Err(MotError::Parse {
+                        line,
+                        column: 8 + k,
+                        message: format!("world coordinate must be a finite number, got {w}"),
+                    });
+                }
             }
         }
         rows.push(MotRow {
@@ -131,12 +171,26 @@ pub fn parse_embeddings(text: &str) -> Result<Vec<Option<Vec<f32>>>, MotError> {
             }
             continue;
         }
-        let v: Result<Vec<f32>, MotError> = l
-            .split(',')
-            .enumerate()
-            .map(|(c, s)| field::<f32>(s, line, c + 1, "a float"))
-            .collect();
-        out.push(Some(v?));
+        let mut v = Vec::new();
+        for (c, s) in l.split(',').enumerate() {
+            if c >= MAX_EMBEDDING_DIM {
+                return Err(MotError::Parse {
+                    line,
+                    column: c + 1,
+                    message: format!("more than {MAX_EMBEDDING_DIM} values in an embedding"),
+                });
+            }
+            let x = field::<f32>(s, line, c + 1, "a float")?;
+            if !x.is_finite() {
+                return Err(MotError::Parse {
+                    line,
+                    column: c + 1,
+                    message: format!("embedding values must be finite, got {x}"),
+                });
+            }
+            v.push(x);
+        }
+        out.push(Some(v));
     }
     Ok(out)
 }
@@ -194,8 +248,29 @@ pub fn run_tracker_on_sequence(
     });
     let mut out = Vec::new();
     let mut k = 0;
-    for frame in detections[first].frame..=detections[last].frame {
-        let mut dets = Vec::new();
+    let last_frame = detections[last].frame;
+    let mut next = Some(detections[first].frame);
+    while let Some(mut frame) = next {
+        // With no track alive an empty frame changes nothing (DeepSORT measures gaps from
+        // the stamps), so skip to the next frame with detections: a file with frames 1 and
+        // 4 294 967 295 takes two steps plus the few that let the first frame's tracks die,
+        // not four billion.
+        if ds.tracks().is_empty() && k < order.len() {
+            frame = frame.max(detections[order[k]].frame);
+        }
+        next = (frame < last_frame).then(|| frame + 1);
+        let count = order[k..]
+            .iter()
+            .take_while(|&&i| detections[i].frame == frame)
+            .count();
+        if count > MAX_DETECTIONS_PER_FRAME {
+            return Err(MotError::TooManyDetections {
+                frame,
+                count,
+                limit: MAX_DETECTIONS_PER_FRAME,
+            });
+        }
+        let mut dets = Vec::with_capacity(count);
         while k < order.len() && detections[order[k]].frame == frame {
             let r = &detections[order[k]];
             dets.push(Detection {
