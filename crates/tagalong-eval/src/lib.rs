@@ -7,9 +7,11 @@
 
 pub mod events;
 pub mod mot;
+pub mod safety;
 pub mod stats;
 
 pub use events::{
     score_timeline, EvalConfig, EventOutcome, FailureCause, OcclusionEvent, TimelineSample,
     TimelineScore,
 };
+pub use safety::{safety_summary, SafetyConfig, SafetySample, SafetySummary};
