@@ -23,3 +23,16 @@ if [ "${TAGALONG_TEST_TRACT:-0}" = 1 ]; then
   echo "== cargo test -p tagalong-vision --features tract =="
   cargo test -p tagalong-vision --features tract --no-fail-fast
 fi
+
+# A short fuzz run of every parser (≈ 10 s a target, docs/fuzzing.md). It needs cargo-fuzz:
+# when it is missing it is installed here (≈ 2 min on 2 cores, plus ≈ 5 min for the first
+# instrumented build), which keeps this script self-contained within the CI budget;
+# TAGALONG_FUZZ=0 skips the step (e.g. on a machine without network).
+if [ "${TAGALONG_FUZZ:-1}" != 0 ]; then
+  if ! cargo fuzz --version >/dev/null 2>&1; then
+    echo "== installing cargo-fuzz =="
+    cargo install cargo-fuzz --locked
+  fi
+  echo "== scripts/fuzz.sh (short run) =="
+  scripts/fuzz.sh --seconds 10
+fi
