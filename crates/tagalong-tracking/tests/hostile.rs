@@ -134,3 +134,30 @@ fn embeddings_must_be_finite_and_bounded() {
         MAX_EMBEDDING_DIM
     );
 }
+
+#[test]
+fn hostile_sequences_stay_under_one_gib_of_peak_memory() {
+    // A whole frame at the limit plus a far-apart frame, and an over-limit frame refused.
+    let mut text = String::new();
+    for k in 0..MAX_DETECTIONS_PER_FRAME {
+        text.push_str(&format!(
+            "1,-1,{},{},10,20,0.9\n",
+            12 * (k % 100),
+            25 * (k / 100)
+        ));
+    }
+    text.push_str("4294967295,-1,5,5,10,20,0.9\n");
+    let rows = parse_mot(&text).unwrap();
+    assert!(run_tracker_on_sequence(&rows, None, DeepSortConfig::default(), 30.0).is_ok());
+    let many: Vec<_> = (0..5).flat_map(|_| rows.iter().cloned()).collect();
+    assert!(run_tracker_on_sequence(&many, None, DeepSortConfig::default(), 30.0).is_err());
+    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    if let Some(kb) = status
+        .lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse::<u64>().ok())
+    {
+        assert!(kb < 1 << 20, "peak RSS {} MiB", kb >> 10);
+    }
+}
