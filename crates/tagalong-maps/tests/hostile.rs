@@ -373,3 +373,27 @@ fn hostile_inputs_stay_under_one_gib_of_peak_memory() {
         assert!(peak < 1 << 30, "peak RSS {} MiB", peak >> 20);
     }
 }
+
+#[test]
+fn the_fuzz_seed_images_decode() {
+    // The seeds the `map_image` fuzz target starts from are real images of every kind the
+    // decoder takes (PGM P2/P5; PNG gray, gray 16-bit, RGBA, palette, interlaced).
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus/map_image");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.starts_with("seed-") {
+            continue;
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        let g =
+            parse_occupancy_grid(MAP_YAML, &bytes, &name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(
+            g.cells.len() == g.width * g.height && !g.cells.is_empty(),
+            "{name}"
+        );
+        n += 1;
+    }
+    assert!(n >= 7, "{n} seeds");
+}
