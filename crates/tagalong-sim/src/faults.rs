@@ -109,31 +109,36 @@ impl FaultInjector {
             return Some(payload);
         }
         let sensor = FaultSensor::of(&payload);
-        let active: Vec<&FaultSpec> = self
+        let (mut any, mut dropout, mut freeze, mut nan, mut jump) =
+            (false, false, false, false, 0.0);
+        for f in self
             .faults
             .iter()
             .filter(|f| f.sensor == sensor && f.active_at(t))
-            .collect();
-        if active.is_empty() {
+        {
+            any = true;
+            match f.kind {
+                FaultKind::Dropout => dropout = true,
+                FaultKind::Freeze => freeze = true,
+                FaultKind::Nan => nan = true,
+                FaultKind::TimeJump => jump += f.jump_s,
+            }
+        }
+        if !any {
             self.last_good[sensor.index()] = Some(payload.clone());
             return Some(payload);
         }
-        if active.iter().any(|f| f.kind == FaultKind::Dropout) {
+        if dropout {
             return None;
         }
-        let mut out = if active.iter().any(|f| f.kind == FaultKind::Freeze) {
+        let mut out = if freeze {
             self.last_good[sensor.index()].clone()?
         } else {
             payload
         };
-        if active.iter().any(|f| f.kind == FaultKind::Nan) {
+        if nan {
             poison(&mut out);
         }
-        let jump: f64 = active
-            .iter()
-            .filter(|f| f.kind == FaultKind::TimeJump)
-            .map(|f| f.jump_s)
-            .sum();
         if jump != 0.0 {
             shift_stamp(&mut out, jump);
         }
