@@ -196,11 +196,11 @@ fn faults_act_on_the_named_sensor_in_their_window_only() {
     let odom: Vec<_> = frozen
         .iter()
         .filter_map(|(t, p)| match p {
-            SensorPayload::Odometry(o) => Some((*t, o.clone())),
+            SensorPayload::Odometry(o) => Some((*t, *o)),
             _ => None,
         })
         .collect();
-    let before = odom.iter().rev().find(|(t, _)| *t < 1.0).unwrap().1.clone();
+    let before = odom.iter().rev().find(|(t, _)| *t < 1.0).unwrap().1;
     let during: Vec<_> = odom.iter().filter(|(t, _)| in_window(*t)).collect();
     assert!(during.len() >= 40);
     assert!(during.iter().all(|(_, o)| *o == before));
