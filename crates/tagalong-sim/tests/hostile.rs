@@ -254,3 +254,63 @@ fn faults_act_on_the_named_sensor_in_their_window_only() {
     }
     assert!(shifted >= 14, "{shifted}");
 }
+
+mod random_faults {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn kind() -> impl Strategy<Value = FaultKind> {
+        prop::sample::select(vec![
+            FaultKind::Dropout,
+            FaultKind::Freeze,
+            FaultKind::Nan,
+            FaultKind::TimeJump,
+        ])
+    }
+
+    fn sensor() -> impl Strategy<Value = FaultSensor> {
+        prop::sample::select(vec![
+            FaultSensor::Lidar,
+            FaultSensor::Camera,
+            FaultSensor::Odometry,
+            FaultSensor::Imu,
+        ])
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        /// Any valid mix of overlapping faults runs to the end without a panic, delivers in
+        /// time order, and never touches the ground truth.
+        #[test]
+        fn any_valid_faults_run_and_leave_the_truth_alone(
+            faults in prop::collection::vec(
+                (kind(), sensor(), 0.0f64..2.0, 0.01f64..2.0, -3600.0f64..3600.0), 0..6),
+        ) {
+            let faults: Vec<FaultSpec> = faults
+                .into_iter()
+                .map(|(kind, sensor, start_s, duration_s, j)| FaultSpec {
+                    kind,
+                    sensor,
+                    start_s,
+                    duration_s,
+                    jump_s: if kind == FaultKind::TimeJump { if j == 0.0 { 1.0 } else { j } } else { 0.0 },
+                })
+                .collect();
+            let s = Scenario { duration_s: 2.0, faults, ..Scenario::builtin("follow-visible").unwrap() };
+            prop_assert!(s.validate("p").is_ok());
+            let clean = Scenario { faults: Vec::new(), ..s.clone() };
+            let mut a = Simulator::new(&s, s.resolve_world().unwrap(), 5).unwrap();
+            let mut b = Simulator::new(&clean, clean.resolve_world().unwrap(), 5).unwrap();
+            let mut last = f64::NEG_INFINITY;
+            while !a.is_done() {
+                for m in a.step(Twist::STOP) {
+                    prop_assert!(m.deliver_at.secs() >= last);
+                    last = m.deliver_at.secs();
+                }
+                b.step(Twist::STOP);
+                prop_assert_eq!(a.truth(), b.truth());
+            }
+        }
+    }
+}
