@@ -358,18 +358,33 @@ pub fn building_layout(params: &BuildingParams) -> CorridorLayout {
 /// the default spacing, about 30 × 30 junctions fit). Use [`generate_topology`] for large
 /// graphs.
 pub fn generate_building(params: &BuildingParams) -> Result<World, MapError> {
+    let p = params.sanitized();
+    let too_big = |name: &str, w: f64, h: f64| {
+        MapError::Field {
+        origin: format!("generated building {name}"),
+        field: "cols × rows".to_string(),
+        problem: format!(
+            "{} × {} junctions at {} m per cell need a grid of at least {w:.0} × {h:.0} cells, over the limit of {MAX_GRID_CELLS} cells (use fewer junctions or a coarser resolution)",
+            p.cols, p.rows, p.resolution
+        ),
+    }
+    };
+    // The lattice spans at least (n − 1) gaps of 0.85 × spacing each way: refuse from the
+    // parameters alone, before the layout of a huge lattice is built.
+    let span = |n: usize| ((n - 1) as f64 * 0.85 * p.spacing_m / p.resolution).max(1.0);
+    let (lo_w, lo_h) = (span(p.cols), span(p.rows));
+    let style = if p.style == BuildingStyle::Grid {
+        "grid"
+    } else {
+        "tree"
+    };
+    if lo_w * lo_h > MAX_GRID_CELLS as f64 {
+        return Err(too_big(&format!("gen-{style}-{}", p.seed), lo_w, lo_h));
+    }
     let layout = building_layout(params);
     let (w, h) = layout.grid_size();
     if w.checked_mul(h).is_none_or(|n| n > MAX_GRID_CELLS) {
-        let p = params.sanitized();
-        return Err(MapError::Field {
-            origin: format!("generated building {}", layout.name),
-            field: "cols × rows".to_string(),
-            problem: format!(
-                "{} × {} junctions at {} m per cell need a {w} × {h} grid, over the limit of {MAX_GRID_CELLS} cells (use fewer junctions or a coarser resolution)",
-                p.cols, p.rows, p.resolution
-            ),
-        });
+        return Err(too_big(&layout.name, w as f64, h as f64));
     }
     let grid = layout.grid();
     let topo = layout

@@ -337,7 +337,20 @@ fn generated_buildings_too_big_to_hold_are_refused_before_allocating() {
         e.contains("field `cols × rows`") && e.contains("over the limit of 67108864 cells"),
         "{e}"
     );
-    assert!(t0.elapsed() < Duration::from_secs(30), "{:?}", t0.elapsed());
+    assert!(
+        t0.elapsed() < Duration::from_millis(100),
+        "{:?}",
+        t0.elapsed()
+    );
+    // Just over the limit (the exact check on the built layout): 34 × 34 junctions.
+    let e = generate_building(&BuildingParams {
+        cols: 34,
+        rows: 34,
+        ..BuildingParams::default()
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("over the limit"), "{e}");
     // The topology alone (no grid) of a large lattice is fine.
     let m = generate_topology(&BuildingParams {
         cols: 200,
