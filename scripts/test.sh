@@ -25,8 +25,9 @@ if [ "${TAGALONG_TEST_TRACT:-0}" = 1 ]; then
 fi
 
 # A short fuzz run of every parser (≈ 10 s a target, docs/fuzzing.md). It needs cargo-fuzz:
-# when it is missing it is installed here (≈ 2 min on 2 cores, plus ≈ 5 min for the first
-# instrumented build), which keeps this script self-contained within the CI budget;
+# when it is missing it is installed here (≈ 2 min on 2 cores; the first instrumented build
+# of the six targets adds a cold build of the parsers' dependencies, an estimated 5–10 min on
+# 2 free cores), which keeps this script self-contained within the CI budget;
 # TAGALONG_FUZZ=0 skips the step (e.g. on a machine without network).
 if [ "${TAGALONG_FUZZ:-1}" != 0 ]; then
   if ! cargo fuzz --version >/dev/null 2>&1; then
