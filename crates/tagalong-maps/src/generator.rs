@@ -11,11 +11,12 @@
 
 use crate::world::World;
 use crate::worlds::{Corridor, CorridorLayout, LayoutNode};
+use crate::error::MapError;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use tagalong_core::{Point2, TopoMap, WalkingSide};
+use tagalong_core::{Point2, TopoMap, WalkingSide, MAX_GRID_CELLS};
 
 /// How the junction lattice is thinned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -353,18 +354,48 @@ pub fn building_layout(params: &BuildingParams) -> CorridorLayout {
 
 /// A building: carved occupancy grid and its topological map (lanes both ways, node kinds
 /// from degree and angle). The grid grows with the building's area (0.05 m cells: about
-/// 0.4 M cells per 1000 m²); use [`generate_topology`] for large graphs.
-pub fn generate_building(params: &BuildingParams) -> World {
+/// 0.4 M cells per 1000 m²); a building whose grid would exceed
+/// [`tagalong_core::MAX_GRID_CELLS`] is refused before it is allocated (at 0.05 m cells and
+/// the default spacing, about 30 × 30 junctions fit). Use [`generate_topology`] for large
+/// graphs.
+pub fn generate_building(params: &BuildingParams) -> Result<World, MapError> {
+    let p = params.sanitized();
+    let too_big = |name: &str, w: f64, h: f64| {
+        MapError::Field {
+        origin: format!("generated building {name}"),
+        field: "cols × rows".to_string(),
+        problem: format!(
+            "{} × {} junctions at {} m per cell need a grid of at least {w:.0} × {h:.0} cells, over the limit of {MAX_GRID_CELLS} cells (use fewer junctions or a coarser resolution)",
+            p.cols, p.rows, p.resolution
+        ),
+    }
+    };
+    // The lattice spans at least (n − 1) gaps of 0.85 × spacing each way: refuse from the
+    // parameters alone, before the layout of a huge lattice is built.
+    let span = |n: usize| ((n - 1) as f64 * 0.85 * p.spacing_m / p.resolution).max(1.0);
+    let (lo_w, lo_h) = (span(p.cols), span(p.rows));
+    let style = if p.style == BuildingStyle::Grid {
+        "grid"
+    } else {
+        "tree"
+    };
+    if lo_w * lo_h > MAX_GRID_CELLS as f64 {
+        return Err(too_big(&format!("gen-{style}-{}", p.seed), lo_w, lo_h));
+    }
     let layout = building_layout(params);
+    let (w, h) = layout.grid_size();
+    if w.checked_mul(h).is_none_or(|n| n > MAX_GRID_CELLS) {
+        return Err(too_big(&layout.name, w as f64, h as f64));
+    }
     let grid = layout.grid();
     let topo = layout
         .topology(None)
         .expect("generated layouts are valid by construction");
-    World {
+    Ok(World {
         name: layout.name,
         grid,
         topo,
-    }
+    })
 }
 
 /// The topological map of [`generate_building`] without rasterising a grid; a 100 × 100
