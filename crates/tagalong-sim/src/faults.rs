@@ -13,7 +13,7 @@
 //! Messages are still delivered at their true time (`deliver_at`); only what they carry
 //! changes. Faults never touch the ground truth.
 
-use crate::simulator::SensorPayload;
+use crate::message::SensorPayload;
 use serde::{Deserialize, Serialize};
 
 /// Most `[[faults]]` entries in one scenario.

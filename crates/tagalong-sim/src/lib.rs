@@ -22,6 +22,7 @@
 
 mod faults;
 mod follower;
+mod message;
 mod observe;
 mod people;
 mod robot;
@@ -32,10 +33,11 @@ mod world;
 
 pub use faults::{FaultKind, FaultSensor, FaultSpec, MAX_FAULTS, MAX_TIME_JUMP_S};
 pub use follower::TruthFollower;
+pub use message::{SensorMessage, SensorPayload};
 pub use observe::{lidar_beams_on, target_observability, TargetObservability, MIN_LIDAR_BEAMS};
 pub use scenario::{
     CrowdSpec, ErraticSpec, PhysicsConfig, RobotSpec, RobotStart, Route, Scenario, ScenarioError,
     TargetSpec, WorldRef, MAX_DURATION_S, MAX_PARAMETER, MAX_SCENARIO_BYTES,
 };
-pub use simulator::{CollisionCounters, SensorMessage, SensorPayload, Simulator, TruthFrame};
+pub use simulator::{CollisionCounters, Simulator, TruthFrame};
 pub use world::corridor_world;

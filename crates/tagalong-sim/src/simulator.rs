@@ -1,6 +1,8 @@
 //! The fixed-step closed loop: robot, people, sensor scheduling and ground truth.
 
 use crate::faults::FaultInjector;
+use crate::message::SensorMessage;
+use crate::message::SensorPayload;
 use crate::observe::{target_observability, TargetObservability};
 use crate::people::People;
 use crate::robot::Robot;
@@ -18,26 +20,6 @@ use tagalong_maps::World;
 use tagalong_sim_sensors::{
     CameraSim, CameraTruth, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig, WheelOdometer,
 };
-
-/// A message as the stack receives it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SensorMessage {
-    /// When the message reaches the stack (a camera frame arrives `latency_s` after its
-    /// capture stamp; everything else at its stamp).
-    pub deliver_at: Stamp,
-    pub payload: SensorPayload,
-}
-
-/// What a sensor produced.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum SensorPayload {
-    Scan(LaserScan),
-    /// The detector's output, and the camera's ground truth. The truth rides along for
-    /// evaluation only: the runtime must not hand it to the stack.
-    Detections(DetectionFrame, CameraTruth),
-    Odometry(WheelOdometry),
-    Imu(ImuSample),
-}
 
 /// Contacts counted once per episode over the whole run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

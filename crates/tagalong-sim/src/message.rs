@@ -1,0 +1,25 @@
+//! What the simulated sensors hand to the stack, as the real drivers would.
+
+use serde::{Deserialize, Serialize};
+use tagalong_core::{DetectionFrame, ImuSample, LaserScan, Stamp, WheelOdometry};
+use tagalong_sim_sensors::CameraTruth;
+
+/// A message as the stack receives it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorMessage {
+    /// When the message reaches the stack (a camera frame arrives `latency_s` after its
+    /// capture stamp; everything else at its stamp).
+    pub deliver_at: Stamp,
+    pub payload: SensorPayload,
+}
+
+/// What a sensor produced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum SensorPayload {
+    Scan(LaserScan),
+    /// The detector's output, and the camera's ground truth. The truth rides along for
+    /// evaluation only: the runtime must not hand it to the stack.
+    Detections(DetectionFrame, CameraTruth),
+    Odometry(WheelOdometry),
+    Imu(ImuSample),
+}
