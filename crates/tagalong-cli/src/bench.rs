@@ -4,18 +4,15 @@
 use crate::commands::load_scenario;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
-use tagalong_eval::stats::{mean, quantile, wilson_interval};
+use tagalong_eval::run_metrics::RunMetrics;
+use tagalong_eval::stats::{mean, wilson_interval};
+use tagalong_eval::summary::{summarize, PredictorSummary};
 use tagalong_eval::FailureCause;
+use tagalong_harness::{run_scenario, RunOptions, RunOutput};
 use tagalong_prediction::PredictorKind;
-use tagalong_runtime::sim_driver::RunMetrics;
-use tagalong_runtime::{run_scenario, RunOptions, RunOutput};
 use tagalong_sim::Scenario;
 use tagalong_viz::{bar_chart, cdf_chart, histogram, BarGroup};
 
@@ -54,173 +51,18 @@ pub struct BenchArgs {
 }
 
 fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
-    let names: Vec<String> = match suite {
-        "paper" => ["paper-1", "paper-4", "paper-6", "paper-7", "paper-11"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-        "generated" => return generated_suite(),
-        list => list
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .filter(|s| !s.is_empty())
-            .collect(),
-    };
+    if let Some(scenarios) = tagalong_harness::suites::builtin_suite(suite) {
+        return Ok(scenarios);
+    }
+    let names: Vec<&str> = suite
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .collect();
     if names.is_empty() {
         bail!("--suite: no scenarios named");
     }
     names.iter().map(|n| load_scenario(n)).collect()
-}
-
-/// Four procedural buildings (two grid-style with loops, two tree-style without), each the
-/// built-in `generated` scenario with its own building seed.
-fn generated_suite() -> Result<Vec<Scenario>> {
-    use tagalong_maps::generator::BuildingStyle;
-    let base = load_scenario("generated")?;
-    let layouts = [
-        (1, BuildingStyle::Grid, "grid"),
-        (2, BuildingStyle::Grid, "grid"),
-        (3, BuildingStyle::Tree, "tree"),
-        (4, BuildingStyle::Tree, "tree"),
-    ];
-    let mut out = Vec::new();
-    for (seed, style, label) in layouts {
-        let mut s = base.clone();
-        s.name = format!("generated-{label}-{seed}");
-        match &mut s.world {
-            tagalong_sim::WorldRef::Generated { params } => {
-                params.seed = seed;
-                params.style = style;
-            }
-            _ => bail!("the built-in `generated` scenario no longer uses a generated world"),
-        }
-        out.push(s);
-    }
-    Ok(out)
-}
-
-#[derive(Serialize)]
-struct PredictorSummary {
-    predictor: PredictorKind,
-    runs: usize,
-    events: usize,
-    events_1_to_7_s: usize,
-    censored: usize,
-    successes: usize,
-    rate: Option<f64>,
-    rate_ci95: (f64, f64),
-    successes_1_to_7_s: usize,
-    rate_1_to_7_s: Option<f64>,
-    median_time_to_reacquire_s: Option<f64>,
-    p90_time_to_reacquire_s: Option<f64>,
-    id_switches: usize,
-    retag_failures: usize,
-    collisions_people: u32,
-    collisions_walls: u32,
-    min_clearance_m: f64,
-    mean_following_distance_m: Option<f64>,
-    mean_time_in_range: Option<f64>,
-    sim_minutes: f64,
-    id_switches_per_20_min: f64,
-    tick_latency_p50_us: Option<f64>,
-    tick_latency_p99_us: Option<f64>,
-    /// Events that began while the stack held the true target, and how many of them succeeded.
-    events_held_at_start: usize,
-    successes_held_at_start: usize,
-    rate_held_at_start: Option<f64>,
-    /// Re-tags by the simulated operator after failed events.
-    operator_retags: usize,
-    /// Failed (late or re-tag) events by what the stack did after the target reappeared.
-    failures_by_cause: BTreeMap<FailureCause, usize>,
-    /// Median robot–target distance when the target reappeared: successes, failures, m.
-    median_distance_at_reappearance_m: (Option<f64>, Option<f64>),
-}
-
-fn summarize(pred: PredictorKind, runs: &[&RunOutput]) -> PredictorSummary {
-    let ms: Vec<&RunMetrics> = runs.iter().map(|r| &r.metrics).collect();
-    let events: usize = ms.iter().map(|m| m.occlusions.events).sum();
-    let successes: usize = ms.iter().map(|m| m.reacquisition.successes).sum();
-    let mut in_band = 0;
-    let mut in_band_ok = 0;
-    let mut failures_by_cause: BTreeMap<FailureCause, usize> = BTreeMap::new();
-    let (mut d_ok, mut d_fail) = (Vec::new(), Vec::new());
-    let (mut held, mut held_ok) = (0, 0);
-    for r in runs {
-        for e in r.timeline_score.events.iter().filter(|e| e.is_scored()) {
-            if e.held_at_start {
-                held += 1;
-                held_ok += usize::from(e.is_success());
-            }
-            if let Some(c) = e.failure {
-                *failures_by_cause.entry(c).or_default() += 1;
-            }
-            if let Some(d) = e.robot_distance_at_end_m {
-                if e.is_success() {
-                    d_ok.push(d);
-                } else {
-                    d_fail.push(d);
-                }
-            }
-            if (1.0..=7.0).contains(&e.duration) {
-                in_band += 1;
-                in_band_ok += usize::from(e.is_success());
-            }
-        }
-    }
-    let times: Vec<f64> = ms
-        .iter()
-        .flat_map(|m| m.reacquisition.times_s.iter().copied())
-        .collect();
-    let sim_minutes = ms.iter().map(|m| m.sim_seconds).sum::<f64>() / 60.0;
-    let id_switches = ms.iter().map(|m| m.id_switches).sum();
-    let dists: Vec<f64> = ms
-        .iter()
-        .filter_map(|m| m.following.mean_distance_m)
-        .collect();
-    let in_range: Vec<f64> = ms
-        .iter()
-        .filter_map(|m| m.following.time_in_range)
-        .collect();
-    let p50: Vec<f64> = ms.iter().map(|m| m.tick_latency_us.p50).collect();
-    let p99: Vec<f64> = ms.iter().map(|m| m.tick_latency_us.p99).collect();
-    PredictorSummary {
-        predictor: pred,
-        runs: ms.len(),
-        events,
-        events_1_to_7_s: in_band,
-        censored: ms.iter().map(|m| m.occlusions.censored).sum(),
-        successes,
-        rate: (events > 0).then(|| successes as f64 / events as f64),
-        rate_ci95: wilson_interval(successes, events),
-        successes_1_to_7_s: in_band_ok,
-        rate_1_to_7_s: (in_band > 0).then(|| in_band_ok as f64 / in_band as f64),
-        median_time_to_reacquire_s: quantile(&times, 0.5),
-        p90_time_to_reacquire_s: quantile(&times, 0.9),
-        id_switches,
-        retag_failures: ms.iter().map(|m| m.retag_failures).sum(),
-        collisions_people: ms.iter().map(|m| m.collisions.people).sum(),
-        collisions_walls: ms.iter().map(|m| m.collisions.walls).sum(),
-        min_clearance_m: ms
-            .iter()
-            .map(|m| m.min_clearance_m)
-            .fold(f64::INFINITY, f64::min),
-        mean_following_distance_m: mean(&dists),
-        mean_time_in_range: mean(&in_range),
-        sim_minutes,
-        id_switches_per_20_min: if sim_minutes > 0.0 {
-            id_switches as f64 * 20.0 / sim_minutes
-        } else {
-            0.0
-        },
-        tick_latency_p50_us: quantile(&p50, 0.5),
-        tick_latency_p99_us: quantile(&p99, 0.5),
-        events_held_at_start: held,
-        successes_held_at_start: held_ok,
-        rate_held_at_start: (held > 0).then(|| held_ok as f64 / held as f64),
-        operator_retags: ms.iter().map(|m| m.operator_retags).sum(),
-        failures_by_cause,
-        median_distance_at_reappearance_m: (quantile(&d_ok, 0.5), quantile(&d_fail, 0.5)),
-    }
 }
 
 fn pct(x: Option<f64>) -> String {
@@ -247,57 +89,32 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let pb = ProgressBar::new(jobs.len() as u64);
-    pb.set_style(
-        ProgressStyle::with_template(
-            "bench [{bar:40}] {pos}/{len} runs {msg} ({elapsed}, eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
     let started = std::time::Instant::now();
-    // One slot per job, filled by whichever worker ran it, so results keep the job order.
-    type Slot = Option<Result<RunOutput, String>>;
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Slot>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            let (jobs, next, results, pb, stack) = (&jobs, &next, &results, pb.clone(), &stack);
-            let duration = a.duration;
-            let driver = a.driver.into();
-            scope.spawn(move || loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some((scenario, seed, pred)) = jobs.get(k) else {
-                    break;
-                };
-                let mut opts = RunOptions::new(*seed, *pred);
-                opts.stack = tagalong_runtime::StackConfig {
-                    predictor: *pred,
-                    ..stack.clone()
-                };
-                opts.duration_s = duration;
-                opts.driver = driver;
-                let r = run_scenario(scenario, &opts, &mut |_| {}).map_err(|e| e.to_string());
-                pb.set_message(format!("{} s{} {}", scenario.name, seed, pred));
-                if let Ok(mut slots) = results.lock() {
-                    slots[k] = Some(r);
-                }
-                pb.inc(1);
-            });
-        }
-    });
-    pb.finish_and_clear();
+    let driver = a.driver.into();
+    let results = crate::progress::run_with_bar(
+        "bench",
+        &jobs,
+        workers,
+        |(scenario, seed, pred)| {
+            let mut opts = RunOptions::new(*seed, *pred);
+            opts.stack = tagalong_runtime::StackConfig {
+                predictor: *pred,
+                ..stack.clone()
+            };
+            opts.duration_s = a.duration;
+            opts.driver = driver;
+            run_scenario(scenario, &opts, &mut |_| {})
+        },
+        |(scenario, seed, pred)| format!("{} s{} {}", scenario.name, seed, pred),
+    );
     let wall_s = started.elapsed().as_secs_f64();
-    let results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a bench worker panicked"))?;
     let mut runs = Vec::new();
     for (k, r) in results.into_iter().enumerate() {
         let (s, seed, p) = &jobs[k];
         match r {
-            Some(Ok(run)) => runs.push(run),
-            Some(Err(e)) => bail!("run {} seed {seed} predictor {p} failed: {e}", s.name),
-            None => bail!("run {} seed {seed} predictor {p} did not finish", s.name),
+            Ok(Ok(run)) => runs.push(run),
+            Ok(Err(e)) => bail!("run {} seed {seed} predictor {p} failed: {e}", s.name),
+            Err(e) => bail!("run {} seed {seed} predictor {p}: {e}", s.name),
         }
     }
     if a.keep_runs {
@@ -332,7 +149,13 @@ fn write_report(
     let summaries: Vec<PredictorSummary> = a
         .predictors
         .iter()
-        .map(|&p| summarize(p, &by_pred(p)))
+        .map(|&p| {
+            let runs: Vec<_> = by_pred(p)
+                .into_iter()
+                .map(|r| (&r.metrics, &r.timeline_score))
+                .collect();
+            summarize(p, &runs)
+        })
         .collect();
     // Per scenario × predictor counts.
     let mut per_scenario: BTreeMap<(String, String), (usize, usize)> = BTreeMap::new();

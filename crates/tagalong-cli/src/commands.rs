@@ -3,10 +3,10 @@
 use crate::picture;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
+use tagalong_harness::{run_scenario, Driver, RunOptions, RunOutput};
 use tagalong_prediction::PredictorKind;
-use tagalong_runtime::{run_scenario, Driver, RunOptions, RunOutput, StackConfig};
+use tagalong_runtime::StackConfig;
 use tagalong_sim::Scenario;
 
 #[derive(Args, Clone)]
@@ -85,19 +85,6 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
     Ok(opts)
 }
 
-fn progress_bar(len: u64, what: &str) -> ProgressBar {
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed}, eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    pb.set_prefix(what.to_string());
-    pb
-}
-
 /// Write a run's files: metrics.json, trace.json, events.json and run.svg.
 pub fn write_run(out: &Path, scenario: &Scenario, run: &RunOutput) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -150,7 +137,8 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         );
     }
     let duration = opts.duration_s.unwrap_or(scenario.duration_s);
-    let pb = progress_bar(duration.ceil() as u64, &format!("sim {}", scenario.name));
+    let pb =
+        crate::progress::progress_bar(duration.ceil() as u64, &format!("sim {}", scenario.name));
     pb.set_message("sim s");
     let run = run_scenario(&scenario, &opts, &mut |f| {
         pb.set_position((f * duration) as u64)

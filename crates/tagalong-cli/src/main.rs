@@ -5,6 +5,7 @@ mod bench;
 mod commands;
 mod picture;
 mod predict_eval;
+mod progress;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

@@ -1,8 +1,8 @@
 //! Pictures of worlds and runs (SVG, via tagalong-viz).
 
 use tagalong_core::Point2;
+use tagalong_harness::RunOutput;
 use tagalong_maps::World;
-use tagalong_runtime::RunOutput;
 use tagalong_viz::{Scene, Style};
 
 const ROBOT: &str = "#D55E00";
@@ -65,9 +65,10 @@ pub fn run_picture(world: &World, run: &RunOutput, title: &str) -> String {
     // The first hypotheses of each loss, and where the target was when it became unobservable.
     let mut was_lost = false;
     for t in &run.trace {
-        let lost = !t.hypotheses.is_empty();
+        let hypotheses = t.hypothesis_paths();
+        let lost = !hypotheses.is_empty();
         if lost && !was_lost {
-            for h in &t.hypotheses {
+            for h in &hypotheses {
                 s.polyline(h, &Style::new(HYP, 0.08).opacity(0.8).dashed());
             }
             s.ring(t.target, 0.35, HYP, 0.08);
@@ -145,9 +146,9 @@ pub fn write_event_pictures(
             s.draw_lanes(&world.topo, LANES);
             if let Some(first_lost) = seg
                 .iter()
-                .find(|t| t.t >= ev.start && !t.hypotheses.is_empty())
+                .find(|t| t.t >= ev.start && !t.hypothesis_paths().is_empty())
             {
-                for h in &first_lost.hypotheses {
+                for h in &first_lost.hypothesis_paths() {
                     s.polyline(h, &Style::new(HYP, 0.08).opacity(0.8).dashed());
                 }
             }
@@ -155,7 +156,7 @@ pub fn write_event_pictures(
             s.polyline(&target, &Style::new(TARGET, 0.1));
             let robot: Vec<Point2> = seg.iter().map(|t| t.robot.translation()).collect();
             s.polyline(&robot, &Style::new(ROBOT, 0.1));
-            let est: Vec<Point2> = seg.iter().filter_map(|t| t.target_estimate).collect();
+            let est: Vec<Point2> = seg.iter().filter_map(|t| t.target_estimate()).collect();
             for e in est.iter().step_by(3) {
                 s.circle(*e, 0.05, "#000000", 0.5);
             }

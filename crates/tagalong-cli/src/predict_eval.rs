@@ -1,16 +1,13 @@
 //! `tagalong predict-eval`: offline prediction quality (issue 5) — losses cut out of simulated
 //! target tracks on the `paper` world and procedural buildings, every predictor scored against
-//! the truth at 1, 3, 5 and 7 s. The work is `tagalong_runtime::prediction_eval`; this file
+//! the truth at 1, 3, 5 and 7 s. The work is `tagalong_harness::prediction_eval`; this file
 //! parallelises it, shows progress and writes `prediction.md` and `prediction.json`.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
-use tagalong_runtime::prediction_eval::{
+use tagalong_harness::prediction_eval::{
     default_variants, default_worlds, evaluate_run, markdown_tables, plan_jobs, summarize, EvalJob,
     EvalWorld, LossSampling, PredictionEvalConfig, RunScores, Variant,
 };
@@ -101,47 +98,19 @@ fn evaluate_all(
     cfg: &PredictionEvalConfig,
     workers: usize,
 ) -> Result<Vec<RunScores>> {
-    let pb = ProgressBar::new(jobs.len() as u64);
-    pb.set_style(
-        ProgressStyle::with_template(
-            "predict-eval [{bar:40}] {pos}/{len} runs {msg} ({elapsed}, eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let results = crate::progress::run_with_bar(
+        "predict-eval",
+        jobs,
+        workers,
+        |job| evaluate_run(&worlds[job.world], job.seed, job.losses, variants, cfg),
+        |job| format!("{} s{}", worlds[job.world].name, job.seed),
     );
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<RunScores, String>>>> =
-        Mutex::new((0..jobs.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(job) = jobs.get(k) else { break };
-                let world = &worlds[job.world];
-                let r = evaluate_run(world, job.seed, job.losses, variants, cfg)
-                    .map_err(|e| e.to_string());
-                pb.set_message(format!("{} s{}", world.name, job.seed));
-                if let Ok(mut all) = results.lock() {
-                    all[k] = Some(r);
-                }
-                pb.inc(1);
-            });
-        }
-    });
-    pb.finish_and_clear();
-    let results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
     let mut runs = Vec::new();
     for (job, r) in jobs.iter().zip(results) {
         match r {
-            Some(Ok(run)) => runs.push(run),
-            Some(Err(e)) => bail!("{e}"),
-            None => bail!(
-                "{} seed {} did not finish",
-                worlds[job.world].name,
-                job.seed
-            ),
+            Ok(Ok(run)) => runs.push(run),
+            Ok(Err(e)) => bail!("{e}"),
+            Err(e) => bail!("{} seed {}: {e}", worlds[job.world].name, job.seed),
         }
     }
     Ok(runs)

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use tagalong_localization::{AmclConfig, OdomEkfConfig};
 use tagalong_planning::{DwaConfig, SafetyConfig};
 use tagalong_prediction::{PredictionConfig, PredictorKind};
+use tagalong_tracking::cloud_to_scan::CloudToScanConfig;
 use tagalong_tracking::perception::PerceptionConfig;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -23,6 +24,8 @@ pub struct StackConfig {
     /// Seed of the stack's own RNG (AMCL); the simulator's seed is separate.
     pub rng_seed: u64,
     pub perception: PerceptionConfig,
+    /// How a 3-D point cloud ([`crate::Input::PointCloud`]) is flattened to a planar scan.
+    pub cloud: CloudToScanConfig,
     pub odometry: OdomEkfConfig,
     pub amcl: AmclConfig,
     /// The local planner, its critics and the following behaviour (`planner.follow`).
@@ -40,6 +43,7 @@ impl Default for StackConfig {
             initial_pose_sigma: [0.1, 0.1, 0.05],
             rng_seed: 7,
             perception: PerceptionConfig::default(),
+            cloud: CloudToScanConfig::default(),
             odometry: OdomEkfConfig::default(),
             amcl: AmclConfig::default(),
             planner: DwaConfig::default(),

@@ -1,16 +1,21 @@
 //! # tagalong-runtime
 //!
-//! Wires the pure stages into one [`Stack::tick`] that reads like the paper, and runs it at the
-//! sensors' rates against any source of sensor messages: the built-in simulator
-//! ([`sim_driver`]), and later a replayed log or the ROS 2 adapter. The stack itself knows
-//! nothing of where its messages come from; the drivers know nothing of how it thinks.
+//! What runs on the robot: the pure stages wired into one [`Stack`] whose [`Stack::tick`]
+//! reads like the paper. Sensor messages and operator commands come in as one typed
+//! [`Input`] through [`Stack::on_input`]; every tick returns a [`TickRecord`] of what it saw
+//! and decided, owned and serialisable, for a trace, a dashboard or a recorder.
+//!
+//! The stack knows nothing of where its inputs come from (the simulator's closed loop lives
+//! in `tagalong-harness`, a ROS 2 node or a log replay would be other adapters) and depends
+//! only on `tagalong-core` and the algorithm crates.
 
 pub mod config;
 pub mod pose_history;
-pub mod prediction_eval;
-pub mod sim_driver;
+pub mod record;
 pub mod stack;
+pub mod validate;
 
 pub use config::StackConfig;
-pub use sim_driver::{run_scenario, Driver, RunOptions, RunOutput};
-pub use stack::{Stack, TickOutput};
+pub use record::{InputCounts, PlanRecord, PredictionRecord, TickRecord};
+pub use stack::{Input, InputError, Stack};
+pub use validate::ConfigFieldError;

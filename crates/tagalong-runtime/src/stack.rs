@@ -1,47 +1,78 @@
 //! The stack: one `tick` that reads like the paper (§III): localise → detect/project →
 //! cluster/filter → follow or predict → plan → supervise.
 //!
-//! Sensor messages are handed in as they arrive (`on_*`); `tick` runs at the control rate
-//! with the time passed in. Nothing here reads a clock or knows where messages come from.
+//! Sensor messages and operator commands are handed in as they arrive, one typed [`Input`]
+//! through [`Stack::on_input`]; `tick` runs at the control rate with the time passed in and
+//! returns a [`TickRecord`]. Nothing here reads a clock or knows where messages come from.
 
 use crate::config::StackConfig;
 use crate::pose_history::PoseHistory;
+use crate::record::{InputCounts, PlanRecord, PredictionRecord, TickRecord};
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tagalong_core::{
     DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2, PursuitGoal,
     Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
 };
-use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomFusion};
+use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomError, OdomFusion};
 use tagalong_planning::{
-    follow_goal, Dwa, Plan, PlanOutcome, PlannerInput, SafetyInput, SafetyState, SafetySupervisor,
-    Verdict,
+    follow_goal, Dwa, Plan, PlannerInput, SafetyInput, SafetyState, SafetySupervisor,
 };
 use tagalong_prediction::{
     make_predictor, LostTarget, Observation, Prediction, Predictor, PursuitMode,
 };
+use tagalong_tracking::cloud_to_scan::cloud_to_scan;
 use tagalong_tracking::perception::Perception;
+use tagalong_tracking::tagging::TagError;
 use tagalong_tracking::target::{TargetReport, TargetState};
 
-/// What one tick produced: the command and everything a dashboard or evaluator wants to see.
-#[derive(Debug, Clone)]
-pub struct TickOutput {
-    pub stamp: Stamp,
-    /// The command sent to the base.
-    pub command: Twist,
-    pub safety: SafetyState,
-    /// What the planner decided this cycle.
-    pub plan_outcome: PlanOutcome,
-    /// The planner's rejection reasons this cycle, by critic (for diagnosis).
-    pub rejections: Vec<(&'static str, usize)>,
-    /// The stack's belief of where the robot is.
-    pub map_from_base: Pose2,
-    pub target: TargetReport,
-    pub goal: PursuitGoal,
-    /// The predictor's output while the target is lost.
-    pub prediction: Option<Prediction>,
-    /// Everyone tracked (map frame).
-    pub people: Vec<TrackedPerson>,
+/// One input to the stack: a sensor message or an operator command, in the stack's own
+/// domain types (an adapter converts ROS messages, log records or the simulator's payloads).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Input {
+    /// A planar LiDAR scan (base frame).
+    Scan(LaserScan),
+    /// A 3-D LiDAR sweep, points (x, y, z) in the laser frame, m: flattened to a planar scan
+    /// by height band and angular bin (`StackConfig.cloud`, paper §III-B's VLP-16) and used
+    /// as a scan.
+    PointCloud { stamp: Stamp, points: Vec<[f32; 3]> },
+    /// Wheel odometry.
+    Odometry(WheelOdometry),
+    /// A gyro/accelerometer sample.
+    Imu(ImuSample),
+    /// One camera frame's person detections.
+    Detections(DetectionFrame),
+    /// The operator tags an image track by its id (a dashboard that shows the tracks).
+    TagImageTrack(u64),
+    /// The operator clicks pixel (u, v): the smallest confirmed box containing it is tagged.
+    TagAtPixel { u: f64, v: f64 },
+    /// The operator gives the robot's pose (RViz's "2D Pose Estimate"): AMCL restarts around
+    /// it with `StackConfig.initial_pose_sigma`.
+    InitialPose { map_from_base: Pose2 },
+}
+
+/// Why an input was not used. The stack's state is unchanged in every case; the count of
+/// rejected inputs also appears in the next [`TickRecord`] (`rejected_inputs`).
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum InputError {
+    /// Non-finite stamp or angles, or unusable range limits.
+    #[error("scan rejected: unusable header (stamp, angles or range limits)")]
+    Scan,
+    /// The point cloud's stamp is not finite.
+    #[error("point cloud rejected: non-finite stamp")]
+    PointCloud,
+    #[error("odometry rejected: {0}")]
+    Odometry(OdomError),
+    #[error("IMU sample rejected: {0}")]
+    Imu(OdomError),
+    /// The frame's stamp is not finite.
+    #[error("detection frame rejected: non-finite stamp")]
+    Detections,
+    #[error("tag failed: {0}")]
+    Tag(TagError),
+    /// The initial pose is not finite.
+    #[error("initial pose rejected: not finite")]
+    InitialPose,
 }
 
 /// The whole person-following stack.
@@ -71,23 +102,19 @@ pub struct Stack {
     /// The target's last estimate while it was held or coasting (the predictor's start).
     last_target: Option<(Stamp, TrackedPerson)>,
     spent: bool,
+    /// Inputs rejected since the last tick.
+    rejected: InputCounts,
 }
 
 impl Stack {
     /// A stack on a map, with the robot believed at `map_from_base` (AMCL's initial pose).
     pub fn new(cfg: StackConfig, grid: OccupancyGrid, topo: TopoMap, map_from_base: Pose2) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(cfg.rng_seed);
-        let mut amcl = Amcl::new(cfg.amcl, &grid);
-        let s = cfg.initial_pose_sigma;
-        amcl.init_pose(
-            map_from_base,
-            [s[0] * s[0], s[1] * s[1], s[2] * s[2]],
-            &mut rng,
-        );
+        let rng = ChaCha8Rng::seed_from_u64(cfg.rng_seed);
+        let amcl = Amcl::new(cfg.amcl, &grid);
         let localization = amcl.estimate();
         let static_field = grid.distance_field();
         let predictor = make_predictor(cfg.predictor, &cfg.prediction);
-        Self {
+        let mut stack = Self {
             odometry: OdomFusion::new(OdomEkf::new(cfg.odometry)),
             perception: Perception::new(cfg.perception.clone()),
             planner: Dwa::new(cfg.planner),
@@ -112,7 +139,11 @@ impl Stack {
             last_prediction: None,
             last_target: None,
             spent: false,
-        }
+            rejected: InputCounts::default(),
+        };
+        // A non-finite start pose leaves AMCL where `Amcl::new` put it (as `init_pose` does).
+        let _ = stack.set_initial_pose(map_from_base);
+        stack
     }
 
     pub fn config(&self) -> &StackConfig {
@@ -123,42 +154,88 @@ impl Stack {
         &self.perception
     }
 
-    /// The operator's tag: the person whose box contains pixel (u, v) becomes the target.
-    pub fn tag_at_pixel(&mut self, u: f64, v: f64) -> bool {
-        self.perception.tag_at_pixel(u, v).is_ok()
-    }
-
     /// Whether the predictor gave up since the last loss (a re-tag failure for the operator).
     pub fn prediction_spent(&self) -> bool {
         self.spent
     }
 
-    pub fn on_odometry(&mut self, m: &WheelOdometry) {
-        if self.odometry.push_wheel(m).is_ok() {
-            self.last_odom_stamp = Some(m.stamp);
-            self.odom_history
-                .push(m.stamp, self.odometry.odom_from_base());
+    /// Hand in one input as it arrives. Sensor messages are queued or fused for the next
+    /// [`tick`](Self::tick); operator commands act at once. A rejected input is returned as
+    /// the error (for an adapter that logs) and counted in the next tick's record.
+    pub fn on_input(&mut self, input: Input) -> Result<(), InputError> {
+        let result = match input {
+            Input::Scan(scan) => self.on_scan(scan),
+            Input::PointCloud { stamp, points } => self.on_point_cloud(stamp, &points),
+            Input::Odometry(m) => self.on_odometry(&m),
+            Input::Imu(m) => self.on_imu(&m),
+            Input::Detections(frame) => self.on_detections(frame),
+            Input::TagImageTrack(id) => self.perception.tag_track(id).map_err(InputError::Tag),
+            Input::TagAtPixel { u, v } => self
+                .perception
+                .tag_at_pixel(u, v)
+                .map(|_| ())
+                .map_err(InputError::Tag),
+            Input::InitialPose { map_from_base } => self.set_initial_pose(map_from_base),
+        };
+        if let Err(e) = &result {
+            self.rejected.count(e);
         }
+        result
     }
 
-    pub fn on_imu(&mut self, m: &ImuSample) {
-        let _ = self.odometry.push_imu(m);
+    /// Restart AMCL around `map_from_base` with `StackConfig.initial_pose_sigma` (the pose
+    /// is taken to hold at the latest odometry).
+    pub fn set_initial_pose(&mut self, map_from_base: Pose2) -> Result<(), InputError> {
+        if !map_from_base.is_finite() {
+            return Err(InputError::InitialPose);
+        }
+        let s = self.cfg.initial_pose_sigma;
+        self.amcl.init_pose(
+            map_from_base,
+            [s[0] * s[0], s[1] * s[1], s[2] * s[2]],
+            &mut self.rng,
+        );
+        self.localization = self.amcl.estimate();
+        Ok(())
     }
 
-    pub fn on_scan(&mut self, scan: LaserScan) {
-        if scan.header_is_sane() {
-            self.pending_scan = Some(scan);
-        }
+    fn on_odometry(&mut self, m: &WheelOdometry) -> Result<(), InputError> {
+        self.odometry.push_wheel(m).map_err(InputError::Odometry)?;
+        self.last_odom_stamp = Some(m.stamp);
+        self.odom_history
+            .push(m.stamp, self.odometry.odom_from_base());
+        Ok(())
     }
 
-    pub fn on_detections(&mut self, frame: DetectionFrame) {
-        if frame.stamp.is_finite() {
-            self.pending_frames.push(frame);
+    fn on_imu(&mut self, m: &ImuSample) -> Result<(), InputError> {
+        self.odometry.push_imu(m).map_err(InputError::Imu)
+    }
+
+    fn on_scan(&mut self, scan: LaserScan) -> Result<(), InputError> {
+        if !scan.header_is_sane() {
+            return Err(InputError::Scan);
         }
+        self.pending_scan = Some(scan);
+        Ok(())
+    }
+
+    fn on_point_cloud(&mut self, stamp: Stamp, points: &[[f32; 3]]) -> Result<(), InputError> {
+        if !stamp.is_finite() {
+            return Err(InputError::PointCloud);
+        }
+        self.on_scan(cloud_to_scan(points, stamp, &self.cfg.cloud))
+    }
+
+    fn on_detections(&mut self, frame: DetectionFrame) -> Result<(), InputError> {
+        if !frame.stamp.is_finite() {
+            return Err(InputError::Detections);
+        }
+        self.pending_frames.push(frame);
+        Ok(())
     }
 
     /// One control cycle at time `now`.
-    pub fn tick(&mut self, now: Stamp) -> TickOutput {
+    pub fn tick(&mut self, now: Stamp) -> TickRecord {
         // 1. Localise: odometry + IMU give odom_from_base; AMCL corrects map_from_odom on scans.
         let odom_from_base = self.odometry.odom_from_base();
         if let Some(scan) = &self.pending_scan {
@@ -212,16 +289,6 @@ impl Stack {
             obstacles_in_map: &self.scan_points_in_map,
             static_map: Some(&self.static_field),
         });
-        let plan_outcome = plan.outcome;
-        let mut rejections: Vec<(&'static str, usize)> = Vec::new();
-        for c in &plan.candidates {
-            if let Verdict::Rejected { critic, .. } = c.verdict {
-                match rejections.iter_mut().find(|(n, _)| *n == critic) {
-                    Some(r) => r.1 += 1,
-                    None => rejections.push((critic, 1)),
-                }
-            }
-        }
         let mut decision = decision;
         let scanning = self.pursuing_loss
             && self.last_prediction.as_ref().is_some_and(|p| {
@@ -238,19 +305,24 @@ impl Stack {
             );
         }
         self.last_command = decision.command;
+        let plan_record = PlanRecord::from_plan(&plan);
         self.planner.recycle(plan);
 
-        TickOutput {
+        TickRecord {
             stamp: now,
             command: decision.command,
             safety: decision.state,
-            plan_outcome,
-            rejections,
             map_from_base,
             target,
             goal,
-            prediction: self.last_prediction.clone().filter(|_| self.pursuing_loss),
+            prediction: self
+                .last_prediction
+                .as_ref()
+                .filter(|_| self.pursuing_loss)
+                .map(PredictionRecord::from_prediction),
             people,
+            plan: plan_record,
+            rejected_inputs: std::mem::take(&mut self.rejected),
         }
     }
 

@@ -19,14 +19,13 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use tagalong_core::{Point2, Pose2, Stamp, TimedPoint, Twist};
-use tagalong_maps::generator::{BuildingParams, BuildingStyle};
 use tagalong_prediction::quality::{
     aggregate, score_loss, HorizonSummary, LossScore, QualityConfig,
 };
 use tagalong_prediction::{
     make_predictor, LostTarget, Observation, PredictionConfig, PredictorKind,
 };
-use tagalong_sim::{Scenario, Simulator, TruthFollower, WorldRef};
+use tagalong_sim::{Scenario, Simulator, TruthFollower};
 use tagalong_sim_sensors::{LidarSim, PersonTruth, RobotTruth};
 
 /// Parameters of the offline evaluation.
@@ -145,31 +144,18 @@ pub struct EvalWorld {
 /// and two `Tree` (junction-rich, no loops), each with paper-6's crowd of six.
 pub fn default_worlds() -> Vec<EvalWorld> {
     let base = Scenario::builtin("paper-6").unwrap_or_default();
-    let generated = |name: &str, seed: u64, style: BuildingStyle| {
-        let mut scenario = base.clone();
-        scenario.name = name.to_string();
-        scenario.world = WorldRef::Generated {
-            params: BuildingParams {
-                seed,
-                style,
-                ..BuildingParams::default()
-            },
-        };
+    let mut worlds = vec![EvalWorld {
+        name: "paper".into(),
+        scenario: base.clone(),
+    }];
+    worlds.extend(crate::suites::BUILDINGS.iter().map(|b| {
+        let name = format!("{}-s{}", b.style_label(), b.seed);
         EvalWorld {
-            name: name.to_string(),
-            scenario,
+            scenario: b.with_scenario(&base, name.clone()),
+            name,
         }
-    };
-    vec![
-        EvalWorld {
-            name: "paper".into(),
-            scenario: base.clone(),
-        },
-        generated("grid-s1", 1, BuildingStyle::Grid),
-        generated("grid-s2", 2, BuildingStyle::Grid),
-        generated("tree-s3", 3, BuildingStyle::Tree),
-        generated("tree-s4", 4, BuildingStyle::Tree),
-    ]
+    }));
+    worlds
 }
 
 /// One unit of work: `losses` losses from one run of world `world` with simulator seed `seed`.

@@ -2,7 +2,7 @@
 //! scores are finite and deterministic, and the lane belief (timed for the paper's slow
 //! walker) beats the constant-velocity coast on a junction-rich building.
 
-use tagalong_runtime::prediction_eval::{
+use tagalong_harness::prediction_eval::{
     default_variants, default_worlds, evaluate_run, plan_jobs, summarize, PredictionEvalConfig,
     RunScores,
 };
@@ -14,7 +14,7 @@ fn small_cfg() -> PredictionEvalConfig {
     }
 }
 
-fn tree_world() -> tagalong_runtime::prediction_eval::EvalWorld {
+fn tree_world() -> tagalong_harness::prediction_eval::EvalWorld {
     default_worlds()
         .into_iter()
         .find(|w| w.name.starts_with("tree"))

@@ -6,9 +6,9 @@
 //! measured on these seeds and carry a margin.
 
 use tagalong_core::Twist;
+use tagalong_harness::closed_loop::{RunOutput, TraceSample};
+use tagalong_harness::{run_scenario, RunOptions};
 use tagalong_prediction::PredictorKind;
-use tagalong_runtime::sim_driver::{RunOutput, TraceSample};
-use tagalong_runtime::{run_scenario, RunOptions};
 use tagalong_sim::Scenario;
 use tagalong_tracking::target::TargetState;
 
@@ -146,7 +146,10 @@ fn reacquires_after_an_occlusion() {
 }
 
 fn lost(s: &TraceSample) -> bool {
-    matches!(s.target_state, TargetState::Lost | TargetState::Searching)
+    matches!(
+        s.tick.target.state,
+        TargetState::Lost | TargetState::Searching
+    )
 }
 
 #[test]
@@ -169,7 +172,7 @@ fn none_predictor_holds_still_when_lost() {
         let since = *lost_since.get_or_insert(s.t);
         if s.t - since > settle {
             assert_eq!(
-                s.command,
+                s.tick.command,
                 Twist::STOP,
                 "lost since {since:.1} s, at {:.1} s",
                 s.t

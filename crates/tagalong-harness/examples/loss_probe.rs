@@ -1,11 +1,11 @@
 //! Diagnose target losses: run a scenario with the stack and, in a time window, print per
 //! scan what the LiDAR clustering made of the target and what the tracker did.
 //!
-//! `cargo run --release -p tagalong-runtime --example loss_probe -- SCENARIO SEED PREDICTOR T0 T1 [CONFIG.toml]`
+//! `cargo run --release -p tagalong-harness --example loss_probe -- SCENARIO SEED PREDICTOR T0 T1 [CONFIG.toml]`
 
 use tagalong_core::{Point2, Twist};
-use tagalong_runtime::sim_driver::{deliver, target_click};
-use tagalong_runtime::{Stack, StackConfig};
+use tagalong_harness::closed_loop::{deliver, target_click};
+use tagalong_runtime::{Input, Stack, StackConfig};
 use tagalong_sim::{Scenario, SensorPayload, Simulator};
 use tagalong_tracking::clustering::Clusterer;
 
@@ -82,7 +82,7 @@ fn main() {
                             last_pose.translation().distance(truth.robot.map_from_base.translation())
                         );
                     }
-                    stack.on_scan(scan)
+                    let _ = stack.on_input(Input::Scan(scan));
                 }
                 other => {
                     if let Some(frame) = deliver(&mut stack, other) {
@@ -104,7 +104,7 @@ fn main() {
                 .as_ref()
                 .and_then(|(frame, ct)| target_click(frame, ct, truth.target_id))
             {
-                tagged = stack.tag_at_pixel(u, v);
+                tagged = stack.on_input(Input::TagAtPixel { u, v }).is_ok();
             }
         }
         cmd = out.command;

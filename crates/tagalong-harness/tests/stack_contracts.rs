@@ -11,7 +11,7 @@ use tagalong_core::{
     WheelOdometry,
 };
 use tagalong_planning::SafetyState;
-use tagalong_runtime::{Stack, StackConfig, TickOutput};
+use tagalong_runtime::{Input, Stack, StackConfig, TickRecord};
 use tagalong_sim::{corridor_world, Scenario, SensorPayload, Simulator};
 use tagalong_tracking::perception::synthetic::{self, World};
 use tagalong_tracking::target::TargetState;
@@ -59,7 +59,7 @@ impl Feed {
 
     /// Advance one clock step, delivering the messages selected by `scans` and `odometry`;
     /// ticks at 10 Hz and returns the tick's output when it ticked.
-    fn step(&mut self, scans: bool, odometry: bool) -> Option<TickOutput> {
+    fn step(&mut self, scans: bool, odometry: bool) -> Option<TickRecord> {
         let dt = 1.0 / CLOCK_HZ;
         self.k += 1;
         let t = self.t();
@@ -72,25 +72,25 @@ impl Feed {
         );
         if odometry && self.k.is_multiple_of(2) {
             let odom_from_base = self.start.inverse() * self.pose;
-            self.stack.on_odometry(&WheelOdometry {
+            let _ = self.stack.on_input(Input::Odometry(WheelOdometry {
                 stamp: Stamp(t),
                 odom_from_base,
                 v: self.cmd.v,
                 omega: self.cmd.omega,
-            });
-            self.stack.on_imu(&ImuSample {
+            }));
+            let _ = self.stack.on_input(Input::Imu(ImuSample {
                 stamp: Stamp(t),
                 yaw_rate: self.cmd.omega,
                 accel_x: 0.0,
-            });
+            }));
         }
         if self.k.is_multiple_of(5) {
             let (frame, _) = self.world.frame(t, self.pose, &[]);
-            self.stack.on_detections(frame);
+            let _ = self.stack.on_input(Input::Detections(frame));
         }
         if scans && self.k.is_multiple_of(8) {
             let scan = self.world.scan(t, self.pose, &[]);
-            self.stack.on_scan(scan);
+            let _ = self.stack.on_input(Input::Scan(scan));
         }
         if !self.k.is_multiple_of(8) {
             return None;
@@ -106,11 +106,16 @@ impl Feed {
         let Some(feet) = synthetic::project(&self.world.camera, p, 0.3) else {
             return false;
         };
-        self.stack.tag_at_pixel(feet.0, feet.1 - 5.0)
+        self.stack
+            .on_input(Input::TagAtPixel {
+                u: feet.0,
+                v: feet.1 - 5.0,
+            })
+            .is_ok()
     }
 
     /// Run `secs` with all messages flowing; returns the ticks.
-    fn run(&mut self, secs: f64) -> Vec<TickOutput> {
+    fn run(&mut self, secs: f64) -> Vec<TickRecord> {
         let n = (secs * CLOCK_HZ).round() as usize;
         (0..n).filter_map(|_| self.step(true, true)).collect()
     }
@@ -202,7 +207,7 @@ fn stale_inputs_stop_the_robot() {
 
 /// Runs `scenario` for `secs` in closed loop (the simulator's messages, the stack's
 /// commands, the operator's tag on the target's box) and returns every tick's output.
-fn simulated_ticks(name: &str, seed: u64, secs: f64) -> Vec<TickOutput> {
+fn simulated_ticks(name: &str, seed: u64, secs: f64) -> Vec<TickRecord> {
     let mut scenario = Scenario::builtin(name).expect("built-in");
     scenario.duration_s = secs;
     let world = scenario.resolve_world().expect("world");
@@ -216,15 +221,16 @@ fn simulated_ticks(name: &str, seed: u64, secs: f64) -> Vec<TickOutput> {
     while !sim.is_done() {
         let mut frame = None;
         for m in sim.step(cmd) {
-            match m.payload {
-                SensorPayload::Scan(s) => stack.on_scan(s),
-                SensorPayload::Odometry(o) => stack.on_odometry(&o),
-                SensorPayload::Imu(i) => stack.on_imu(&i),
+            let input = match m.payload {
+                SensorPayload::Scan(s) => Input::Scan(s),
+                SensorPayload::Odometry(o) => Input::Odometry(o),
+                SensorPayload::Imu(i) => Input::Imu(i),
                 SensorPayload::Detections(f, truth) => {
-                    stack.on_detections(f.clone());
-                    frame = Some((f, truth));
+                    frame = Some((f.clone(), truth));
+                    Input::Detections(f)
                 }
-            }
+            };
+            let _ = stack.on_input(input);
         }
         if !tagged {
             if let Some((f, truth)) = &frame {
@@ -235,7 +241,7 @@ fn simulated_ticks(name: &str, seed: u64, secs: f64) -> Vec<TickOutput> {
                     .position(|&p| p == Some(target))
                 {
                     let (u, v) = f.detections[i].bbox.center();
-                    tagged = stack.tag_at_pixel(u, v);
+                    tagged = stack.on_input(Input::TagAtPixel { u, v }).is_ok();
                 }
             }
         }
@@ -422,12 +428,12 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
         Stamp(s)
     };
     for m in msgs {
-        match m {
+        let input = match m {
             Msg::Scan {
                 dt,
                 angle_increment,
                 ranges,
-            } => stack.on_scan(LaserScan {
+            } => Input::Scan(LaserScan {
                 stamp: clock(dt),
                 angle_min: -std::f64::consts::PI,
                 angle_increment,
@@ -435,7 +441,7 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
                 range_max: 12.0,
                 ranges,
             }),
-            Msg::Odom { dt, x, y, theta, v } => stack.on_odometry(&WheelOdometry {
+            Msg::Odom { dt, x, y, theta, v } => Input::Odometry(WheelOdometry {
                 stamp: clock(dt),
                 odom_from_base: Pose2::new(x, y, theta),
                 v,
@@ -445,12 +451,12 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
                 dt,
                 yaw_rate,
                 accel_x,
-            } => stack.on_imu(&ImuSample {
+            } => Input::Imu(ImuSample {
                 stamp: clock(dt),
                 yaw_rate,
                 accel_x,
             }),
-            Msg::Detections { dt, boxes } => stack.on_detections(DetectionFrame {
+            Msg::Detections { dt, boxes } => Input::Detections(DetectionFrame {
                 stamp: clock(dt),
                 image_width: 1280,
                 image_height: 720,
@@ -464,14 +470,14 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
                     })
                     .collect(),
             }),
-            Msg::Tag { u, v } => {
-                let _ = stack.tag_at_pixel(u, v);
-            }
+            Msg::Tag { u, v } => Input::TagAtPixel { u, v },
             Msg::Tick { dt } => {
                 let out = stack.tick(clock(dt));
                 prop_assert!(limits.admits(out.command), "command {:?}", out.command);
+                continue;
             }
-        }
+        };
+        let _ = stack.on_input(input);
     }
     // A final tick far in the future: every input is stale, so the robot stops.
     let out = stack.tick(clock(1e7));

@@ -9,8 +9,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use tagalong_core::{Pose2, Stamp, Twist};
+use tagalong_harness::closed_loop::to_input;
 use tagalong_maps::World;
-use tagalong_runtime::{Stack, StackConfig};
+use tagalong_runtime::{Input, Stack, StackConfig};
 use tagalong_sim::{Scenario, SensorPayload, Simulator};
 
 /// Warm-up of the closed loop before the benchmarked ticks, s (sim time).
@@ -36,12 +37,12 @@ struct Log {
 
 fn apply(stack: &mut Stack, e: &Event) {
     match e {
-        Event::Message(SensorPayload::Scan(s)) => stack.on_scan(s.clone()),
-        Event::Message(SensorPayload::Odometry(o)) => stack.on_odometry(o),
-        Event::Message(SensorPayload::Imu(i)) => stack.on_imu(i),
-        Event::Message(SensorPayload::Detections(f, _)) => stack.on_detections(f.clone()),
+        Event::Message(m) => {
+            let (input, _) = to_input(m.clone());
+            let _ = stack.on_input(input);
+        }
         Event::Tag(u, v) => {
-            stack.tag_at_pixel(*u, *v);
+            let _ = stack.on_input(Input::TagAtPixel { u: *u, v: *v });
         }
         Event::Tick(now) => {
             black_box(stack.tick(*now));
@@ -80,7 +81,7 @@ fn record(seed: u64) -> Log {
             apply(&mut stack, &e);
             events.push(e);
             if let Some((u, v)) = tag {
-                tagged = stack.tag_at_pixel(u, v);
+                tagged = stack.on_input(Input::TagAtPixel { u, v }).is_ok();
                 events.push(Event::Tag(u, v));
             }
         }

@@ -1,0 +1,354 @@
+//! Runs the stack in closed loop against the built-in simulator: messages are delivered when
+//! the simulator says they arrive, `tick` runs at the control rate, the command goes back to
+//! the simulated base. Beside the loop sits the evaluator's view: ground truth sampled at every
+//! tick, next to what the stack reported (the stack never sees it).
+//!
+//! This is an adapter at the edge of the system, so it is also where the wall clock is read —
+//! only to measure the stack's per-tick latency, which never feeds back into the run.
+
+use crate::operator::Operator;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+use tagalong_core::{DetectionFrame, Point2, Pose2, Twist};
+use tagalong_eval::run_metrics::{CollisionMetrics, RunAccumulator, RunFacts};
+pub use tagalong_eval::run_metrics::{Driver, RunMetrics};
+use tagalong_eval::{score_timeline, EvalConfig, TimelineSample, TimelineScore};
+use tagalong_prediction::PredictorKind;
+use tagalong_runtime::{Input, Stack, StackConfig, TickRecord};
+use tagalong_sim::{
+    lidar_beams_on, Scenario, ScenarioError, SensorPayload, Simulator, TruthFollower, TruthFrame,
+};
+use tagalong_sim_sensors::CameraTruth;
+use tagalong_tracking::target::TargetState;
+
+/// How to run one scenario.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub seed: u64,
+    pub driver: Driver,
+    /// Overrides the scenario's duration, s.
+    pub duration_s: Option<f64>,
+    pub stack: StackConfig,
+    pub eval: EvalConfig,
+    /// Period of the recorded trace (for pictures), s. Default 0.2.
+    pub trace_period_s: f64,
+    /// The simulated operator re-tags the target once an occlusion event has failed (as the
+    /// paper's operator did: its "re-tag failures"). Default true; see [`Operator`].
+    pub operator_retags: bool,
+    /// Keep every sampled planner candidate in the trace (large: ~400 rollouts a sample);
+    /// by default the trace keeps only the chosen one. Default false.
+    pub trace_candidates: bool,
+}
+
+impl RunOptions {
+    pub fn new(seed: u64, predictor: PredictorKind) -> Self {
+        let stack = StackConfig {
+            predictor,
+            ..StackConfig::default()
+        };
+        Self {
+            seed,
+            driver: Driver::Stack,
+            duration_s: None,
+            stack,
+            eval: EvalConfig::default(),
+            trace_period_s: 0.2,
+            operator_retags: true,
+            trace_candidates: false,
+        }
+    }
+}
+
+/// One recorded instant of a run, for pictures and offline analysis: the truth beside the
+/// stack's own record of the tick.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TraceSample {
+    pub t: f64,
+    /// True robot pose.
+    pub robot: Pose2,
+    /// True target position.
+    pub target: Point2,
+    /// Whether the simulator judged the target observable.
+    pub observable: bool,
+    /// True positions of everyone but the target.
+    pub people: Vec<Point2>,
+    /// What the stack saw and decided (sampled candidates dropped unless
+    /// [`RunOptions::trace_candidates`]).
+    pub tick: TickRecord,
+}
+
+impl TraceSample {
+    /// The stack's estimate of the target's position, if it has one.
+    pub fn target_estimate(&self) -> Option<Point2> {
+        self.tick.target.estimate.as_ref().map(|e| e.position)
+    }
+
+    /// The predictor's hypotheses as polylines (empty unless the target is lost).
+    pub fn hypothesis_paths(&self) -> Vec<Vec<Point2>> {
+        self.tick.prediction.as_ref().map_or_else(Vec::new, |p| {
+            p.hypotheses
+                .iter()
+                .map(|h| h.points.iter().map(|tp| tp.position).collect())
+                .collect()
+        })
+    }
+}
+
+/// Everything a run produced.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunOutput {
+    pub metrics: RunMetrics,
+    pub trace: Vec<TraceSample>,
+    pub timeline_score: TimelineScore,
+}
+
+fn is_tracked(state: TargetState) -> bool {
+    matches!(
+        state,
+        TargetState::Tracking | TargetState::LidarOnly | TargetState::Reacquired
+    )
+}
+
+/// Which true person the stack's target estimate follows: the person behind the detection
+/// that fed it, else the nearest true person within `radius` of the estimate.
+fn estimate_person(
+    out: &TickRecord,
+    truth: &TruthFrame,
+    camera_truth: Option<&CameraTruth>,
+    radius: f64,
+) -> Option<u32> {
+    if !is_tracked(out.target.state) {
+        return None;
+    }
+    if let (Some(i), Some(ct)) = (out.target.matched_detection, camera_truth) {
+        if let Some(Some(p)) = ct.detection_person.get(i) {
+            return Some(*p);
+        }
+    }
+    let est = out.target.estimate.as_ref()?.position;
+    truth
+        .people
+        .iter()
+        .map(|p| (p.id, p.position.distance(est)))
+        .filter(|&(_, d)| d <= radius)
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(id, _)| id)
+}
+
+/// Smallest gap between the footprint and any person's body, m.
+fn people_clearance(truth: &TruthFrame, footprint: f64) -> f64 {
+    let r = truth.robot.map_from_base.translation();
+    truth
+        .people
+        .iter()
+        .map(|p| p.position.distance(r) - p.radius - footprint)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The stack's input for one simulated sensor message; a camera frame also comes back with
+/// its truth (for the operator and the evaluation).
+pub fn to_input(payload: SensorPayload) -> (Input, Option<(DetectionFrame, CameraTruth)>) {
+    match payload {
+        SensorPayload::Scan(scan) => (Input::Scan(scan), None),
+        SensorPayload::Odometry(o) => (Input::Odometry(o), None),
+        SensorPayload::Imu(i) => (Input::Imu(i), None),
+        SensorPayload::Detections(frame, truth) => {
+            (Input::Detections(frame.clone()), Some((frame, truth)))
+        }
+    }
+}
+
+/// Hand one simulated sensor message to the stack; a camera frame comes back with its truth.
+/// A message the stack rejects is counted in its next tick's record (the simulator's hostile
+/// data, NaN ranges and all, is part of the test).
+pub fn deliver(stack: &mut Stack, payload: SensorPayload) -> Option<(DetectionFrame, CameraTruth)> {
+    let (input, frame) = to_input(payload);
+    let _ = stack.on_input(input);
+    frame
+}
+
+/// Where the operator clicks to tag `target_id`: the centre of its box in `frame`, if shown.
+pub fn target_click(
+    frame: &DetectionFrame,
+    truth: &CameraTruth,
+    target_id: u32,
+) -> Option<(f64, f64)> {
+    let i = truth
+        .detection_person
+        .iter()
+        .position(|&p| p == Some(target_id))?;
+    frame.detections.get(i).map(|d| d.bbox.center())
+}
+
+/// Run one scenario to the end. `progress` is called with the fraction done now and then.
+pub fn run_scenario(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunOutput, ScenarioError> {
+    let mut scenario = scenario.clone();
+    if let Some(d) = opts.duration_s {
+        scenario.duration_s = d;
+    }
+    let world = scenario.resolve_world()?;
+    let mut sim = Simulator::new(&scenario, world.clone(), opts.seed)?;
+    let footprint = scenario.robot.footprint_radius_m;
+    let lidar_cfg = sim.sensors_config().lidar.clone();
+    // The operator gives the initial pose (RViz's "2D Pose Estimate"): the true start pose.
+    let start = sim.truth().robot.map_from_base;
+    let mut stack = Stack::new(
+        opts.stack.clone(),
+        world.grid.clone(),
+        world.topo.clone(),
+        start,
+    );
+    let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
+
+    let period = 1.0 / opts.stack.control_rate_hz.max(1.0);
+    let mut next_tick = 0.0;
+    let mut next_trace = 0.0;
+    let mut next_progress = 0.0;
+    let mut cmd = Twist::STOP;
+    let mut tagged = false;
+    let mut operator = Operator::default();
+    let mut last_frame: Option<(DetectionFrame, CameraTruth)> = None;
+    let mut timeline = Vec::new();
+    let mut trace = Vec::new();
+    let mut acc = RunAccumulator::default();
+    let mut next_mot = 0.0;
+
+    while !sim.is_done() {
+        for msg in sim.step(cmd) {
+            if let Some(frame) = deliver(&mut stack, msg.payload) {
+                last_frame = Some(frame);
+            }
+        }
+        let now = sim.now();
+        if now.secs() + 1e-9 < next_tick {
+            continue;
+        }
+        next_tick += period;
+
+        let t0 = Instant::now();
+        let out = stack.tick(now);
+        acc.latency_us(t0.elapsed().as_secs_f64() * 1e6);
+
+        let truth = sim.truth();
+        // The operator tags the scenario's target by clicking inside its box (once).
+        let retag_due = tagged
+            && opts.operator_retags
+            && operator.due
+            && last_frame
+                .as_ref()
+                .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
+        if !tagged || retag_due {
+            if let Some((frame, ct)) = &last_frame {
+                if let Some((u, v)) = target_click(frame, ct, truth.target_id) {
+                    let ok = stack.on_input(Input::TagAtPixel { u, v }).is_ok();
+                    if ok && tagged {
+                        operator.retagged(now.secs());
+                    }
+                    tagged |= ok;
+                }
+            }
+        }
+        cmd = match opts.driver {
+            Driver::Stack => out.command,
+            Driver::Truth => follower.command(truth),
+        };
+
+        let target_truth = truth.target().map_or(Point2::ZERO, |p| p.position);
+        let robot_truth = truth.robot.map_from_base;
+        acc.localization(out.map_from_base, robot_truth);
+        let tracked = is_tracked(out.target.state);
+        let person = estimate_person(
+            &out,
+            truth,
+            last_frame.as_ref().map(|(_, ct)| ct),
+            opts.eval.reacquire_radius_m,
+        );
+        if tracked && truth.target_view.observable {
+            if let Some(e) = &out.target.estimate {
+                acc.visible_target(e.position, target_truth);
+            }
+        }
+        let sample = TimelineSample {
+            t: now.secs(),
+            observable: truth.target_view.observable,
+            target_position: target_truth,
+            robot_position: robot_truth.translation(),
+            tracked,
+            estimate: out.target.estimate.as_ref().map(|e| e.position),
+            estimate_person: person,
+            target_id: truth.target_id,
+            people_clearance_m: people_clearance(truth, footprint),
+        };
+        if tagged {
+            let held = sample.holds_true_target(&opts.eval);
+            operator.observe(sample.t, sample.observable, held, &opts.eval);
+        }
+        timeline.push(sample);
+        if now.secs() >= next_mot {
+            next_mot += 0.2;
+            let robot = truth.robot;
+            let gt: Vec<(u64, Point2)> = (0..truth.people.len())
+                .filter(|&i| lidar_beams_on(&lidar_cfg, &world.grid, &robot, &truth.people, i) >= 3)
+                .map(|i| (truth.people[i].id as u64, truth.people[i].position))
+                .collect();
+            let hyp: Vec<(u64, Point2)> = out.people.iter().map(|p| (p.id, p.position)).collect();
+            acc.mot_frame(tagalong_eval::mot::MotFrame { gt, hyp });
+        }
+        if now.secs() >= next_trace {
+            next_trace += opts.trace_period_s;
+            trace.push(TraceSample {
+                t: now.secs(),
+                robot: robot_truth,
+                target: target_truth,
+                observable: truth.target_view.observable,
+                people: truth
+                    .people
+                    .iter()
+                    .filter(|p| p.id != truth.target_id)
+                    .map(|p| p.position)
+                    .collect(),
+                tick: if opts.trace_candidates {
+                    out.clone()
+                } else {
+                    TickRecord {
+                        plan: out.plan.clone().without_samples(),
+                        ..out.clone()
+                    }
+                },
+            });
+        }
+        if now.secs() >= next_progress {
+            next_progress += 5.0;
+            progress(now.secs() / scenario.duration_s.max(1e-9));
+        }
+    }
+    progress(1.0);
+
+    let truth = sim.truth();
+    let score = score_timeline(&timeline, &opts.eval);
+    let metrics = acc.finish(
+        RunFacts {
+            scenario: scenario.name.clone(),
+            seed: opts.seed,
+            predictor: opts.stack.predictor,
+            driver: opts.driver,
+            sim_seconds: truth.stamp.secs(),
+            operator_retags: operator.retags,
+            collisions: CollisionMetrics {
+                people: truth.collisions.people,
+                walls: truth.collisions.walls,
+            },
+            min_clearance_m: sim.min_clearance_so_far(),
+        },
+        &score,
+    );
+    Ok(RunOutput {
+        metrics,
+        trace,
+        timeline_score: score,
+    })
+}

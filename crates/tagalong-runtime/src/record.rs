@@ -1,0 +1,198 @@
+//! What one tick saw and decided, as owned, serialisable data: the one shape in which data
+//! leaves the stack. The closed loop's trace, a dashboard and a recorder all consume a
+//! [`TickRecord`]; a replay reads it back (`Deserialize`).
+//!
+//! Critic names are `Cow<'static, str>`: borrowed from the planner's static names while the
+//! stack runs (no allocation per candidate), owned when a record is read back.
+
+use crate::stack::InputError;
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+use tagalong_core::{Pose2, PursuitGoal, Stamp, TrackedPerson, Twist};
+use tagalong_planning::{
+    Candidate, DynamicWindow, Plan, PlanOutcome, RejectReason, SafetyState, Verdict,
+};
+use tagalong_prediction::{Hypothesis, Prediction, PursuitMode};
+use tagalong_tracking::target::TargetReport;
+
+/// One control cycle: the command, why, and everything the stack believed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TickRecord {
+    pub stamp: Stamp,
+    /// The command sent to the base.
+    pub command: Twist,
+    /// The safety supervisor's verdict on this cycle.
+    pub safety: SafetyState,
+    /// The stack's belief of where the robot is.
+    pub map_from_base: Pose2,
+    /// The target, its state and its estimate.
+    pub target: TargetReport,
+    /// What the planner was asked to pursue.
+    pub goal: PursuitGoal,
+    /// Everyone tracked (map frame).
+    pub people: Vec<TrackedPerson>,
+    /// The predictor's hypotheses (with weights) while the target is lost.
+    pub prediction: Option<PredictionRecord>,
+    /// The planner's decision, its chosen and sampled trajectories with critic scores.
+    pub plan: PlanRecord,
+    /// Inputs rejected since the previous tick, by kind.
+    pub rejected_inputs: InputCounts,
+}
+
+/// The predictor's output while the target is lost.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PredictionRecord {
+    pub mode: PursuitMode,
+    /// Weighted hypotheses (weights sum to 1), each a timed polyline.
+    pub hypotheses: Vec<Hypothesis>,
+}
+
+impl PredictionRecord {
+    pub fn from_prediction(p: &Prediction) -> Self {
+        Self {
+            mode: p.mode,
+            hypotheses: p.hypotheses.clone(),
+        }
+    }
+}
+
+/// What the planner decided this cycle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanRecord {
+    pub outcome: PlanOutcome,
+    /// The dynamic window of this cycle.
+    pub window: DynamicWindow,
+    /// The candidate driven (None when holding or nothing was admissible).
+    pub chosen: Option<CandidateRecord>,
+    /// Rejected candidates by critic, in order of first rejection.
+    pub rejections: Vec<(Cow<'static, str>, usize)>,
+    /// Every sampled candidate, the chosen one included (in `sampled_chosen`'s place). A
+    /// writer may drop them to keep a file small ([`PlanRecord::without_samples`]).
+    pub sampled: Vec<CandidateRecord>,
+    /// Index of the chosen candidate in `sampled` (None when dropped or none chosen).
+    pub sampled_chosen: Option<usize>,
+}
+
+impl PlanRecord {
+    pub fn from_plan(plan: &Plan) -> Self {
+        let mut rejections: Vec<(Cow<'static, str>, usize)> = Vec::new();
+        for c in &plan.candidates {
+            if let Verdict::Rejected { critic, .. } = c.verdict {
+                match rejections.iter_mut().find(|(n, _)| *n == critic) {
+                    Some(r) => r.1 += 1,
+                    None => rejections.push((Cow::Borrowed(critic), 1)),
+                }
+            }
+        }
+        let sampled: Vec<CandidateRecord> = plan
+            .candidates
+            .iter()
+            .map(CandidateRecord::from_candidate)
+            .collect();
+        Self {
+            outcome: plan.outcome,
+            window: plan.window,
+            chosen: plan.chosen.and_then(|i| sampled.get(i).cloned()),
+            rejections,
+            sampled,
+            sampled_chosen: plan.chosen,
+        }
+    }
+
+    /// The record without the sampled candidates (the chosen one stays).
+    pub fn without_samples(mut self) -> Self {
+        self.sampled = Vec::new();
+        self.sampled_chosen = None;
+        self
+    }
+}
+
+/// One sampled (v, ω), its rollout and its critics' scores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateRecord {
+    pub twist: Twist,
+    /// Map-frame poses every `rollout_dt_s` from now.
+    pub trajectory: Vec<Pose2>,
+    /// The critics that ran, in order (a rejecting critic ends the list).
+    pub scores: Vec<CriticScoreRecord>,
+    pub verdict: VerdictRecord,
+}
+
+impl CandidateRecord {
+    pub fn from_candidate(c: &Candidate) -> Self {
+        Self {
+            twist: c.twist,
+            trajectory: c.trajectory.clone(),
+            scores: c
+                .scores
+                .iter()
+                .map(|s| CriticScoreRecord {
+                    critic: Cow::Borrowed(s.critic),
+                    raw: s.raw,
+                    weight: s.weight,
+                })
+                .collect(),
+            verdict: match c.verdict {
+                Verdict::Admissible { total } => VerdictRecord::Admissible { total },
+                Verdict::Rejected { critic, reason } => VerdictRecord::Rejected {
+                    critic: Cow::Borrowed(critic),
+                    reason,
+                },
+            },
+        }
+    }
+}
+
+/// One critic's raw cost and weight for a candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CriticScoreRecord {
+    pub critic: Cow<'static, str>,
+    pub raw: f64,
+    pub weight: f64,
+}
+
+/// Whether a candidate could be chosen.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum VerdictRecord {
+    /// Every critic accepted; `total` = Σ weight × raw.
+    Admissible { total: f64 },
+    Rejected {
+        critic: Cow<'static, str>,
+        reason: RejectReason,
+    },
+}
+
+/// Inputs rejected, by kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct InputCounts {
+    pub scans: u32,
+    pub odometry: u32,
+    pub imu: u32,
+    pub detections: u32,
+    pub tags: u32,
+    pub initial_poses: u32,
+}
+
+impl InputCounts {
+    pub(crate) fn count(&mut self, e: &InputError) {
+        let n = match e {
+            InputError::Scan | InputError::PointCloud => &mut self.scans,
+            InputError::Odometry(_) => &mut self.odometry,
+            InputError::Imu(_) => &mut self.imu,
+            InputError::Detections => &mut self.detections,
+            InputError::Tag(_) => &mut self.tags,
+            InputError::InitialPose => &mut self.initial_poses,
+        };
+        *n = n.saturating_add(1);
+    }
+
+    /// Total rejected.
+    pub fn total(&self) -> u32 {
+        self.scans
+            .saturating_add(self.odometry)
+            .saturating_add(self.imu)
+            .saturating_add(self.detections)
+            .saturating_add(self.tags)
+            .saturating_add(self.initial_poses)
+    }
+}
