@@ -32,6 +32,10 @@ pub struct SimArgs {
     /// Output folder.
     #[arg(long, default_value = "out/sim")]
     pub out: PathBuf,
+    /// Keep every sampled planner candidate (rollout and critic scores) in trace.json, not
+    /// only the chosen one (about 400 rollouts per sample: tens of MB per minute).
+    #[arg(long)]
+    pub trace_candidates: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy)]
@@ -70,8 +74,12 @@ pub fn load_stack_config(path: Option<&Path>) -> Result<StackConfig> {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("reading stack configuration {}", p.display()))?;
-            StackConfig::from_toml_str(&text, &p.display().to_string())
-                .map_err(|e| anyhow::anyhow!("{e}"))
+            let cfg = StackConfig::from_toml_str(&text, &p.display().to_string())
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            // Checked here, before any run starts (a bench's workers never see a bad one).
+            cfg.validate()
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+            Ok(cfg)
         }
     }
 }
@@ -82,6 +90,7 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
     opts.stack.predictor = a.predictor;
     opts.driver = a.driver.into();
     opts.duration_s = a.duration;
+    opts.trace_candidates = a.trace_candidates;
     Ok(opts)
 }
 
@@ -207,6 +216,7 @@ pub fn demo() -> Result<()> {
         duration: None,
         config: None,
         out: PathBuf::from("out/demo"),
+        trace_candidates: false,
     };
     sim(&a)
 }
