@@ -14,6 +14,7 @@ pub mod command;
 pub mod geometry;
 pub mod grid;
 pub mod interfaces;
+pub mod robot;
 pub mod sensor;
 pub mod time;
 pub mod topo;
@@ -22,6 +23,7 @@ pub use command::{Twist, VelocityLimits};
 pub use geometry::{point_segment_distance, wrap_angle, Point2, Pose2};
 pub use grid::{CellIndex, DistanceField, OccupancyGrid, OccupancyState};
 pub use interfaces::{PursuitGoal, ReacquisitionPrior, TimedPoint, TrackedPerson, WeightedPoint};
+pub use robot::RobotDescription;
 pub use sensor::{
     CameraIntrinsics, Detection, DetectionFrame, ImuSample, LaserScan, PixelBox, WheelOdometry,
 };

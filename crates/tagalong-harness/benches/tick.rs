@@ -58,7 +58,7 @@ fn record(seed: u64) -> Log {
     let mut sim = Simulator::new(&scenario, world.clone(), seed).expect("simulator");
     let start = sim.truth().robot.map_from_base;
     let cfg = StackConfig::default();
-    let period = 1.0 / cfg.control_rate_hz;
+    let period = cfg.robot.control_period_s;
     let mut stack = Stack::new(cfg, world.grid.clone(), world.topo.clone(), start);
     let (mut cmd, mut next_tick, mut tagged) = (Twist::STOP, 0.0, false);
     let mut events = Vec::new();

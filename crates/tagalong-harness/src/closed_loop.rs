@@ -28,6 +28,9 @@ pub struct RunOptions {
     pub driver: Driver,
     /// Overrides the scenario's duration, s.
     pub duration_s: Option<f64>,
+    /// The stack's configuration; its `robot` footprint and limits are replaced by the
+    /// scenario's robot (the simulated base is the robot the stack drives), its control
+    /// period is kept.
     pub stack: StackConfig,
     pub eval: EvalConfig,
     /// Period of the recorded trace (for pictures), s. Default 0.2.
@@ -196,15 +199,17 @@ pub fn run_scenario(
     let lidar_cfg = sim.sensors_config().lidar.clone();
     // The operator gives the initial pose (RViz's "2D Pose Estimate"): the true start pose.
     let start = sim.truth().robot.map_from_base;
-    let mut stack = Stack::new(
-        opts.stack.clone(),
-        world.grid.clone(),
-        world.topo.clone(),
-        start,
-    );
+    // The simulated base is the robot the stack drives: one description of its body.
+    let stack_cfg = StackConfig {
+        robot: scenario
+            .robot
+            .description(opts.stack.robot.control_period_s),
+        ..opts.stack.clone()
+    };
+    let period = stack_cfg.robot.control_period_s;
+    let mut stack = Stack::new(stack_cfg, world.grid.clone(), world.topo.clone(), start);
     let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
 
-    let period = 1.0 / opts.stack.control_rate_hz.max(1.0);
     let mut next_tick = 0.0;
     let mut next_trace = 0.0;
     let mut next_progress = 0.0;

@@ -214,7 +214,7 @@ fn simulated_ticks(name: &str, seed: u64, secs: f64) -> Vec<TickRecord> {
     let mut sim = Simulator::new(&scenario, world.clone(), seed).expect("simulator");
     let start = sim.truth().robot.map_from_base;
     let cfg = StackConfig::default();
-    let period = 1.0 / cfg.control_rate_hz;
+    let period = cfg.robot.control_period_s;
     let mut stack = Stack::new(cfg, world.grid, world.topo, start);
     let (mut cmd, mut next_tick, mut tagged) = (Twist::STOP, 0.0, false);
     let mut outs = Vec::new();
@@ -261,7 +261,7 @@ fn simulated_ticks(name: &str, seed: u64, secs: f64) -> Vec<TickRecord> {
 #[test]
 fn commands_respect_limits() {
     let limits = VelocityLimits::default();
-    let dt = 1.0 / StackConfig::default().control_rate_hz;
+    let dt = StackConfig::default().robot.control_period_s;
     let outs = simulated_ticks("paper-4", 5, 20.0);
     let mut prev = Twist::STOP;
     let mut moving = 0;
@@ -289,7 +289,7 @@ fn commands_respect_limits() {
 #[test]
 fn commands_respect_limits_on_hand_made_messages() {
     let limits = VelocityLimits::default();
-    let dt = 1.0 / StackConfig::default().control_rate_hz;
+    let dt = StackConfig::default().robot.control_period_s;
     let mut f = following_feed();
     let mut prev = f.cmd;
     for out in f.run(4.0) {

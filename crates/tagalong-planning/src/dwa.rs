@@ -22,7 +22,8 @@ use crate::goal::GoalView;
 use crate::navfn::{NavField, NavParams};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
-    DistanceField, Point2, Pose2, PursuitGoal, Stamp, TrackedPerson, Twist, VelocityLimits,
+    DistanceField, Point2, Pose2, PursuitGoal, RobotDescription, Stamp, TrackedPerson, Twist,
+    VelocityLimits,
 };
 
 /// Everything one planning cycle reads. All positions are in the map frame.
@@ -44,11 +45,11 @@ pub struct PlannerInput<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DwaConfig {
-    /// Velocity and acceleration limits (core defaults: 0.4 m/s, 1.5 rad/s, paper §IV-A).
-    pub limits: VelocityLimits,
-    /// Control period, s: the window is what the accelerations reach in this time.
-    /// Default 0.1 (10 Hz).
-    pub control_period_s: f64,
+    /// Footprint, limits and control period: not part of the planner's TOML section, the
+    /// runtime sets it from `StackConfig.robot` (the one robot description). Default
+    /// `RobotDescription::default()`.
+    #[serde(skip)]
+    pub robot: RobotDescription,
     /// Linear-velocity samples across the window (1 to 200). Default 20.
     pub v_samples: usize,
     /// Angular-velocity samples across the window (1 to 200). Default 20.
@@ -57,8 +58,6 @@ pub struct DwaConfig {
     pub horizon_s: f64,
     /// Rollout step, s. Default 0.1.
     pub rollout_dt_s: f64,
-    /// Radius of the circular footprint, m. Default 0.45 (paper §IV-A).
-    pub footprint_radius_m: f64,
     /// An aim point closer than this counts as reached, m. Default 0.25.
     pub goal_tolerance_m: f64,
     /// A `Path` goal is pursued at the point due this long after the stamp, s. Default 1.0.
@@ -100,13 +99,11 @@ impl Default for NavConfig {
 impl Default for DwaConfig {
     fn default() -> Self {
         Self {
-            limits: VelocityLimits::default(),
-            control_period_s: 0.1,
+            robot: RobotDescription::default(),
             v_samples: 20,
             w_samples: 20,
             horizon_s: 1.7,
             rollout_dt_s: 0.1,
-            footprint_radius_m: 0.45,
             goal_tolerance_m: 0.25,
             path_lookahead_s: 1.0,
             follow: FollowConfig::default(),
@@ -319,10 +316,10 @@ impl Dwa {
     /// One planning cycle into `out`, reusing its buffers.
     pub fn plan_into(&mut self, input: &PlannerInput<'_>, out: &mut Plan) {
         let cfg = self.cfg;
-        let limits = cfg.limits;
+        let limits = cfg.robot.limits;
         // Hostile current twist: NaN components count as 0.
         let current = limits.clamp(input.current);
-        out.window = DynamicWindow::around(current, &limits, cfg.control_period_s);
+        out.window = DynamicWindow::around(current, &limits, cfg.robot.control_period_s);
         let start = input.map_from_base;
         if !start.is_finite() || !input.stamp.is_finite() {
             out.stop(PlanOutcome::NoAdmissibleCommand);
@@ -369,7 +366,7 @@ impl Dwa {
         };
         let steps = (horizon / dt).round().max(1.0) as usize;
         let reach = window.v_min.abs().max(window.v_max.abs()) * steps as f64 * dt;
-        let footprint = cfg.footprint_radius_m.max(0.0);
+        let footprint = cfg.robot.footprint_radius_m.max(0.0);
         let nav = match goal {
             GoalView::Aim { aim, .. } if cfg.nav.enabled => {
                 let n = &cfg.nav;

@@ -13,7 +13,7 @@
 use crate::dwa::Plan;
 use crate::dwa::PlanOutcome;
 use serde::{Deserialize, Serialize};
-use tagalong_core::{DistanceField, Point2, Stamp, Twist, VelocityLimits};
+use tagalong_core::{DistanceField, Point2, RobotDescription, Stamp, Twist};
 
 /// Parameters of the supervisor.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -26,9 +26,11 @@ pub struct SafetyConfig {
     /// How far a stamp may lie in the future before it counts as a clock fault, s.
     /// Default 0.05.
     pub future_tolerance_s: f64,
-    /// Radius of the footprint for the re-check, m. Default 0.45 (paper §IV-A).
-    pub footprint_radius_m: f64,
-    pub limits: VelocityLimits,
+    /// Footprint (for the re-check) and limits (for the clamp): not part of the safety TOML
+    /// section, the runtime sets it from `StackConfig.robot`. Default
+    /// `RobotDescription::default()`.
+    #[serde(skip)]
+    pub robot: RobotDescription,
 }
 
 impl Default for SafetyConfig {
@@ -37,8 +39,7 @@ impl Default for SafetyConfig {
             scan_timeout_s: 0.5,
             odom_timeout_s: 0.3,
             future_tolerance_s: 0.05,
-            footprint_radius_m: 0.45,
-            limits: VelocityLimits::default(),
+            robot: RobotDescription::default(),
         }
     }
 }
@@ -154,8 +155,8 @@ impl SafetySupervisor {
         if let Some(clearance_m) = self.contact(&chosen.trajectory, input) {
             return SafetyDecision::stop(SafetyState::Collision { clearance_m });
         }
-        let command = self.cfg.limits.clamp(plan.command);
-        debug_assert!(self.cfg.limits.admits(command));
+        let command = self.cfg.robot.limits.clamp(plan.command);
+        debug_assert!(self.cfg.robot.limits.admits(command));
         SafetyDecision {
             command,
             state: SafetyState::Ok,
@@ -164,7 +165,7 @@ impl SafetySupervisor {
 
     /// The worst clearance of a trajectory if it touches anything, brute force.
     fn contact(&self, trajectory: &[tagalong_core::Pose2], input: &SafetyInput<'_>) -> Option<f64> {
-        let r = self.cfg.footprint_radius_m;
+        let r = self.cfg.robot.footprint_radius_m;
         let mut worst: Option<f64> = None;
         let mut note = |c: f64| {
             if c <= 0.0 {

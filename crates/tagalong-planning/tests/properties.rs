@@ -106,12 +106,12 @@ proptest! {
         if let Some(c) = plan.chosen_candidate() {
             prop_assert_eq!(c.twist, plan.command);
             for (k, p) in c.trajectory.iter().enumerate() {
-                prop_assert!(nearest(p.translation(), &obstacles) > cfg.footprint_radius_m);
+                prop_assert!(nearest(p.translation(), &obstacles) > cfg.robot.footprint_radius_m);
                 let t = k as f64 * cfg.rollout_dt_s;
                 for person in &people {
                     let at = person.predict_position(t);
                     let d = p.translation().distance(at);
-                    let contact = cfg.footprint_radius_m + cfg.critics.people.person_radius_m;
+                    let contact = cfg.robot.footprint_radius_m + cfg.critics.people.person_radius_m;
                     // Clear of the predicted person, or no closer than standing still.
                     prop_assert!(d > contact || d >= pose.translation().distance(at) - 1e-9);
                 }
@@ -130,11 +130,11 @@ proptest! {
     ) {
         let cfg = DwaConfig::default();
         let plan = plan_once(Pose2::IDENTITY, current, &goal, &obstacles, &people);
-        prop_assert!(cfg.limits.admits(plan.command));
+        prop_assert!(cfg.robot.limits.admits(plan.command));
         if plan.outcome == PlanOutcome::Moving {
             prop_assert!(plan.window.contains(plan.command));
-            let dv = cfg.limits.accel_v * cfg.control_period_s + 1e-9;
-            let dw = cfg.limits.accel_omega * cfg.control_period_s + 1e-9;
+            let dv = cfg.robot.limits.accel_v * cfg.robot.control_period_s + 1e-9;
+            let dw = cfg.robot.limits.accel_omega * cfg.robot.control_period_s + 1e-9;
             prop_assert!((plan.command.v - current.v).abs() <= dv);
             prop_assert!((plan.command.omega - current.omega).abs() <= dw);
         } else {
@@ -174,7 +174,7 @@ proptest! {
         let pose = Pose2::new(pose.0, pose.1, pose.2);
         let plan = plan_once(pose, Twist::new(current.0, current.1), &goal, &obstacles, &people);
         prop_assert!(plan.command.is_finite());
-        prop_assert!(DwaConfig::default().limits.admits(plan.command));
+        prop_assert!(DwaConfig::default().robot.limits.admits(plan.command));
         let d = SafetySupervisor::default().supervise(&SafetyInput {
             now: Stamp(0.5),
             last_scan: Some(Stamp(0.45)),

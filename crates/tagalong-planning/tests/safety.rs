@@ -117,8 +117,11 @@ fn commands_are_clamped_to_the_limits() {
     let mut plan = moving_plan(&[]);
     // A supervisor with tighter limits than the planner's clamps the verified command.
     let cfg = SafetyConfig {
-        limits: tagalong_core::VelocityLimits {
-            v_max: 0.05,
+        robot: tagalong_core::RobotDescription {
+            limits: tagalong_core::VelocityLimits {
+                v_max: 0.05,
+                ..Default::default()
+            },
             ..Default::default()
         },
         ..Default::default()

@@ -3,6 +3,7 @@
 //! and unknown keys are errors.
 
 use serde::{Deserialize, Serialize};
+use tagalong_core::RobotDescription;
 use tagalong_localization::{AmclConfig, OdomEkfConfig};
 use tagalong_planning::{DwaConfig, SafetyConfig};
 use tagalong_prediction::{PredictionConfig, PredictorKind};
@@ -12,8 +13,10 @@ use tagalong_tracking::perception::PerceptionConfig;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StackConfig {
-    /// Control (tick) rate, Hz. Default 10 (the planner's 0.1 s control period).
-    pub control_rate_hz: f64,
+    /// The robot: footprint, limits and control period (the stack ticks every
+    /// `robot.control_period_s`), read by the planner and the safety supervisor. Default
+    /// `RobotDescription::default()` (0.45 m, 0.4 m/s, 1.5 rad/s, 0.1 s).
+    pub robot: RobotDescription,
     /// Which lost-target predictor drives the pursuit. Default `belief`.
     pub predictor: PredictorKind,
     /// Farthest distance at which the detector finds a person, m (for the predictors'
@@ -37,7 +40,7 @@ pub struct StackConfig {
 impl Default for StackConfig {
     fn default() -> Self {
         Self {
-            control_rate_hz: 10.0,
+            robot: RobotDescription::default(),
             predictor: PredictorKind::Belief,
             camera_range_m: 12.0,
             initial_pose_sigma: [0.1, 0.1, 0.05],
@@ -68,6 +71,22 @@ impl StackConfig {
             origin: origin.to_string(),
             message: e.to_string(),
         })
+    }
+
+    /// The planner's configuration with the robot description filled in.
+    pub fn planner_config(&self) -> DwaConfig {
+        DwaConfig {
+            robot: self.robot,
+            ..self.planner
+        }
+    }
+
+    /// The safety supervisor's configuration with the robot description filled in.
+    pub fn safety_config(&self) -> SafetyConfig {
+        SafetyConfig {
+            robot: self.robot,
+            ..self.safety
+        }
     }
 
     /// The full configuration as TOML (every default spelled out).

@@ -117,8 +117,8 @@ impl Stack {
         let mut stack = Self {
             odometry: OdomFusion::new(OdomEkf::new(cfg.odometry)),
             perception: Perception::new(cfg.perception.clone()),
-            planner: Dwa::new(cfg.planner),
-            safety: SafetySupervisor::new(cfg.safety),
+            planner: Dwa::new(cfg.planner_config()),
+            safety: SafetySupervisor::new(cfg.safety_config()),
             cfg,
             grid,
             topo,
@@ -297,12 +297,11 @@ impl Stack {
         if scanning && decision.state == SafetyState::Ok {
             // The named search's "scan" phase: turn in place (a circular footprint cannot hit
             // anything by rotating), within the acceleration limits.
-            let turn = Twist::new(0.0, 0.6 * self.cfg.planner.limits.omega_max);
-            decision.command = self.cfg.planner.limits.ramp(
-                self.last_command,
-                turn,
-                1.0 / self.cfg.control_rate_hz,
-            );
+            let robot = self.cfg.robot;
+            let turn = Twist::new(0.0, 0.6 * robot.limits.omega_max);
+            decision.command = robot
+                .limits
+                .ramp(self.last_command, turn, robot.control_period_s);
         }
         self.last_command = decision.command;
         let plan_record = PlanRecord::from_plan(&plan);

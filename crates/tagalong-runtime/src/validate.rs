@@ -53,7 +53,13 @@ const PROBABILITY: Range = between(0.0, 1.0);
 
 /// Fields with their own range, by path; `*` matches one path segment.
 pub const RULES: &[(&str, Range)] = &[
-    ("control_rate_hz", above(0.0, 1000.0)),
+    ("robot.control_period_s", above(0.001, 10.0)),
+    ("robot.footprint_radius_m", above(0.0, 10.0)),
+    ("robot.limits.v_max", between(0.0, 10.0)),
+    ("robot.limits.v_reverse_max", between(0.0, 10.0)),
+    ("robot.limits.omega_max", between(0.0, 20.0)),
+    ("robot.limits.accel_v", above(0.0, 100.0)),
+    ("robot.limits.accel_omega", above(0.0, 100.0)),
     ("camera_range_m", above(0.0, 200.0)),
     ("rng_seed", between(0.0, 9.223_372_036_854_776e18)),
     // Image tracker (frames, boxes, appearance).
@@ -131,17 +137,10 @@ pub const RULES: &[(&str, Range)] = &[
     ("amcl.base_from_laser.y", between(-10.0, 10.0)),
     ("amcl.base_from_laser.theta", between(-7.0, 7.0)),
     // Planner: at most 200 × 200 candidates of at most 1000 rollout steps.
-    ("planner.control_period_s", above(0.0, 10.0)),
     ("planner.v_samples", above(0.0, 200.0)),
     ("planner.w_samples", above(0.0, 200.0)),
     ("planner.horizon_s", above(0.0, 10.0)),
     ("planner.rollout_dt_s", above(0.01, 10.0)),
-    ("planner.footprint_radius_m", above(0.0, 10.0)),
-    ("planner.limits.v_max", between(0.0, 10.0)),
-    ("planner.limits.v_reverse_max", between(0.0, 10.0)),
-    ("planner.limits.omega_max", between(0.0, 20.0)),
-    ("planner.limits.accel_v", above(0.0, 100.0)),
-    ("planner.limits.accel_omega", above(0.0, 100.0)),
     ("planner.follow.camera_hfov_rad", above(0.0, 6.3)),
     ("planner.follow.fov_margin_rad", between(0.0, 3.2)),
     // Navigation field: at most (100 / 0.02)² = 25 M cells… bounded to 4 M by the ranges.
@@ -150,14 +149,8 @@ pub const RULES: &[(&str, Range)] = &[
     ("planner.nav.max_side_m", above(0.0, 100.0)),
     ("planner.nav.margin_m", between(0.0, 100.0)),
     ("planner.nav.band_m", between(0.0, 100.0)),
-    ("safety.footprint_radius_m", above(0.0, 10.0)),
     ("safety.scan_timeout_s", above(0.0, 100.0)),
     ("safety.odom_timeout_s", above(0.0, 100.0)),
-    ("safety.limits.v_max", between(0.0, 10.0)),
-    ("safety.limits.v_reverse_max", between(0.0, 10.0)),
-    ("safety.limits.omega_max", between(0.0, 20.0)),
-    ("safety.limits.accel_v", above(0.0, 100.0)),
-    ("safety.limits.accel_omega", above(0.0, 100.0)),
     // Prediction: at most 1024 hypotheses of at most 10⁵ points.
     ("prediction.lanes.max_heading_diff_deg", between(0.0, 180.0)),
     ("prediction.lanes.max_path_length_m", above(0.0, 1000.0)),

@@ -5,7 +5,7 @@
 use crate::world::corridor_world;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use tagalong_core::VelocityLimits;
+use tagalong_core::{RobotDescription, VelocityLimits};
 use tagalong_maps::generator::BuildingParams;
 use tagalong_maps::World;
 use tagalong_sim_sensors::SensorsConfig;
@@ -116,6 +116,19 @@ impl Default for RobotSpec {
             limits: VelocityLimits::default(),
             wheelbase_m: 0.65,
             footprint_radius_m: 0.45,
+        }
+    }
+}
+
+impl RobotSpec {
+    /// This robot's body and base as the stack's [`RobotDescription`]: in simulation the
+    /// simulated base is the robot the stack drives, so its footprint and limits are stated
+    /// once, here.
+    pub fn description(&self, control_period_s: f64) -> RobotDescription {
+        RobotDescription {
+            footprint_radius_m: self.footprint_radius_m,
+            limits: self.limits,
+            control_period_s,
         }
     }
 }
