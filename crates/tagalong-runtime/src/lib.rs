@@ -10,12 +10,14 @@
 //! only on `tagalong-core` and the algorithm crates.
 
 pub mod config;
+pub mod input;
 pub mod pose_history;
 pub mod record;
 pub mod stack;
 pub mod validate;
 
 pub use config::StackConfig;
+pub use input::{Input, InputError};
 pub use record::{InputCounts, PlanRecord, PredictionRecord, TickRecord};
-pub use stack::{Input, InputError, Stack};
+pub use stack::Stack;
 pub use validate::ConfigFieldError;

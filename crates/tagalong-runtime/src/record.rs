@@ -5,7 +5,7 @@
 //! Critic names are `Cow<'static, str>`: borrowed from the planner's static names while the
 //! stack runs (no allocation per candidate), owned when a record is read back.
 
-use crate::stack::InputError;
+use crate::input::InputError;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use tagalong_core::{Pose2, PursuitGoal, Stamp, TrackedPerson, Twist};

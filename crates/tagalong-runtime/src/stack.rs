@@ -6,6 +6,7 @@
 //! returns a [`TickRecord`]. Nothing here reads a clock or knows where messages come from.
 
 use crate::config::StackConfig;
+use crate::input::{Input, InputError};
 use crate::pose_history::PoseHistory;
 use crate::record::{InputCounts, PlanRecord, PredictionRecord, TickRecord};
 use rand_chacha::rand_core::SeedableRng;
@@ -14,7 +15,7 @@ use tagalong_core::{
     DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2, PursuitGoal,
     Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
 };
-use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomError, OdomFusion};
+use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomFusion};
 use tagalong_planning::{
     follow_goal, Dwa, Plan, PlannerInput, SafetyInput, SafetyState, SafetySupervisor,
 };
@@ -23,57 +24,7 @@ use tagalong_prediction::{
 };
 use tagalong_tracking::cloud_to_scan::cloud_to_scan;
 use tagalong_tracking::perception::Perception;
-use tagalong_tracking::tagging::TagError;
 use tagalong_tracking::target::{TargetReport, TargetState};
-
-/// One input to the stack: a sensor message or an operator command, in the stack's own
-/// domain types (an adapter converts ROS messages, log records or the simulator's payloads).
-#[derive(Debug, Clone, PartialEq)]
-pub enum Input {
-    /// A planar LiDAR scan (base frame).
-    Scan(LaserScan),
-    /// A 3-D LiDAR sweep, points (x, y, z) in the laser frame, m: flattened to a planar scan
-    /// by height band and angular bin (`StackConfig.cloud`, paper §III-B's VLP-16) and used
-    /// as a scan.
-    PointCloud { stamp: Stamp, points: Vec<[f32; 3]> },
-    /// Wheel odometry.
-    Odometry(WheelOdometry),
-    /// A gyro/accelerometer sample.
-    Imu(ImuSample),
-    /// One camera frame's person detections.
-    Detections(DetectionFrame),
-    /// The operator tags an image track by its id (a dashboard that shows the tracks).
-    TagImageTrack(u64),
-    /// The operator clicks pixel (u, v): the smallest confirmed box containing it is tagged.
-    TagAtPixel { u: f64, v: f64 },
-    /// The operator gives the robot's pose (RViz's "2D Pose Estimate"): AMCL restarts around
-    /// it with `StackConfig.initial_pose_sigma`.
-    InitialPose { map_from_base: Pose2 },
-}
-
-/// Why an input was not used. The stack's state is unchanged in every case; the count of
-/// rejected inputs also appears in the next [`TickRecord`] (`rejected_inputs`).
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-pub enum InputError {
-    /// Non-finite stamp or angles, or unusable range limits.
-    #[error("scan rejected: unusable header (stamp, angles or range limits)")]
-    Scan,
-    /// The point cloud's stamp is not finite.
-    #[error("point cloud rejected: non-finite stamp")]
-    PointCloud,
-    #[error("odometry rejected: {0}")]
-    Odometry(OdomError),
-    #[error("IMU sample rejected: {0}")]
-    Imu(OdomError),
-    /// The frame's stamp is not finite.
-    #[error("detection frame rejected: non-finite stamp")]
-    Detections,
-    #[error("tag failed: {0}")]
-    Tag(TagError),
-    /// The initial pose is not finite.
-    #[error("initial pose rejected: not finite")]
-    InitialPose,
-}
 
 /// The whole person-following stack.
 pub struct Stack {

@@ -1,0 +1,162 @@
+//! Contracts of `Stack::on_input` and `TickRecord`: a rejected input says why and is counted
+//! in the next record; a failed tag returns its `TagError`; a new initial pose moves the
+//! belief; a record survives a JSON round trip unchanged (it can be recorded and replayed).
+
+use tagalong_core::{
+    ImuSample, LaneSpec, LaserScan, NodeKind, Point2, Pose2, Stamp, TopoMap, TopoNode, WalkingSide,
+    WheelOdometry,
+};
+use tagalong_localization::OdomError;
+use tagalong_runtime::{Input, InputError, Stack, StackConfig, TickRecord};
+use tagalong_tracking::perception::synthetic::{self, World};
+use tagalong_tracking::tagging::TagError;
+
+fn stack(world: &World) -> Stack {
+    let node = |name: &str, x: f64| TopoNode {
+        name: name.into(),
+        position: Point2::new(x, 0.0),
+        kind: NodeKind::End,
+    };
+    let topo = TopoMap::build(
+        WalkingSide::Left,
+        vec![node("W", 1.0), node("E", 28.0)],
+        vec![LaneSpec {
+            from: "W".into(),
+            to: "E".into(),
+            width: 3.0,
+        }],
+        None,
+    )
+    .expect("lanes");
+    Stack::new(
+        StackConfig::default(),
+        world.grid.clone(),
+        topo,
+        Pose2::new(1.0, 0.0, 0.0),
+    )
+}
+
+#[test]
+fn rejected_inputs_return_their_reason_and_are_counted_once() {
+    let world = World::corridor(1, 3);
+    let mut s = stack(&world);
+    let odom = |t: f64| WheelOdometry {
+        stamp: Stamp(t),
+        odom_from_base: Pose2::default(),
+        v: 0.0,
+        omega: 0.0,
+    };
+    assert_eq!(s.on_input(Input::Odometry(odom(1.0))), Ok(()));
+    // Time going backwards.
+    assert!(matches!(
+        s.on_input(Input::Odometry(odom(0.5))),
+        Err(InputError::Odometry(OdomError::StaleStamp { .. }))
+    ));
+    let imu = ImuSample {
+        stamp: Stamp(1.0),
+        yaw_rate: f64::NAN,
+        accel_x: 0.0,
+    };
+    assert_eq!(
+        s.on_input(Input::Imu(imu)),
+        Err(InputError::Imu(OdomError::NonFinite))
+    );
+    let scan = LaserScan {
+        stamp: Stamp(f64::NAN),
+        angle_min: 0.0,
+        angle_increment: 0.01,
+        range_min: 0.1,
+        range_max: 10.0,
+        ranges: vec![1.0; 10],
+    };
+    assert_eq!(s.on_input(Input::Scan(scan)), Err(InputError::Scan));
+    assert_eq!(
+        s.on_input(Input::TagAtPixel {
+            u: f64::NAN,
+            v: 1.0
+        }),
+        Err(InputError::Tag(TagError::NonFinitePixel))
+    );
+    assert_eq!(
+        s.on_input(Input::TagImageTrack(42)),
+        Err(InputError::Tag(TagError::UnknownTrack(42)))
+    );
+    let r = s.tick(Stamp(1.1));
+    assert_eq!(
+        (
+            r.rejected_inputs.odometry,
+            r.rejected_inputs.imu,
+            r.rejected_inputs.scans,
+            r.rejected_inputs.tags
+        ),
+        (1, 1, 1, 2)
+    );
+    assert_eq!(r.rejected_inputs.total(), 5);
+    // Counted once: the next tick starts from zero.
+    assert_eq!(s.tick(Stamp(1.2)).rejected_inputs.total(), 0);
+}
+
+#[test]
+fn an_initial_pose_moves_the_belief_and_a_non_finite_one_is_refused() {
+    let world = World::corridor(1, 3);
+    let mut s = stack(&world);
+    let before = s.tick(Stamp(0.1)).map_from_base;
+    assert!(before.translation().distance(Point2::new(1.0, 0.0)) < 0.5);
+    assert_eq!(
+        s.on_input(Input::InitialPose {
+            map_from_base: Pose2::new(f64::NAN, 0.0, 0.0)
+        }),
+        Err(InputError::InitialPose)
+    );
+    assert_eq!(s.set_initial_pose(Pose2::new(10.0, 0.5, 0.0)), Ok(()));
+    let after = s.tick(Stamp(0.2)).map_from_base;
+    assert!(
+        after.translation().distance(Point2::new(10.0, 0.5)) < 0.5,
+        "{after:?}"
+    );
+}
+
+#[test]
+fn a_tick_record_round_trips_through_json_with_the_planners_samples() {
+    let mut world = World::corridor(1, 3);
+    let mut s = stack(&world);
+    let start = Pose2::new(1.0, 0.0, 0.0);
+    let mut last = None;
+    let mut tagged = false;
+    for k in 1..=30 {
+        let t = 0.1 * k as f64;
+        if k > 10 && !tagged {
+            // Click on the walker's box, as the operator would (then the planner samples).
+            let p = start.inverse() * world.walkers[0].at(t);
+            if let Some((u, v)) = synthetic::project(&world.camera, p, 0.3) {
+                tagged = s.on_input(Input::TagAtPixel { u, v: v - 5.0 }).is_ok();
+            }
+        }
+        let _ = s.on_input(Input::Odometry(WheelOdometry {
+            stamp: Stamp(t),
+            odom_from_base: Pose2::default(),
+            v: 0.0,
+            omega: 0.0,
+        }));
+        let (frame, _) = world.frame(t, start, &[]);
+        let _ = s.on_input(Input::Detections(frame));
+        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        last = Some(s.tick(Stamp(t)));
+    }
+    assert!(tagged, "the walker was tagged");
+    let r = last.expect("ticks");
+    assert!(
+        !r.plan.sampled.is_empty(),
+        "the planner's candidates are recorded"
+    );
+    assert!(r
+        .plan
+        .sampled
+        .iter()
+        .any(|c| !c.scores.is_empty() && !c.trajectory.is_empty()));
+    let json = serde_json::to_string(&r).expect("serialise");
+    let back: TickRecord = serde_json::from_str(&json).expect("deserialise");
+    assert_eq!(back, r);
+    let small = r.plan.clone().without_samples();
+    assert!(small.sampled.is_empty() && small.chosen == r.plan.chosen);
+}
