@@ -8,8 +8,8 @@ use clap::Args;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use tagalong_harness::prediction_eval::{
-    default_variants, default_worlds, evaluate_run, markdown_tables, plan_jobs, summarize, EvalJob,
-    EvalWorld, LossSampling, PredictionEvalConfig, RunScores, Variant,
+    default_variants, default_worlds, evaluate_run, plan_jobs, summarize, EvalJob, EvalWorld,
+    LossSampling, PredictionEvalConfig, RunScores, Variant, VariantSummary,
 };
 
 #[derive(Args, Clone)]
@@ -208,4 +208,36 @@ fn write_section(
         "per_world": per_world,
         "runs": runs,
     })
+}
+
+/// A Markdown table per horizon: variant × minADE / minFDE / top-hypothesis FDE / hit rate.
+fn markdown_tables(summaries: &[VariantSummary]) -> String {
+    let mut s = String::new();
+    let horizons = summaries.first().map_or(0, |v| v.per_horizon.len());
+    for k in 0..horizons {
+        let (h, n) = summaries[0]
+            .per_horizon
+            .get(k)
+            .map_or((f64::NAN, 0), |x| (x.horizon_s, x.losses));
+        let _ = writeln!(s, "\n**{h:.0} s after the loss** (N = {n} losses)\n");
+        let _ = writeln!(
+            s,
+            "| predictor | minADE (m) | minFDE (m) | top-hyp. FDE (m) | hit rate (≤ 1 m) |"
+        );
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+        for v in summaries {
+            if let Some(x) = v.per_horizon.get(k) {
+                let _ = writeln!(
+                    s,
+                    "| {} | {:.2} | {:.2} | {:.2} | {:.1} % |",
+                    v.label,
+                    x.mean_min_ade_m,
+                    x.mean_min_fde_m,
+                    x.mean_top_fde_m,
+                    100.0 * x.hit_rate
+                );
+            }
+        }
+    }
+    s
 }

@@ -17,7 +17,6 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use tagalong_core::{Point2, Pose2, Stamp, TimedPoint, Twist};
 use tagalong_prediction::quality::{
     aggregate, score_loss, HorizonSummary, LossScore, QualityConfig,
@@ -487,36 +486,4 @@ pub fn summarize(
             }
         })
         .collect()
-}
-
-/// A Markdown table per horizon: variant × minADE / minFDE / top-hypothesis FDE / hit rate.
-pub fn markdown_tables(summaries: &[VariantSummary]) -> String {
-    let mut s = String::new();
-    let horizons = summaries.first().map_or(0, |v| v.per_horizon.len());
-    for k in 0..horizons {
-        let (h, n) = summaries[0]
-            .per_horizon
-            .get(k)
-            .map_or((f64::NAN, 0), |x| (x.horizon_s, x.losses));
-        let _ = writeln!(s, "\n**{h:.0} s after the loss** (N = {n} losses)\n");
-        let _ = writeln!(
-            s,
-            "| predictor | minADE (m) | minFDE (m) | top-hyp. FDE (m) | hit rate (≤ 1 m) |"
-        );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
-        for v in summaries {
-            if let Some(x) = v.per_horizon.get(k) {
-                let _ = writeln!(
-                    s,
-                    "| {} | {:.2} | {:.2} | {:.2} | {:.1} % |",
-                    v.label,
-                    x.mean_min_ade_m,
-                    x.mean_min_fde_m,
-                    x.mean_top_fde_m,
-                    100.0 * x.hit_rate
-                );
-            }
-        }
-    }
-    s
 }
