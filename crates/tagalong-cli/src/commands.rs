@@ -3,10 +3,10 @@
 use crate::picture;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
+use tagalong_harness::{run_scenario, Driver, RunOptions, RunOutput};
 use tagalong_prediction::PredictorKind;
-use tagalong_runtime::{run_scenario, Driver, RunOptions, RunOutput, StackConfig};
+use tagalong_runtime::StackConfig;
 use tagalong_sim::Scenario;
 
 #[derive(Args, Clone)]
@@ -32,6 +32,10 @@ pub struct SimArgs {
     /// Output folder.
     #[arg(long, default_value = "out/sim")]
     pub out: PathBuf,
+    /// Keep every sampled planner candidate (rollout and critic scores) in trace.json, not
+    /// only the chosen one (about 400 rollouts per sample: tens of MB per minute).
+    #[arg(long)]
+    pub trace_candidates: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy)]
@@ -70,8 +74,12 @@ pub fn load_stack_config(path: Option<&Path>) -> Result<StackConfig> {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("reading stack configuration {}", p.display()))?;
-            StackConfig::from_toml_str(&text, &p.display().to_string())
-                .map_err(|e| anyhow::anyhow!("{e}"))
+            let cfg = StackConfig::from_toml_str(&text, &p.display().to_string())
+                .map_err(|e| anyhow::anyhow!("{e}"))?;
+            // Checked here, before any run starts (a bench's workers never see a bad one).
+            cfg.validate()
+                .map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+            Ok(cfg)
         }
     }
 }
@@ -82,20 +90,8 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
     opts.stack.predictor = a.predictor;
     opts.driver = a.driver.into();
     opts.duration_s = a.duration;
+    opts.trace_candidates = a.trace_candidates;
     Ok(opts)
-}
-
-fn progress_bar(len: u64, what: &str) -> ProgressBar {
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:40}] {pos}/{len} {msg} ({elapsed}, eta {eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    pb.set_prefix(what.to_string());
-    pb
 }
 
 /// Write a run's files: metrics.json, trace.json, events.json and run.svg.
@@ -150,7 +146,8 @@ pub fn sim(a: &SimArgs) -> Result<()> {
         );
     }
     let duration = opts.duration_s.unwrap_or(scenario.duration_s);
-    let pb = progress_bar(duration.ceil() as u64, &format!("sim {}", scenario.name));
+    let pb =
+        crate::progress::progress_bar(duration.ceil() as u64, &format!("sim {}", scenario.name));
     pb.set_message("sim s");
     let run = run_scenario(&scenario, &opts, &mut |f| {
         pb.set_position((f * duration) as u64)
@@ -219,6 +216,7 @@ pub fn demo() -> Result<()> {
         duration: None,
         config: None,
         out: PathBuf::from("out/demo"),
+        trace_candidates: false,
     };
     sim(&a)
 }

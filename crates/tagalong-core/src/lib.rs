@@ -14,6 +14,7 @@ pub mod command;
 pub mod geometry;
 pub mod grid;
 pub mod interfaces;
+pub mod robot;
 pub mod sensor;
 pub mod time;
 pub mod topo;
@@ -25,6 +26,7 @@ pub use grid::{
     MAX_GRID_CELLS, MAX_MAP_COORDINATE_M,
 };
 pub use interfaces::{PursuitGoal, ReacquisitionPrior, TimedPoint, TrackedPerson, WeightedPoint};
+pub use robot::RobotDescription;
 pub use sensor::{
     CameraIntrinsics, Detection, DetectionFrame, ImuSample, LaserScan, PixelBox, WheelOdometry,
 };

@@ -3,16 +3,20 @@
 //! and unknown keys are errors.
 
 use serde::{Deserialize, Serialize};
+use tagalong_core::RobotDescription;
 use tagalong_localization::{AmclConfig, OdomEkfConfig};
 use tagalong_planning::{DwaConfig, SafetyConfig};
 use tagalong_prediction::{PredictionConfig, PredictorKind};
+use tagalong_tracking::cloud_to_scan::CloudToScanConfig;
 use tagalong_tracking::perception::PerceptionConfig;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StackConfig {
-    /// Control (tick) rate, Hz. Default 10 (the planner's 0.1 s control period).
-    pub control_rate_hz: f64,
+    /// The robot: footprint, limits and control period (the stack ticks every
+    /// `robot.control_period_s`), read by the planner and the safety supervisor. Default
+    /// `RobotDescription::default()` (0.45 m, 0.4 m/s, 1.5 rad/s, 0.1 s).
+    pub robot: RobotDescription,
     /// Which lost-target predictor drives the pursuit. Default `belief`.
     pub predictor: PredictorKind,
     /// Farthest distance at which the detector finds a person, m (for the predictors'
@@ -23,6 +27,8 @@ pub struct StackConfig {
     /// Seed of the stack's own RNG (AMCL); the simulator's seed is separate.
     pub rng_seed: u64,
     pub perception: PerceptionConfig,
+    /// How a 3-D point cloud ([`crate::Input::PointCloud`]) is flattened to a planar scan.
+    pub cloud: CloudToScanConfig,
     pub odometry: OdomEkfConfig,
     pub amcl: AmclConfig,
     /// The local planner, its critics and the following behaviour (`planner.follow`).
@@ -34,12 +40,13 @@ pub struct StackConfig {
 impl Default for StackConfig {
     fn default() -> Self {
         Self {
-            control_rate_hz: 10.0,
+            robot: RobotDescription::default(),
             predictor: PredictorKind::Belief,
             camera_range_m: 12.0,
             initial_pose_sigma: [0.1, 0.1, 0.05],
             rng_seed: 7,
             perception: PerceptionConfig::default(),
+            cloud: CloudToScanConfig::default(),
             odometry: OdomEkfConfig::default(),
             amcl: AmclConfig::default(),
             planner: DwaConfig::default(),
@@ -64,6 +71,22 @@ impl StackConfig {
             origin: origin.to_string(),
             message: e.to_string(),
         })
+    }
+
+    /// The planner's configuration with the robot description filled in.
+    pub fn planner_config(&self) -> DwaConfig {
+        DwaConfig {
+            robot: self.robot,
+            ..self.planner
+        }
+    }
+
+    /// The safety supervisor's configuration with the robot description filled in.
+    pub fn safety_config(&self) -> SafetyConfig {
+        SafetyConfig {
+            robot: self.robot,
+            ..self.safety
+        }
     }
 
     /// The full configuration as TOML (every default spelled out).

@@ -12,13 +12,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-use tagalong_core::{
-    DetectionFrame, ImuSample, LaneId, LaserScan, NodeId, Point2, Pose2, Stamp, Twist,
-    WheelOdometry,
-};
+use tagalong_core::{LaneId, NodeId, Point2, Pose2, Stamp, Twist};
 use tagalong_maps::World;
 use tagalong_sim_sensors::{
-    CameraSim, CameraTruth, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig, WheelOdometer,
+    CameraSim, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig, WheelOdometer,
 };
 
 /// Contacts counted once per episode over the whole run.

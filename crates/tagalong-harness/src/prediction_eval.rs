@@ -17,16 +17,14 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use tagalong_core::{Point2, Pose2, Stamp, TimedPoint, Twist};
-use tagalong_maps::generator::{BuildingParams, BuildingStyle};
 use tagalong_prediction::quality::{
     aggregate, score_loss, HorizonSummary, LossScore, QualityConfig,
 };
 use tagalong_prediction::{
     make_predictor, LostTarget, Observation, PredictionConfig, PredictorKind,
 };
-use tagalong_sim::{Scenario, Simulator, TruthFollower, WorldRef};
+use tagalong_sim::{Scenario, Simulator, TruthFollower};
 use tagalong_sim_sensors::{LidarSim, PersonTruth, RobotTruth};
 
 /// Parameters of the offline evaluation.
@@ -145,31 +143,18 @@ pub struct EvalWorld {
 /// and two `Tree` (junction-rich, no loops), each with paper-6's crowd of six.
 pub fn default_worlds() -> Vec<EvalWorld> {
     let base = Scenario::builtin("paper-6").unwrap_or_default();
-    let generated = |name: &str, seed: u64, style: BuildingStyle| {
-        let mut scenario = base.clone();
-        scenario.name = name.to_string();
-        scenario.world = WorldRef::Generated {
-            params: BuildingParams {
-                seed,
-                style,
-                ..BuildingParams::default()
-            },
-        };
+    let mut worlds = vec![EvalWorld {
+        name: "paper".into(),
+        scenario: base.clone(),
+    }];
+    worlds.extend(crate::suites::BUILDINGS.iter().map(|b| {
+        let name = format!("{}-s{}", b.style_label(), b.seed);
         EvalWorld {
-            name: name.to_string(),
-            scenario,
+            scenario: b.with_scenario(&base, name.clone()),
+            name,
         }
-    };
-    vec![
-        EvalWorld {
-            name: "paper".into(),
-            scenario: base.clone(),
-        },
-        generated("grid-s1", 1, BuildingStyle::Grid),
-        generated("grid-s2", 2, BuildingStyle::Grid),
-        generated("tree-s3", 3, BuildingStyle::Tree),
-        generated("tree-s4", 4, BuildingStyle::Tree),
-    ]
+    }));
+    worlds
 }
 
 /// One unit of work: `losses` losses from one run of world `world` with simulator seed `seed`.
@@ -501,36 +486,4 @@ pub fn summarize(
             }
         })
         .collect()
-}
-
-/// A Markdown table per horizon: variant × minADE / minFDE / top-hypothesis FDE / hit rate.
-pub fn markdown_tables(summaries: &[VariantSummary]) -> String {
-    let mut s = String::new();
-    let horizons = summaries.first().map_or(0, |v| v.per_horizon.len());
-    for k in 0..horizons {
-        let (h, n) = summaries[0]
-            .per_horizon
-            .get(k)
-            .map_or((f64::NAN, 0), |x| (x.horizon_s, x.losses));
-        let _ = writeln!(s, "\n**{h:.0} s after the loss** (N = {n} losses)\n");
-        let _ = writeln!(
-            s,
-            "| predictor | minADE (m) | minFDE (m) | top-hyp. FDE (m) | hit rate (≤ 1 m) |"
-        );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
-        for v in summaries {
-            if let Some(x) = v.per_horizon.get(k) {
-                let _ = writeln!(
-                    s,
-                    "| {} | {:.2} | {:.2} | {:.2} | {:.1} % |",
-                    v.label,
-                    x.mean_min_ade_m,
-                    x.mean_min_fde_m,
-                    x.mean_top_fde_m,
-                    100.0 * x.hit_rate
-                );
-            }
-        }
-    }
-    s
 }
