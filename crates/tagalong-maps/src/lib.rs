@@ -13,6 +13,7 @@ pub mod generator;
 pub mod grid_io;
 mod image;
 pub mod topo_io;
+pub mod warehouse;
 pub mod worlds;
 mod yaml;
 
@@ -32,10 +33,11 @@ pub struct World {
     pub topo: TopoMap,
 }
 
-const BUILTIN_NAMES: &[&str] = &["paper", "grid", "tree"];
+const BUILTIN_NAMES: &[&str] = &["paper", "grid", "tree", "warehouse"];
 
 /// The names [`builtin_world`] knows: `paper` (the paper's building, §IV-B, shipped in
-/// `worlds/paper/`), `grid` and `tree` (the generator's defaults in each style).
+/// `worlds/paper/`), `grid` and `tree` (the generator's defaults in each style) and
+/// `warehouse` (the SLAM-like warehouse generator's default, [`warehouse`]).
 pub fn builtin_world_names() -> &'static [&'static str] {
     BUILTIN_NAMES
 }
@@ -80,6 +82,7 @@ pub fn builtin_world(name: &str) -> Result<World, MapError> {
             world.name = name.to_string();
             Ok(world)
         }
+        "warehouse" => warehouse::generate_warehouse(&warehouse::WarehouseParams::default()),
         _ => Err(MapError::UnknownWorld {
             name: name.to_string(),
             known: BUILTIN_NAMES.join(", "),

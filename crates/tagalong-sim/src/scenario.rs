@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tagalong_core::VelocityLimits;
 use tagalong_maps::generator::BuildingParams;
+use tagalong_maps::warehouse::WarehouseParams;
 use tagalong_maps::World;
 use tagalong_sim_sensors::SensorsConfig;
 
@@ -84,6 +85,9 @@ pub enum WorldRef {
     Files { map_yaml: PathBuf, topo: PathBuf },
     /// A procedural building from `tagalong-maps`' generator.
     Generated { params: BuildingParams },
+    /// A SLAM-like warehouse from `tagalong-maps`' warehouse generator (open hall, rack
+    /// aisles, noisy walls, unknown rack interiors, a slight rotation).
+    Warehouse { params: WarehouseParams },
     /// A single straight corridor with dead ends, built here (m).
     Corridor { length_m: f64, width_m: f64 },
 }
@@ -380,6 +384,8 @@ const BUILTIN_NAMES: &[&str] = &[
     "paper-11",
     "follow-visible",
     "generated",
+    "warehouse-1",
+    "warehouse-6",
 ];
 
 impl Scenario {
@@ -448,6 +454,25 @@ impl Scenario {
                 },
                 ..Scenario::default()
             },
+            "warehouse-1" | "warehouse-6" => {
+                let others = if name == "warehouse-1" { 0 } else { 5 };
+                Scenario {
+                    name: name.to_string(),
+                    description: format!(
+                        "A SLAM-like warehouse (open hall, rack aisles, noisy walls) with the \
+                         target among {others} others."
+                    ),
+                    world: WorldRef::Warehouse {
+                        params: WarehouseParams::default(),
+                    },
+                    crowd: CrowdSpec {
+                        count: others,
+                        lookalikes: usize::from(others > 0),
+                        ..CrowdSpec::default()
+                    },
+                    ..Scenario::default()
+                }
+            }
             _ => return None,
         })
     }
@@ -509,6 +534,9 @@ impl Scenario {
             }
             WorldRef::Generated { params } => {
                 Ok(tagalong_maps::generator::generate_building(params))
+            }
+            WorldRef::Warehouse { params } => {
+                tagalong_maps::warehouse::generate_warehouse(params).map_err(|e| err(e.to_string()))
             }
             WorldRef::Corridor { length_m, width_m } => {
                 corridor_world(*length_m, *width_m).map_err(err)
