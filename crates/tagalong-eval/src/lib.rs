@@ -7,6 +7,7 @@
 
 pub mod events;
 pub mod mot;
+pub mod shards;
 pub mod stats;
 
 pub use events::{
