@@ -11,6 +11,7 @@ pub mod events;
 pub mod mot;
 pub mod run_metrics;
 pub mod safety;
+pub mod shards;
 pub mod stats;
 pub mod summary;
 

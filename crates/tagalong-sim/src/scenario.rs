@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tagalong_core::{RobotDescription, VelocityLimits};
 use tagalong_maps::generator::BuildingParams;
+use tagalong_maps::warehouse::WarehouseParams;
 use tagalong_maps::World;
 use tagalong_sim_sensors::SensorsConfig;
 
@@ -89,6 +90,9 @@ pub enum WorldRef {
     Files { map_yaml: PathBuf, topo: PathBuf },
     /// A procedural building from `tagalong-maps`' generator.
     Generated { params: BuildingParams },
+    /// A SLAM-like warehouse from `tagalong-maps`' warehouse generator (open hall, rack
+    /// aisles, noisy walls, unknown rack interiors, a slight rotation).
+    Warehouse { params: WarehouseParams },
     /// A single straight corridor with dead ends, built here (m).
     Corridor { length_m: f64, width_m: f64 },
 }
@@ -409,6 +413,8 @@ const BUILTIN_NAMES: &[&str] = &[
     "paper-11",
     "follow-visible",
     "generated",
+    "warehouse-1",
+    "warehouse-6",
 ];
 
 impl Scenario {
@@ -477,6 +483,25 @@ impl Scenario {
                 },
                 ..Scenario::default()
             },
+            "warehouse-1" | "warehouse-6" => {
+                let others = if name == "warehouse-1" { 0 } else { 5 };
+                Scenario {
+                    name: name.to_string(),
+                    description: format!(
+                        "A SLAM-like warehouse (open hall, rack aisles, noisy walls) with the \
+                         target among {others} others."
+                    ),
+                    world: WorldRef::Warehouse {
+                        params: WarehouseParams::default(),
+                    },
+                    crowd: CrowdSpec {
+                        count: others,
+                        lookalikes: usize::from(others > 0),
+                        ..CrowdSpec::default()
+                    },
+                    ..Scenario::default()
+                }
+            }
             _ => return None,
         })
     }
@@ -540,6 +565,9 @@ impl Scenario {
             }
             WorldRef::Generated { params } => {
                 tagalong_maps::generator::generate_building(params).map_err(|e| err(e.to_string()))
+            }
+            WorldRef::Warehouse { params } => {
+                tagalong_maps::warehouse::generate_warehouse(params).map_err(|e| err(e.to_string()))
             }
             WorldRef::Corridor { length_m, width_m } => {
                 corridor_world(*length_m, *width_m).map_err(err)
