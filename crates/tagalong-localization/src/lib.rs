@@ -10,6 +10,8 @@
 
 pub mod amcl;
 pub mod odom_ekf;
+pub mod scan_match;
 
 pub use amcl::{Amcl, AmclConfig, LocalizationEstimate, Particle};
 pub use odom_ekf::{OdomBelief, OdomEkf, OdomEkfConfig, OdomError, OdomFusion};
+pub use scan_match::{ScanMatch, ScanMatchConfig, ScanMatchError, ScanMatcher};

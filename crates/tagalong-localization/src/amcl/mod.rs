@@ -23,6 +23,7 @@ mod kld;
 mod likelihood;
 mod motion;
 
+use crate::scan_match::{fuse_pose, ScanMatchConfig, ScanMatcher};
 use kld::{kld_particle_bound, BinCounter, BinSpec, Clusterer};
 use likelihood::LikelihoodField;
 use motion::OdomMotion;
@@ -105,6 +106,9 @@ pub struct AmclConfig {
     pub recovery_max_fraction: f64,
     /// Pose of the LiDAR in the base frame. Default identity.
     pub base_from_laser: Pose2,
+    /// Scan-matching refinement of the estimate after each sensor update (not a Nav2
+    /// feature; see [`crate::scan_match`]). Default on.
+    pub refine: ScanMatchConfig,
 }
 
 impl Default for AmclConfig {
@@ -136,6 +140,7 @@ impl Default for AmclConfig {
             recovery_trigger_ratio: 0.9,
             recovery_max_fraction: 0.1,
             base_from_laser: Pose2::IDENTITY,
+            refine: ScanMatchConfig::default(),
         }
     }
 }
@@ -181,6 +186,10 @@ pub struct Amcl {
     beam_pz: Vec<f64>,
     counter: BinCounter,
     clusterer: Clusterer,
+    /// The refinement's matcher (when `refine.enabled`) and its beam end points.
+    matcher: Option<ScanMatcher>,
+    refine_ends_in_base: Vec<Point2>,
+    refinements: u64,
     /// Odometry at the last filter update, the reference of the next motion.
     odom_at_update: Option<Pose2>,
     /// Most recent odometry seen (the output's anchor), and whether any was seen.
@@ -221,6 +230,12 @@ impl Amcl {
             beam_pz: Vec::with_capacity(cfg.max_beams),
             counter: BinCounter::default(),
             clusterer: Clusterer::default(),
+            matcher: cfg
+                .refine
+                .enabled
+                .then(|| ScanMatcher::new(cfg.refine, grid)),
+            refine_ends_in_base: Vec::with_capacity(cfg.refine.max_points),
+            refinements: 0,
             odom_at_update: None,
             odom_latest: Pose2::IDENTITY,
             odom_seen: false,
@@ -387,6 +402,7 @@ impl Amcl {
         }
         debug_assert_weights_normalised(&self.particles);
         self.refresh_estimate();
+        self.refine_estimate();
         self.track_fit(z_rand_term);
         self.updates_since_resample += 1;
         if self.updates_since_resample >= self.cfg.resample_interval.max(1) {
@@ -437,9 +453,11 @@ impl Amcl {
     }
 
     /// Fill `ends_in_base` with up to `max_beams` beam end points (base frame), spread evenly
-    /// over the valid beams; returns `z_rand / max_range`.
+    /// over the valid beams, and `refine_ends_in_base` likewise with up to
+    /// `refine.max_points`; returns `z_rand / max_range`.
     fn collect_beams(&mut self, scan: &LaserScan) -> f64 {
         self.ends_in_base.clear();
+        self.refine_ends_in_base.clear();
         self.valid_beams.clear();
         if !scan.header_is_sane() || self.cfg.max_beams == 0 {
             return 0.0;
@@ -464,14 +482,23 @@ impl Amcl {
             r.is_finite() && r >= min_range && r < max_range
         }));
         let n = self.valid_beams.len();
+        let base_from_laser = self.cfg.base_from_laser;
+        let end = |beam: usize| {
+            let (r, a) = (scan.ranges[beam] as f64, scan.beam_angle(beam));
+            base_from_laser * Point2::new(r * a.cos(), r * a.sin())
+        };
+        // Evenly spaced picks over the valid beams, first and last included.
+        let pick = |j: usize, m: usize| if m == 1 { 0 } else { j * (n - 1) / (m - 1) };
         let m = self.cfg.max_beams.min(n);
         for j in 0..m {
-            // Evenly spaced picks over the valid beams, first and last included.
-            let i = if m == 1 { 0 } else { j * (n - 1) / (m - 1) };
-            let beam = self.valid_beams[i];
-            let (r, a) = (scan.ranges[beam] as f64, scan.beam_angle(beam));
-            self.ends_in_base
-                .push(self.cfg.base_from_laser * Point2::new(r * a.cos(), r * a.sin()));
+            self.ends_in_base.push(end(self.valid_beams[pick(j, m)]));
+        }
+        if self.matcher.is_some() {
+            let m = self.cfg.refine.max_points.min(n);
+            for j in 0..m {
+                self.refine_ends_in_base
+                    .push(end(self.valid_beams[pick(j, m)]));
+            }
         }
         self.cfg.z_rand / uniform_over
     }
@@ -568,6 +595,55 @@ impl Amcl {
             let odom = self.odom_at_update.unwrap_or(self.odom_latest);
             self.map_from_odom = s.mean * odom.inverse();
         }
+    }
+
+    /// Refine the cluster's mean by scan matching and fuse the two, each weighed by its
+    /// covariance: where the map constrains the pose (a door, a junction) the scan's fit
+    /// sharpens AMCL's estimate; along a featureless corridor the refinement's covariance is
+    /// large and the estimate stays AMCL's. A refinement outside the gate, or one with too
+    /// few points on the map, is dropped. The particles are shifted by the correction
+    /// (when `refine.correct_particles`), so the filter goes on from the refined pose.
+    fn refine_estimate(&mut self) {
+        let Some(matcher) = &self.matcher else {
+            return;
+        };
+        let prior = self.mean_at_update;
+        let Ok(m) = matcher.refine(prior, &self.refine_ends_in_base) else {
+            return;
+        };
+        let Some((fused, cov)) = fuse_pose(
+            prior,
+            &self.covariance,
+            m.map_from_base,
+            &m.covariance,
+            self.cfg.refine.gate_chi2,
+        ) else {
+            return;
+        };
+        self.refinements += 1;
+        if self.cfg.refine.correct_particles {
+            let (dx, dy) = (fused.x - prior.x, fused.y - prior.y);
+            let dth = wrap_angle(fused.theta - prior.theta);
+            for p in &mut self.particles {
+                // Rotate the cloud about its mean and translate it with the correction.
+                let rel = Pose2::new(0.0, 0.0, dth)
+                    * (p.map_from_base.translation() - prior.translation());
+                p.map_from_base = Pose2::new(
+                    prior.x + rel.x + dx,
+                    prior.y + rel.y + dy,
+                    wrap_angle(p.map_from_base.theta + dth),
+                );
+            }
+        }
+        self.mean_at_update = fused;
+        self.covariance = cov;
+        let odom = self.odom_at_update.unwrap_or(self.odom_latest);
+        self.map_from_odom = fused * odom.inverse();
+    }
+
+    /// How many scan-matching refinements were fused (see [`AmclConfig::refine`]).
+    pub fn refinements(&self) -> u64 {
+        self.refinements
     }
 
     /// The current estimate: the last filter update's correction applied to the most

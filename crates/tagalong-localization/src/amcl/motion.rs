@@ -54,15 +54,25 @@ impl OdomMotion {
     }
 
     /// Draw one successor of `map_from_base` under this motion.
+    ///
+    /// One departure from Table 5.6: the first rotation's noise `ε₁` moves the end point
+    /// sideways by `trans · ε₁` instead of turning the whole translation by `ε₁`. Turning it
+    /// shortens the expected forward travel by the factor `E[cos ε₁] = exp(-σ²/2)` (0.6 % per
+    /// 0.25 m update with Nav2's default alphas), and along a corridor, where the scan cannot
+    /// see along-track position, that shortfall accumulates: the estimate trails the robot
+    /// (issue 12 measured 0.10–0.28 m behind). The linearised form has the same first-order
+    /// covariance and an unbiased mean. The heading still takes both rotation noises.
     pub(crate) fn sample(&self, map_from_base: Pose2, rng: &mut impl Rng) -> Pose2 {
-        let rot1 = self.rot1 - self.sigma_rot1 * rng.sample::<f64, _>(StandardNormal);
+        let e1 = self.sigma_rot1 * rng.sample::<f64, _>(StandardNormal);
         let trans = self.trans - self.sigma_trans * rng.sample::<f64, _>(StandardNormal);
         let rot2 = self.rot2 - self.sigma_rot2 * rng.sample::<f64, _>(StandardNormal);
-        let heading = map_from_base.theta + rot1;
+        let travel = map_from_base.theta + self.rot1;
+        let (s, c) = travel.sin_cos();
+        let side = self.trans * e1;
         Pose2::new(
-            map_from_base.x + trans * heading.cos(),
-            map_from_base.y + trans * heading.sin(),
-            wrap_angle(heading + rot2),
+            map_from_base.x + trans * c + side * s,
+            map_from_base.y + trans * s - side * c,
+            wrap_angle(travel - e1 + rot2),
         )
     }
 }
@@ -93,6 +103,26 @@ mod tests {
         let m = OdomMotion::new(prev, now, [0.2; 4]);
         // rot1 = π, but its noise is measured from the nearest of 0 and π.
         assert!(m.sigma_rot1 < 0.2, "sigma_rot1 {}", m.sigma_rot1);
+    }
+
+    #[test]
+    fn sampled_forward_travel_is_unbiased() {
+        // Straight 0.25 m steps with Nav2's default alphas: the mean end point must be the
+        // odometry's, not `exp(-σ²/2)` short of it (Table 5.6 as written falls 1.5 mm short
+        // per step, 0.6 %).
+        let m = OdomMotion::new(Pose2::IDENTITY, Pose2::new(0.25, 0.0, 0.0), [0.2; 4]);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let n = 200_000;
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for _ in 0..n {
+            let p = m.sample(Pose2::IDENTITY, &mut rng);
+            sx += p.x;
+            sy += p.y;
+        }
+        let (mx, my) = (sx / n as f64, sy / n as f64);
+        // σ_trans = 0.112 m, so the mean's standard error is 0.25 mm.
+        assert!((mx - 0.25).abs() < 0.0008, "mean forward travel {mx}");
+        assert!(my.abs() < 0.0008, "mean sideways travel {my}");
     }
 
     #[test]
