@@ -36,6 +36,14 @@ pub enum OdomError {
     /// The innovation covariance could not be inverted (degenerate noise parameters).
     #[error("singular innovation covariance")]
     SingularInnovation,
+    /// A measured velocity is finite but beyond what a ground robot can do (a corrupted
+    /// message: squared, 1e300 m/s overflows the covariance to NaN).
+    #[error("{quantity} {value} is beyond the plausible limit {limit}")]
+    Implausible {
+        quantity: &'static str,
+        value: f64,
+        limit: f64,
+    },
 }
 
 /// Noise parameters of the odometry EKF. Process noise follows `robot_localization`'s
@@ -63,6 +71,11 @@ pub struct OdomEkfConfig {
     /// (`robot_localization`'s `initial_estimate_covariance`): the odom frame starts exactly
     /// at the robot.
     pub initial_variance: f64,
+    /// Largest plausible forward speed, m/s; a wheel message beyond it is rejected with
+    /// [`OdomError::Implausible`]. Default 20.
+    pub max_speed: f64,
+    /// Largest plausible yaw rate, rad/s, for wheel and gyro alike. Default 20.
+    pub max_yaw_rate: f64,
 }
 
 impl Default for OdomEkfConfig {
@@ -76,6 +89,8 @@ impl Default for OdomEkfConfig {
             wheel_omega_sigma: 0.1,
             imu_yaw_rate_sigma: 0.02,
             initial_variance: 1e-9,
+            max_speed: 20.0,
+            max_yaw_rate: 20.0,
         }
     }
 }
@@ -188,6 +203,8 @@ impl OdomEkf {
         if !(v.is_finite() && omega.is_finite()) {
             return Err(OdomError::NonFinite);
         }
+        plausible("speed (m/s)", v, self.cfg.max_speed)?;
+        plausible("yaw rate (rad/s)", omega, self.cfg.max_yaw_rate)?;
         let mut h = SMatrix::<f64, 2, N>::zeros();
         h[(0, IV)] = 1.0;
         h[(1, IW)] = 1.0;
@@ -203,11 +220,23 @@ impl OdomEkf {
         if !yaw_rate.is_finite() {
             return Err(OdomError::NonFinite);
         }
+        plausible("yaw rate (rad/s)", yaw_rate, self.cfg.max_yaw_rate)?;
         let mut h = SMatrix::<f64, 1, N>::zeros();
         h[(0, IW)] = 1.0;
         let r = SMatrix::<f64, 1, 1>::new(self.cfg.imu_yaw_rate_sigma.powi(2));
         kalman_update(b, SVector::<f64, 1>::new(yaw_rate), &h, &r)
     }
+}
+
+fn plausible(quantity: &'static str, value: f64, limit: f64) -> Result<(), OdomError> {
+    if value.abs() > limit {
+        return Err(OdomError::Implausible {
+            quantity,
+            value,
+            limit,
+        });
+    }
+    Ok(())
 }
 
 /// Linear Kalman update with a Joseph-form covariance (keeps P PSD under rounding).
@@ -364,6 +393,25 @@ mod tests {
             Err(OdomError::NonFinite)
         );
         assert_eq!(ekf.update_imu(&b, f64::INFINITY), Err(OdomError::NonFinite));
+    }
+
+    #[test]
+    fn absurd_finite_velocities_are_a_typed_error() {
+        let ekf = OdomEkf::new(OdomEkfConfig::default());
+        let b = ekf.initial_belief(Pose2::IDENTITY);
+        assert!(matches!(
+            ekf.update_wheel(&b, 1e300, 0.0),
+            Err(OdomError::Implausible { value, .. }) if value == 1e300
+        ));
+        assert!(matches!(
+            ekf.update_wheel(&b, 0.5, -1e300),
+            Err(OdomError::Implausible { .. })
+        ));
+        assert!(matches!(
+            ekf.update_imu(&b, 1e300),
+            Err(OdomError::Implausible { .. })
+        ));
+        assert!(ekf.update_wheel(&b, 2.0, 1.0).is_ok());
     }
 
     #[test]

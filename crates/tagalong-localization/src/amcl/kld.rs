@@ -7,14 +7,19 @@ use std::collections::HashSet;
 use tagalong_core::{wrap_angle, Pose2};
 
 /// A bin's integer coordinates `(ix, iy, iθ)`.
-pub(crate) type BinKey = (i32, i32, i32);
+pub(crate) type BinKey = (i64, i64, i64);
+
+/// Largest |bin index| in x and y: poses beyond ±2⁴⁰ bins (5·10¹¹ m at 0.5 m bins; only
+/// hostile odometry gets there) share the edge bin, so that a neighbour `key ± 1` never
+/// overflows.
+const MAX_BIN: f64 = (1u64 << 40) as f64;
 
 /// Bin sizes: `xy` metres, `theta` radians; the θ axis wraps around.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BinSpec {
     xy: f64,
     theta: f64,
-    n_theta: i32,
+    n_theta: i64,
 }
 
 impl BinSpec {
@@ -25,17 +30,17 @@ impl BinSpec {
         } else {
             10f64.to_radians()
         };
-        let n_theta = (std::f64::consts::TAU / theta).ceil().max(1.0) as i32;
+        let n_theta = (std::f64::consts::TAU / theta).ceil().clamp(1.0, 1e9) as i64;
         Self { xy, theta, n_theta }
     }
 
     pub(crate) fn key(&self, p: Pose2) -> BinKey {
-        let a = ((wrap_angle(p.theta) + std::f64::consts::PI) / self.theta).floor() as i32;
-        (
-            (p.x / self.xy).floor() as i32,
-            (p.y / self.xy).floor() as i32,
-            a.rem_euclid(self.n_theta),
-        )
+        // `as` maps NaN to 0 and saturates; the clamp keeps room for the neighbours.
+        let bin = |v: f64| (v / self.xy).floor().clamp(-MAX_BIN, MAX_BIN) as i64;
+        let a = ((wrap_angle(p.theta) + std::f64::consts::PI) / self.theta)
+            .floor()
+            .clamp(-MAX_BIN, MAX_BIN) as i64;
+        (bin(p.x), bin(p.y), a.rem_euclid(self.n_theta))
     }
 }
 
