@@ -231,6 +231,11 @@ fn opt(x: Option<f64>, unit: &str) -> String {
     x.map_or("–".into(), |v| format!("{v:.2}{unit}"))
 }
 
+/// Millimetre resolution, for localisation errors.
+fn opt3(x: Option<f64>, unit: &str) -> String {
+    x.map_or("–".into(), |v| format!("{v:.3}{unit}"))
+}
+
 pub fn run(a: &BenchArgs) -> Result<()> {
     let scenarios = suite_scenarios(&a.suite)?;
     let mut jobs = Vec::new();
@@ -564,8 +569,8 @@ fn write_report(
         md,
         "\n## Perception and localisation per scenario (mean over runs)\n"
     );
-    let _ = writeln!(md, "| scenario | runs | ATE position | ATE heading | target RMSE while visible | MOTA | MOTP | IDF1 | tracker ID switches (MOT) |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| scenario | runs | ATE position | ATE heading | along-track mean (signed) | along-track RMSE | cross-track RMSE | target RMSE while visible | MOTA | MOTP | IDF1 | tracker ID switches (MOT) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for c in &cats {
         let rs: Vec<&RunMetrics> = runs
             .iter()
@@ -577,10 +582,13 @@ fn write_report(
         };
         let _ = writeln!(
             md,
-            "| {c} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {c} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             rs.len(),
-            opt(f(&|m| Some(m.localization.ate_rmse_m)), " m"),
+            opt3(f(&|m| Some(m.localization.ate_rmse_m)), " m"),
             opt(f(&|m| Some(m.localization.ate_rmse_deg)), "°"),
+            opt3(f(&|m| Some(m.localization.track.along_mean_m)), " m"),
+            opt3(f(&|m| Some(m.localization.track.along_rmse_m)), " m"),
+            opt3(f(&|m| Some(m.localization.track.cross_rmse_m)), " m"),
             opt(f(&|m| m.tracking.target_rmse_visible_m), " m"),
             opt(f(&|m| m.tracking.mota), ""),
             opt(f(&|m| m.tracking.motp_m), " m"),

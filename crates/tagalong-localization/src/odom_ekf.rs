@@ -344,6 +344,21 @@ impl OdomFusion {
         self.belief.odom_from_base()
     }
 
+    /// The pose extrapolated at the fused velocities to `stamp`, at most `max_s` seconds past
+    /// the last fused message (a stalled odometry stream must not carry the pose away);
+    /// stamps before the last fused one return the last fused pose. The stack asks for its
+    /// tick time and a scan's capture time: the newest wheel message is up to one period
+    /// (20 ms at 50 Hz) old, which would otherwise read as the estimate trailing the robot.
+    pub fn odom_from_base_extrapolated(&self, stamp: Stamp, max_s: f64) -> Pose2 {
+        match self.last_stamp {
+            Some(last) if stamp.is_finite() && stamp > last => {
+                let dt = stamp.since(last).min(max_s.max(0.0));
+                self.odom_from_base_at(last.offset(dt))
+            }
+            _ => self.odom_from_base(),
+        }
+    }
+
     /// The pose extrapolated to `stamp` (e.g. a scan's capture time) without changing the
     /// filter; stamps before the last fused one return the last fused pose.
     pub fn odom_from_base_at(&self, stamp: Stamp) -> Pose2 {
@@ -393,6 +408,30 @@ mod tests {
             Err(OdomError::NonFinite)
         );
         assert_eq!(ekf.update_imu(&b, f64::INFINITY), Err(OdomError::NonFinite));
+    }
+
+    #[test]
+    fn extrapolation_reaches_the_asked_stamp_but_no_further_than_its_cap() {
+        let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+        for k in 0..200 {
+            let m = WheelOdometry {
+                stamp: Stamp(k as f64 * 0.02),
+                odom_from_base: Pose2::IDENTITY,
+                v: 1.0,
+                omega: 0.0,
+            };
+            f.push_wheel(&m).unwrap();
+        }
+        let last = f.odom_from_base();
+        let v = f.belief().v();
+        let ahead = f.odom_from_base_extrapolated(Stamp(3.98 + 0.015), 0.1);
+        assert!(
+            (ahead.x - last.x - 0.015 * v).abs() < 1e-9,
+            "{ahead:?} vs {last:?}"
+        );
+        let capped = f.odom_from_base_extrapolated(Stamp(100.0), 0.1);
+        assert!((capped.x - last.x - 0.1 * v).abs() < 1e-9);
+        assert_eq!(f.odom_from_base_extrapolated(Stamp(1.0), 0.1), last);
     }
 
     #[test]

@@ -200,6 +200,8 @@ pub struct LocalizationMetrics {
     pub ate_rmse_m: f64,
     /// RMSE of its heading, degrees.
     pub ate_rmse_deg: f64,
+    /// The error split along and across the true heading (mean signed, mean absolute, RMSE).
+    pub track: tagalong_eval::localization::TrackErrorStats,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -332,6 +334,7 @@ pub fn run_scenario(
     let mut trace = Vec::new();
     let mut latencies = Vec::new();
     let (mut loc_sq, mut loc_th_sq, mut loc_n) = (0.0, 0.0, 0usize);
+    let mut loc_track = tagalong_eval::localization::TrackErrorAccumulator::default();
     let (mut tgt_sq, mut tgt_n) = (0.0, 0usize);
     let mut mot_frames: Vec<tagalong_eval::mot::MotFrame<Point2>> = Vec::new();
     let mut next_mot = 0.0;
@@ -385,6 +388,7 @@ pub fn run_scenario(
         loc_sq += d * d;
         loc_th_sq += tagalong_core::wrap_angle(out.map_from_base.theta - robot_truth.theta).powi(2);
         loc_n += 1;
+        loc_track.push(out.map_from_base, robot_truth);
         let tracked = is_tracked(out.target.state);
         let person = estimate_person(
             &out,
@@ -525,6 +529,7 @@ pub fn run_scenario(
         localization: LocalizationMetrics {
             ate_rmse_m: (loc_sq / loc_n.max(1) as f64).sqrt(),
             ate_rmse_deg: (loc_th_sq / loc_n.max(1) as f64).sqrt().to_degrees(),
+            track: loc_track.stats(),
         },
         tracking: TrackingMetrics {
             target_rmse_visible_m: (tgt_n > 0).then(|| (tgt_sq / tgt_n as f64).sqrt()),

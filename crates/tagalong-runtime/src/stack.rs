@@ -160,10 +160,17 @@ impl Stack {
     /// One control cycle at time `now`.
     pub fn tick(&mut self, now: Stamp) -> TickOutput {
         // 1. Localise: odometry + IMU give odom_from_base; AMCL corrects map_from_odom on scans.
-        let odom_from_base = self.odometry.odom_from_base();
+        // Odometry at this tick's time (the newest wheel message may be a period old).
+        let odom_from_base = self.odometry.odom_from_base_extrapolated(now, 0.1);
         if let Some(scan) = &self.pending_scan {
-            // AMCL weighs the scan at the odometry of its capture, not of this tick.
-            let odom_at_scan = self.odom_history.at(scan.stamp).unwrap_or(odom_from_base);
+            // AMCL weighs the scan at the odometry of its capture, not of this tick; a scan
+            // newer than the last wheel message gets the odometry extrapolated to it.
+            let odom_at_scan = match self.odometry.stamp() {
+                Some(s) if scan.stamp > s => {
+                    self.odometry.odom_from_base_extrapolated(scan.stamp, 0.1)
+                }
+                _ => self.odom_history.at(scan.stamp).unwrap_or(odom_from_base),
+            };
             self.localization = self.amcl.update(odom_at_scan, scan, &mut self.rng);
         }
         let map_from_odom = self.localization.map_from_odom;
