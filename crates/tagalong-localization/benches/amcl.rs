@@ -1,5 +1,6 @@
 //! Hot paths of the localisation stack: one AMCL filter update (motion, 60-beam likelihood
-//! field over 2000 particles, clustering, KLD resampling) and one odometry-EKF cycle.
+//! field over 2000 particles, clustering, KLD resampling, and the scan-matching refinement,
+//! with and without it), the refinement alone, and one odometry-EKF cycle.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -8,16 +9,28 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
-use tagalong_core::Pose2;
-use tagalong_localization::{Amcl, AmclConfig, OdomEkf, OdomEkfConfig};
+use tagalong_core::{Point2, Pose2};
+use tagalong_localization::{
+    Amcl, AmclConfig, OdomEkf, OdomEkfConfig, ScanMatchConfig, ScanMatcher,
+};
 
 fn amcl_update(c: &mut Criterion) {
+    amcl_update_with(c, true, "amcl_update_2000_particles_60_beams");
+    amcl_update_with(
+        c,
+        false,
+        "amcl_update_2000_particles_60_beams_no_refinement",
+    );
+}
+
+fn amcl_update_with(c: &mut Criterion, refine: bool, name: &str) {
     let grid = common::building();
     // KLD floor raised to the ceiling so that every benched update runs at 2000 particles.
-    let cfg = AmclConfig {
+    let mut cfg = AmclConfig {
         min_particles: 2000,
         ..AmclConfig::default()
     };
+    cfg.refine.enabled = refine;
     assert_eq!((cfg.max_particles, cfg.max_beams), (2000, 60));
     let start = Pose2::new(3.0, 5.0, 0.1);
     let step = Pose2::new(0.3, 0.0, 0.0);
@@ -34,7 +47,7 @@ fn amcl_update(c: &mut Criterion) {
     amcl.init_pose(start, [0.05, 0.05, 0.02], &mut rng);
     amcl.update(odoms[0], &scans[0], &mut rng);
     let mut i = 0usize;
-    c.bench_function("amcl_update_2000_particles_60_beams", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             i += 1;
             let before = amcl.sensor_updates();
@@ -44,6 +57,23 @@ fn amcl_update(c: &mut Criterion) {
         })
     });
     assert_eq!(amcl.particles().len(), 2000);
+}
+
+fn scan_match_refine(c: &mut Criterion) {
+    let grid = common::building();
+    let cfg = ScanMatchConfig::default();
+    let matcher = ScanMatcher::new(cfg, &grid);
+    let truth = Pose2::new(3.0, 5.0, 0.1);
+    let mut world = ChaCha8Rng::seed_from_u64(3);
+    let scan = common::Lidar::default().scan(&grid, truth, &[], 0.0, &mut world);
+    let all: Vec<Point2> = scan.points().map(|(_, p)| p).collect();
+    let ends: Vec<Point2> = (0..cfg.max_points)
+        .map(|j| all[j * (all.len() - 1) / (cfg.max_points - 1)])
+        .collect();
+    let init = truth * Pose2::new(0.08, -0.05, 0.02);
+    c.bench_function("scan_match_refine_240_points", |b| {
+        b.iter(|| black_box(matcher.refine(black_box(init), &ends).unwrap()))
+    });
 }
 
 fn odom_ekf_cycle(c: &mut Criterion) {
@@ -58,5 +88,5 @@ fn odom_ekf_cycle(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, amcl_update, odom_ekf_cycle);
+criterion_group!(benches, amcl_update, scan_match_refine, odom_ekf_cycle);
 criterion_main!(benches);
