@@ -67,6 +67,12 @@ pub struct OdomEkfConfig {
     pub wheel_omega_sigma: f64,
     /// IMU gyro yaw-rate noise, rad/s (1σ). Default 0.02.
     pub imu_yaw_rate_sigma: f64,
+    /// Noise of a wheel message that reads exactly zero speed and yaw rate, m/s and rad/s
+    /// (1σ): a differential drive whose wheels do not turn is not moving, whatever the gyro
+    /// says (a zero-velocity update; [`OdomFusion`] also leaves the gyro out until the wheels
+    /// turn again). Without it a standing robot turns at the gyro's bias, 0.1° per second
+    /// and more, with AMCL's motion gate closed. Default 0.001.
+    pub stationary_sigma: f64,
     /// Initial variance of every state, in the state's units squared. Default 1e-9
     /// (`robot_localization`'s `initial_estimate_covariance`): the odom frame starts exactly
     /// at the robot.
@@ -88,6 +94,7 @@ impl Default for OdomEkfConfig {
             wheel_v_sigma: 0.05,
             wheel_omega_sigma: 0.1,
             imu_yaw_rate_sigma: 0.02,
+            stationary_sigma: 0.001,
             initial_variance: 1e-9,
             max_speed: 20.0,
             max_yaw_rate: 20.0,
@@ -208,10 +215,14 @@ impl OdomEkf {
         let mut h = SMatrix::<f64, 2, N>::zeros();
         h[(0, IV)] = 1.0;
         h[(1, IW)] = 1.0;
-        let r = SMatrix::<f64, 2, 2>::from_diagonal(&SVector::<f64, 2>::new(
-            self.cfg.wheel_v_sigma.powi(2),
-            self.cfg.wheel_omega_sigma.powi(2),
-        ));
+        let stationary = v == 0.0 && omega == 0.0;
+        let (sv, sw) = if stationary {
+            (self.cfg.stationary_sigma, self.cfg.stationary_sigma)
+        } else {
+            (self.cfg.wheel_v_sigma, self.cfg.wheel_omega_sigma)
+        };
+        let r =
+            SMatrix::<f64, 2, 2>::from_diagonal(&SVector::<f64, 2>::new(sv.powi(2), sw.powi(2)));
         kalman_update(b, SVector::<f64, 2>::new(v, omega), &h, &r)
     }
 
@@ -281,6 +292,8 @@ pub struct OdomFusion {
     ekf: OdomEkf,
     belief: OdomBelief,
     last_stamp: Option<Stamp>,
+    /// The newest wheel message read exactly zero speed and yaw rate.
+    at_rest: bool,
 }
 
 impl OdomFusion {
@@ -295,6 +308,7 @@ impl OdomFusion {
             ekf,
             belief,
             last_stamp: None,
+            at_rest: false,
         }
     }
 
@@ -304,12 +318,23 @@ impl OdomFusion {
         let prior = self.predicted_to(m.stamp)?;
         self.belief = self.ekf.update_wheel(&prior, m.v, m.omega)?;
         self.last_stamp = Some(m.stamp);
+        self.at_rest = m.v == 0.0 && m.omega == 0.0;
         Ok(())
     }
 
-    /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used).
+    /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used). While the wheels
+    /// read exactly zero (see [`OdomEkfConfig::stationary_sigma`]) the gyro's reading is its
+    /// bias, and only the time is advanced.
     pub fn push_imu(&mut self, m: &ImuSample) -> Result<(), OdomError> {
         let prior = self.predicted_to(m.stamp)?;
+        if self.at_rest {
+            if !m.yaw_rate.is_finite() {
+                return Err(OdomError::NonFinite);
+            }
+            self.belief = prior;
+            self.last_stamp = Some(m.stamp);
+            return Ok(());
+        }
         self.belief = self.ekf.update_imu(&prior, m.yaw_rate)?;
         self.last_stamp = Some(m.stamp);
         Ok(())
@@ -432,6 +457,34 @@ mod tests {
         let capped = f.odom_from_base_extrapolated(Stamp(100.0), 0.1);
         assert!((capped.x - last.x - 0.1 * v).abs() < 1e-9);
         assert_eq!(f.odom_from_base_extrapolated(Stamp(1.0), 0.1), last);
+    }
+
+    #[test]
+    fn wheels_at_rest_keep_a_biased_gyro_from_turning_the_robot() {
+        let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+        // 100 s standing still: wheels read exactly 0 at 50 Hz, the gyro 0.002 rad/s of bias
+        // at 100 Hz.
+        for k in 0..10_000 {
+            let stamp = Stamp(k as f64 * 0.01);
+            if k % 2 == 0 {
+                let m = WheelOdometry {
+                    stamp,
+                    odom_from_base: Pose2::IDENTITY,
+                    v: 0.0,
+                    omega: 0.0,
+                };
+                f.push_wheel(&m).unwrap();
+            }
+            f.push_imu(&ImuSample {
+                stamp,
+                yaw_rate: 0.002,
+                accel_x: 0.0,
+            })
+            .unwrap();
+        }
+        // The bias alone would have turned it 0.2 rad (11°).
+        let th = f.odom_from_base().theta;
+        assert!(th.abs() < 0.2 * 0.01, "turned {th} rad standing still");
     }
 
     #[test]

@@ -20,13 +20,16 @@ pub struct ScanMatchConfig {
     pub enabled: bool,
     /// Most beam end points used, spread evenly over the valid beams. Default 240.
     pub max_points: usize,
-    /// Half-width of the correlative search window in x and y, m. Default 0.15.
+    /// Points scored by the correlative search (every k-th of the points), so that its
+    /// cost stays a fraction of the AMCL update's. Default 60.
+    pub correlative_points: usize,
+    /// Half-width of the correlative search window in x and y, m. Default 0.1.
     pub window_xy: f64,
     /// Step of the correlative search in x and y, m. Default 0.05.
     pub step_xy: f64,
-    /// Half-width of the correlative search window in heading, rad. Default 0.035 (2°).
+    /// Half-width of the correlative search window in heading, rad. Default 0.026 (1.5°).
     pub window_theta: f64,
-    /// Step of the correlative search in heading, rad. Default 0.00875 (0.5°).
+    /// Step of the correlative search in heading, rad. Default 0.013 (0.75°).
     pub step_theta: f64,
     /// Gauss-Newton iterations at most. Default 10.
     pub iterations: usize,
@@ -59,10 +62,11 @@ impl Default for ScanMatchConfig {
         Self {
             enabled: true,
             max_points: 240,
-            window_xy: 0.15,
+            correlative_points: 60,
+            window_xy: 0.1,
             step_xy: 0.05,
-            window_theta: 0.035,
-            step_theta: 0.00875,
+            window_theta: 0.026,
+            step_theta: 0.013,
             iterations: 10,
             max_residual: 0.25,
             min_sigma: 0.03,
@@ -190,11 +194,18 @@ impl ScanMatcher {
         (d, g)
     }
 
-    /// The correlative score of a pose: Σ exp(-r²/2σ²) over the points, σ = the search step.
-    fn correlative_score(&self, map_from_base: Pose2, ends_in_base: &[Point2]) -> f64 {
+    /// The correlative score of a pose: Σ exp(-r²/2σ²) over every `stride`-th point,
+    /// σ = the search step.
+    fn correlative_score(
+        &self,
+        map_from_base: Pose2,
+        ends_in_base: &[Point2],
+        stride: usize,
+    ) -> f64 {
         let s2 = 2.0 * self.cfg.step_xy.max(1e-3).powi(2);
         ends_in_base
             .iter()
+            .step_by(stride)
             .map(|&e| {
                 let r = self.distance(map_from_base * e).0;
                 (-(r * r) / s2).exp()
@@ -217,7 +228,14 @@ impl ScanMatcher {
         // 1. Correlative search: exhaustive over the window, best score wins. A mild
         //    Gaussian prior on the offset (Cartographer's delta cost weights) makes a
         //    featureless direction keep the initial pose rather than the window's edge.
-        let mut best = (self.correlative_score(initial, ends_in_base), initial);
+        let stride = ends_in_base
+            .len()
+            .div_ceil(cfg.correlative_points.max(1))
+            .max(1);
+        let mut best = (
+            self.correlative_score(initial, ends_in_base, stride),
+            initial,
+        );
         let nxy = steps(cfg.window_xy, cfg.step_xy);
         let nth = steps(cfg.window_theta, cfg.step_theta);
         let prior = |ix: i64, iy: i64, it: i64| {
@@ -236,7 +254,7 @@ impl ScanMatcher {
                         initial.y + iy as f64 * cfg.step_xy,
                         wrap_angle(initial.theta + it as f64 * cfg.step_theta),
                     );
-                    let s = self.correlative_score(pose, ends_in_base) * prior(ix, iy, it);
+                    let s = self.correlative_score(pose, ends_in_base, stride) * prior(ix, iy, it);
                     if s > best.0 {
                         best = (s, pose);
                     }
@@ -249,6 +267,7 @@ impl ScanMatcher {
         let mut h = Matrix3::zeros();
         let mut inliers = 0usize;
         let mut sq = 0.0;
+        let mut converged = false;
         for iter in 0..=cfg.iterations {
             h = Matrix3::zeros();
             let mut b = Vector3::zeros();
@@ -279,7 +298,7 @@ impl ScanMatcher {
                     needed: cfg.min_inliers,
                 });
             }
-            if iter == cfg.iterations {
+            if iter == cfg.iterations || converged {
                 break;
             }
             // Damping keeps an unobserved direction (a corridor's axis) where it is.
@@ -294,10 +313,8 @@ impl ScanMatcher {
                 pose.y + step[1],
                 wrap_angle(pose.theta + step[2]),
             );
-            if step[0].hypot(step[1]) < 1e-5 && step[2].abs() < 1e-6 {
-                // Converged: one more pass for the Hessian at the final pose.
-                continue;
-            }
+            // Converged: one more pass for the Hessian at the final pose.
+            converged = step[0].hypot(step[1]) < 1e-4 && step[2].abs() < 1e-4;
         }
         // 3. Covariance σ² H⁻¹, per eigen-direction, capped where H sees nothing.
         let rms = (sq / inliers as f64).sqrt();
@@ -441,8 +458,8 @@ mod tests {
         for (dx, dy, dth) in [
             (0.12, 0.0, 0.0),
             (-0.12, 0.08, 0.0),
-            (0.05, -0.1, 0.03),
-            (-0.08, -0.05, -0.03),
+            (0.05, -0.1, 0.025),
+            (-0.08, -0.05, -0.025),
         ] {
             let init = Pose2::new(truth.x + dx, truth.y + dy, truth.theta + dth);
             let r = m.refine(init, &pts).expect("refined");
