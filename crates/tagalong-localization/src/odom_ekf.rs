@@ -67,12 +67,15 @@ pub struct OdomEkfConfig {
     pub wheel_omega_sigma: f64,
     /// IMU gyro yaw-rate noise, rad/s (1σ). Default 0.02.
     pub imu_yaw_rate_sigma: f64,
-    /// Noise of a wheel message that reads exactly zero speed and yaw rate, m/s and rad/s
-    /// (1σ): a differential drive whose wheels do not turn is not moving, whatever the gyro
+    /// Noise of a wheel message that reads zero speed and yaw rate (below
+    /// `stationary_threshold`), m/s and rad/s (1σ): a differential drive whose wheels do not turn is not moving, whatever the gyro
     /// says (a zero-velocity update; [`OdomFusion`] also leaves the gyro out until the wheels
     /// turn again). Without it a standing robot turns at the gyro's bias, 0.1° per second
     /// and more, with AMCL's motion gate closed. Default 0.001.
     pub stationary_sigma: f64,
+    /// Wheel speed (m/s) and yaw rate (rad/s) below which the wheels count as at rest (an
+    /// encoder that counts no tick in a period). Default 1e-4.
+    pub stationary_threshold: f64,
     /// Initial variance of every state, in the state's units squared. Default 1e-9
     /// (`robot_localization`'s `initial_estimate_covariance`): the odom frame starts exactly
     /// at the robot.
@@ -95,6 +98,7 @@ impl Default for OdomEkfConfig {
             wheel_omega_sigma: 0.1,
             imu_yaw_rate_sigma: 0.02,
             stationary_sigma: 0.001,
+            stationary_threshold: 1e-4,
             initial_variance: 1e-9,
             max_speed: 20.0,
             max_yaw_rate: 20.0,
@@ -215,7 +219,7 @@ impl OdomEkf {
         let mut h = SMatrix::<f64, 2, N>::zeros();
         h[(0, IV)] = 1.0;
         h[(1, IW)] = 1.0;
-        let stationary = v == 0.0 && omega == 0.0;
+        let stationary = self.at_rest(v, omega);
         let (sv, sw) = if stationary {
             (self.cfg.stationary_sigma, self.cfg.stationary_sigma)
         } else {
@@ -236,6 +240,14 @@ impl OdomEkf {
         h[(0, IW)] = 1.0;
         let r = SMatrix::<f64, 1, 1>::new(self.cfg.imu_yaw_rate_sigma.powi(2));
         kalman_update(b, SVector::<f64, 1>::new(yaw_rate), &h, &r)
+    }
+}
+
+impl OdomEkf {
+    /// Whether wheel readings `v` (m/s), `omega` (rad/s) mean the base is at rest.
+    pub fn at_rest(&self, v: f64, omega: f64) -> bool {
+        let t = self.cfg.stationary_threshold;
+        v.abs() < t && omega.abs() < t
     }
 }
 
@@ -292,7 +304,7 @@ pub struct OdomFusion {
     ekf: OdomEkf,
     belief: OdomBelief,
     last_stamp: Option<Stamp>,
-    /// The newest wheel message read exactly zero speed and yaw rate.
+    /// The newest wheel message read the wheels at rest.
     at_rest: bool,
 }
 
@@ -318,12 +330,12 @@ impl OdomFusion {
         let prior = self.predicted_to(m.stamp)?;
         self.belief = self.ekf.update_wheel(&prior, m.v, m.omega)?;
         self.last_stamp = Some(m.stamp);
-        self.at_rest = m.v == 0.0 && m.omega == 0.0;
+        self.at_rest = self.ekf.at_rest(m.v, m.omega);
         Ok(())
     }
 
     /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used). While the wheels
-    /// read exactly zero (see [`OdomEkfConfig::stationary_sigma`]) the gyro's reading is its
+    /// read zero (see [`OdomEkfConfig::stationary_sigma`]) the gyro's reading is its
     /// bias, and only the time is advanced.
     pub fn push_imu(&mut self, m: &ImuSample) -> Result<(), OdomError> {
         let prior = self.predicted_to(m.stamp)?;

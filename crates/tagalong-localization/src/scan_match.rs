@@ -106,6 +106,8 @@ pub enum ScanMatchError {
 pub struct ScanMatcher {
     cfg: ScanMatchConfig,
     grid_from_map: Pose2,
+    /// The grid's rotation in the map frame, to turn gradients back into the map frame.
+    map_from_grid_rotation: Pose2,
     inv_resolution: f64,
     width: usize,
     height: usize,
@@ -148,6 +150,7 @@ impl ScanMatcher {
             .collect();
         Self {
             grid_from_map: grid.origin.inverse(),
+            map_from_grid_rotation: Pose2::new(0.0, 0.0, grid.origin.theta),
             inv_resolution: 1.0 / grid.resolution,
             width: grid.width,
             height: grid.height,
@@ -164,22 +167,9 @@ impl ScanMatcher {
     /// Signed distance (m) from `p` (map frame) to the nearest obstacle face and its
     /// gradient, bilinear between cell centres. Outside the grid: the clamp, no gradient.
     fn distance(&self, p: Point2) -> (f64, Point2) {
-        let q = self.grid_from_map * p;
-        let gx = q.x * self.inv_resolution - 0.5;
-        let gy = q.y * self.inv_resolution - 0.5;
-        let (w, h) = (self.width as f64, self.height as f64);
-        if !(gx >= 0.0 && gy >= 0.0 && gx < w - 1.0 && gy < h - 1.0) {
+        let Some((fx, fy, [d00, d10, d01, d11])) = self.corners(p) else {
             return (self.clamp, Point2::ZERO);
-        }
-        let (ix, iy) = (gx as usize, gy as usize);
-        let (fx, fy) = (gx - ix as f64, gy - iy as f64);
-        let at = |x: usize, y: usize| self.sdf[y * self.width + x] as f64;
-        let (d00, d10, d01, d11) = (
-            at(ix, iy),
-            at(ix + 1, iy),
-            at(ix, iy + 1),
-            at(ix + 1, iy + 1),
-        );
+        };
         let d = d00 * (1.0 - fx) * (1.0 - fy)
             + d10 * fx * (1.0 - fy)
             + d01 * (1.0 - fx) * fy
@@ -188,10 +178,40 @@ impl ScanMatcher {
         let ddy = ((d01 - d00) * (1.0 - fx) + (d11 - d10) * fx) * self.inv_resolution;
         // The gradient in the map frame (the grid may be rotated).
         let g = self
-            .grid_from_map
-            .inverse()
+            .map_from_grid_rotation
             .rotate_vector(Point2::new(ddx, ddy));
         (d, g)
+    }
+
+    /// The signed distance alone (the correlative search's hot path).
+    fn distance_only(&self, p: Point2) -> f64 {
+        let Some((fx, fy, [d00, d10, d01, d11])) = self.corners(p) else {
+            return self.clamp;
+        };
+        let top = d01 + (d11 - d01) * fx;
+        let bottom = d00 + (d10 - d00) * fx;
+        bottom + (top - bottom) * fy
+    }
+
+    /// The fractional position within, and the field at the four corners of, the cell
+    /// square of centres around `p`; `None` outside the grid.
+    #[inline]
+    fn corners(&self, p: Point2) -> Option<(f64, f64, [f64; 4])> {
+        let q = self.grid_from_map * p;
+        let gx = q.x * self.inv_resolution - 0.5;
+        let gy = q.y * self.inv_resolution - 0.5;
+        let (w, h) = (self.width as f64, self.height as f64);
+        if !(gx >= 0.0 && gy >= 0.0 && gx < w - 1.0 && gy < h - 1.0) {
+            return None;
+        }
+        let (ix, iy) = (gx as usize, gy as usize);
+        let i = iy * self.width + ix;
+        let at = |k: usize| self.sdf[k] as f64;
+        Some((
+            gx - ix as f64,
+            gy - iy as f64,
+            [at(i), at(i + 1), at(i + self.width), at(i + self.width + 1)],
+        ))
     }
 
     /// The correlative score of a pose: Σ exp(-r²/2σ²) over every `stride`-th point,
@@ -207,7 +227,7 @@ impl ScanMatcher {
             .iter()
             .step_by(stride)
             .map(|&e| {
-                let r = self.distance(map_from_base * e).0;
+                let r = self.distance_only(map_from_base * e);
                 (-(r * r) / s2).exp()
             })
             .sum()
