@@ -33,9 +33,11 @@ proptest! {
         huge in prop_oneof![Just(0.0), Just(1e12), Just(-1e15), Just(1e300)],
     ) {
         let grid = plain_corridor();
-        let mut cfg = AmclConfig::default();
-        cfg.max_particles = 300;
-        cfg.min_particles = 100;
+        let cfg = AmclConfig {
+            max_particles: 300,
+            min_particles: 100,
+            ..AmclConfig::default()
+        };
         let mut amcl = Amcl::new(cfg, &grid);
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut world = ChaCha8Rng::seed_from_u64(2);
