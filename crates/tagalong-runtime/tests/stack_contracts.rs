@@ -484,7 +484,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     #[test]
-    #[ignore = "bug: tagalong-localization panics on absurd finite inputs: OdomEkf takes v = 1e300 and its covariance overflows to NaN (debug_assert_psd, odom_ekf.rs:240); v = 1e3 over a 1e6 s clock jump overflows AMCL's KLD bin keys (kld.rs:135, add with overflow)"]
+    #[ignore = "bug: with 1e300 inputs a DeepSORT track's covariance overflows (tracking/src/deepsort.rs:452, cov not finite). The localisation half of this bug (OdomEkf taking v = 1e300; KLD bin keys overflowing after a 1e6 s jump) is fixed and covered by tagalong-localization/tests/hostile.rs"]
     fn hostile_messages_never_panic(msgs in prop::collection::vec(msg(1e300, 1e6), 1..60)) {
         feed_hostile(msgs)?;
     }
