@@ -8,6 +8,7 @@
 //! per predictor (`tagalong bench`).
 
 pub mod events;
+pub mod localization;
 pub mod mot;
 pub mod run_metrics;
 pub mod safety;

@@ -81,6 +81,8 @@ pub struct LocalizationMetrics {
     pub ate_rmse_m: f64,
     /// RMSE of its heading, degrees.
     pub ate_rmse_deg: f64,
+    /// The error split along and across the true heading (mean signed, mean absolute, RMSE).
+    pub track: crate::localization::TrackErrorStats,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,6 +125,7 @@ pub struct RunAccumulator {
     loc_sq: f64,
     loc_th_sq: f64,
     loc_n: usize,
+    loc_track: crate::localization::TrackErrorAccumulator,
     tgt_sq: f64,
     tgt_n: usize,
     mot_frames: Vec<MotFrame<Point2>>,
@@ -136,6 +139,7 @@ impl RunAccumulator {
         self.loc_sq += d * d;
         self.loc_th_sq += wrap_angle(estimate.theta - truth.theta).powi(2);
         self.loc_n += 1;
+        self.loc_track.push(estimate, truth);
     }
 
     /// One tick's target estimate while the target is observable and tracked.
@@ -212,6 +216,7 @@ impl RunAccumulator {
                 ate_rmse_deg: (self.loc_th_sq / self.loc_n.max(1) as f64)
                     .sqrt()
                     .to_degrees(),
+                track: self.loc_track.stats(),
             },
             tracking: TrackingMetrics {
                 target_rmse_visible_m: (self.tgt_n > 0)

@@ -36,6 +36,14 @@ pub enum OdomError {
     /// The innovation covariance could not be inverted (degenerate noise parameters).
     #[error("singular innovation covariance")]
     SingularInnovation,
+    /// A measured velocity is finite but beyond what a ground robot can do (a corrupted
+    /// message: squared, 1e300 m/s overflows the covariance to NaN).
+    #[error("{quantity} {value} is beyond the plausible limit {limit}")]
+    Implausible {
+        quantity: &'static str,
+        value: f64,
+        limit: f64,
+    },
 }
 
 /// Noise parameters of the odometry EKF. Process noise follows `robot_localization`'s
@@ -59,10 +67,24 @@ pub struct OdomEkfConfig {
     pub wheel_omega_sigma: f64,
     /// IMU gyro yaw-rate noise, rad/s (1σ). Default 0.02.
     pub imu_yaw_rate_sigma: f64,
+    /// Noise of a wheel message that reads zero speed and yaw rate (below
+    /// `stationary_threshold`), m/s and rad/s (1σ): a differential drive whose wheels do not turn is not moving, whatever the gyro
+    /// says (a zero-velocity update; [`OdomFusion`] also leaves the gyro out until the wheels
+    /// turn again). Without it a standing robot turns at the gyro's bias, 0.1° per second
+    /// and more, with AMCL's motion gate closed. Default 0.001.
+    pub stationary_sigma: f64,
+    /// Wheel speed (m/s) and yaw rate (rad/s) below which the wheels count as at rest (an
+    /// encoder that counts no tick in a period). Default 1e-4.
+    pub stationary_threshold: f64,
     /// Initial variance of every state, in the state's units squared. Default 1e-9
     /// (`robot_localization`'s `initial_estimate_covariance`): the odom frame starts exactly
     /// at the robot.
     pub initial_variance: f64,
+    /// Largest plausible forward speed, m/s; a wheel message beyond it is rejected with
+    /// [`OdomError::Implausible`]. Default 20.
+    pub max_speed: f64,
+    /// Largest plausible yaw rate, rad/s, for wheel and gyro alike. Default 20.
+    pub max_yaw_rate: f64,
 }
 
 impl Default for OdomEkfConfig {
@@ -75,7 +97,11 @@ impl Default for OdomEkfConfig {
             wheel_v_sigma: 0.05,
             wheel_omega_sigma: 0.1,
             imu_yaw_rate_sigma: 0.02,
+            stationary_sigma: 0.001,
+            stationary_threshold: 1e-4,
             initial_variance: 1e-9,
+            max_speed: 20.0,
+            max_yaw_rate: 20.0,
         }
     }
 }
@@ -188,13 +214,19 @@ impl OdomEkf {
         if !(v.is_finite() && omega.is_finite()) {
             return Err(OdomError::NonFinite);
         }
+        plausible("speed (m/s)", v, self.cfg.max_speed)?;
+        plausible("yaw rate (rad/s)", omega, self.cfg.max_yaw_rate)?;
         let mut h = SMatrix::<f64, 2, N>::zeros();
         h[(0, IV)] = 1.0;
         h[(1, IW)] = 1.0;
-        let r = SMatrix::<f64, 2, 2>::from_diagonal(&SVector::<f64, 2>::new(
-            self.cfg.wheel_v_sigma.powi(2),
-            self.cfg.wheel_omega_sigma.powi(2),
-        ));
+        let stationary = self.at_rest(v, omega);
+        let (sv, sw) = if stationary {
+            (self.cfg.stationary_sigma, self.cfg.stationary_sigma)
+        } else {
+            (self.cfg.wheel_v_sigma, self.cfg.wheel_omega_sigma)
+        };
+        let r =
+            SMatrix::<f64, 2, 2>::from_diagonal(&SVector::<f64, 2>::new(sv.powi(2), sw.powi(2)));
         kalman_update(b, SVector::<f64, 2>::new(v, omega), &h, &r)
     }
 
@@ -203,11 +235,31 @@ impl OdomEkf {
         if !yaw_rate.is_finite() {
             return Err(OdomError::NonFinite);
         }
+        plausible("yaw rate (rad/s)", yaw_rate, self.cfg.max_yaw_rate)?;
         let mut h = SMatrix::<f64, 1, N>::zeros();
         h[(0, IW)] = 1.0;
         let r = SMatrix::<f64, 1, 1>::new(self.cfg.imu_yaw_rate_sigma.powi(2));
         kalman_update(b, SVector::<f64, 1>::new(yaw_rate), &h, &r)
     }
+}
+
+impl OdomEkf {
+    /// Whether wheel readings `v` (m/s), `omega` (rad/s) mean the base is at rest.
+    pub fn at_rest(&self, v: f64, omega: f64) -> bool {
+        let t = self.cfg.stationary_threshold;
+        v.abs() < t && omega.abs() < t
+    }
+}
+
+fn plausible(quantity: &'static str, value: f64, limit: f64) -> Result<(), OdomError> {
+    if value.abs() > limit {
+        return Err(OdomError::Implausible {
+            quantity,
+            value,
+            limit,
+        });
+    }
+    Ok(())
 }
 
 /// Linear Kalman update with a Joseph-form covariance (keeps P PSD under rounding).
@@ -252,6 +304,8 @@ pub struct OdomFusion {
     ekf: OdomEkf,
     belief: OdomBelief,
     last_stamp: Option<Stamp>,
+    /// The newest wheel message read the wheels at rest.
+    at_rest: bool,
 }
 
 impl OdomFusion {
@@ -266,6 +320,7 @@ impl OdomFusion {
             ekf,
             belief,
             last_stamp: None,
+            at_rest: false,
         }
     }
 
@@ -275,12 +330,23 @@ impl OdomFusion {
         let prior = self.predicted_to(m.stamp)?;
         self.belief = self.ekf.update_wheel(&prior, m.v, m.omega)?;
         self.last_stamp = Some(m.stamp);
+        self.at_rest = self.ekf.at_rest(m.v, m.omega);
         Ok(())
     }
 
-    /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used).
+    /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used). While the wheels
+    /// read zero (see [`OdomEkfConfig::stationary_sigma`]) the gyro's reading is its
+    /// bias, and only the time is advanced.
     pub fn push_imu(&mut self, m: &ImuSample) -> Result<(), OdomError> {
         let prior = self.predicted_to(m.stamp)?;
+        if self.at_rest {
+            if !m.yaw_rate.is_finite() {
+                return Err(OdomError::NonFinite);
+            }
+            self.belief = prior;
+            self.last_stamp = Some(m.stamp);
+            return Ok(());
+        }
         self.belief = self.ekf.update_imu(&prior, m.yaw_rate)?;
         self.last_stamp = Some(m.stamp);
         Ok(())
@@ -313,6 +379,21 @@ impl OdomFusion {
     /// The fused, smooth base pose in the odom frame at the last fused stamp.
     pub fn odom_from_base(&self) -> Pose2 {
         self.belief.odom_from_base()
+    }
+
+    /// The pose extrapolated at the fused velocities to `stamp`, at most `max_s` seconds past
+    /// the last fused message (a stalled odometry stream must not carry the pose away);
+    /// stamps before the last fused one return the last fused pose. The stack asks for its
+    /// tick time and a scan's capture time: the newest wheel message is up to one period
+    /// (20 ms at 50 Hz) old, which would otherwise read as the estimate trailing the robot.
+    pub fn odom_from_base_extrapolated(&self, stamp: Stamp, max_s: f64) -> Pose2 {
+        match self.last_stamp {
+            Some(last) if stamp.is_finite() && stamp > last => {
+                let dt = stamp.since(last).min(max_s.max(0.0));
+                self.odom_from_base_at(last.offset(dt))
+            }
+            _ => self.odom_from_base(),
+        }
     }
 
     /// The pose extrapolated to `stamp` (e.g. a scan's capture time) without changing the
@@ -364,6 +445,77 @@ mod tests {
             Err(OdomError::NonFinite)
         );
         assert_eq!(ekf.update_imu(&b, f64::INFINITY), Err(OdomError::NonFinite));
+    }
+
+    #[test]
+    fn extrapolation_reaches_the_asked_stamp_but_no_further_than_its_cap() {
+        let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+        for k in 0..200 {
+            let m = WheelOdometry {
+                stamp: Stamp(k as f64 * 0.02),
+                odom_from_base: Pose2::IDENTITY,
+                v: 1.0,
+                omega: 0.0,
+            };
+            f.push_wheel(&m).unwrap();
+        }
+        let last = f.odom_from_base();
+        let v = f.belief().v();
+        let ahead = f.odom_from_base_extrapolated(Stamp(3.98 + 0.015), 0.1);
+        assert!(
+            (ahead.x - last.x - 0.015 * v).abs() < 1e-9,
+            "{ahead:?} vs {last:?}"
+        );
+        let capped = f.odom_from_base_extrapolated(Stamp(100.0), 0.1);
+        assert!((capped.x - last.x - 0.1 * v).abs() < 1e-9);
+        assert_eq!(f.odom_from_base_extrapolated(Stamp(1.0), 0.1), last);
+    }
+
+    #[test]
+    fn wheels_at_rest_keep_a_biased_gyro_from_turning_the_robot() {
+        let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+        // 100 s standing still: wheels read exactly 0 at 50 Hz, the gyro 0.002 rad/s of bias
+        // at 100 Hz.
+        for k in 0..10_000 {
+            let stamp = Stamp(k as f64 * 0.01);
+            if k % 2 == 0 {
+                let m = WheelOdometry {
+                    stamp,
+                    odom_from_base: Pose2::IDENTITY,
+                    v: 0.0,
+                    omega: 0.0,
+                };
+                f.push_wheel(&m).unwrap();
+            }
+            f.push_imu(&ImuSample {
+                stamp,
+                yaw_rate: 0.002,
+                accel_x: 0.0,
+            })
+            .unwrap();
+        }
+        // The bias alone would have turned it 0.2 rad (11°).
+        let th = f.odom_from_base().theta;
+        assert!(th.abs() < 0.2 * 0.01, "turned {th} rad standing still");
+    }
+
+    #[test]
+    fn absurd_finite_velocities_are_a_typed_error() {
+        let ekf = OdomEkf::new(OdomEkfConfig::default());
+        let b = ekf.initial_belief(Pose2::IDENTITY);
+        assert!(matches!(
+            ekf.update_wheel(&b, 1e300, 0.0),
+            Err(OdomError::Implausible { value, .. }) if value == 1e300
+        ));
+        assert!(matches!(
+            ekf.update_wheel(&b, 0.5, -1e300),
+            Err(OdomError::Implausible { .. })
+        ));
+        assert!(matches!(
+            ekf.update_imu(&b, 1e300),
+            Err(OdomError::Implausible { .. })
+        ));
+        assert!(ekf.update_wheel(&b, 2.0, 1.0).is_ok());
     }
 
     #[test]
