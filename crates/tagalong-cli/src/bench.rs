@@ -29,6 +29,10 @@ pub struct BenchArgs {
     /// the paper suite, `none` included (docs/benchmarks.md).
     #[arg(long, default_value_t = 24)]
     pub seeds: u64,
+    /// Run seeds OFFSET+1 ..= OFFSET+K instead of 1..=K (report on seeds not tuned on).
+    /// Default 0.
+    #[arg(long, default_value_t = 0)]
+    pub seed_offset: u64,
     /// Predictors to compare (all four by default, in the same run).
     #[arg(long, value_delimiter = ',', default_value = "none,cv,map,belief")]
     pub predictors: Vec<PredictorKind>,
@@ -235,7 +239,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let scenarios = suite_scenarios(&a.suite)?;
     let mut jobs = Vec::new();
     for s in &scenarios {
-        for seed in 1..=a.seeds {
+        for seed in a.seed_offset + 1..=a.seed_offset + a.seeds {
             for &p in &a.predictors {
                 jobs.push((s.clone(), seed, p));
             }
@@ -599,6 +603,9 @@ fn reproduce_flags(a: &BenchArgs) -> String {
     let mut f = String::new();
     if matches!(a.driver, crate::commands::DriverArg::Truth) {
         f.push_str(" --driver truth");
+    }
+    if a.seed_offset > 0 {
+        let _ = write!(f, " --seed-offset {}", a.seed_offset);
     }
     if let Some(c) = &a.config {
         let _ = write!(f, " --config {}", c.display());

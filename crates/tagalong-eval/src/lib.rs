@@ -6,6 +6,7 @@
 //! of the simulator's internals or the stack's internals: it reads plain timelines.
 
 pub mod events;
+pub mod ghosts;
 pub mod mot;
 pub mod stats;
 

@@ -213,6 +213,12 @@ pub struct TrackingMetrics {
     pub motp_m: Option<f64>,
     pub idf1: Option<f64>,
     pub mot_id_switches: usize,
+    /// Ghost person tracks (measured > 1 m from every true person for ≥ 1 s,
+    /// `tagalong_eval::ghosts`), per minute and in all.
+    #[serde(default)]
+    pub ghosts_per_min: f64,
+    #[serde(default)]
+    pub ghost_tracks: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -335,6 +341,7 @@ pub fn run_scenario(
     let (mut tgt_sq, mut tgt_n) = (0.0, 0usize);
     let mut mot_frames: Vec<tagalong_eval::mot::MotFrame<Point2>> = Vec::new();
     let mut next_mot = 0.0;
+    let mut ghost_frames: Vec<tagalong_eval::ghosts::GhostFrame> = Vec::new();
 
     while !sim.is_done() {
         for msg in sim.step(cmd) {
@@ -423,6 +430,15 @@ pub fn run_scenario(
                 .collect();
             let hyp: Vec<(u64, Point2)> = out.people.iter().map(|p| (p.id, p.position)).collect();
             mot_frames.push(tagalong_eval::mot::MotFrame { gt, hyp });
+            ghost_frames.push(tagalong_eval::ghosts::GhostFrame {
+                t: now.secs(),
+                truth: truth.people.iter().map(|p| p.position).collect(),
+                hyp: out
+                    .people
+                    .iter()
+                    .map(|p| (p.id, p.position, p.measured))
+                    .collect(),
+            });
         }
         if now.secs() >= next_trace {
             next_trace += opts.trace_period_s;
@@ -485,6 +501,7 @@ pub fn run_scenario(
         .filter(|e| matches!(e.outcome, tagalong_eval::EventOutcome::Late { .. }))
         .count();
     let mot = tagalong_eval::mot::evaluate(&mot_frames, tagalong_eval::mot::euclidean, 0.5);
+    let ghosts = tagalong_eval::ghosts::ghost_tracks(&ghost_frames, &Default::default());
     let metrics = RunMetrics {
         scenario: scenario.name.clone(),
         seed: opts.seed,
@@ -533,6 +550,8 @@ pub fn run_scenario(
             motp_m: mot.motp.is_finite().then_some(mot.motp),
             idf1: mot.idf1.is_finite().then_some(mot.idf1),
             mot_id_switches: mot.id_switches,
+            ghosts_per_min: ghosts.per_minute,
+            ghost_tracks: ghosts.ghost_tracks,
         },
         tick_latency_us: LatencyMetrics {
             p50: tagalong_eval::stats::quantile(&latencies, 0.5).unwrap_or(0.0),

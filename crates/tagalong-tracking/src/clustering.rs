@@ -30,8 +30,10 @@ pub struct ClusteringConfig {
     pub min_points: usize,
     /// A person-like cluster is at most this wide (end to end), m. Default 0.8.
     pub max_person_width: f64,
-    /// Body radius for the centre estimate, m. Default 0.2 (the simulator's people are
-    /// 0.2–0.25 m cylinders).
+    /// Nominal body radius for the centre estimate (the fit's prior and starting radius), m.
+    /// Default 0.225 (the middle of the simulator's 0.2–0.25 m cylinders; with 0.2 a half-seen
+    /// 0.25 m body came out 4.8 cm off, with 0.225 at most 3.2 cm,
+    /// `a_half_seen_bodys_centre_is_within_4_cm_of_the_true_centre`).
     pub body_radius: f64,
     /// Dilation of the map's occupied cells when flagging wall points, cells. Default 2.
     pub wall_dilation_cells: usize,
@@ -40,6 +42,23 @@ pub struct ClusteringConfig {
     /// Runs of wall/off-wall flags shorter than this are absorbed by their neighbours
     /// (one noisy point must not split a person). Default 2.
     pub min_flag_run: usize,
+    /// Body radii are estimated by the centre fit within [`body_radius_min`,
+    /// `body_radius_max`] around `body_radius` (`crate::body::fit_body`); equal bounds fix the
+    /// radius at `body_radius` (the earlier known-radius fit), m. Defaults 0.15 and 0.3.
+    pub body_radius_min: f64,
+    pub body_radius_max: f64,
+    /// A body bulges toward the sensor: the mean distance of a cluster's inner points in
+    /// front of the chord between its end points must reach this for the cluster to count
+    /// as evidence of a person when starting a track, m. A straight wall fragment or the
+    /// back of a door recess gives ≈ 0 (or less: concave), a 0.2 m body ≈ 0.05–0.15.
+    /// `body_shaped` is true for every person-like cluster when 0 or less. Default 0.02.
+    pub min_bulge: f64,
+    /// A body-shaped cluster also fits the body-radius circle around its centre within this
+    /// RMS, m (`Cluster::fit_rms`; ≤ 0 turns the test off). Default 0.017 (bodies in the
+    /// simulator: 99th percentile 0.012 with 1 cm range noise; wall corners 0.017–0.026).
+    pub max_fit_rms: f64,
+    /// `Cluster::wall_distance` is searched up to this far, m. Default 0.3.
+    pub wall_search_radius: f64,
 }
 
 impl Default for ClusteringConfig {
@@ -49,10 +68,15 @@ impl Default for ClusteringConfig {
             max_gap_beams: 2,
             min_points: 3,
             max_person_width: 0.8,
-            body_radius: 0.2,
+            body_radius: 0.225,
             wall_dilation_cells: 2,
             wall_fraction: 0.5,
             min_flag_run: 2,
+            body_radius_min: 0.15,
+            body_radius_max: 0.3,
+            min_bulge: 0.02,
+            max_fit_rms: 0.017,
+            wall_search_radius: 0.3,
         }
     }
 }
@@ -83,12 +107,45 @@ pub struct Cluster {
     pub width: f64,
     /// Fraction of points on the (dilated) static map.
     pub wall_fraction: f64,
+    /// Mean distance of the inner points in front of the end-to-end chord, toward the
+    /// sensor, m (negative: concave; 0 with fewer than 3 points).
+    pub bulge: f64,
+    /// Person-like and convex toward the sensor like a body (`bulge ≥ min_bulge`): evidence
+    /// a track may be started from.
+    pub body_shaped: bool,
+    /// RMS distance of the points from the fitted body circle around `centre`, m
+    /// (≈ the range noise for a body; a wall corner or fragment fits worse). 0 for
+    /// non-person clusters.
+    pub fit_rms: f64,
+    /// Distance from `centre` to the nearest occupied map cell (centre to centre), m, capped
+    /// at `wall_search_radius`; only computed for person-like clusters (else 0).
+    pub wall_distance: f64,
 }
 
 impl Cluster {
     pub fn is_person(&self) -> bool {
         self.kind == ClusterKind::Person
     }
+}
+
+/// Mean signed distance of the inner points of `points` (in beam order) in front of the
+/// chord from the first to the last point, toward `sensor`, m. 0 with fewer than 3 points or
+/// a degenerate chord.
+pub fn bulge_toward(points: &[Point2], sensor: Point2) -> f64 {
+    if points.len() < 3 {
+        return 0.0;
+    }
+    let (a, b) = (points[0], points[points.len() - 1]);
+    let Some(dir) = (b - a).normalized() else {
+        return 0.0;
+    };
+    // Unit normal of the chord pointing to the sensor's side.
+    let mut n = dir.perp_left();
+    if (sensor - a).dot(n) < 0.0 {
+        n = n * -1.0;
+    }
+    let inner = &points[1..points.len() - 1];
+    inner.iter().map(|&p| (p - a).dot(n)).sum::<f64>() / inner.len() as f64
 }
 
 /// The segmenter: parameters plus a reusable scratch buffer.
@@ -184,10 +241,28 @@ impl Clusterer {
                 } else {
                     ClusterKind::Person
                 };
-                let centre = if kind == ClusterKind::Person {
-                    body_centre(&points, sensor, cfg.body_radius)
+                let person = kind == ClusterKind::Person;
+                let (centre, radius) = if person {
+                    crate::body::fit_body(
+                        &points,
+                        sensor,
+                        cfg.body_radius,
+                        cfg.body_radius_min,
+                        cfg.body_radius_max,
+                    )
                 } else {
-                    mean(&points)
+                    (mean(&points), cfg.body_radius)
+                };
+                let bulge = bulge_toward(&points, sensor);
+                let fit_rms = if person {
+                    circle_rms(&points, centre, radius)
+                } else {
+                    0.0
+                };
+                let wall_distance = if person {
+                    distance_to_occupied(grid, centre, cfg.wall_search_radius)
+                } else {
+                    0.0
                 };
                 out.push(Cluster {
                     kind,
@@ -197,6 +272,12 @@ impl Clusterer {
                     points,
                     width,
                     wall_fraction: on_wall,
+                    bulge,
+                    body_shaped: person
+                        && (cfg.min_bulge <= 0.0 || bulge >= cfg.min_bulge)
+                        && (cfg.max_fit_rms <= 0.0 || fit_rms <= cfg.max_fit_rms),
+                    fit_rms,
+                    wall_distance,
                 });
             }
         }
@@ -236,6 +317,41 @@ fn near_occupied(grid: &OccupancyGrid, p: Point2, dilation: usize) -> bool {
         }
     }
     false
+}
+
+/// Distance from `p` to the centre of the nearest occupied cell, searched up to `radius` m
+/// (returned when none is nearer, or when `p` is off the grid).
+pub fn distance_to_occupied(grid: &OccupancyGrid, p: Point2, radius: f64) -> f64 {
+    let radius = if radius.is_finite() {
+        radius.max(0.0)
+    } else {
+        0.0
+    };
+    let Some(c) = grid.cell_of(p) else {
+        return radius;
+    };
+    let res = grid.resolution;
+    if !(res > 0.0) {
+        return radius;
+    }
+    let d = (radius / res).ceil() as isize;
+    let mut best = radius;
+    for dy in -d..=d {
+        for dx in -d..=d {
+            let (ix, iy) = (c.ix as isize + dx, c.iy as isize + dy);
+            if ix < 0 || iy < 0 || ix >= grid.width as isize || iy >= grid.height as isize {
+                continue;
+            }
+            if grid.cells[iy as usize * grid.width + ix as usize] == OccupancyState::Occupied {
+                let q = grid.cell_center(tagalong_core::CellIndex {
+                    ix: ix as usize,
+                    iy: iy as usize,
+                });
+                best = best.min(q.distance(p));
+            }
+        }
+    }
+    best
 }
 
 /// Split a segment into runs of equal wall flag, after giving runs shorter than `min_run`
@@ -321,6 +437,18 @@ pub fn body_centre(points: &[Point2], sensor: Point2, radius: f64) -> Point2 {
     } else {
         start
     }
+}
+
+/// RMS of `|pᵢ − centre| − radius` over `points`, m (0 for none).
+pub fn circle_rms(points: &[Point2], centre: Point2, radius: f64) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    let ss: f64 = points
+        .iter()
+        .map(|&p| (p.distance(centre) - radius).powi(2))
+        .sum();
+    (ss / points.len() as f64).sqrt()
 }
 
 /// Synthetic scans for tests and benches: circles (people) plus the grid's walls.

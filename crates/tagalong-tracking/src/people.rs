@@ -6,6 +6,7 @@
 
 use crate::assignment::{assign_gated, CostMatrix};
 use crate::clustering::Cluster;
+use crate::lifecycle::TrackLifecycleConfig;
 use crate::person_ekf::{PersonBelief, PersonEkf};
 use nalgebra::{Matrix4, Vector4};
 use serde::{Deserialize, Serialize};
@@ -38,6 +39,9 @@ pub struct FusionConfig {
     /// its feet are out of view, and its seed comes from the LiDAR cluster on its bearing
     /// instead of the floor point, px. Default 2.
     pub truncation_margin_px: f64,
+    /// Births and deaths of tracks (tentative until a person is evidenced), see
+    /// [`crate::lifecycle`].
+    pub lifecycle: TrackLifecycleConfig,
 }
 
 impl Default for FusionConfig {
@@ -51,6 +55,7 @@ impl Default for FusionConfig {
             same_id_gate_distance: 1.5,
             track_outside_camera: true,
             truncation_margin_px: 2.0,
+            lifecycle: TrackLifecycleConfig::default(),
         }
     }
 }
@@ -81,6 +86,16 @@ pub struct PersonTrack {
     pub image_track_id: Option<u64>,
     /// Whether the latest scan updated it.
     pub measured: bool,
+    /// A person is evidenced (camera seed, or enough body-shaped hits); tentative tracks are
+    /// not reported as people ([`crate::lifecycle`]).
+    pub confirmed: bool,
+    /// Evidence-bearing hits while tentative.
+    pub hits: u32,
+    /// Consecutive scans without an update.
+    pub misses: u32,
+    /// Last update by a cluster that evidenced a person (seeded, or body-shaped away from
+    /// the walls).
+    pub last_evidence: Option<Stamp>,
     first: Option<(Point2, Stamp)>,
 }
 
@@ -194,6 +209,10 @@ impl PeopleTracker {
             updates: 0,
             image_track_id: None,
             measured: false,
+            confirmed: true,
+            hits: 0,
+            misses: 0,
+            last_evidence: None,
             first: None,
         });
         self.bind(id, image_track_id);
@@ -254,6 +273,16 @@ impl PeopleTracker {
         // image id pulls it to a cluster only if no other cluster lies nearer to its
         // prediction — when two people cross, the image tracker may swap ids, and geometry
         // must then win over the id.
+        let lc = &cfg.lifecycle;
+        let gated = lc.enabled;
+        // Evidence that a person is there, enough to start or confirm a track.
+        let evidence: Vec<bool> = (0..people.len())
+            .map(|c| {
+                !gated
+                    || cluster_seed[c].is_some()
+                    || (people[c].body_shaped && people[c].wall_distance >= lc.min_wall_distance)
+            })
+            .collect();
         let nearest: Vec<Option<usize>> = self
             .tracks
             .iter()
@@ -270,8 +299,19 @@ impl PeopleTracker {
             .iter()
             .map(|tr| spread_penalty(&self.ekf, &tr.belief))
             .collect();
-        let cost = CostMatrix::from_fn(self.tracks.len(), people.len(), |t, c| {
+        let cost = |t: usize, c: usize| -> f64 {
             let tr = &self.tracks[t];
+            if gated && !evidence[c] {
+                // No evidence of a person (not body-shaped, or against a wall): only a
+                // confirmed track that had evidence lately takes it (a grazing or occluded
+                // view of its person), never a hypothesis.
+                let recent = tr
+                    .last_evidence
+                    .is_some_and(|s| stamp.since(s) <= lc.shape_memory);
+                if !(tr.confirmed && recent) {
+                    return f64::INFINITY;
+                }
+            }
             let z = people[c].centre;
             let d = tr.belief.position().distance(z);
             let is_nearest = nearest[t] == Some(c);
@@ -297,11 +337,38 @@ impl PeopleTracker {
                     }
                 }
             }
+        };
+        // Two stages: confirmed tracks first, on every cluster; tentative ones on what is left
+        // (a hypothesis never takes a person's cluster from a person's track). Gated by the
+        // Mahalanobis distance above; the assignment's own gate only bounds the cost of
+        // leaving a track unmatched.
+        let gate = cfg.gate_chi2 + MAX_SPREAD_PENALTY;
+        let (first_rows, second_rows): (Vec<usize>, Vec<usize>) =
+            (0..self.tracks.len()).partition(|&t| !gated || self.tracks[t].confirmed);
+        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        let m1 = CostMatrix::from_fn(first_rows.len(), people.len(), |r, c| {
+            cost(first_rows[r], c)
         });
-        // Gated by the Mahalanobis distance above; the assignment's own gate only bounds the
-        // cost of leaving a track unmatched.
-        let pairs = assign_gated(&cost, cfg.gate_chi2 + MAX_SPREAD_PENALTY);
+        pairs.extend(
+            assign_gated(&m1, gate)
+                .into_iter()
+                .map(|(r, c)| (first_rows[r], c)),
+        );
         let mut cluster_used = vec![false; people.len()];
+        for &(_, c) in &pairs {
+            cluster_used[c] = true;
+        }
+        if !second_rows.is_empty() {
+            let cols: Vec<usize> = (0..people.len()).filter(|&c| !cluster_used[c]).collect();
+            let m2 = CostMatrix::from_fn(second_rows.len(), cols.len(), |r, c| {
+                cost(second_rows[r], cols[c])
+            });
+            pairs.extend(
+                assign_gated(&m2, gate)
+                    .into_iter()
+                    .map(|(r, c)| (second_rows[r], cols[c])),
+            );
+        }
         for t in &mut self.tracks {
             t.measured = false;
         }
@@ -319,19 +386,37 @@ impl PeopleTracker {
                 t.updates += 1;
                 t.last_lidar = Some(stamp);
                 t.measured = true;
+                t.misses = 0;
+                if evidence[ci] {
+                    t.last_evidence = Some(stamp);
+                }
+                if !t.confirmed && evidence[ci] {
+                    t.hits += 1;
+                    let seeded = cluster_seed[ci].is_some() && lc.seed_confirms;
+                    t.confirmed = seeded || t.hits >= lc.confirm_hits;
+                }
                 if t.first.is_none() {
                     t.first = Some((z, stamp));
                 }
-                // A track keeps its image id against a conflicting seed (see above).
+                // A track keeps its image id against a conflicting seed (see above); only a
+                // confirmed track carries one.
                 if let Some(img) = cluster_seed[ci] {
-                    if t.image_track_id.is_none_or(|own| own == img) {
+                    if t.confirmed && t.image_track_id.is_none_or(|own| own == img) {
                         bindings.push((t.id, img));
                     }
                 }
             }
         }
+        for t in &mut self.tracks {
+            if !t.measured {
+                t.misses = t.misses.saturating_add(1);
+            }
+        }
+        // Tentative tracks die on misses.
+        self.tracks
+            .retain(|t| t.confirmed || t.misses <= lc.max_tentative_misses);
         for ci in 0..people.len() {
-            if cluster_used[ci] {
+            if cluster_used[ci] || !evidence[ci] {
                 continue;
             }
             let z = people[ci].centre;
@@ -341,6 +426,7 @@ impl PeopleTracker {
             }
             let id = self.next_id;
             self.next_id += 1;
+            let confirmed = !gated || (seeded && lc.seed_confirms) || lc.confirm_hits <= 1;
             self.tracks.push(PersonTrack {
                 id,
                 belief: self.ekf.init(z),
@@ -350,10 +436,16 @@ impl PeopleTracker {
                 updates: 1,
                 image_track_id: None,
                 measured: true,
+                confirmed,
+                hits: 1,
+                misses: 0,
+                last_evidence: Some(stamp),
                 first: Some((z, stamp)),
             });
             if let Some(img) = cluster_seed[ci] {
-                bindings.push((id, img));
+                if confirmed {
+                    bindings.push((id, img));
+                }
             }
         }
         for (pid, img) in bindings {
@@ -365,10 +457,12 @@ impl PeopleTracker {
         }
     }
 
-    /// Every track as the planner's [`TrackedPerson`], in id order.
+    /// Every confirmed track as the planner's [`TrackedPerson`], in id order (tentative
+    /// tracks are hypotheses, not people).
     pub fn people(&self) -> Vec<TrackedPerson> {
         self.tracks
             .iter()
+            .filter(|t| t.confirmed)
             .map(PersonTrack::to_tracked_person)
             .collect()
     }
@@ -389,6 +483,10 @@ mod tests {
             last_beam: 0,
             width: 0.3,
             wall_fraction: 0.0,
+            bulge: 0.1,
+            body_shaped: true,
+            fit_rms: 0.01,
+            wall_distance: 0.3,
         }
     }
 
@@ -461,7 +559,11 @@ mod tests {
         // Mahalanobis terms, to the diffuse one. The walker's own track must keep it.
         let mut pt = tracker();
         let in_view = |_: Point2| false;
-        pt.update(Stamp(0.0), &[cluster(Point2::new(5.0, 5.0))], &[], &in_view);
+        // The other person, seen long enough to be confirmed (the lifecycle's 4 hits).
+        for k in -3..=0 {
+            let t = Stamp(k as f64 * 0.1);
+            pt.update(t, &[cluster(Point2::new(5.0, 5.0))], &[], &in_view);
+        }
         let stale = pt.tracks()[0].id;
         for k in 0..=30 {
             let t = k as f64 * 0.1;
@@ -546,13 +648,51 @@ mod tests {
 
     #[test]
     fn unobserved_tracks_are_pruned_after_five_seconds() {
+        // A confirmed person (4 hits, the lifecycle's default), last seen at t = 0.
         let mut pt = tracker();
-        pt.update(Stamp(0.0), &[cluster(Point2::new(1.0, 1.0))], &[], &|_| {
-            false
-        });
+        for k in -3..=0 {
+            let t = Stamp(k as f64 * 0.1);
+            pt.update(t, &[cluster(Point2::new(1.0, 1.0))], &[], &|_| false);
+        }
+        assert_eq!(pt.people().len(), 1);
         pt.update(Stamp(4.9), &[], &[], &|_| false);
         assert_eq!(pt.tracks().len(), 1);
         pt.update(Stamp(5.0), &[], &[], &|_| false);
         assert!(pt.tracks().is_empty());
+    }
+
+    #[test]
+    fn a_tentative_track_dies_on_misses_and_is_not_a_person() {
+        let mut pt = tracker();
+        pt.update(Stamp(0.0), &[cluster(Point2::new(1.0, 1.0))], &[], &|_| {
+            false
+        });
+        assert_eq!(pt.tracks().len(), 1);
+        assert!(pt.people().is_empty(), "one scan is no person");
+        pt.update(Stamp(0.1), &[], &[], &|_| false);
+        assert_eq!(pt.tracks().len(), 1, "one miss is allowed");
+        pt.update(Stamp(0.2), &[], &[], &|_| false);
+        assert!(pt.tracks().is_empty(), "two misses kill a hypothesis");
+    }
+
+    #[test]
+    fn a_seeded_cluster_is_a_person_at_once_and_an_unshaped_one_starts_nothing() {
+        let mut pt = tracker();
+        let seeds = [Seed {
+            image_track_id: 3,
+            position: Point2::new(2.0, 0.0),
+            stamp: Stamp(0.0),
+        }];
+        let mut flat = cluster(Point2::new(-3.0, 0.0));
+        flat.body_shaped = false;
+        pt.update(
+            Stamp(0.0),
+            &[cluster(Point2::new(2.0, 0.1)), flat],
+            &seeds,
+            &|p| p.x > 0.0,
+        );
+        assert_eq!(pt.tracks().len(), 1);
+        assert_eq!(pt.people().len(), 1);
+        assert!(pt.bound_to(3).is_some());
     }
 }

@@ -1,0 +1,63 @@
+//! Track lifecycle around the paper's per-person EKF: when a LiDAR track is taken to be a
+//! person (births), and when a track that was never more than a hypothesis dies.
+//!
+//! The paper starts a track for every person-like cluster (seeded by the camera, or outside
+//! its view) and prunes it after 5 s without a LiDAR update. A door recess, a wall fragment
+//! shifted off the static map by a few centimetres of localisation error, or clutter then
+//! becomes a "person" that lives as long as it stays in sight. Here a track is *tentative*
+//! until the evidence says a person is there:
+//!
+//! - a camera seed on its cluster (a confirmed image track on its bearing) confirms it at
+//!   once (`seed_confirms`);
+//! - otherwise it needs `confirm_hits` LiDAR hits by body-shaped clusters (convex toward the
+//!   sensor, `ClusteringConfig::min_bulge`) lying at least `min_wall_distance` from the
+//!   static map's occupied cells, with no more than `max_tentative_misses` consecutive scans
+//!   without one; a tentative track that misses more dies at once.
+//!
+//! Tentative tracks are associated after the confirmed ones (only with the clusters those
+//! left), are not reported as people, and are never bound to an image track. A confirmed
+//! track accepts a cluster without evidence (not body-shaped, or against a wall: an
+//! occluded or grazing view of its person) only within `shape_memory` seconds of its last
+//! cluster with evidence, so a track dragged onto a wall corner by a passing person stops
+//! being updated and the paper's 5 s prune removes it. The EKF itself (state,
+//! P0, Q, R, reset, prune) is untouched.
+
+use serde::{Deserialize, Serialize};
+
+/// Births and deaths of LiDAR person tracks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackLifecycleConfig {
+    /// Tracks start tentative and must earn confirmation. `false`: the paper's behaviour
+    /// (every track is a person from its first cluster; no shape or wall test). Default true.
+    pub enabled: bool,
+    /// Evidence-bearing LiDAR hits that confirm an unseeded track (its birth counts). At 10 Hz,
+    /// 4 is 0.3 s of a person standing still. Default 4.
+    pub confirm_hits: u32,
+    /// A tentative track dies when it misses more consecutive scans than this. Default 1.
+    pub max_tentative_misses: u32,
+    /// A camera seed on the cluster confirms the track at once. Default true.
+    pub seed_confirms: bool,
+    /// An unseeded cluster is evidence only if its estimated centre lies at least this far
+    /// from the nearest occupied map cell, m. A body's centre is ≥ its radius (0.2 m) from a
+    /// wall it touches; a wall feature's "centre", pushed back by the body radius along the
+    /// rays, lands in or next to the wall (0.11–0.17 m measured with 0.3 m of along-track
+    /// localisation error). Default 0.2.
+    pub min_wall_distance: f64,
+    /// A confirmed track accepts clusters without evidence of a person only within this many
+    /// seconds of its last cluster with evidence, s. Default 1.0.
+    pub shape_memory: f64,
+}
+
+impl Default for TrackLifecycleConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            confirm_hits: 4,
+            max_tentative_misses: 1,
+            seed_confirms: true,
+            min_wall_distance: 0.2,
+            shape_memory: 1.0,
+        }
+    }
+}
