@@ -47,6 +47,13 @@ pub struct TrackLifecycleConfig {
     /// A confirmed track accepts clusters without evidence of a person only within this many
     /// seconds of its last cluster with evidence, s. Default 1.0.
     pub shape_memory: f64,
+    /// Observation-centric recovery: a confirmed track unseen for at least `recovery_min_gap`
+    /// s takes an evidenced cluster left unmatched within `recovery_speed` × gap (at most
+    /// `recovery_max_distance`) of where it was last measured, before a new track is born
+    /// there. `recovery_max_distance` ≤ 0 turns it off. Defaults 0.3 s, 1.5 m/s, 2.0 m.
+    pub recovery_min_gap: f64,
+    pub recovery_speed: f64,
+    pub recovery_max_distance: f64,
 }
 
 impl Default for TrackLifecycleConfig {
@@ -58,6 +65,9 @@ impl Default for TrackLifecycleConfig {
             seed_confirms: true,
             min_wall_distance: 0.2,
             shape_memory: 1.0,
+            recovery_min_gap: 0.3,
+            recovery_speed: 1.5,
+            recovery_max_distance: 2.0,
         }
     }
 }

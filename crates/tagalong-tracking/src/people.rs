@@ -96,6 +96,8 @@ pub struct PersonTrack {
     /// Last update by a cluster that evidenced a person (seeded, or body-shaped away from
     /// the walls).
     pub last_evidence: Option<Stamp>,
+    /// The latest cluster centre that updated it (map frame, m).
+    pub last_z: Option<Point2>,
     first: Option<(Point2, Stamp)>,
 }
 
@@ -213,6 +215,7 @@ impl PeopleTracker {
             hits: 0,
             misses: 0,
             last_evidence: None,
+            last_z: None,
             first: None,
         });
         self.bind(id, image_track_id);
@@ -369,6 +372,61 @@ impl PeopleTracker {
                     .map(|(r, c)| (second_rows[r], cols[c])),
             );
         }
+        // Observation-centric recovery (after OC-SORT): a confirmed track that has coasted
+        // past its gate takes an evidenced cluster still left near where it was last seen,
+        // within the distance a person walks in the gap — the person came back out of an
+        // occlusion, and is not a new person.
+        if gated && lc.recovery_max_distance > 0.0 {
+            for &(t, c) in &pairs {
+                cluster_used[c] = true;
+                let _ = t;
+            }
+            let matched: Vec<bool> = {
+                let mut m = vec![false; self.tracks.len()];
+                for &(t, _) in &pairs {
+                    m[t] = true;
+                }
+                m
+            };
+            let rows: Vec<usize> = (0..self.tracks.len())
+                .filter(|&t| {
+                    let tr = &self.tracks[t];
+                    !matched[t]
+                        && tr.confirmed
+                        && tr.last_z.is_some()
+                        && tr
+                            .last_lidar
+                            .is_some_and(|l| stamp.since(l) >= lc.recovery_min_gap)
+                })
+                .collect();
+            let cols: Vec<usize> = (0..people.len())
+                .filter(|&c| !cluster_used[c] && evidence[c])
+                .collect();
+            if !rows.is_empty() && !cols.is_empty() {
+                let m3 = CostMatrix::from_fn(rows.len(), cols.len(), |r, c| {
+                    let tr = &self.tracks[rows[r]];
+                    let (ci, z) = (cols[c], people[cols[c]].centre);
+                    if let (Some(a), Some(b)) = (tr.image_track_id, cluster_seed[ci]) {
+                        if a != b {
+                            return f64::INFINITY;
+                        }
+                    }
+                    let gap = tr.last_lidar.map_or(0.0, |l| stamp.since(l));
+                    let reach = (lc.recovery_speed * gap).min(lc.recovery_max_distance);
+                    let d = tr.last_z.map_or(f64::INFINITY, |p| p.distance(z));
+                    if d <= reach {
+                        d
+                    } else {
+                        f64::INFINITY
+                    }
+                });
+                pairs.extend(
+                    assign_gated(&m3, lc.recovery_max_distance)
+                        .into_iter()
+                        .map(|(r, c)| (rows[r], cols[c])),
+                );
+            }
+        }
         for t in &mut self.tracks {
             t.measured = false;
         }
@@ -387,6 +445,7 @@ impl PeopleTracker {
                 t.last_lidar = Some(stamp);
                 t.measured = true;
                 t.misses = 0;
+                t.last_z = Some(z);
                 if evidence[ci] {
                     t.last_evidence = Some(stamp);
                 }
@@ -440,6 +499,7 @@ impl PeopleTracker {
                 hits: 1,
                 misses: 0,
                 last_evidence: Some(stamp),
+                last_z: Some(z),
                 first: Some((z, stamp)),
             });
             if let Some(img) = cluster_seed[ci] {
@@ -659,6 +719,33 @@ mod tests {
         assert_eq!(pt.tracks().len(), 1);
         pt.update(Stamp(5.0), &[], &[], &|_| false);
         assert!(pt.tracks().is_empty());
+    }
+
+    #[test]
+    fn a_person_who_turns_back_while_hidden_keeps_their_track() {
+        // A walker at 1 m/s, hidden for 1 s in which they turn back: they reappear 1.3 m
+        // behind the coasting prediction, outside the association gate. The recovery stage
+        // gives the cluster to the person's own track instead of a new hypothesis.
+        let run = |recovery: bool| {
+            let mut pt = tracker();
+            if !recovery {
+                pt.config.lifecycle.recovery_max_distance = 0.0;
+            }
+            for k in 0..=20 {
+                let t = k as f64 * 0.1;
+                pt.update(Stamp(t), &[cluster(Point2::new(t, 0.0))], &[], &|_| false);
+            }
+            let id = pt.people()[0].id;
+            for k in 21..30 {
+                pt.update(Stamp(k as f64 * 0.1), &[], &[], &|_| false);
+            }
+            pt.update(Stamp(3.0), &[cluster(Point2::new(1.7, 0.0))], &[], &|_| {
+                false
+            });
+            (id, pt.track(id).unwrap().measured)
+        };
+        assert!(!run(false).1, "set-up: outside the ordinary gate");
+        assert!(run(true).1, "recovered by its own track");
     }
 
     #[test]
