@@ -14,13 +14,13 @@
 //!   static map's occupied cells, with no more than `max_tentative_misses` consecutive scans
 //!   without one; a tentative track that misses more dies at once.
 //!
-//! Tentative tracks are associated after the confirmed ones (only with the clusters those
-//! left), are not reported as people, and are never bound to an image track. A confirmed
-//! track accepts a cluster without evidence (not body-shaped, or against a wall: an
-//! occluded or grazing view of its person) only within `shape_memory` seconds of its last
-//! cluster with evidence, so a track dragged onto a wall corner by a passing person stops
-//! being updated and the paper's 5 s prune removes it. The EKF itself (state,
-//! P0, Q, R, reset, prune) is untouched.
+//! Tentative tracks are associated after the confirmed ones, with the clusters those left
+//! (`confirmed_first`; or in one joint assignment), are not reported as people, and are never
+//! bound to an image track. A confirmed track accepts a cluster without evidence (not body-
+//! shaped, or against a wall: an occluded or grazing view of its person) only within
+//! `shape_memory` seconds of its last cluster with evidence, so a track dragged onto a wall
+//! corner by a passing person stops being updated and the paper's 5 s prune removes it. The
+//! EKF itself (state, P0, Q, R, reset, prune) is untouched.
 
 use serde::{Deserialize, Serialize};
 
@@ -52,6 +52,10 @@ pub struct TrackLifecycleConfig {
     /// `recovery_max_distance`) of where it was last measured, before a new track is born
     /// there. `recovery_max_distance` ≤ 0 turns it off. Defaults 0.3 s, 1.5 m/s, 2.0 m.
     pub recovery_min_gap: f64,
+    /// Associate confirmed tracks first and tentative ones with what they left (ByteTrack-
+    /// like stages); false: one joint assignment (truth-driver bench: the same MOTA/IDF1,
+    /// 20 instead of 21 target ID switches in 60 min, docs/benchmarks.md). Default true.
+    pub confirmed_first: bool,
     pub recovery_speed: f64,
     pub recovery_max_distance: f64,
 }
@@ -66,6 +70,7 @@ impl Default for TrackLifecycleConfig {
             min_wall_distance: 0.2,
             shape_memory: 1.0,
             recovery_min_gap: 0.3,
+            confirmed_first: true,
             recovery_speed: 1.5,
             recovery_max_distance: 2.0,
         }

@@ -341,13 +341,15 @@ impl PeopleTracker {
                 }
             }
         };
-        // Two stages: confirmed tracks first, on every cluster; tentative ones on what is left
-        // (a hypothesis never takes a person's cluster from a person's track). Gated by the
+        // With `confirmed_first`, two stages: confirmed tracks first, on every cluster;
+        // tentative ones on what is left. Otherwise one joint assignment, in which a
+        // newcomer's tight tentative track keeps its cluster against a coasting confirmed
+        // one (the likelihood decides). Gated by the
         // Mahalanobis distance above; the assignment's own gate only bounds the cost of
         // leaving a track unmatched.
         let gate = cfg.gate_chi2 + MAX_SPREAD_PENALTY;
-        let (first_rows, second_rows): (Vec<usize>, Vec<usize>) =
-            (0..self.tracks.len()).partition(|&t| !gated || self.tracks[t].confirmed);
+        let (first_rows, second_rows): (Vec<usize>, Vec<usize>) = (0..self.tracks.len())
+            .partition(|&t| !gated || !lc.confirmed_first || self.tracks[t].confirmed);
         let mut pairs: Vec<(usize, usize)> = Vec::new();
         let m1 = CostMatrix::from_fn(first_rows.len(), people.len(), |r, c| {
             cost(first_rows[r], c)
