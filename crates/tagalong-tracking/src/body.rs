@@ -26,7 +26,8 @@ pub fn fit_body(
     r_max: f64,
 ) -> (Point2, f64) {
     let start = body_centre(points, sensor, r0);
-    if points.len() < 4 || !(r_max > r_min) || !(r0 > 0.0) {
+    let greater = |a: f64, b: f64| a.partial_cmp(&b) == Some(std::cmp::Ordering::Greater);
+    if points.len() < 4 || !greater(r_max, r_min) || !greater(r0, 0.0) {
         return (start, r0);
     }
     let (mut c, mut rho) = (start, r0.clamp(r_min, r_max));

@@ -331,7 +331,7 @@ pub fn distance_to_occupied(grid: &OccupancyGrid, p: Point2, radius: f64) -> f64
         return radius;
     };
     let res = grid.resolution;
-    if !(res > 0.0) {
+    if res.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return radius;
     }
     let d = (radius / res).ceil() as isize;
