@@ -96,6 +96,12 @@ pub struct TrackingMetrics {
     pub motp_m: Option<f64>,
     pub idf1: Option<f64>,
     pub mot_id_switches: usize,
+    /// Ghost person tracks (measured > 1 m from every true person for ≥ 1 s,
+    /// [`crate::ghosts`]), per minute and in all.
+    #[serde(default)]
+    pub ghosts_per_min: f64,
+    #[serde(default)]
+    pub ghost_tracks: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -129,6 +135,7 @@ pub struct RunAccumulator {
     tgt_sq: f64,
     tgt_n: usize,
     mot_frames: Vec<MotFrame<Point2>>,
+    ghost_frames: Vec<crate::ghosts::GhostFrame>,
     latencies_us: Vec<f64>,
 }
 
@@ -149,6 +156,11 @@ impl RunAccumulator {
     }
 
     /// One CLEAR-MOT frame (truth within sensor sight, the stack's tracks).
+    /// What every person track claimed at an instant, against every true person (ghosts).
+    pub fn ghost_frame(&mut self, frame: crate::ghosts::GhostFrame) {
+        self.ghost_frames.push(frame);
+    }
+
     pub fn mot_frame(&mut self, frame: MotFrame<Point2>) {
         self.mot_frames.push(frame);
     }
@@ -176,6 +188,7 @@ impl RunAccumulator {
             .filter(|e| matches!(e.outcome, EventOutcome::Late { .. }))
             .count();
         let mot = mot::evaluate(&self.mot_frames, mot::euclidean, 0.5);
+        let ghosts = crate::ghosts::ghost_tracks(&self.ghost_frames, &Default::default());
         let lat = &self.latencies_us;
         RunMetrics {
             scenario: facts.scenario,
@@ -226,6 +239,8 @@ impl RunAccumulator {
                 motp_m: mot.motp.is_finite().then_some(mot.motp),
                 idf1: mot.idf1.is_finite().then_some(mot.idf1),
                 mot_id_switches: mot.id_switches,
+                ghosts_per_min: ghosts.per_minute,
+                ghost_tracks: ghosts.ghost_tracks,
             },
             tick_latency_us: LatencyMetrics {
                 p50: quantile(lat, 0.5).unwrap_or(0.0),

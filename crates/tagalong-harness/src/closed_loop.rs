@@ -302,6 +302,15 @@ pub fn run_scenario(
                 .collect();
             let hyp: Vec<(u64, Point2)> = out.people.iter().map(|p| (p.id, p.position)).collect();
             acc.mot_frame(tagalong_eval::mot::MotFrame { gt, hyp });
+            acc.ghost_frame(tagalong_eval::ghosts::GhostFrame {
+                t: now.secs(),
+                truth: truth.people.iter().map(|p| p.position).collect(),
+                hyp: out
+                    .people
+                    .iter()
+                    .map(|p| (p.id, p.position, p.measured))
+                    .collect(),
+            });
         }
         if now.secs() >= next_trace {
             next_trace += opts.trace_period_s;
