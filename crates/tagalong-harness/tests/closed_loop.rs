@@ -154,11 +154,12 @@ fn lost(s: &TraceSample) -> bool {
 
 #[test]
 fn none_predictor_holds_still_when_lost() {
-    // paper-7 seed 19 loses the target for ≈ 5 s (found with
+    // paper-7 seed 31 loses the target for ≈ 7 s (found with
     // `tagalong sim --scenario paper-7 --seed N --predictor none --duration 32` over seeds
-    // 1–23; seed 28, the one before issue 12's person-track births, no longer loses it).
+    // 1–40; seeds 28 and then 19, used before issue 12's localisation and person-track
+    // changes, no longer lose it).
     // Every tick recorded (trace period = control period).
-    let out = run("paper-7", 19, PredictorKind::None, 32.0, 0.1);
+    let out = run("paper-7", 31, PredictorKind::None, 32.0, 0.1);
     // The base decelerates within the acceleration limits (0.4 m/s at 0.8 m/s², 1.5 rad/s at
     // 3 rad/s²: 0.5 s); after that, a lost target means a standing robot.
     let settle = 0.6;
