@@ -4,28 +4,60 @@
 use crate::commands::load_scenario;
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use tagalong_eval::run_metrics::RunMetrics;
+use tagalong_eval::shards::{PartialResult, Shard, SuiteId, PARTIAL_FORMAT};
 use tagalong_eval::stats::{mean, wilson_interval};
 use tagalong_eval::summary::{summarize, PredictorSummary};
 use tagalong_eval::FailureCause;
-use tagalong_harness::{run_scenario, RunOptions, RunOutput};
+use tagalong_eval::TimelineScore;
+use tagalong_harness::suites::Case;
+use tagalong_harness::{run_scenario, RunOptions, RunOutput, TraceSample};
 use tagalong_prediction::PredictorKind;
-use tagalong_sim::Scenario;
 use tagalong_viz::{bar_chart, cdf_chart, histogram, BarGroup};
 
+/// `tagalong bench [ARGS]`, or `tagalong bench merge DIR… --out OUT`.
 #[derive(Args, Clone)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct BenchCommand {
+    #[command(subcommand)]
+    pub sub: Option<BenchSub>,
+    #[command(flatten)]
+    pub args: BenchArgs,
+}
+
+#[derive(clap::Subcommand, Clone)]
+pub enum BenchSub {
+    /// Merge the shards written by `bench --shard K/N` (one folder each) into the report one
+    /// unsharded run writes: checks they are of one suite and build, none missing or doubled.
+    Merge(MergeArgs),
+}
+
+#[derive(Args, Clone)]
+pub struct MergeArgs {
+    /// The shards' output folders (each holds a partial.json).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output folder for results.json, report.md and the plots.
+    #[arg(long, default_value = "out/bench")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Clone, Serialize, Deserialize)]
 pub struct BenchArgs {
-    /// `paper` (paper-4 … paper-11 and paper-1) or `generated` (procedural buildings), or a
-    /// comma-separated list of scenario names/files.
+    /// `paper` (paper-1 … paper-11), `generated` (a procedural building drawn per seed),
+    /// `warehouse` (a SLAM-like warehouse drawn per seed), or a comma-separated list of
+    /// scenario names/files.
     #[arg(long, default_value = "paper")]
     pub suite: String,
-    /// Seeds per scenario (1..=K). Default 24: ≥ 200 scored events of 1–7 s per predictor on
-    /// the paper suite, `none` included (docs/benchmarks.md).
-    #[arg(long, default_value_t = 24)]
-    pub seeds: u64,
+    /// Seeds (1..=K; in `generated` and `warehouse` each seed is its own building). Default
+    /// per suite: paper 24 (≥ 240 scored events of 1–7 s per predictor), generated 120 (≥ 300
+    /// scored events per predictor), warehouse 48, lists 24.
+    #[arg(long)]
+    pub seeds: Option<u64>,
     /// Run seeds OFFSET+1 ..= OFFSET+K instead of 1..=K (report on seeds not tuned on).
     /// Default 0.
     #[arg(long, default_value_t = 0)]
@@ -35,15 +67,18 @@ pub struct BenchArgs {
     pub predictors: Vec<PredictorKind>,
     /// Parallel workers (default: the available cores).
     #[arg(long)]
+    #[serde(skip)]
     pub jobs: Option<usize>,
     /// Override every scenario's duration, s.
     #[arg(long)]
     pub duration: Option<f64>,
     /// Output folder.
     #[arg(long, default_value = "out/bench")]
+    #[serde(skip)]
     pub out: PathBuf,
     /// Also write each run's files (metrics.json, run.svg …) under OUT/runs/.
     #[arg(long)]
+    #[serde(skip)]
     pub keep_runs: bool,
     /// Who drives: the stack, or the placeholder that follows the true target (to evaluate
     /// perception and localisation alone).
@@ -52,13 +87,56 @@ pub struct BenchArgs {
     /// A stack configuration TOML applied to every run (see `tagalong config`), for ablations.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Run only the K-th of N deterministic, balanced slices of the runs (1-based, e.g.
+    /// `--shard 3/8`) and write OUT/partial.json for `tagalong bench merge` (docs/cluster.md).
+    #[arg(long)]
+    #[serde(skip)]
+    pub shard: Option<Shard>,
 }
 
-fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
-    if let Some(scenarios) = tagalong_harness::suites::builtin_suite(suite) {
-        return Ok(scenarios);
+impl BenchArgs {
+    fn seeds(&self) -> u64 {
+        self.seeds
+            .unwrap_or_else(|| tagalong_harness::suites::default_seeds(&self.suite))
     }
-    let names: Vec<&str> = suite
+}
+
+/// One run as the report needs it (a shard stores these; traces are not kept).
+#[derive(Serialize, Deserialize)]
+struct BenchRun {
+    metrics: RunMetrics,
+    timeline_score: TimelineScore,
+}
+
+/// What makes two shards parts of one suite: every argument that changes the runs, and the
+/// stack configuration itself (not just its path).
+fn suite_id(
+    a: &BenchArgs,
+    stack: &tagalong_runtime::StackConfig,
+    total_runs: usize,
+) -> Result<SuiteId> {
+    Ok(SuiteId {
+        suite: a.suite.clone(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        definition: serde_json::json!({
+            "args": serde_json::to_value(a)?,
+            "seeds": a.seeds(),
+            "stack": serde_json::to_value(stack)?,
+        }),
+        total_runs,
+    })
+}
+
+fn suite_cases(a: &BenchArgs) -> Result<Vec<Case>> {
+    let seeds = a.seeds();
+    if seeds == 0 || seeds > 100_000 {
+        bail!("--seeds: must be in 1..=100000, got {seeds}");
+    }
+    if let Some(cases) = tagalong_harness::suites::suite_cases(&a.suite, seeds, a.seed_offset) {
+        return Ok(cases);
+    }
+    let names: Vec<&str> = a
+        .suite
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
@@ -66,7 +144,178 @@ fn suite_scenarios(suite: &str) -> Result<Vec<Scenario>> {
     if names.is_empty() {
         bail!("--suite: no scenarios named");
     }
-    names.iter().map(|n| load_scenario(n)).collect()
+    let scenarios = names
+        .iter()
+        .map(|n| load_scenario(n))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(tagalong_harness::suites::scenarios_cases(
+        &scenarios,
+        seeds,
+        a.seed_offset,
+    ))
+}
+
+/// Every run of the suite, in canonical order: case (scenario, seed), then predictor.
+fn all_jobs(cases: &[Case], predictors: &[PredictorKind]) -> Vec<(usize, PredictorKind)> {
+    (0..cases.len())
+        .flat_map(|c| predictors.iter().map(move |&p| (c, p)))
+        .collect()
+}
+
+fn run_one(
+    a: &BenchArgs,
+    stack: &tagalong_runtime::StackConfig,
+    case: &Case,
+    pred: PredictorKind,
+) -> Result<RunOutput> {
+    let mut opts = RunOptions::new(case.seed, pred);
+    opts.stack = tagalong_runtime::StackConfig {
+        predictor: pred,
+        ..stack.clone()
+    };
+    opts.duration_s = a.duration;
+    opts.driver = a.driver.into();
+    run_scenario(&case.scenario, &opts, &mut |_| {}).map_err(|e| {
+        anyhow::anyhow!(
+            "run {} seed {} predictor {pred}: {e}",
+            case.scenario.name,
+            case.seed
+        )
+    })
+}
+
+pub fn main(cmd: &BenchCommand) -> Result<()> {
+    match &cmd.sub {
+        Some(BenchSub::Merge(m)) => merge(m),
+        None => run(&cmd.args),
+    }
+}
+
+pub fn run(a: &BenchArgs) -> Result<()> {
+    let cases = suite_cases(a)?;
+    let stack = crate::commands::load_stack_config(a.config.as_deref())?;
+    let all = all_jobs(&cases, &a.predictors);
+    let shard = a.shard.unwrap_or(Shard::WHOLE);
+    let positions: Vec<usize> = shard.positions(all.len()).collect();
+    let workers = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let started = std::time::Instant::now();
+    let results = crate::progress::run_with_bar(
+        "bench",
+        &positions,
+        workers,
+        |&k| {
+            let (c, p) = all[k];
+            run_one(a, &stack, &cases[c], p)
+        },
+        |&k| {
+            let (c, p) = all[k];
+            format!("{} s{} {}", cases[c].scenario.name, cases[c].seed, p)
+        },
+    );
+    let wall_s = started.elapsed().as_secs_f64();
+    let mut runs = Vec::new();
+    for (k, r) in results.into_iter().enumerate() {
+        let (c, p) = all[positions[k]];
+        match r {
+            Ok(Ok(run)) => runs.push(run),
+            Ok(Err(e)) => bail!("{e}"),
+            Err(e) => bail!(
+                "run {} seed {} predictor {p}: {e}",
+                cases[c].scenario.name,
+                cases[c].seed
+            ),
+        }
+    }
+    if a.keep_runs {
+        for (k, r) in runs.iter().enumerate() {
+            let m = &r.metrics;
+            let dir = a
+                .out
+                .join("runs")
+                .join(format!("{}-s{}-{}", m.scenario, m.seed, m.predictor));
+            crate::commands::write_run(&dir, &cases[all[positions[k]].0].scenario, r)?;
+        }
+    }
+    if a.shard.is_some() {
+        let partial = PartialResult {
+            format: PARTIAL_FORMAT,
+            suite: suite_id(a, &stack, all.len())?,
+            shard,
+            runs: positions
+                .iter()
+                .zip(runs)
+                .map(|(&k, r)| {
+                    (
+                        k,
+                        BenchRun {
+                            metrics: r.metrics,
+                            timeline_score: r.timeline_score,
+                        },
+                    )
+                })
+                .collect(),
+        };
+        // Written last and whole: a shard that failed leaves no partial.json to merge.
+        let tmp = a.out.join("partial.json.tmp");
+        std::fs::write(&tmp, serde_json::to_string(&partial)? + "\n")
+            .with_context(|| format!("writing {}", tmp.display()))?;
+        let dst = a.out.join("partial.json");
+        std::fs::rename(&tmp, &dst).with_context(|| format!("writing {}", dst.display()))?;
+        println!(
+            "shard {shard}: {} of {} runs in {wall_s:.0} s → {}",
+            partial.runs.len(),
+            all.len(),
+            dst.display()
+        );
+        return Ok(());
+    }
+    let pairs: Vec<(&RunMetrics, &TimelineScore)> = runs
+        .iter()
+        .map(|r| (&r.metrics, &r.timeline_score))
+        .collect();
+    let trace_of = |i: usize| Ok(runs[i].trace.clone());
+    write_report(a, &cases, &pairs, &trace_of, wall_s, workers)
+}
+
+fn merge(m: &MergeArgs) -> Result<()> {
+    let mut partials = Vec::new();
+    for d in &m.dirs {
+        let p = d.join("partial.json");
+        let text = tagalong_maps::file::read_to_string_limited(&p, 1 << 30)
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .with_context(|| format!("reading shard {}", p.display()))?;
+        let partial: PartialResult<BenchRun> = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a bench partial result", p.display()))?;
+        partials.push((d.display().to_string(), partial));
+    }
+    // The suite's arguments come from the shards themselves (the merge checks they agree).
+    let mut a: BenchArgs = match partials.first() {
+        Some((_, p)) => serde_json::from_value(p.suite.definition["args"].clone())
+            .context("reading the suite's arguments from the first shard")?,
+        None => bail!("no shards given"),
+    };
+    a.out = m.out.clone();
+    let workers = partials.first().map_or(1, |(_, p)| p.shard.count);
+    let runs = tagalong_eval::shards::merge(partials).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cases = suite_cases(&a)?;
+    let stack = crate::commands::load_stack_config(a.config.as_deref())?;
+    let all = all_jobs(&cases, &a.predictors);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let pairs: Vec<(&RunMetrics, &TimelineScore)> = runs
+        .iter()
+        .map(|r| (&r.metrics, &r.timeline_score))
+        .collect();
+    // Shards keep no traces: the few runs whose events are drawn are simulated again
+    // (deterministic, so the pictures equal an unsharded run's).
+    let trace_of = |i: usize| {
+        let (c, p) = all[i];
+        Ok(run_one(&a, &stack, &cases[c], p)?.trace)
+    };
+    write_report(&a, &cases, &pairs, &trace_of, 0.0, workers)
 }
 
 fn pct(x: Option<f64>) -> String {
@@ -82,102 +331,63 @@ fn opt3(x: Option<f64>, unit: &str) -> String {
     x.map_or("–".into(), |v| format!("{v:.3}{unit}"))
 }
 
-pub fn run(a: &BenchArgs) -> Result<()> {
-    let scenarios = suite_scenarios(&a.suite)?;
-    let mut jobs = Vec::new();
-    for s in &scenarios {
-        for seed in a.seed_offset + 1..=a.seed_offset + a.seeds {
-            for &p in &a.predictors {
-                jobs.push((s.clone(), seed, p));
-            }
-        }
-    }
-    let stack = crate::commands::load_stack_config(a.config.as_deref())?;
-    let workers = a
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let started = std::time::Instant::now();
-    let driver = a.driver.into();
-    let results = crate::progress::run_with_bar(
-        "bench",
-        &jobs,
-        workers,
-        |(scenario, seed, pred)| {
-            let mut opts = RunOptions::new(*seed, *pred);
-            opts.stack = tagalong_runtime::StackConfig {
-                predictor: *pred,
-                ..stack.clone()
-            };
-            opts.duration_s = a.duration;
-            opts.driver = driver;
-            run_scenario(scenario, &opts, &mut |_| {})
-        },
-        |(scenario, seed, pred)| format!("{} s{} {}", scenario.name, seed, pred),
-    );
-    let wall_s = started.elapsed().as_secs_f64();
-    let mut runs = Vec::new();
-    for (k, r) in results.into_iter().enumerate() {
-        let (s, seed, p) = &jobs[k];
-        match r {
-            Ok(Ok(run)) => runs.push(run),
-            Ok(Err(e)) => bail!("run {} seed {seed} predictor {p} failed: {e}", s.name),
-            Err(e) => bail!("run {} seed {seed} predictor {p}: {e}", s.name),
-        }
-    }
-    if a.keep_runs {
-        for r in &runs {
-            let m = &r.metrics;
-            let dir = a
-                .out
-                .join("runs")
-                .join(format!("{}-s{}-{}", m.scenario, m.seed, m.predictor));
-            let s = scenarios
-                .iter()
-                .find(|s| s.name == m.scenario)
-                .expect("scenario of a run");
-            crate::commands::write_run(&dir, s, r)?;
-        }
-    }
-    write_report(a, &scenarios, &runs, wall_s, workers)?;
-    Ok(())
-}
-
+/// The report of a suite's runs (in canonical order). Rows are per case group: the scenario for
+/// `paper` and scenario lists, the building style for `generated`.
 fn write_report(
     a: &BenchArgs,
-    scenarios: &[Scenario],
-    runs: &[RunOutput],
+    cases: &[Case],
+    runs: &[(&RunMetrics, &TimelineScore)],
+    trace_of: &dyn Fn(usize) -> Result<Vec<TraceSample>>,
     wall_s: f64,
     workers: usize,
 ) -> Result<()> {
     let out = &a.out;
-    let by_pred = |p: PredictorKind| -> Vec<&RunOutput> {
-        runs.iter().filter(|r| r.metrics.predictor == p).collect()
+    let by_pred = |p: PredictorKind| -> Vec<&RunMetrics> {
+        runs.iter()
+            .map(|r| r.0)
+            .filter(|m| m.predictor == p)
+            .collect()
     };
     let summaries: Vec<PredictorSummary> = a
         .predictors
         .iter()
         .map(|&p| {
-            let runs: Vec<_> = by_pred(p)
-                .into_iter()
-                .map(|r| (&r.metrics, &r.timeline_score))
+            let runs: Vec<_> = runs
+                .iter()
+                .filter(|r| r.0.predictor == p)
+                .copied()
                 .collect();
             summarize(p, &runs)
         })
         .collect();
-    // Per scenario × predictor counts.
+    let group_of: BTreeMap<&str, &str> = cases
+        .iter()
+        .map(|c| (c.scenario.name.as_str(), c.group.as_str()))
+        .collect();
+    let group = |m: &RunMetrics| -> String {
+        group_of
+            .get(m.scenario.as_str())
+            .map_or_else(|| m.scenario.clone(), |g| g.to_string())
+    };
+    let mut cats: Vec<String> = Vec::new();
+    for c in cases {
+        if !cats.contains(&c.group) {
+            cats.push(c.group.clone());
+        }
+    }
+    let scenarios: Vec<tagalong_sim::Scenario> = cases.iter().map(|c| c.scenario.clone()).collect();
+    // Per group × predictor counts.
     let mut per_scenario: BTreeMap<(String, String), (usize, usize)> = BTreeMap::new();
-    for r in runs {
+    for (m, _) in runs {
         let e = per_scenario
-            .entry((r.metrics.scenario.clone(), r.metrics.predictor.to_string()))
+            .entry((group(m), m.predictor.to_string()))
             .or_default();
-        e.0 += r.metrics.reacquisition.successes;
-        e.1 += r.metrics.occlusions.events;
+        e.0 += m.reacquisition.successes;
+        e.1 += m.occlusions.events;
     }
     let json = serde_json::json!({
         "suite": a.suite,
-        "seeds": a.seeds,
+        "seeds": a.seeds(),
         "wall_seconds": wall_s,
         "workers": workers,
         "summary": summaries,
@@ -185,7 +395,7 @@ fn write_report(
             "scenario": s, "predictor": p, "successes": ok, "events": n,
             "rate": if *n > 0 { Some(*ok as f64 / *n as f64) } else { None },
         })).collect::<Vec<_>>(),
-        "runs": runs.iter().map(|r| &r.metrics).collect::<Vec<_>>(),
+        "runs": runs.iter().map(|r| r.0).collect::<Vec<_>>(),
     });
     write(
         out,
@@ -194,7 +404,6 @@ fn write_report(
     )?;
 
     // Charts.
-    let cats: Vec<String> = scenarios.iter().map(|s| s.name.clone()).collect();
     let groups: Vec<BarGroup> = a
         .predictors
         .iter()
@@ -239,7 +448,7 @@ fn write_report(
         .map(|(p, s)| {
             let times: Vec<f64> = by_pred(*p)
                 .iter()
-                .flat_map(|r| r.metrics.reacquisition.times_s.clone())
+                .flat_map(|m| m.reacquisition.times_s.clone())
                 .collect();
             (p.to_string(), times, s.events)
         })
@@ -260,7 +469,7 @@ fn write_report(
         .map(|p| {
             by_pred(*p)
                 .iter()
-                .flat_map(|r| r.metrics.occlusions.durations_s.clone())
+                .flat_map(|m| m.occlusions.durations_s.clone())
                 .collect()
         })
         .unwrap_or_default();
@@ -276,18 +485,17 @@ fn write_report(
             12,
         ),
     )?;
-    crate::picture::write_event_pictures(out, scenarios, runs, 4)?;
+    crate::picture::write_event_pictures(out, &scenarios, runs, trace_of, 4)?;
 
     // Markdown report.
     let mut md = String::new();
     let _ = writeln!(md, "# tagalong bench: suite `{}`\n", a.suite);
     let _ = writeln!(
         md,
-        "{} runs ({} scenarios × {} seeds × {} predictors, {} driver), {:.0} s wall on {} workers. \
+        "{} runs ({} cases × {} predictors, {} driver), {:.0} s wall on {} workers. \
          Reproduce: `tagalong bench --suite {} --seeds {}{} --out {}`.\n",
         runs.len(),
-        scenarios.len(),
-        a.seeds,
+        cases.len(),
         a.predictors.len(),
         match a.driver {
             crate::commands::DriverArg::Stack => "stack",
@@ -296,7 +504,7 @@ fn write_report(
         wall_s,
         workers,
         a.suite,
-        a.seeds,
+        a.seeds(),
         reproduce_flags(a),
         out.display()
     );
@@ -401,8 +609,8 @@ fn write_report(
     for c in &cats {
         let rs: Vec<&RunMetrics> = runs
             .iter()
-            .map(|r| &r.metrics)
-            .filter(|m| &m.scenario == c)
+            .map(|r| r.0)
+            .filter(|m| &group(m) == c)
             .collect();
         let f = |g: &dyn Fn(&RunMetrics) -> Option<f64>| {
             mean(&rs.iter().filter_map(|m| g(m)).collect::<Vec<_>>())

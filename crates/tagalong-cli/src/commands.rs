@@ -38,7 +38,8 @@ pub struct SimArgs {
     pub trace_candidates: bool,
 }
 
-#[derive(clap::ValueEnum, Clone, Copy)]
+#[derive(clap::ValueEnum, Clone, Copy, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum DriverArg {
     Stack,
     Truth,

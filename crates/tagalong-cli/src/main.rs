@@ -27,7 +27,7 @@ enum Command {
     /// Run one closed-loop simulated pursuit and write metrics.json, trace.json and run.svg.
     Sim(commands::SimArgs),
     /// Run a suite of scenarios × seeds × predictors in parallel and write a report.
-    Bench(bench::BenchArgs),
+    Bench(bench::BenchCommand),
     /// List the built-in scenarios, or write one out as a TOML file to copy and edit.
     Scenario(commands::ScenarioArgs),
     /// List, write, generate or check worlds (ROS map_server grid + topological lane map).
@@ -59,7 +59,7 @@ fn main() -> Result<()> {
     match cli.command {
         None => commands::demo(),
         Some(Command::Sim(a)) => commands::sim(&a),
-        Some(Command::Bench(a)) => bench::run(&a),
+        Some(Command::Bench(a)) => bench::main(&a),
         Some(Command::Scenario(a)) => commands::scenario(&a),
         Some(Command::World(a)) => commands::world(&a),
         Some(Command::Config) => {

@@ -1,7 +1,9 @@
 //! Pictures of worlds and runs (SVG, via tagalong-viz).
 
 use tagalong_core::Point2;
-use tagalong_harness::RunOutput;
+use tagalong_eval::run_metrics::RunMetrics;
+use tagalong_eval::TimelineScore;
+use tagalong_harness::{RunOutput, TraceSample};
 use tagalong_maps::World;
 use tagalong_viz::{Scene, Style};
 
@@ -91,31 +93,40 @@ pub fn run_picture(world: &World, run: &RunOutput, title: &str) -> String {
 /// Zoomed pictures of a few occlusion events (preferring the last predictor's runs, which is
 /// the default `belief`): the robot's and target's paths from 5 s before to 15 s after the
 /// loss, and the hypotheses when the prediction started.
+///
+/// `trace_of` gives a run's trace: the one kept in memory, or — for a bench merged from shards,
+/// which keep no traces — the same run simulated again (runs are deterministic, so it is the
+/// same trace). It is asked only for the runs whose events are drawn.
 pub fn write_event_pictures(
     out: &std::path::Path,
     scenarios: &[tagalong_sim::Scenario],
-    runs: &[RunOutput],
+    runs: &[(&RunMetrics, &TimelineScore)],
+    trace_of: &dyn Fn(usize) -> anyhow::Result<Vec<TraceSample>>,
     max_events: usize,
 ) -> anyhow::Result<()> {
     use anyhow::Context;
     let dir = out.join("events");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut written = 0;
-    let mut order: Vec<&RunOutput> = runs.iter().collect();
-    order.sort_by_key(|r| std::cmp::Reverse(r.metrics.predictor));
-    for run in order {
-        let Some(scn) = scenarios.iter().find(|s| s.name == run.metrics.scenario) else {
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(runs[i].0.predictor));
+    for i in order {
+        let (metrics, timeline_score) = runs[i];
+        if written >= max_events || !timeline_score.events.iter().any(|e| e.is_scored()) {
+            continue;
+        }
+        let Some(scn) = scenarios.iter().find(|s| s.name == metrics.scenario) else {
             continue;
         };
         let Ok(world) = scn.resolve_world() else {
             continue;
         };
-        for ev in run.timeline_score.events.iter().filter(|e| e.is_scored()) {
+        let trace = trace_of(i)?;
+        for ev in timeline_score.events.iter().filter(|e| e.is_scored()) {
             if written >= max_events {
                 return Ok(());
             }
-            let seg: Vec<_> = run
-                .trace
+            let seg: Vec<_> = trace
                 .iter()
                 .filter(|t| t.t >= ev.start - 5.0 && t.t <= ev.start + 15.0)
                 .collect();
@@ -136,9 +147,9 @@ pub fn write_event_pictures(
             s.set_view(min - Point2::new(pad, pad), max + Point2::new(pad, pad));
             s.title(&format!(
                 "{} seed {} {}: occlusion at {:.1} s for {:.1} s → {:?}",
-                run.metrics.scenario,
-                run.metrics.seed,
-                run.metrics.predictor,
+                metrics.scenario,
+                metrics.seed,
+                metrics.predictor,
                 ev.start,
                 ev.duration,
                 ev.outcome
@@ -170,7 +181,7 @@ pub fn write_event_pictures(
             s.legend("hypotheses at loss", HYP);
             let name = format!(
                 "{}-s{}-{}-t{:.0}.svg",
-                run.metrics.scenario, run.metrics.seed, run.metrics.predictor, ev.start
+                metrics.scenario, metrics.seed, metrics.predictor, ev.start
             );
             std::fs::write(dir.join(&name), s.to_svg())
                 .with_context(|| format!("writing {}", dir.join(&name).display()))?;

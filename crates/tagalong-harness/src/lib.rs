@@ -13,4 +13,4 @@ pub mod pool;
 pub mod prediction_eval;
 pub mod suites;
 
-pub use closed_loop::{run_scenario, Driver, RunOptions, RunOutput};
+pub use closed_loop::{run_scenario, Driver, RunOptions, RunOutput, TraceSample};

@@ -1,9 +1,152 @@
-//! The benchmark suites, defined once: `paper` (the paper's scenes) and `generated` (four
-//! procedural buildings). `tagalong bench` runs them; the offline prediction evaluation cuts
-//! its losses from the same four buildings.
+//! The benchmark suites, defined once. A suite is a list of [`Case`]s — a scenario and the
+//! seed it runs with — in one canonical order:
+//! - `paper`: the paper's five scenes × seeds 1..=K;
+//! - `generated`: one procedural building per seed, its style, size, corridor widths, loop
+//!   and dead-end fractions, crowd size and look-alikes drawn from documented ranges
+//!   ([`generated_case`]), so K seeds are K buildings nobody tuned on;
+//! - `warehouse`: one SLAM-like warehouse per seed, drawn the same way ([`warehouse_case`]).
+//!
+//! The offline prediction evaluation cuts its losses from the four fixed [`BUILDINGS`].
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use tagalong_maps::generator::{BuildingParams, BuildingStyle};
-use tagalong_sim::{Scenario, WorldRef};
+use tagalong_maps::warehouse::WarehouseParams;
+use tagalong_sim::{CrowdSpec, Scenario, WorldRef};
+
+/// One run of a suite before the predictor is chosen: a scenario, its seed, and the group it
+/// is reported under (the scenario's name for `paper`, the building style for `generated`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    pub scenario: Scenario,
+    pub seed: u64,
+    pub group: String,
+}
+
+/// Seeds a suite runs by default: `paper` 24 (≥ 240 scored events of 1–7 s per predictor),
+/// `generated` 120 buildings (≥ 300 scored events per predictor), `warehouse` 48; anything
+/// else 24.
+pub fn default_seeds(suite: &str) -> u64 {
+    match suite {
+        "generated" => 120,
+        "warehouse" => 48,
+        _ => 24,
+    }
+}
+
+/// The cases of a built-in suite with seeds `offset + 1 ..= offset + seeds`, in canonical
+/// order; `None` for a name that is not a built-in suite.
+pub fn suite_cases(name: &str, seeds: u64, offset: u64) -> Option<Vec<Case>> {
+    let range = offset + 1..=offset + seeds;
+    match name {
+        "paper" => {
+            let scenarios = builtin_suite("paper")?;
+            Some(scenarios_cases(&scenarios, seeds, offset))
+        }
+        "generated" => Some(range.map(generated_case).collect()),
+        "warehouse" => Some(range.map(warehouse_case).collect()),
+        _ => None,
+    }
+}
+
+/// Every scenario × seeds `offset + 1 ..= offset + seeds`, scenario-major, each its own group.
+pub fn scenarios_cases(scenarios: &[Scenario], seeds: u64, offset: u64) -> Vec<Case> {
+    scenarios
+        .iter()
+        .flat_map(|s| {
+            (offset + 1..=offset + seeds).map(move |seed| Case {
+                scenario: s.clone(),
+                seed,
+                group: s.name.clone(),
+            })
+        })
+        .collect()
+}
+
+/// The draw of a suite case: its own stream, independent of the run's seed use elsewhere.
+fn case_rng(kind: u64, seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ kind)
+}
+
+/// The crowd of a drawn case: 2–10 others, 0–2 of them dressed like the target.
+fn drawn_crowd(rng: &mut ChaCha8Rng, base: &CrowdSpec, min_count: usize) -> CrowdSpec {
+    let count = rng.gen_range(min_count..=10);
+    CrowdSpec {
+        count,
+        lookalikes: rng.gen_range(0..=2usize).min(count),
+        ..base.clone()
+    }
+}
+
+/// Case `seed` of the `generated` suite: the built-in `generated` scenario in a building drawn
+/// from these ranges — style grid or tree (even odds), 3–6 × 2–5 junctions, spacing 9–14 m,
+/// corridor widths from [1.8, 2.4] m up to 0.6 m wider, loop fraction 0.1–0.6 (grid),
+/// dead-end fraction 0.1–0.5 — with 2–10 other people, 0–2 look-alikes. Named
+/// `generated-{style}-s{seed}`, grouped by style.
+pub fn generated_case(seed: u64) -> Case {
+    let mut rng = case_rng(0x4745_4e45, seed);
+    let base = Scenario::builtin("generated").unwrap_or_default();
+    let style = if rng.gen_bool(0.5) {
+        BuildingStyle::Grid
+    } else {
+        BuildingStyle::Tree
+    };
+    let w0 = rng.gen_range(1.8..=2.4);
+    let params = BuildingParams {
+        seed: rng.gen(),
+        style,
+        cols: rng.gen_range(3..=6),
+        rows: rng.gen_range(2..=5),
+        spacing_m: rng.gen_range(9.0..=14.0),
+        corridor_width_m: [w0, (w0 + rng.gen_range(0.0..=0.6f64)).min(3.0)],
+        loop_fraction: rng.gen_range(0.1..=0.6),
+        dead_end_fraction: rng.gen_range(0.1..=0.5),
+        ..BuildingParams::default()
+    };
+    let label = Building { seed, style }.style_label();
+    let mut scenario = base.clone();
+    scenario.name = format!("generated-{label}-s{seed}");
+    scenario.world = WorldRef::Generated { params };
+    scenario.crowd = drawn_crowd(&mut rng, &base.crowd, 2);
+    Case {
+        scenario,
+        seed,
+        group: format!("generated-{label}"),
+    }
+}
+
+/// Case `seed` of the `warehouse` suite: the built-in `warehouse-6` scenario in a warehouse
+/// drawn from these ranges — 2–4 rack columns × 3–6 rows, racks 5–9 m, aisles 2.0–3.0 m,
+/// cross aisles 2.6–3.6 m, loading area 5–9 m with 2–10 pallets, 20–60 % open shelving,
+/// rotation −3°–3° — with 0–8 other people, 0–2 look-alikes. Named `warehouse-s{seed}`.
+pub fn warehouse_case(seed: u64) -> Case {
+    let mut rng = case_rng(0x5741_5245, seed);
+    let base = Scenario::builtin("warehouse-6").unwrap_or_default();
+    let params = WarehouseParams {
+        seed: rng.gen(),
+        rack_columns: rng.gen_range(2..=4),
+        rack_rows: rng.gen_range(3..=6),
+        rack_length_m: rng.gen_range(5.0..=9.0),
+        aisle_width_m: rng.gen_range(2.0..=3.0),
+        cross_aisle_m: rng.gen_range(2.6..=3.6),
+        loading_depth_m: rng.gen_range(5.0..=9.0),
+        pallets: rng.gen_range(2..=10),
+        open_shelf_fraction: rng.gen_range(0.2..=0.6),
+        rotation_deg: rng.gen_range(-3.0..=3.0),
+        ..WarehouseParams::default()
+    };
+    let mut scenario = base.clone();
+    scenario.name = format!("warehouse-s{seed}");
+    scenario.world = WorldRef::Warehouse { params };
+    scenario.crowd = drawn_crowd(&mut rng, &base.crowd, 0);
+    scenario.crowd.count = scenario.crowd.count.min(8);
+    scenario.crowd.lookalikes = scenario.crowd.lookalikes.min(scenario.crowd.count);
+    Case {
+        scenario,
+        seed,
+        group: "warehouse".to_string(),
+    }
+}
 
 /// The built-in scenarios of the `paper` suite: paper-4 … paper-11 and paper-1.
 pub const PAPER_SCENARIOS: [&str; 5] = ["paper-1", "paper-4", "paper-6", "paper-7", "paper-11"];
@@ -103,5 +246,57 @@ mod tests {
             ]
         );
         assert!(builtin_suite("nope").is_none());
+    }
+
+    #[test]
+    fn generated_suite_draws_a_distinct_valid_building_per_seed_in_both_styles() {
+        let cases = suite_cases("generated", 24, 0).expect("generated suite");
+        assert_eq!(cases.len(), 24);
+        let mut worlds = Vec::new();
+        for c in &cases {
+            c.scenario
+                .validate("test")
+                .expect("drawn scenario is valid");
+            let w = c.scenario.resolve_world().expect("drawn building resolves");
+            assert!(c.scenario.crowd.lookalikes <= c.scenario.crowd.count);
+            worlds.push(w.grid);
+        }
+        for i in 0..worlds.len() {
+            for j in 0..i {
+                assert_ne!(worlds[i], worlds[j], "cases {i} and {j} share a building");
+            }
+        }
+        let groups: std::collections::BTreeSet<&str> =
+            cases.iter().map(|c| c.group.as_str()).collect();
+        assert_eq!(groups.len(), 2, "both styles: {groups:?}");
+        // Same seed, same case; an offset gives other buildings.
+        assert_eq!(generated_case(7), generated_case(7));
+        assert_eq!(
+            suite_cases("generated", 2, 5).unwrap()[0],
+            generated_case(6)
+        );
+    }
+
+    #[test]
+    fn warehouse_suite_draws_valid_warehouses() {
+        for c in suite_cases("warehouse", 6, 0).expect("warehouse suite") {
+            c.scenario.validate("test").expect("valid");
+            c.scenario.resolve_world().expect("warehouse resolves");
+        }
+    }
+
+    #[test]
+    fn paper_cases_are_scenario_major_then_seed() {
+        let cases = suite_cases("paper", 3, 10).expect("paper");
+        assert_eq!(cases.len(), 15);
+        assert_eq!(
+            (cases[0].scenario.name.as_str(), cases[0].seed),
+            ("paper-1", 11)
+        );
+        assert_eq!(
+            (cases[2].scenario.name.as_str(), cases[2].seed),
+            ("paper-1", 13)
+        );
+        assert_eq!(cases[3].scenario.name, "paper-4");
     }
 }
