@@ -293,45 +293,75 @@ pub struct DistanceField {
 impl DistanceField {
     pub fn from_grid(grid: &OccupancyGrid) -> Self {
         let (w, h) = (grid.width, grid.height);
-        let inf = 1e20f64;
-        let mut f: Vec<f64> = grid
-            .cells
-            .iter()
-            .map(|&c| {
-                if c == OccupancyState::Occupied {
-                    0.0
-                } else {
-                    inf
-                }
-            })
-            .collect();
-        let n = w.max(h);
-        let mut buf_in = vec![0.0; n];
-        let mut buf_out = vec![0.0; n];
-        let mut v = vec![0usize; n];
-        let mut z = vec![0.0; n + 1];
+        // Row pass: squared distance to the nearest occupied cell in the same row, from a
+        // forward and a backward sweep (exact small integers; infinity for a row without
+        // obstacles). Column pass: Felzenszwalb–Huttenlocher lower envelope over the finite
+        // row values only, so free rows cost nothing. Every value is an exact integer in f64,
+        // so the result equals the textbook two-pass transform bit for bit.
+        let mut f = vec![f64::INFINITY; w * h];
         for iy in 0..h {
-            buf_in[..w].copy_from_slice(&f[iy * w..(iy + 1) * w]);
-            edt_1d(&buf_in[..w], &mut buf_out[..w], &mut v, &mut z);
-            f[iy * w..(iy + 1) * w].copy_from_slice(&buf_out[..w]);
+            let cells = &grid.cells[iy * w..(iy + 1) * w];
+            let row = &mut f[iy * w..(iy + 1) * w];
+            let mut last: Option<usize> = None;
+            for (ix, (c, out)) in cells.iter().zip(row.iter_mut()).enumerate() {
+                if *c == OccupancyState::Occupied {
+                    last = Some(ix);
+                }
+                if let Some(l) = last {
+                    let d = (ix - l) as f64;
+                    *out = d * d;
+                }
+            }
+            let mut next: Option<usize> = None;
+            for ix in (0..w).rev() {
+                if cells[ix] == OccupancyState::Occupied {
+                    next = Some(ix);
+                }
+                if let Some(n) = next {
+                    let d = (n - ix) as f64;
+                    let d2 = d * d;
+                    if d2 < row[ix] {
+                        row[ix] = d2;
+                    }
+                }
+            }
         }
-        for ix in 0..w {
+        let mut column = vec![0.0; h];
+        let mut v = vec![0usize; h];
+        let mut z = vec![0.0; h + 1];
+        // Columns in blocks of adjacent cells so the strided reads stay in cache lines.
+        const BLOCK: usize = 8;
+        let mut block_in = vec![0.0; h * BLOCK];
+        let mut block_out = vec![0.0; h * BLOCK];
+        let mut ix0 = 0;
+        while ix0 < w {
+            let bw = BLOCK.min(w - ix0);
             for iy in 0..h {
-                buf_in[iy] = f[iy * w + ix];
+                let src = &f[iy * w + ix0..iy * w + ix0 + bw];
+                for (j, &x) in src.iter().enumerate() {
+                    block_in[j * h + iy] = x;
+                }
             }
-            edt_1d(&buf_in[..h], &mut buf_out[..h], &mut v, &mut z);
+            for j in 0..bw {
+                column.copy_from_slice(&block_in[j * h..(j + 1) * h]);
+                edt_1d_sparse(&column, &mut block_out[j * h..(j + 1) * h], &mut v, &mut z);
+            }
             for iy in 0..h {
-                f[iy * w + ix] = buf_out[iy];
+                let dst = &mut f[iy * w + ix0..iy * w + ix0 + bw];
+                for (j, x) in dst.iter_mut().enumerate() {
+                    *x = block_out[j * h + iy];
+                }
             }
+            ix0 += bw;
         }
         let res = grid.resolution;
         let distances = f
             .iter()
             .map(|&d2| {
-                if d2 >= inf * 0.5 {
-                    f32::INFINITY
-                } else {
+                if d2.is_finite() {
                     (d2.sqrt() * res) as f32
+                } else {
+                    f32::INFINITY
                 }
             })
             .collect();
@@ -352,7 +382,10 @@ impl DistanceField {
     }
 }
 
-/// 1D squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012, Alg. 1).
+/// 1D squared Euclidean distance transform (Felzenszwalb & Huttenlocher 2012, Alg. 1), with a
+/// large finite stand-in for infinity: the textbook form, kept as the reference for
+/// [`DistanceField::from_grid`].
+#[cfg(test)]
 fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     let n = f.len();
     if n == 0 {
@@ -396,9 +429,147 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     }
 }
 
+/// 1D squared distance transform like [`edt_1d`] over only the finite entries of `f`
+/// (infinite entries are no parabola at all); all-infinite input gives all-infinite output.
+/// With integer-valued finite inputs every intersection is compared exactly, so the result is
+/// the exact lower envelope.
+fn edt_1d_sparse(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
+    let n = f.len();
+    let mut k = 0usize;
+    let mut any = false;
+    for q in 0..n {
+        let fq = f[q];
+        if !fq.is_finite() {
+            continue;
+        }
+        if !any {
+            any = true;
+            v[0] = q;
+            z[0] = f64::NEG_INFINITY;
+            z[1] = f64::INFINITY;
+            continue;
+        }
+        let qq = (q * q) as f64;
+        loop {
+            let p = v[k];
+            let s = ((fq + qq) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
+            if s <= z[k] && k > 0 {
+                k -= 1;
+                continue;
+            }
+            if s <= z[k] {
+                v[0] = q;
+                z[0] = f64::NEG_INFINITY;
+                z[1] = f64::INFINITY;
+            } else {
+                k += 1;
+                v[k] = q;
+                z[k] = s;
+                z[k + 1] = f64::INFINITY;
+            }
+            break;
+        }
+    }
+    if !any {
+        d[..n].fill(f64::INFINITY);
+        return;
+    }
+    k = 0;
+    for (q, dq) in d.iter_mut().enumerate().take(n) {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        let diff = q as f64 - p as f64;
+        *dq = diff * diff + f[p];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The textbook two-pass transform (1e20 for "no obstacle"), as it was before the sparse
+    /// row/column passes.
+    fn reference_field(grid: &OccupancyGrid) -> Vec<f32> {
+        let (w, h) = (grid.width, grid.height);
+        let inf = 1e20f64;
+        let mut f: Vec<f64> = grid
+            .cells
+            .iter()
+            .map(|&c| {
+                if c == OccupancyState::Occupied {
+                    0.0
+                } else {
+                    inf
+                }
+            })
+            .collect();
+        let n = w.max(h);
+        let (mut bi, mut bo) = (vec![0.0; n], vec![0.0; n]);
+        let (mut v, mut z) = (vec![0usize; n], vec![0.0; n + 1]);
+        for iy in 0..h {
+            bi[..w].copy_from_slice(&f[iy * w..(iy + 1) * w]);
+            edt_1d(&bi[..w], &mut bo[..w], &mut v, &mut z);
+            f[iy * w..(iy + 1) * w].copy_from_slice(&bo[..w]);
+        }
+        for ix in 0..w {
+            for iy in 0..h {
+                bi[iy] = f[iy * w + ix];
+            }
+            edt_1d(&bi[..h], &mut bo[..h], &mut v, &mut z);
+            for iy in 0..h {
+                f[iy * w + ix] = bo[iy];
+            }
+        }
+        f.iter()
+            .map(|&d2| {
+                if d2 >= inf * 0.5 {
+                    f32::INFINITY
+                } else {
+                    (d2.sqrt() * grid.resolution) as f32
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn sparse_transform_equals_textbook_transform_bit_for_bit() {
+        // xorshift, seeded: grids of many shapes and densities, from empty to full.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut checked = 0;
+        for case in 0..300 {
+            let w = (next() % 140) as usize + 1;
+            let h = (next() % 140) as usize + 1;
+            let density = [0.0, 0.0005, 0.01, 0.1, 0.5, 1.0][case % 6];
+            let mut g = OccupancyGrid::new(w, h, 0.05, Pose2::IDENTITY, OccupancyState::Free);
+            for iy in 0..h {
+                for ix in 0..w {
+                    if ((next() % 1_000_000) as f64) < density * 1e6 {
+                        g.set(CellIndex { ix, iy }, OccupancyState::Occupied);
+                    }
+                }
+            }
+            let got = g.distance_field().distances;
+            let want = reference_field(&g);
+            assert_eq!(got.len(), want.len());
+            for (a, b) in got.iter().zip(&want) {
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "case {case}: {w}x{h} density {density}"
+                );
+            }
+            checked += got.len();
+        }
+        assert!(checked > 100_000);
+    }
 
     fn corridor() -> OccupancyGrid {
         // 10 m × 2 m corridor at 0.05 m, walls on the top and bottom rows and both ends.
