@@ -50,50 +50,179 @@ impl CostMatrix {
     }
 }
 
-/// Minimum-cost assignment of rows to columns where only entries `<= gate` may be paired.
-/// Returns `(row, col)` pairs sorted by row. An empty or fully gated matrix gives no pairs.
-pub fn assign_gated(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
+/// The gated problem reduced to the rows and columns that have an allowed entry, as an
+/// integer `n × (k + n)` matrix (row-major): `k` real columns then one "unmatched" column per
+/// row costing the gate. `None` when no row has an allowed entry.
+struct Reduced {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    /// row-major, `rows.len() × (cols.len() + rows.len())`
+    weights: Vec<i64>,
+}
+
+fn allowed(v: f64, gate: f64) -> bool {
+    v.is_finite() && v <= gate
+}
+
+fn reduce(m: &CostMatrix, gate: f64) -> Option<Reduced> {
     if m.rows == 0 || m.cols == 0 || !gate.is_finite() || gate < 0.0 {
-        return Vec::new();
+        return None;
     }
-    let allowed = |v: f64| v.is_finite() && v <= gate;
     // Drop rows and columns with no allowed entry: smaller problem, same answer.
     let rows: Vec<usize> = (0..m.rows)
-        .filter(|&r| (0..m.cols).any(|c| allowed(m.get(r, c))))
-        .collect();
-    let cols: Vec<usize> = (0..m.cols)
-        .filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c))))
+        .filter(|&r| (0..m.cols).any(|c| allowed(m.get(r, c), gate)))
         .collect();
     if rows.is_empty() {
-        return Vec::new();
+        return None;
     }
+    let cols: Vec<usize> = (0..m.cols)
+        .filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c), gate)))
+        .collect();
     let n = rows.len();
     let k = cols.len();
     let to_int = |v: f64| (v.max(0.0) * COST_SCALE).round() as i64;
     let gate_i = to_int(gate);
-    // Forbidden entries cost more than every row going unmatched together, so the solver
-    // never picks one (the dummy columns always offer a feasible, cheaper completion).
+    // Forbidden entries cost more than every row going unmatched together, so no solver picks
+    // one (the dummy columns always offer a feasible, cheaper completion).
     let forbidden = gate_i.saturating_mul(n as i64 + 1).saturating_add(1);
-    let mut w = Matrix::new(n, k + n, forbidden);
+    let width = k + n;
+    let mut weights = vec![forbidden; n * width];
     for (i, &r) in rows.iter().enumerate() {
+        let row = &mut weights[i * width..(i + 1) * width];
         for (j, &c) in cols.iter().enumerate() {
             let v = m.get(r, c);
-            if allowed(v) {
-                w[(i, j)] = to_int(v);
+            if allowed(v, gate) {
+                row[j] = to_int(v);
             }
         }
-        w[(i, k + i)] = gate_i;
+        row[k + i] = gate_i;
     }
-    let (_, assignment) = kuhn_munkres_min(&w);
+    Some(Reduced {
+        rows,
+        cols,
+        weights,
+    })
+}
+
+/// The real `(row, col)` pairs of a reduced assignment (`assignment[i]` = column of row `i`),
+/// sorted by row.
+fn pairs_of(m: &CostMatrix, gate: f64, red: &Reduced, assignment: &[usize]) -> Vec<(usize, usize)> {
+    let k = red.cols.len();
     let mut pairs: Vec<(usize, usize)> = assignment
         .iter()
         .enumerate()
         .filter(|&(_, &j)| j < k)
-        .filter(|&(i, &j)| allowed(m.get(rows[i], cols[j])))
-        .map(|(i, &j)| (rows[i], cols[j]))
+        .filter(|&(i, &j)| allowed(m.get(red.rows[i], red.cols[j]), gate))
+        .map(|(i, &j)| (red.rows[i], red.cols[j]))
         .collect();
     pairs.sort_unstable();
     pairs
+}
+
+/// Minimum-cost assignment of rows to columns where only entries `<= gate` may be paired.
+/// Returns `(row, col)` pairs sorted by row. An empty or fully gated matrix gives no pairs.
+/// Jonker–Volgenant shortest augmenting path; see the module docs.
+pub fn assign_gated(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
+    let Some(red) = reduce(m, gate) else {
+        return Vec::new();
+    };
+    let n = red.rows.len();
+    let assignment = shortest_augmenting_path(&red.weights, n, red.cols.len() + n);
+    pairs_of(m, gate, &red, &assignment)
+}
+
+/// [`assign_gated`] solved with `pathfinding`'s Kuhn–Munkres: the reference implementation.
+pub fn assign_gated_kuhn_munkres(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
+    let Some(red) = reduce(m, gate) else {
+        return Vec::new();
+    };
+    let n = red.rows.len();
+    let w = Matrix::from_vec(n, red.cols.len() + n, red.weights.clone())
+        .expect("reduced matrix has n × (k + n) entries");
+    let (_, assignment) = kuhn_munkres_min(&w);
+    pairs_of(m, gate, &red, &assignment)
+}
+
+/// Minimum-cost assignment of every row of the `n × width` integer matrix `w` (row-major,
+/// `n <= width`) to a distinct column; returns the column of each row.
+///
+/// Jonker–Volgenant augmentation: rows enter one at a time; for each, a Dijkstra search over
+/// the reduced costs `w[i][j] - u[i] - v[j]` (all `>= 0` by the dual invariants) finds the
+/// cheapest alternating path to a free column, the duals are updated by the search's
+/// distances, and the path is flipped. O(n² · width). Arithmetic in i128, so the potentials
+/// cannot overflow even with saturated "forbidden" entries.
+fn shortest_augmenting_path(w: &[i64], n: usize, width: usize) -> Vec<usize> {
+    debug_assert!(n <= width && w.len() == n * width);
+    const NONE: usize = usize::MAX;
+    let mut u = vec![0i128; n];
+    let mut v = vec![0i128; width];
+    // col_row[j]: the row holding column j; row_col[i]: the column of row i.
+    let mut col_row = vec![NONE; width];
+    let mut row_col = vec![NONE; n];
+    let mut dist = vec![0i128; width];
+    let mut pred = vec![0usize; width];
+    // Columns not yet finalised in this search, compacted as they are scanned.
+    let mut todo: Vec<usize> = Vec::with_capacity(width);
+    for start in 0..n {
+        todo.clear();
+        todo.extend(0..width);
+        let row = &w[start * width..(start + 1) * width];
+        for j in 0..width {
+            dist[j] = row[j] as i128 - u[start] - v[j];
+            pred[j] = start;
+        }
+        // Finalised columns, in order, with their distances (for the dual update).
+        let mut settled: Vec<usize> = Vec::new();
+        let mut sink;
+        let mut shortest;
+        loop {
+            // Cheapest unfinalised column (lowest index on ties: deterministic).
+            let mut best = 0usize;
+            for (t, &j) in todo.iter().enumerate() {
+                if dist[j] < dist[todo[best]] {
+                    best = t;
+                }
+            }
+            let j = todo.swap_remove(best);
+            shortest = dist[j];
+            if col_row[j] == NONE {
+                sink = j;
+                break;
+            }
+            settled.push(j);
+            let i = col_row[j];
+            let wi = &w[i * width..(i + 1) * width];
+            let base = shortest - wi[j] as i128 + u[i] + v[j];
+            for &c in &todo {
+                let d = base + wi[c] as i128 - u[i] - v[c];
+                if d < dist[c] {
+                    dist[c] = d;
+                    pred[c] = i;
+                }
+            }
+        }
+        // Dual update: settled columns (and the rows on them) move by how much shorter than
+        // the sink's distance they were.
+        for &j in &settled {
+            let delta = shortest - dist[j];
+            v[j] -= delta;
+            u[col_row[j]] += delta;
+        }
+        u[start] += shortest;
+        // Flip the augmenting path back to the starting row.
+        let mut j = sink;
+        loop {
+            let i = pred[j];
+            col_row[j] = i;
+            let prev = row_col[i];
+            row_col[i] = j;
+            if i == start {
+                break;
+            }
+            j = prev;
+        }
+    }
+    row_col
 }
 
 #[cfg(test)]
@@ -121,6 +250,110 @@ mod tests {
         };
         assert_eq!(assign_gated(&m, 1.0), vec![(0, 0)]);
         assert!(assign_gated(&CostMatrix::new(3, 0, 0.0), 1.0).is_empty());
+    }
+
+    /// Integer total of a gated assignment: matched costs plus the gate for every unmatched
+    /// row, in the solvers' own units.
+    fn total(m: &CostMatrix, gate: f64, pairs: &[(usize, usize)]) -> i64 {
+        let to_int = |v: f64| (v.max(0.0) * COST_SCALE).round() as i64;
+        let matched: i64 = pairs.iter().map(|&(r, c)| to_int(m.get(r, c))).sum();
+        matched + to_int(gate) * (m.rows - pairs.len()) as i64
+    }
+
+    /// Every gated matching of a small matrix, by brute force: (optimal total, how many
+    /// matchings reach it).
+    fn brute_force(m: &CostMatrix, gate: f64) -> (i64, usize) {
+        fn go(
+            m: &CostMatrix,
+            gate: f64,
+            r: usize,
+            used: &mut Vec<bool>,
+            pairs: &mut Vec<(usize, usize)>,
+            best: &mut (i64, usize),
+        ) {
+            if r == m.rows {
+                let t = total(m, gate, pairs);
+                if t < best.0 {
+                    *best = (t, 1);
+                } else if t == best.0 {
+                    best.1 += 1;
+                }
+                return;
+            }
+            go(m, gate, r + 1, used, pairs, best);
+            for c in 0..m.cols {
+                if !used[c] && allowed(m.get(r, c), gate) {
+                    used[c] = true;
+                    pairs.push((r, c));
+                    go(m, gate, r + 1, used, pairs, best);
+                    pairs.pop();
+                    used[c] = false;
+                }
+            }
+        }
+        let mut best = (i64::MAX, 0);
+        go(
+            m,
+            gate,
+            0,
+            &mut vec![false; m.cols],
+            &mut Vec::new(),
+            &mut best,
+        );
+        best
+    }
+
+    /// A seeded random gated matrix: `levels` distinct cost values (few levels, many ties),
+    /// some NaN / infinite entries.
+    fn random_matrix(rows: usize, cols: usize, levels: u64, seed: u64) -> CostMatrix {
+        let mut s = seed;
+        CostMatrix::from_fn(rows, cols, |_, _| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            match (s >> 60) as u8 {
+                0 => f64::NAN,
+                1 => f64::INFINITY,
+                _ => ((s >> 20) % levels) as f64 / levels as f64 * 2.0,
+            }
+        })
+    }
+
+    #[test]
+    fn jonker_volgenant_is_optimal_on_small_matrices() {
+        for seed in 0..400u64 {
+            let rows = (seed % 6) as usize + 1;
+            let cols = ((seed / 6) % 6) as usize + 1;
+            let levels = [3, 10, 1_000_000][(seed % 3) as usize];
+            let m = random_matrix(rows, cols, levels, seed);
+            let (best, count) = brute_force(&m, 1.0);
+            let jv = assign_gated(&m, 1.0);
+            let km = assign_gated_kuhn_munkres(&m, 1.0);
+            assert_eq!(total(&m, 1.0, &jv), best, "seed {seed}");
+            assert_eq!(total(&m, 1.0, &km), best, "seed {seed}");
+            if count == 1 {
+                assert_eq!(jv, km, "seed {seed}: unique optimum");
+            }
+        }
+    }
+
+    #[test]
+    fn jonker_volgenant_matches_kuhn_munkres_on_large_matrices() {
+        for seed in 0..60u64 {
+            let rows = 5 + (seed * 7 % 60) as usize;
+            let cols = 5 + (seed * 13 % 60) as usize;
+            // Few levels: ties, so only the totals must agree. Many levels: the optimum is
+            // unique in practice, so the pairs must agree too.
+            for (levels, same_pairs) in [(4, false), (1 << 40, true)] {
+                let m = random_matrix(rows, cols, levels, seed);
+                let jv = assign_gated(&m, 0.8);
+                let km = assign_gated_kuhn_munkres(&m, 0.8);
+                assert_eq!(total(&m, 0.8, &jv), total(&m, 0.8, &km), "seed {seed}");
+                if same_pairs {
+                    assert_eq!(jv, km, "seed {seed}");
+                }
+            }
+        }
     }
 
     proptest! {
