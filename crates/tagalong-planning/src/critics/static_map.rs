@@ -41,6 +41,10 @@ struct LocalField {
     valid: bool,
     resolution: f64,
     origin: Pose2,
+    /// `origin.inverse()` and the sine and cosine of its angle, computed once per cycle:
+    /// `distance_at` then maps points exactly as `origin.inverse() * p` would.
+    origin_from_map: Pose2,
+    sin_cos: (f64, f64),
     /// first cell of the copied window
     ix0: usize,
     iy0: usize,
@@ -73,6 +77,8 @@ impl LocalField {
         );
         self.resolution = res;
         self.origin = field.origin;
+        self.origin_from_map = field.origin.inverse();
+        self.sin_cos = self.origin_from_map.theta.sin_cos();
         self.ix0 = ix0;
         self.iy0 = iy0;
         self.w = ix1 - ix0;
@@ -90,7 +96,9 @@ impl LocalField {
         if !self.valid {
             return None;
         }
-        let q = self.origin.inverse() * p;
+        let (t, (s, c)) = (self.origin_from_map, self.sin_cos);
+        // Pose2::transform_point, term for term.
+        let q = Point2::new(t.x + c * p.x - s * p.y, t.y + s * p.x + c * p.y);
         let fx = (q.x / self.resolution).floor() - self.ix0 as f64;
         let fy = (q.y / self.resolution).floor() - self.iy0 as f64;
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
