@@ -9,6 +9,11 @@ use std::ops::{Add, Mul, Neg, Sub};
 
 /// Wrap an angle to (-π, π] radians.
 pub fn wrap_angle(a: f64) -> f64 {
+    // Already in range (the common case): `a % TAU` is exactly `a` there and no branch
+    // below adjusts it, so returning early changes no bit; it only skips the fmod.
+    if a > -std::f64::consts::PI && a <= std::f64::consts::PI {
+        return a;
+    }
     if !a.is_finite() {
         return a;
     }
@@ -20,6 +25,62 @@ pub fn wrap_angle(a: f64) -> f64 {
         r -= two_pi;
     }
     r
+}
+
+#[cfg(test)]
+mod wrap_tests {
+    use super::wrap_angle;
+
+    /// The textbook form, without the in-range shortcut.
+    fn wrap_reference(a: f64) -> f64 {
+        if !a.is_finite() {
+            return a;
+        }
+        let two_pi = std::f64::consts::TAU;
+        let mut r = a % two_pi;
+        if r <= -std::f64::consts::PI {
+            r += two_pi;
+        } else if r > std::f64::consts::PI {
+            r -= two_pi;
+        }
+        r
+    }
+
+    #[test]
+    fn in_range_shortcut_changes_no_bit() {
+        use std::f64::consts::PI;
+        let mut specials = vec![
+            0.0,
+            -0.0,
+            PI,
+            -PI,
+            2.0 * PI,
+            -2.0 * PI,
+            1e-300,
+            1e300,
+            -1e300,
+        ];
+        specials.extend([
+            f64::from_bits(PI.to_bits() + 1),
+            f64::from_bits(PI.to_bits() - 1),
+        ]);
+        specials.extend([
+            -f64::from_bits(PI.to_bits() + 1),
+            -f64::from_bits(PI.to_bits() - 1),
+        ]);
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..200_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            specials.push(((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 40.0);
+        }
+        for a in specials {
+            assert_eq!(wrap_angle(a).to_bits(), wrap_reference(a).to_bits(), "{a}");
+        }
+        assert!(wrap_angle(f64::NAN).is_nan());
+        assert_eq!(wrap_angle(f64::INFINITY), f64::INFINITY);
+    }
 }
 
 /// A point (or vector) in the plane, metres.

@@ -45,12 +45,6 @@ pub struct PeopleClearance {
     cfg: PeopleClearanceConfig,
     contact: f64,
     people: Vec<MovingPerson>,
-    /// Per rollout step `k` (at the cycle's `dt`) and person `i`, at `[k * people + i]`: the
-    /// predicted position and its clearance from the robot standing still. The same for every
-    /// rollout, so computed once per cycle, with the very expressions `score` would use.
-    predicted: Vec<(Point2, f64)>,
-    /// The step of `predicted`, s.
-    predicted_dt: f64,
 }
 
 impl PeopleClearance {
@@ -92,44 +86,18 @@ impl Critic for PeopleClearance {
                 velocity,
             });
         }
-        self.predicted.clear();
-        self.predicted_dt = cycle.dt;
-        let steps = if cycle.dt > 0.0 && (cycle.horizon_s / cycle.dt).is_finite() {
-            (cycle.horizon_s / cycle.dt).round().clamp(0.0, 1e4) as usize
-        } else {
-            0
-        };
-        for k in 0..=steps {
-            let t = k as f64 * cycle.dt;
-            for p in &self.people {
-                let at = p.position + p.velocity * t;
-                let standing = here.distance(at) - self.contact;
-                self.predicted.push((at, standing));
-            }
-        }
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let space = self.cfg.personal_space_m.max(0.0);
         let mut min_clear = f64::INFINITY;
-        let n = self.people.len();
-        let tabled = r.dt.to_bits() == self.predicted_dt.to_bits();
         for (k, pose) in r.poses.iter().enumerate() {
             let t = r.time(k);
-            let row = self
-                .predicted
-                .get(k * n..(k + 1) * n)
-                .filter(|_| tabled && n > 0);
-            for (i, p) in self.people.iter().enumerate() {
-                let (at, standing) = match row {
-                    Some(row) => row[i],
-                    None => {
-                        let at = p.position + p.velocity * t;
-                        (at, r.cycle.start.translation().distance(at) - self.contact)
-                    }
-                };
+            for p in &self.people {
+                let at = p.position + p.velocity * t;
                 let clear = pose.translation().distance(at) - self.contact;
                 // A person walking into a robot that stays put is not the rollout's fault:
                 // only contact that is worse than standing still rejects.
+                let standing = r.cycle.start.translation().distance(at) - self.contact;
                 if clear <= 0.0 && clear < standing - 1e-9 {
                     return CriticResult::Reject(RejectReason::PersonContact {
                         person_id: p.id,
