@@ -143,72 +143,99 @@ pub fn assign_gated_kuhn_munkres(m: &CostMatrix, gate: f64) -> Vec<(usize, usize
     pairs_of(m, gate, &red, &assignment)
 }
 
+/// Signed integers wide enough for the solver's potentials.
+trait Potential:
+    Copy + Ord + From<i64> + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self>
+{
+    const ZERO: Self;
+}
+impl Potential for i64 {
+    const ZERO: Self = 0;
+}
+impl Potential for i128 {
+    const ZERO: Self = 0;
+}
+
 /// Minimum-cost assignment of every row of the `n × width` integer matrix `w` (row-major,
-/// `n <= width`) to a distinct column; returns the column of each row.
-///
+/// `n <= width`) to a distinct column; returns the column of each row. Potentials in i64
+/// when every path length provably fits, else in i128: the same answer either way.
+fn shortest_augmenting_path(w: &[i64], n: usize, width: usize) -> Vec<usize> {
+    // Potentials and path lengths are sums of at most 2n + 1 entries (an alternating path),
+    // and an intermediate sums four of them: 8n + 16 entries' worth is a safe bound.
+    let max = w.iter().map(|x| x.unsigned_abs()).max().unwrap_or(0);
+    let fits = (max as u128) * (8 * n as u128 + 16) < i64::MAX as u128;
+    if fits {
+        solve::<i64>(w, n, width)
+    } else {
+        solve::<i128>(w, n, width)
+    }
+}
+
 /// Jonker–Volgenant augmentation: rows enter one at a time; for each, a Dijkstra search over
 /// the reduced costs `w[i][j] - u[i] - v[j]` (all `>= 0` by the dual invariants) finds the
 /// cheapest alternating path to a free column, the duals are updated by the search's
-/// distances, and the path is flipped. O(n² · width). Arithmetic in i128, so the potentials
-/// cannot overflow even with saturated "forbidden" entries.
-fn shortest_augmenting_path(w: &[i64], n: usize, width: usize) -> Vec<usize> {
+/// distances, and the path is flipped. O(n² · width).
+fn solve<T: Potential>(w: &[i64], n: usize, width: usize) -> Vec<usize> {
     debug_assert!(n <= width && w.len() == n * width);
     const NONE: usize = usize::MAX;
-    let mut u = vec![0i128; n];
-    let mut v = vec![0i128; width];
+    let mut u = vec![T::ZERO; n];
+    let mut v = vec![T::ZERO; width];
     // col_row[j]: the row holding column j; row_col[i]: the column of row i.
     let mut col_row = vec![NONE; width];
     let mut row_col = vec![NONE; n];
-    let mut dist = vec![0i128; width];
+    let mut dist = vec![T::ZERO; width];
     let mut pred = vec![0usize; width];
-    // Columns not yet finalised in this search, compacted as they are scanned.
+    // Columns not yet finalised in this search.
     let mut todo: Vec<usize> = Vec::with_capacity(width);
+    // Finalised columns of this search (for the dual update).
+    let mut settled: Vec<usize> = Vec::with_capacity(width);
     for start in 0..n {
         todo.clear();
         todo.extend(0..width);
+        settled.clear();
         let row = &w[start * width..(start + 1) * width];
+        // Cheapest unfinalised column so far (lowest position on ties: deterministic).
+        let mut best = 0usize;
         for j in 0..width {
-            dist[j] = row[j] as i128 - u[start] - v[j];
+            dist[j] = T::from(row[j]) - u[start] - v[j];
             pred[j] = start;
-        }
-        // Finalised columns, in order, with their distances (for the dual update).
-        let mut settled: Vec<usize> = Vec::new();
-        let mut sink;
-        let mut shortest;
-        loop {
-            // Cheapest unfinalised column (lowest index on ties: deterministic).
-            let mut best = 0usize;
-            for (t, &j) in todo.iter().enumerate() {
-                if dist[j] < dist[todo[best]] {
-                    best = t;
-                }
+            if dist[j] < dist[best] {
+                best = j;
             }
+        }
+        let (sink, shortest) = loop {
             let j = todo.swap_remove(best);
-            shortest = dist[j];
+            let shortest = dist[j];
             if col_row[j] == NONE {
-                sink = j;
-                break;
+                break (j, shortest);
             }
             settled.push(j);
             let i = col_row[j];
             let wi = &w[i * width..(i + 1) * width];
-            let base = shortest - wi[j] as i128 + u[i] + v[j];
-            for &c in &todo {
-                let d = base + wi[c] as i128 - u[i] - v[c];
+            let base = shortest - T::from(wi[j]) + u[i] + v[j];
+            let ui = u[i];
+            best = 0;
+            for t in 0..todo.len() {
+                let c = todo[t];
+                let d = base + T::from(wi[c]) - ui - v[c];
                 if d < dist[c] {
                     dist[c] = d;
                     pred[c] = i;
                 }
+                if dist[c] < dist[todo[best]] {
+                    best = t;
+                }
             }
-        }
+        };
         // Dual update: settled columns (and the rows on them) move by how much shorter than
         // the sink's distance they were.
         for &j in &settled {
             let delta = shortest - dist[j];
-            v[j] -= delta;
-            u[col_row[j]] += delta;
+            v[j] = v[j] - delta;
+            let r = col_row[j];
+            u[r] = u[r] + delta;
         }
-        u[start] += shortest;
+        u[start] = u[start] + shortest;
         // Flip the augmenting path back to the starting row.
         let mut j = sink;
         loop {
@@ -354,6 +381,25 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn wide_and_narrow_potentials_agree() {
+        for seed in 0..100u64 {
+            let m = random_matrix(3 + (seed % 20) as usize, 3 + (seed % 17) as usize, 50, seed);
+            let Some(red) = reduce(&m, 1.2) else { continue };
+            let n = red.rows.len();
+            let width = red.cols.len() + n;
+            assert_eq!(
+                solve::<i64>(&red.weights, n, width),
+                solve::<i128>(&red.weights, n, width),
+                "seed {seed}"
+            );
+        }
+        // A gate so large that the potentials need i128: still the optimum.
+        let m = random_matrix(6, 6, 1000, 7);
+        let pairs = assign_gated(&m, 1e11);
+        assert_eq!(total(&m, 1e11, &pairs), brute_force(&m, 1e11).0);
     }
 
     proptest! {
