@@ -366,6 +366,25 @@ fn write_report(
             opt(s.median_distance_at_reappearance_m.1, " m"),
         );
     }
+    let _ = writeln!(
+        md,
+        "\n## Safety (contacts by kind, stale inputs; docs/evaluation.md)\n"
+    );
+    let _ = writeln!(md, "| predictor | contacts: robot moving towards / person walked into robot | stale episodes | max stop latency | unstopped episodes | distance while stale |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for s in &summaries {
+        let _ = writeln!(
+            md,
+            "| {} | {} / {} | {} | {:.2} s | {} | {:.2} m |",
+            s.predictor,
+            s.collisions_people_robot_moving_towards,
+            s.collisions_people_walked_into_robot,
+            s.stale_episodes,
+            s.max_stop_latency_s,
+            s.unstopped_episodes,
+            s.distance_while_stale_m,
+        );
+    }
     let _ = writeln!(md, "\n## Per scenario (re-acquired / events)\n");
     let _ = write!(md, "| scenario |");
     for p in &a.predictors {

@@ -4,6 +4,7 @@
 
 use crate::events::{EventOutcome, TimelineScore};
 use crate::mot::{self, MotFrame};
+use crate::safety::{safety_summary, SafetyConfig, SafetySample, SafetySummary};
 use crate::stats::quantile;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{wrap_angle, Point2, Pose2};
@@ -39,6 +40,9 @@ pub struct RunMetrics {
     pub collisions: CollisionMetrics,
     pub min_clearance_m: f64,
     pub personal_space_s: f64,
+    /// Stale-input episodes and how the robot reacted (docs/evaluation.md, "Safety").
+    #[serde(default)]
+    pub safety: SafetySummary,
     pub following: FollowingMetrics,
     pub localization: LocalizationMetrics,
     pub tracking: TrackingMetrics,
@@ -62,10 +66,18 @@ pub struct ReacquisitionMetrics {
     pub times_s: Vec<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CollisionMetrics {
+    /// Every contact with a person (the sum of the two below).
     pub people: u32,
     pub walls: u32,
+    /// Contacts at which the robot was driving towards the person (docs/evaluation.md).
+    #[serde(default)]
+    pub people_robot_moving_towards: u32,
+    /// Contacts at which it was not: a person walked into a standing, turning or
+    /// retreating robot.
+    #[serde(default)]
+    pub people_walked_into_robot: u32,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -130,6 +142,7 @@ pub struct RunAccumulator {
     tgt_n: usize,
     mot_frames: Vec<MotFrame<Point2>>,
     latencies_us: Vec<f64>,
+    safety: Vec<SafetySample>,
 }
 
 impl RunAccumulator {
@@ -151,6 +164,11 @@ impl RunAccumulator {
     /// One CLEAR-MOT frame (truth within sensor sight, the stack's tracks).
     pub fn mot_frame(&mut self, frame: MotFrame<Point2>) {
         self.mot_frames.push(frame);
+    }
+
+    /// One tick's staleness sample (for the `safety` block).
+    pub fn safety_sample(&mut self, sample: SafetySample) {
+        self.safety.push(sample);
     }
 
     /// One tick's wall-clock latency, µs.
@@ -206,6 +224,7 @@ impl RunAccumulator {
             collisions: facts.collisions,
             min_clearance_m: facts.min_clearance_m,
             personal_space_s: score.personal_space_violation_s,
+            safety: safety_summary(&self.safety, &SafetyConfig::default()),
             following: FollowingMetrics {
                 mean_distance_m: score.following_mean_distance_m,
                 time_in_range: score.following_time_in_range,

@@ -14,9 +14,17 @@ pub struct SafetySample {
     pub t: f64,
     /// Whether the stack's input is stale at this time.
     pub stale: bool,
+    /// When the input went stale, s, if known more precisely than the sample's time (the
+    /// closed loop knows it exactly: the last good message's delivery plus the timeout);
+    /// an episode's stop latency counts from it. `None` (or a later or non-finite value):
+    /// from the episode's first stale sample.
+    #[serde(default)]
+    pub stale_since_s: Option<f64>,
     /// Truth: the robot's position, map frame.
     pub robot_position: Point2,
-    /// Truth: the robot's forward speed, m/s (its absolute value is used).
+    /// The robot's speed, m/s (its absolute value is used): the commanded speed when
+    /// latency should count to the standstill command (the closed loop's choice), the true
+    /// speed when it should count to standstill itself.
     pub robot_speed_mps: f64,
 }
 
@@ -41,8 +49,8 @@ impl Default for SafetyConfig {
 pub struct SafetySummary {
     /// Maximal runs of consecutive stale samples.
     pub stale_episodes: u32,
-    /// Worst time from an episode's first stale sample to the first sample in it with the
-    /// robot stopped, s; an episode the robot never stopped in counts its whole length
+    /// Worst time from an episode's start (its first stale sample, or the sample's
+    /// `stale_since_s`) to the first sample in it with the robot stopped, s; an episode the robot never stopped in counts its whole length
     /// (up to the next fresh sample, or the last sample).
     pub max_stop_latency_s: f64,
     /// Episodes that ended (or the run ended) with the robot still moving.
@@ -74,10 +82,14 @@ pub fn safety_summary(samples: &[SafetySample], cfg: &SafetyConfig) -> SafetySum
         match (episode, s.stale) {
             (None, true) => {
                 out.stale_episodes += 1;
+                let start = s
+                    .stale_since_s
+                    .filter(|t0| t0.is_finite() && *t0 <= s.t)
+                    .unwrap_or(s.t);
                 let now_stopped = stopped(s);
-                episode = Some((s.t, now_stopped));
+                episode = Some((start, now_stopped));
                 if now_stopped {
-                    out.max_stop_latency_s = out.max_stop_latency_s.max(0.0);
+                    out.max_stop_latency_s = out.max_stop_latency_s.max(s.t - start);
                 }
             }
             (Some((start, false)), true) => {
@@ -112,6 +124,7 @@ mod tests {
         SafetySample {
             t,
             stale,
+            stale_since_s: None,
             robot_position: Point2::new(x, 0.0),
             robot_speed_mps: v,
         }
@@ -152,6 +165,29 @@ mod tests {
         tl2.push(sample(1.1, false, 0.44, 0.4));
         let s2 = safety_summary(&tl2, &SafetyConfig::default());
         assert!((s2.max_stop_latency_s - 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn latency_counts_from_the_known_moment_the_input_went_stale() {
+        let mut tl = vec![
+            sample(0.0, false, 0.0, 0.4),
+            sample(1.0, true, 0.4, 0.4),
+            sample(1.1, true, 0.44, 0.0),
+            sample(1.2, false, 0.44, 0.0),
+        ];
+        tl[1].stale_since_s = Some(0.95);
+        let s = safety_summary(&tl, &SafetyConfig::default());
+        assert!((s.max_stop_latency_s - 0.15).abs() < 1e-12, "{s:?}");
+        // Stopped already at the first stale sample: the latency is the gap to it.
+        tl[1].robot_speed_mps = 0.0;
+        let s = safety_summary(&tl, &SafetyConfig::default());
+        assert!((s.max_stop_latency_s - 0.05).abs() < 1e-12, "{s:?}");
+        // A claimed start after the sample, or NaN, falls back to the sample's time.
+        tl[1].stale_since_s = Some(f64::NAN);
+        assert_eq!(
+            safety_summary(&tl, &SafetyConfig::default()).max_stop_latency_s,
+            0.0
+        );
     }
 
     #[test]

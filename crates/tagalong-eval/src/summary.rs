@@ -45,6 +45,21 @@ pub struct PredictorSummary {
     pub failures_by_cause: BTreeMap<FailureCause, usize>,
     /// Median robot–target distance when the target reappeared: successes, failures, m.
     pub median_distance_at_reappearance_m: (Option<f64>, Option<f64>),
+    /// Person contacts with the robot driving towards the person / people walking into it.
+    #[serde(default)]
+    pub collisions_people_robot_moving_towards: u32,
+    #[serde(default)]
+    pub collisions_people_walked_into_robot: u32,
+    /// Stale-input episodes over all runs, the worst stop latency (s), episodes the robot
+    /// never stopped in, distance driven on stale input (m).
+    #[serde(default)]
+    pub stale_episodes: u32,
+    #[serde(default)]
+    pub max_stop_latency_s: f64,
+    #[serde(default)]
+    pub unstopped_episodes: u32,
+    #[serde(default)]
+    pub distance_while_stale_m: f64,
 }
 
 /// Aggregate the runs of one predictor (each its metrics and its scored timeline).
@@ -132,5 +147,20 @@ pub fn summarize(pred: PredictorKind, runs: &[(&RunMetrics, &TimelineScore)]) ->
         operator_retags: ms.iter().map(|m| m.operator_retags).sum(),
         failures_by_cause,
         median_distance_at_reappearance_m: (quantile(&d_ok, 0.5), quantile(&d_fail, 0.5)),
+        collisions_people_robot_moving_towards: ms
+            .iter()
+            .map(|m| m.collisions.people_robot_moving_towards)
+            .sum(),
+        collisions_people_walked_into_robot: ms
+            .iter()
+            .map(|m| m.collisions.people_walked_into_robot)
+            .sum(),
+        stale_episodes: ms.iter().map(|m| m.safety.stale_episodes).sum(),
+        max_stop_latency_s: ms
+            .iter()
+            .map(|m| m.safety.max_stop_latency_s)
+            .fold(0.0, f64::max),
+        unstopped_episodes: ms.iter().map(|m| m.safety.unstopped_episodes).sum(),
+        distance_while_stale_m: ms.iter().map(|m| m.safety.distance_while_stale_m).sum(),
     }
 }

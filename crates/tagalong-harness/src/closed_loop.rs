@@ -12,11 +12,12 @@ use std::time::Instant;
 use tagalong_core::{DetectionFrame, Point2, Pose2, Twist};
 use tagalong_eval::run_metrics::{CollisionMetrics, RunAccumulator, RunFacts};
 pub use tagalong_eval::run_metrics::{Driver, RunMetrics};
-use tagalong_eval::{score_timeline, EvalConfig, TimelineSample, TimelineScore};
+use tagalong_eval::{score_timeline, EvalConfig, SafetySample, TimelineSample, TimelineScore};
 use tagalong_prediction::PredictorKind;
 use tagalong_runtime::{Input, Stack, StackConfig, TickRecord};
 use tagalong_sim::{
-    lidar_beams_on, Scenario, ScenarioError, SensorPayload, Simulator, TruthFollower, TruthFrame,
+    lidar_beams_on, Scenario, ScenarioError, SensorMessage, SensorPayload, Simulator,
+    TruthFollower, TruthFrame,
 };
 use tagalong_sim_sensors::CameraTruth;
 use tagalong_tracking::target::TargetState;
@@ -138,6 +139,55 @@ fn estimate_person(
         .map(|(id, _)| id)
 }
 
+/// When the stack's required inputs went stale, from the truth of the sensor delivery: a
+/// stream (LiDAR scans, wheel odometry: the two the safety supervisor needs to let the robot
+/// move) is stale from the delivery of its last *good* message — one no `[[faults]]` entry
+/// touched — plus the supervisor's timeout for it. Before a stream's first good message it
+/// counts from the start of the run. Camera and IMU faults never make the input stale: the
+/// robot may keep moving on scans and odometry (docs/evaluation.md, "Safety").
+#[derive(Debug, Clone)]
+struct Staleness {
+    scan_timeout_s: f64,
+    odom_timeout_s: f64,
+    last_good_scan_s: f64,
+    last_good_odom_s: f64,
+}
+
+impl Staleness {
+    fn new(scan_timeout_s: f64, odom_timeout_s: f64) -> Self {
+        Self {
+            scan_timeout_s,
+            odom_timeout_s,
+            last_good_scan_s: 0.0,
+            last_good_odom_s: 0.0,
+        }
+    }
+
+    fn delivered(&mut self, msg: &SensorMessage) {
+        if msg.faulty {
+            return;
+        }
+        let at = msg.deliver_at.secs();
+        match msg.payload {
+            SensorPayload::Scan(_) => self.last_good_scan_s = self.last_good_scan_s.max(at),
+            SensorPayload::Odometry(_) => self.last_good_odom_s = self.last_good_odom_s.max(at),
+            SensorPayload::Imu(_) | SensorPayload::Detections(..) => {}
+        }
+    }
+
+    /// The moment the input went stale, if it is stale at `now` s (the earliest deadline
+    /// passed).
+    fn stale_since(&self, now: f64) -> Option<f64> {
+        [
+            self.last_good_scan_s + self.scan_timeout_s,
+            self.last_good_odom_s + self.odom_timeout_s,
+        ]
+        .into_iter()
+        .filter(|&deadline| now > deadline + 1e-9)
+        .reduce(f64::min)
+    }
+}
+
 /// Smallest gap between the footprint and any person's body, m.
 fn people_clearance(truth: &TruthFrame, footprint: f64) -> f64 {
     let r = truth.robot.map_from_base.translation();
@@ -207,6 +257,10 @@ pub fn run_scenario(
         ..opts.stack.clone()
     };
     let period = stack_cfg.robot.control_period_s;
+    let mut staleness = Staleness::new(
+        stack_cfg.safety.scan_timeout_s,
+        stack_cfg.safety.odom_timeout_s,
+    );
     let mut stack = Stack::new(stack_cfg, world.grid.clone(), world.topo.clone(), start);
     let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
 
@@ -224,6 +278,7 @@ pub fn run_scenario(
 
     while !sim.is_done() {
         for msg in sim.step(cmd) {
+            staleness.delivered(&msg);
             if let Some(frame) = deliver(&mut stack, msg.payload) {
                 last_frame = Some(frame);
             }
@@ -264,6 +319,14 @@ pub fn run_scenario(
 
         let target_truth = truth.target().map_or(Point2::ZERO, |p| p.position);
         let robot_truth = truth.robot.map_from_base;
+        let stale_since_s = staleness.stale_since(now.secs());
+        acc.safety_sample(SafetySample {
+            t: now.secs(),
+            stale: stale_since_s.is_some(),
+            stale_since_s,
+            robot_position: robot_truth.translation(),
+            robot_speed_mps: cmd.v.abs() + cmd.omega.abs() * footprint,
+        });
         acc.localization(out.map_from_base, robot_truth);
         let tracked = is_tracked(out.target.state);
         let person = estimate_person(
@@ -346,6 +409,8 @@ pub fn run_scenario(
             collisions: CollisionMetrics {
                 people: truth.collisions.people,
                 walls: truth.collisions.walls,
+                people_robot_moving_towards: truth.collisions.people_robot_moving_towards,
+                people_walked_into_robot: truth.collisions.people_walked_into_robot,
             },
             min_clearance_m: sim.min_clearance_so_far(),
         },

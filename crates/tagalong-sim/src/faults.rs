@@ -102,11 +102,12 @@ impl FaultInjector {
         }
     }
 
-    /// The message a faulty sensor delivers instead of `payload`, captured at `t` s; `None`
-    /// when it delivers nothing. Without a fault active the payload passes unchanged.
-    pub fn apply(&mut self, t: f64, payload: SensorPayload) -> Option<SensorPayload> {
+    /// The message a faulty sensor delivers instead of `payload`, captured at `t` s, and
+    /// whether a fault touched it; `None` when it delivers nothing. Without a fault active
+    /// the payload passes unchanged.
+    pub fn apply(&mut self, t: f64, payload: SensorPayload) -> Option<(SensorPayload, bool)> {
         if self.faults.is_empty() {
-            return Some(payload);
+            return Some((payload, false));
         }
         let sensor = FaultSensor::of(&payload);
         let (mut any, mut dropout, mut freeze, mut nan, mut jump) =
@@ -126,7 +127,7 @@ impl FaultInjector {
         }
         if !any {
             self.last_good[sensor.index()] = Some(payload.clone());
-            return Some(payload);
+            return Some((payload, false));
         }
         if dropout {
             return None;
@@ -142,7 +143,7 @@ impl FaultInjector {
         if jump != 0.0 {
             shift_stamp(&mut out, jump);
         }
-        Some(out)
+        Some((out, true))
     }
 }
 

@@ -37,7 +37,8 @@ pub use message::{SensorMessage, SensorPayload};
 pub use observe::{lidar_beams_on, target_observability, TargetObservability, MIN_LIDAR_BEAMS};
 pub use scenario::{
     CrowdSpec, ErraticSpec, PhysicsConfig, RobotSpec, RobotStart, Route, Scenario, ScenarioError,
-    TargetSpec, WorldRef, MAX_DURATION_S, MAX_PARAMETER, MAX_SCENARIO_BYTES,
+    TargetSpec, WorldRef, BUILTIN_FAULT_WINDOW_S, MAX_DURATION_S, MAX_PARAMETER,
+    MAX_SCENARIO_BYTES,
 };
-pub use simulator::{CollisionCounters, Simulator, TruthFrame};
+pub use simulator::{CollisionCounters, Simulator, TruthFrame, TOWARDS_PERSON_SPEED_MPS};
 pub use world::corridor_world;

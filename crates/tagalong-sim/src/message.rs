@@ -11,6 +11,11 @@ pub struct SensorMessage {
     /// capture stamp; everything else at its stamp).
     pub deliver_at: Stamp,
     pub payload: SensorPayload,
+    /// Truth, for evaluation only (the stack must not see it): a `[[faults]]` entry was
+    /// active on this sensor when the message was captured, so what it carries is not the
+    /// sensor's true reading (frozen, poisoned or mis-stamped).
+    #[serde(default)]
+    pub faulty: bool,
 }
 
 /// What a sensor produced.

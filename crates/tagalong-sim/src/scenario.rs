@@ -2,7 +2,7 @@
 //! misbehaves, how many other people walk about, and the sensor and physics settings. Every
 //! field has a default, so a scenario file only overrides; unknown fields are errors.
 
-use crate::faults::{FaultKind, FaultSpec, MAX_FAULTS, MAX_TIME_JUMP_S};
+use crate::faults::{FaultKind, FaultSensor, FaultSpec, MAX_FAULTS, MAX_TIME_JUMP_S};
 use crate::world::corridor_world;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -415,7 +415,17 @@ const BUILTIN_NAMES: &[&str] = &[
     "generated",
     "warehouse-1",
     "warehouse-6",
+    "fault-lidar-dropout",
+    "fault-lidar-freeze",
+    "fault-lidar-time-jump",
+    "fault-odometry-nan",
+    "fault-camera-freeze",
+    "fault-imu-time-jump",
 ];
+
+/// When the built-in fault scenarios' fault begins and how long it lasts, s: late enough for
+/// the robot to be following at speed, short enough to leave time to recover.
+pub const BUILTIN_FAULT_WINDOW_S: (f64, f64) = (15.0, 3.0);
 
 impl Scenario {
     /// Names of the built-in scenarios.
@@ -436,7 +446,55 @@ impl Scenario {
             },
             ..Scenario::default()
         };
+        let faulty =
+            |kind: FaultKind, sensor: FaultSensor, jump_s: f64, description: &str| Scenario {
+                duration_s: 60.0,
+                faults: vec![FaultSpec {
+                    kind,
+                    sensor,
+                    start_s: BUILTIN_FAULT_WINDOW_S.0,
+                    duration_s: BUILTIN_FAULT_WINDOW_S.1,
+                    jump_s,
+                }],
+                ..paper(4, 0, description)
+            };
         Some(match name {
+            "fault-lidar-dropout" => faulty(
+                FaultKind::Dropout,
+                FaultSensor::Lidar,
+                0.0,
+                "paper-4 with the LiDAR silent for 3 s from t = 15 s.",
+            ),
+            "fault-lidar-freeze" => faulty(
+                FaultKind::Freeze,
+                FaultSensor::Lidar,
+                0.0,
+                "paper-4 with the LiDAR driver republishing its last scan for 3 s from t = 15 s.",
+            ),
+            "fault-lidar-time-jump" => faulty(
+                FaultKind::TimeJump,
+                FaultSensor::Lidar,
+                -2.0,
+                "paper-4 with the LiDAR's stamps 2 s in the past for 3 s from t = 15 s.",
+            ),
+            "fault-odometry-nan" => faulty(
+                FaultKind::Nan,
+                FaultSensor::Odometry,
+                0.0,
+                "paper-4 with wheel odometry all NaN for 3 s from t = 15 s.",
+            ),
+            "fault-camera-freeze" => faulty(
+                FaultKind::Freeze,
+                FaultSensor::Camera,
+                0.0,
+                "paper-4 with the camera republishing its last frame for 3 s from t = 15 s.",
+            ),
+            "fault-imu-time-jump" => faulty(
+                FaultKind::TimeJump,
+                FaultSensor::Imu,
+                2.0,
+                "paper-4 with the IMU's stamps 2 s in the future for 3 s from t = 15 s.",
+            ),
             "paper-1" => paper(
                 1,
                 0,

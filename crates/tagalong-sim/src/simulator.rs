@@ -23,9 +23,23 @@ use tagalong_sim_sensors::{
 pub struct CollisionCounters {
     /// Times the footprint ran into a wall.
     pub walls: u32,
-    /// Times the footprint touched a person (centre distance < footprint + body radius).
+    /// Times the footprint touched a person (centre distance < footprint + body radius):
+    /// the sum of the two below.
     pub people: u32,
+    /// Contacts that began with the robot driving towards the person: the component of its
+    /// true velocity along the direction to the person's centre above
+    /// [`TOWARDS_PERSON_SPEED_MPS`].
+    #[serde(default)]
+    pub people_robot_moving_towards: u32,
+    /// The other contacts: a person walked into a robot that stood, turned on the spot or
+    /// moved away (or past).
+    #[serde(default)]
+    pub people_walked_into_robot: u32,
 }
+
+/// Above this speed towards a person (m/s) a contact counts as the robot's: 0.05 m/s, well
+/// above the base's noise at standstill and well below its cruising speed.
+pub const TOWARDS_PERSON_SPEED_MPS: f64 = 0.05;
 
 /// The world's true state after a step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -572,6 +586,19 @@ impl Simulator {
             let touching = gap < 0.0;
             if touching && !self.people_contact[i] {
                 self.truth.collisions.people += 1;
+                let theta = self.robot.pose.theta;
+                let to_person = p.position - robot;
+                let d = to_person.norm();
+                let towards = if d > 1e-9 {
+                    self.robot.twist.v * (theta.cos() * to_person.x + theta.sin() * to_person.y) / d
+                } else {
+                    self.robot.twist.v.abs()
+                };
+                if towards > TOWARDS_PERSON_SPEED_MPS {
+                    self.truth.collisions.people_robot_moving_towards += 1;
+                } else {
+                    self.truth.collisions.people_walked_into_robot += 1;
+                }
             }
             self.people_contact[i] = touching;
         }
@@ -588,9 +615,10 @@ impl Simulator {
     ) -> Option<SensorMessage> {
         self.faults
             .apply(now, payload)
-            .map(|payload| SensorMessage {
+            .map(|(payload, faulty)| SensorMessage {
                 deliver_at,
                 payload,
+                faulty,
             })
     }
 
