@@ -3,7 +3,12 @@
 //! Rules, in order: an unusable clock, a stale (or missing, or future-stamped) scan and stale
 //! odometry each give [`Twist::STOP`]; so does a non-finite command, and a moving command
 //! that is not backed by an admissible rollout that re-checks clear against the scan points
-//! (and the static map). Whatever passes is clamped to the velocity limits.
+//! (and the static map). Whatever passes is clamped to the velocity limits; last, a forward
+//! speed with something that is not in the static map (a person) inside the footprint plus
+//! [`SafetyConfig::stop_margin_m`] straight ahead is cut to zero (turning on the spot stays
+//! allowed: a circular footprint cannot hit anything by rotating). The rollout re-check only
+//! sees people where the scan saw them; people move, so the robot never drives on into one
+//! that stepped in front of it.
 //!
 //! Stale data stops the robot outright instead of decelerating within the acceleration
 //! limits: without a fresh scan the braking path cannot be checked, a 0.4 m/s base stops in
@@ -25,6 +30,14 @@ pub struct SafetyConfig {
     /// How far a stamp may lie in the future before it counts as a clock fault, s.
     /// Default 0.05.
     pub future_tolerance_s: f64,
+    /// A scan point off the static map (farther than `static_map_tolerance_m` from it)
+    /// within this gap straight ahead of the footprint stops forward motion, m. 0 disables
+    /// the rule. Default 0.3 (a person walking at 1.3 m/s towards the robot closes it in
+    /// about the base's braking time from 0.4 m/s).
+    pub stop_margin_m: f64,
+    /// How near the static map a scan point counts as the map (a wall), not a person, m.
+    /// Default 0.2.
+    pub static_map_tolerance_m: f64,
     /// Footprint (for the re-check) and limits (for the clamp): not part of the safety TOML
     /// section, the runtime sets it from `StackConfig.robot`. Default
     /// `RobotDescription::default()`.
@@ -38,6 +51,8 @@ impl Default for SafetyConfig {
             scan_timeout_s: 0.5,
             odom_timeout_s: 0.3,
             future_tolerance_s: 0.05,
+            stop_margin_m: 0.3,
+            static_map_tolerance_m: 0.2,
             robot: RobotDescription::default(),
         }
     }
@@ -76,6 +91,10 @@ pub enum SafetyState {
     UnverifiedCommand,
     /// The chosen rollout touches an obstacle on re-check; `clearance_m` ≤ 0.
     Collision { clearance_m: f64 },
+    /// Something off the static map (a person) is within the stop margin straight ahead:
+    /// the forward speed was cut to zero, the turn rate kept. `gap_m`: its distance from
+    /// the footprint.
+    ObstacleAhead { gap_m: f64 },
 }
 
 /// The command to send and why.
@@ -156,10 +175,53 @@ impl SafetySupervisor {
         }
         let command = self.cfg.robot.limits.clamp(plan.command);
         debug_assert!(self.cfg.robot.limits.admits(command));
+        if command.v > 0.0 {
+            if let Some(gap_m) = chosen
+                .trajectory
+                .first()
+                .and_then(|pose| self.obstacle_ahead(*pose, input))
+            {
+                return SafetyDecision {
+                    command: Twist::new(0.0, command.omega),
+                    state: SafetyState::ObstacleAhead { gap_m },
+                };
+            }
+        }
         SafetyDecision {
             command,
             state: SafetyState::Ok,
         }
+    }
+
+    /// The nearest gap to a scan point off the static map inside the corridor straight
+    /// ahead of the footprint at `pose` (as wide as the footprint, `stop_margin_m` long),
+    /// if any.
+    fn obstacle_ahead(&self, pose: tagalong_core::Pose2, input: &SafetyInput<'_>) -> Option<f64> {
+        let margin = self.cfg.stop_margin_m;
+        if !(margin > 0.0) || !pose.is_finite() {
+            return None;
+        }
+        let r = self.cfg.robot.footprint_radius_m;
+        let p = pose.translation();
+        let (c, s) = (pose.theta.cos(), pose.theta.sin());
+        let off_map = |q: &Point2| {
+            input
+                .static_map
+                .and_then(|f| f.distance_at(*q))
+                .is_none_or(|d| d > self.cfg.static_map_tolerance_m)
+        };
+        input
+            .obstacles_in_map
+            .iter()
+            .filter(|q| q.is_finite())
+            .filter_map(|q| {
+                let (dx, dy) = (q.x - p.x, q.y - p.y);
+                let ahead = c * dx + s * dy;
+                let lateral = (-s * dx + c * dy).abs();
+                let gap = p.distance(*q) - r;
+                (ahead > 0.0 && lateral < r && gap < margin && off_map(q)).then_some(gap)
+            })
+            .reduce(f64::min)
     }
 
     /// The worst clearance of a trajectory if it touches anything, brute force.

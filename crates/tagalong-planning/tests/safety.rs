@@ -165,3 +165,56 @@ fn configs_default_from_empty_and_reject_unknown_keys() {
     let s: SafetyConfig = serde_json::from_str(r#"{"scan_timeout_s": 0.2}"#).unwrap();
     assert_eq!((s.scan_timeout_s, s.odom_timeout_s), (0.2, 0.3));
 }
+
+#[test]
+fn something_off_the_map_right_ahead_stops_forward_motion_but_not_turning() {
+    // A plan turning left towards a goal on the left; then a person appears just ahead and
+    // to the right, clear of the curving rollout but inside the stop margin straight ahead.
+    let mut dwa = Dwa::new(DwaConfig::default());
+    let plan = dwa.plan(&PlannerInput {
+        stamp: Stamp(10.0),
+        map_from_base: Pose2::IDENTITY,
+        current: Twist::new(0.3, 0.5),
+        goal: &PursuitGoal::Point {
+            position: Point2::new(1.0, 3.0),
+        },
+        obstacles_in_map: &[],
+        static_map: None,
+        people: &[],
+    });
+    assert_eq!(plan.outcome, PlanOutcome::Moving);
+    assert!(plan.command.v > 0.0);
+    let sup = SafetySupervisor::default();
+    let person = [Point2::new(0.6, -0.3)];
+    let d = sup.supervise(&input(&plan, &person, 9.9, 9.95));
+    match d.state {
+        SafetyState::ObstacleAhead { gap_m } => {
+            assert!(gap_m > 0.0 && gap_m < 0.3, "{gap_m}");
+            assert_eq!(d.command.v, 0.0);
+            assert_eq!(d.command.omega, plan.command.omega);
+        }
+        other => panic!("{other:?}"),
+    }
+    // Farther than the margin, or beside the robot: the command passes.
+    for far in [Point2::new(1.3, -0.3), Point2::new(-0.2, -0.8)] {
+        let d = sup.supervise(&input(&plan, &[far], 9.9, 9.95));
+        assert_eq!(d.state, SafetyState::Ok, "{far:?}");
+    }
+    // A wall of the static map there is the planner's business, not this rule's.
+    use tagalong_core::{CellIndex, OccupancyGrid, OccupancyState};
+    let mut g = OccupancyGrid::new(
+        80,
+        80,
+        0.05,
+        Pose2::new(-2.0, -2.0, 0.0),
+        OccupancyState::Free,
+    );
+    g.set(CellIndex { ix: 52, iy: 34 }, OccupancyState::Occupied);
+    let field = g.distance_field();
+    let mut i = input(&plan, &person, 9.9, 9.95);
+    i.static_map = Some(&field);
+    assert!(!matches!(
+        sup.supervise(&i).state,
+        SafetyState::ObstacleAhead { .. }
+    ));
+}

@@ -409,7 +409,8 @@ impl People {
     }
 
     /// One social-force step of every person (synchronous: forces from the positions at the
-    /// start of the step). `robot_position`/`robot_radius` make people give way to the robot.
+    /// start of the step). `robot_position`/`robot_velocity`/`robot_radius` make people give
+    /// way to the robot.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn step(
         &mut self,
@@ -419,6 +420,7 @@ impl People {
         grid: &OccupancyGrid,
         field: &WallField,
         robot_position: Point2,
+        robot_velocity: Point2,
         robot_radius: f64,
         people: &mut [PersonTruth],
         target_rng: &mut impl Rng,
@@ -482,6 +484,7 @@ impl People {
                     mag += p.contact_stiffness * (r - d);
                 }
                 f = f + diff * (mag / d);
+                f = f + give_way(p, diff, me.velocity - robot_velocity, r, heading);
             }
             // Walls: along the distance field's gradient.
             let dw = field.distance(me.position);
@@ -723,5 +726,93 @@ impl People {
     ) {
         agent.lane = lane;
         agent.next_lane = self.choose_next(topo, lane, agent.script.front().copied(), rng);
+    }
+}
+
+/// The anticipated part of giving way to the robot, as people do: extrapolate the relative
+/// motion (`rel_position` = person − robot, `rel_velocity` likewise) to the closest approach
+/// within `robot_anticipation_s`; if the gap there falls short of `robot_passing_gap_m`,
+/// sidestep across the relative velocity — to the side the person already passes on, to
+/// their right when dead ahead — and slow down, the more the sooner and the closer.
+fn give_way(
+    p: &PhysicsConfig,
+    rel_position: Point2,
+    rel_velocity: Point2,
+    contact_m: f64,
+    heading: Option<Point2>,
+) -> Point2 {
+    let horizon = p.robot_anticipation_s;
+    let uu = rel_velocity.norm_squared();
+    if !(horizon > 0.0) || uu < 1e-6 || !(p.robot_passing_gap_m > 0.0) {
+        return Point2::ZERO;
+    }
+    let t_star = (-rel_position.dot(rel_velocity) / uu).clamp(0.0, horizon);
+    if t_star <= 0.0 {
+        return Point2::ZERO; // moving apart
+    }
+    let closest = rel_position + rel_velocity * t_star;
+    let gap = closest.norm() - contact_m;
+    if gap >= p.robot_passing_gap_m {
+        return Point2::ZERO;
+    }
+    let urgency = (1.0 - gap.max(0.0) / p.robot_passing_gap_m) * (1.0 - t_star / horizon);
+    let speed = uu.sqrt();
+    let along = rel_velocity * (1.0 / speed);
+    let left = Point2::new(-along.y, along.x);
+    let side = closest.dot(left);
+    let sign = if side.abs() > 1e-3 {
+        side.signum()
+    } else {
+        // Dead ahead: keep right of one's own heading.
+        let h = heading.unwrap_or(along);
+        if Point2::new(h.y, -h.x).dot(left) >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        }
+    };
+    let a = p.robot_give_way_mps2 * urgency;
+    left * (sign * a) - along * (0.5 * a)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn people_foresee_the_robot_and_sidestep_to_the_side_they_pass_on() {
+        let p = PhysicsConfig::default();
+        let contact = 0.25 + 0.45;
+        // Walking at 1.2 m/s along −x straight at a standing robot 2 m ahead (the person is
+        // at +x of the robot): dead ahead, so keep right of one's heading (+y here) and slow.
+        let rel = Point2::new(2.0, 0.0);
+        let u = Point2::new(-1.2, 0.0);
+        let f = give_way(&p, rel, u, contact, Some(Point2::new(-1.0, 0.0)));
+        assert!(f.y > 0.0 && f.x > 0.0, "{f:?}");
+        // Already passing a little to the robot's −y side: sidestep further that way.
+        let f = give_way(&p, Point2::new(2.0, -0.2), u, contact, None);
+        assert!(f.y < 0.0, "{f:?}");
+        // Moving apart, or passing wide, or far in the future: nothing.
+        assert_eq!(
+            give_way(&p, rel, Point2::new(1.2, 0.0), contact, None),
+            Point2::ZERO
+        );
+        assert_eq!(
+            give_way(&p, Point2::new(2.0, 2.0), u, contact, None),
+            Point2::ZERO
+        );
+        assert_eq!(
+            give_way(&p, Point2::new(30.0, 0.0), u, contact, None),
+            Point2::ZERO
+        );
+        // A robot driving at the person makes the same encounter more urgent.
+        let calm = give_way(&p, rel, u, contact, None).norm();
+        let urgent = give_way(&p, rel, u - Point2::new(0.4, 0.0), contact, None).norm();
+        assert!(urgent > calm, "{urgent} vs {calm}");
+        let off = PhysicsConfig {
+            robot_anticipation_s: 0.0,
+            ..PhysicsConfig::default()
+        };
+        assert_eq!(give_way(&off, rel, u, contact, None), Point2::ZERO);
     }
 }

@@ -49,6 +49,12 @@ impl Robot {
         self.pose.translation()
     }
 
+    /// The true velocity, map frame, m/s.
+    pub(crate) fn velocity_in_map(&self) -> Point2 {
+        let v = self.twist.v;
+        Point2::new(v * self.pose.theta.cos(), v * self.pose.theta.sin())
+    }
+
     /// Apply `cmd` for `dt` s: clamp and ramp it, integrate the unicycle (midpoint heading),
     /// and refuse any translation that would put the footprint into a wall (the robot stops
     /// there; one collision per contact episode).

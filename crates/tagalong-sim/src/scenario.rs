@@ -364,6 +364,18 @@ pub struct PhysicsConfig {
     pub robot_repulsion_mps2: f64,
     /// Robot repulsion range, m. Default 0.35.
     pub robot_range_m: f64,
+    /// How far ahead people foresee meeting the robot, s: each extrapolates the robot's and
+    /// their own velocity to the closest approach within this horizon. 0 disables the
+    /// anticipation (only the radial repulsion is left). Default 2.0.
+    pub robot_anticipation_s: f64,
+    /// The gap to the robot's footprint a person wants at that closest approach, m.
+    /// Default 0.4.
+    pub robot_passing_gap_m: f64,
+    /// Strength of the anticipated give-way, m/s²: a sidestep across the relative velocity
+    /// (to the side the person already passes on, else to their right), and half of it
+    /// slowing down, scaled by how deep the foreseen gap falls short and how soon.
+    /// Default 3.0.
+    pub robot_give_way_mps2: f64,
     /// Body contact stiffness (pushes overlapping bodies apart), 1/s². Default 60.
     pub contact_stiffness: f64,
     /// People ignore others farther than this, m. Default 4.
@@ -386,6 +398,9 @@ impl Default for PhysicsConfig {
             wall_range_m: 0.12,
             robot_repulsion_mps2: 4.0,
             robot_range_m: 0.35,
+            robot_anticipation_s: 2.0,
+            robot_passing_gap_m: 0.4,
+            robot_give_way_mps2: 3.0,
             contact_stiffness: 60.0,
             interaction_radius_m: 4.0,
             lookahead_m: 1.2,
@@ -834,6 +849,19 @@ impl Scenario {
         v.positive("physics.wall_range_m", p.wall_range_m);
         v.non_negative("physics.robot_repulsion_mps2", p.robot_repulsion_mps2);
         v.positive("physics.robot_range_m", p.robot_range_m);
+        v.range(
+            "physics.robot_anticipation_s",
+            p.robot_anticipation_s,
+            0.0,
+            10.0,
+        );
+        v.range(
+            "physics.robot_passing_gap_m",
+            p.robot_passing_gap_m,
+            0.0,
+            5.0,
+        );
+        v.non_negative("physics.robot_give_way_mps2", p.robot_give_way_mps2);
         v.non_negative("physics.contact_stiffness", p.contact_stiffness);
         v.positive("physics.interaction_radius_m", p.interaction_radius_m);
         v.range("physics.lookahead_m", p.lookahead_m, 0.1, 10.0);

@@ -506,6 +506,7 @@ impl Simulator {
             &self.world.grid,
             &self.field,
             self.robot.position(),
+            self.robot.velocity_in_map(),
             self.robot.radius,
             &mut self.truth.people,
             &mut self.rng_target,
