@@ -119,10 +119,11 @@ const ATE_BOUND_DEG: f64 = 2.0;
 
 /// A paper-7 seed with a scored occlusion that `belief` recovers (found with
 /// `tagalong sim --scenario paper-7 --seed N --duration 90`).
-/// Seed 12 has one scored occlusion in its first 30 s, re-acquired by `belief`. The crowd is
+/// Seed 6 has one scored occlusion in its first 30 s, re-acquired by `belief` (re-found over
+/// seeds 1–16 after people started giving way to the robot; it was seed 12 before). The crowd is
 /// chaotic, so any change to the world or the stack moves occlusions between seeds: re-find
 /// one with `tagalong sim --scenario paper-7 --seed N --duration 30` when this fails.
-const OCCLUSION_SEED: u64 = 12;
+const OCCLUSION_SEED: u64 = 6;
 const OCCLUSION_SECS: f64 = 30.0;
 
 #[test]
@@ -154,11 +155,11 @@ fn lost(s: &TraceSample) -> bool {
 
 #[test]
 fn none_predictor_holds_still_when_lost() {
-    // paper-7 seed 28 loses the target for good at ≈ 22.4 s (found with
+    // paper-7 seed 6 loses the target for good within 32 s (found with
     // `tagalong sim --scenario paper-7 --seed N --predictor none --duration 32` over seeds
-    // 1–30: since the tracking fixes, it is the only one that does). Every tick recorded
-    // (trace period = control period).
-    let out = run("paper-7", 28, PredictorKind::None, 32.0, 0.1);
+    // 1–30 after people started giving way to the robot — the only one that does; it was
+    // seed 28 before). Every tick recorded (trace period = control period).
+    let out = run("paper-7", 6, PredictorKind::None, 32.0, 0.1);
     // The base decelerates within the acceleration limits (0.4 m/s at 0.8 m/s², 1.5 rad/s at
     // 3 rad/s²: 0.5 s); after that, a lost target means a standing robot.
     let settle = 0.6;
