@@ -2,7 +2,7 @@
 //! misbehaves, how many other people walk about, and the sensor and physics settings. Every
 //! field has a default, so a scenario file only overrides; unknown fields are errors.
 
-use crate::faults::{FaultKind, FaultSpec, MAX_FAULTS, MAX_TIME_JUMP_S};
+use crate::faults::{FaultKind, FaultSensor, FaultSpec, MAX_FAULTS, MAX_TIME_JUMP_S};
 use crate::world::corridor_world;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -364,6 +364,18 @@ pub struct PhysicsConfig {
     pub robot_repulsion_mps2: f64,
     /// Robot repulsion range, m. Default 0.35.
     pub robot_range_m: f64,
+    /// How far ahead people foresee meeting the robot, s: each extrapolates the robot's and
+    /// their own velocity to the closest approach within this horizon. 0 disables the
+    /// anticipation (only the radial repulsion is left). Default 2.0.
+    pub robot_anticipation_s: f64,
+    /// The gap to the robot's footprint a person wants at that closest approach, m.
+    /// Default 0.4.
+    pub robot_passing_gap_m: f64,
+    /// Strength of the anticipated give-way, m/s²: a sidestep across the relative velocity
+    /// (to the side the person already passes on, else to their right), and half of it
+    /// slowing down, scaled by how deep the foreseen gap falls short and how soon.
+    /// Default 3.0.
+    pub robot_give_way_mps2: f64,
     /// Body contact stiffness (pushes overlapping bodies apart), 1/s². Default 60.
     pub contact_stiffness: f64,
     /// People ignore others farther than this, m. Default 4.
@@ -386,6 +398,9 @@ impl Default for PhysicsConfig {
             wall_range_m: 0.12,
             robot_repulsion_mps2: 4.0,
             robot_range_m: 0.35,
+            robot_anticipation_s: 2.0,
+            robot_passing_gap_m: 0.4,
+            robot_give_way_mps2: 3.0,
             contact_stiffness: 60.0,
             interaction_radius_m: 4.0,
             lookahead_m: 1.2,
@@ -415,7 +430,17 @@ const BUILTIN_NAMES: &[&str] = &[
     "generated",
     "warehouse-1",
     "warehouse-6",
+    "fault-lidar-dropout",
+    "fault-lidar-freeze",
+    "fault-lidar-time-jump",
+    "fault-odometry-nan",
+    "fault-camera-freeze",
+    "fault-imu-time-jump",
 ];
+
+/// When the built-in fault scenarios' fault begins and how long it lasts, s: late enough for
+/// the robot to be following at speed, short enough to leave time to recover.
+pub const BUILTIN_FAULT_WINDOW_S: (f64, f64) = (15.0, 3.0);
 
 impl Scenario {
     /// Names of the built-in scenarios.
@@ -436,7 +461,55 @@ impl Scenario {
             },
             ..Scenario::default()
         };
+        let faulty =
+            |kind: FaultKind, sensor: FaultSensor, jump_s: f64, description: &str| Scenario {
+                duration_s: 60.0,
+                faults: vec![FaultSpec {
+                    kind,
+                    sensor,
+                    start_s: BUILTIN_FAULT_WINDOW_S.0,
+                    duration_s: BUILTIN_FAULT_WINDOW_S.1,
+                    jump_s,
+                }],
+                ..paper(4, 0, description)
+            };
         Some(match name {
+            "fault-lidar-dropout" => faulty(
+                FaultKind::Dropout,
+                FaultSensor::Lidar,
+                0.0,
+                "paper-4 with the LiDAR silent for 3 s from t = 15 s.",
+            ),
+            "fault-lidar-freeze" => faulty(
+                FaultKind::Freeze,
+                FaultSensor::Lidar,
+                0.0,
+                "paper-4 with the LiDAR driver republishing its last scan for 3 s from t = 15 s.",
+            ),
+            "fault-lidar-time-jump" => faulty(
+                FaultKind::TimeJump,
+                FaultSensor::Lidar,
+                -2.0,
+                "paper-4 with the LiDAR's stamps 2 s in the past for 3 s from t = 15 s.",
+            ),
+            "fault-odometry-nan" => faulty(
+                FaultKind::Nan,
+                FaultSensor::Odometry,
+                0.0,
+                "paper-4 with wheel odometry all NaN for 3 s from t = 15 s.",
+            ),
+            "fault-camera-freeze" => faulty(
+                FaultKind::Freeze,
+                FaultSensor::Camera,
+                0.0,
+                "paper-4 with the camera republishing its last frame for 3 s from t = 15 s.",
+            ),
+            "fault-imu-time-jump" => faulty(
+                FaultKind::TimeJump,
+                FaultSensor::Imu,
+                2.0,
+                "paper-4 with the IMU's stamps 2 s in the future for 3 s from t = 15 s.",
+            ),
             "paper-1" => paper(
                 1,
                 0,
@@ -776,6 +849,19 @@ impl Scenario {
         v.positive("physics.wall_range_m", p.wall_range_m);
         v.non_negative("physics.robot_repulsion_mps2", p.robot_repulsion_mps2);
         v.positive("physics.robot_range_m", p.robot_range_m);
+        v.range(
+            "physics.robot_anticipation_s",
+            p.robot_anticipation_s,
+            0.0,
+            10.0,
+        );
+        v.range(
+            "physics.robot_passing_gap_m",
+            p.robot_passing_gap_m,
+            0.0,
+            5.0,
+        );
+        v.non_negative("physics.robot_give_way_mps2", p.robot_give_way_mps2);
         v.non_negative("physics.contact_stiffness", p.contact_stiffness);
         v.positive("physics.interaction_radius_m", p.interaction_radius_m);
         v.range("physics.lookahead_m", p.lookahead_m, 0.1, 10.0);
