@@ -22,7 +22,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -gt 0 ] || targets=(map_yaml map_image topo_map scenario_toml mot_detections mot_embeddings)
+[ ${#targets[@]} -gt 0 ] || targets=(map_yaml map_image topo_map scenario_toml mot_detections mot_embeddings stack_inputs)
 
 # cargo-fuzz needs nightly-only compiler flags: use a nightly toolchain when rustup has one,
 # otherwise let the stable compiler accept them.

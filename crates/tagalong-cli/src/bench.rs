@@ -79,6 +79,17 @@ fn opt3(x: Option<f64>, unit: &str) -> String {
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
+    crate::checks::count_in("--seeds", a.seeds, 1)?;
+    if let Some(j) = a.jobs {
+        crate::checks::count_in("--jobs", j as u64, 1)?;
+    }
+    if let Some(d) = a.duration {
+        crate::checks::duration("--duration", d)?;
+    }
+    if a.predictors.is_empty() {
+        bail!("--predictors: name at least one predictor");
+    }
+    crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenarios = suite_scenarios(&a.suite)?;
     let mut jobs = Vec::new();
     for s in &scenarios {

@@ -72,8 +72,7 @@ pub fn load_stack_config(path: Option<&Path>) -> Result<StackConfig> {
     match path {
         None => Ok(StackConfig::default()),
         Some(p) => {
-            let text = std::fs::read_to_string(p)
-                .with_context(|| format!("reading stack configuration {}", p.display()))?;
+            let text = crate::checks::read_text("--config", p)?;
             let cfg = StackConfig::from_toml_str(&text, &p.display().to_string())
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
             // Checked here, before any run starts (a bench's workers never see a bad one).
@@ -89,7 +88,10 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
     opts.stack = load_stack_config(a.config.as_deref())?;
     opts.stack.predictor = a.predictor;
     opts.driver = a.driver.into();
-    opts.duration_s = a.duration;
+    opts.duration_s = a
+        .duration
+        .map(|d| crate::checks::duration("--duration", d))
+        .transpose()?;
     opts.trace_candidates = a.trace_candidates;
     Ok(opts)
 }
@@ -137,6 +139,7 @@ fn run_title(run: &RunOutput) -> String {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
+    crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
     let opts = run_options(a)?;
     if opts.driver == Driver::Truth {
@@ -252,6 +255,7 @@ pub fn scenario(a: &ScenarioArgs) -> Result<()> {
             let text = s.to_toml_string();
             match out {
                 Some(p) => {
+                    crate::checks::prepare_out_file("--out", p)?;
                     std::fs::write(p, text).with_context(|| format!("writing {}", p.display()))?
                 }
                 None => print!("{text}"),
@@ -302,6 +306,7 @@ pub fn world(a: &WorldArgs) -> Result<()> {
             }
         }
         WorldAction::Write { name, out } => {
+            crate::checks::prepare_out_dir("OUT", out)?;
             let w = maps::builtin_world(name).map_err(|e| anyhow::anyhow!("{e}"))?;
             maps::save_world(&w, out).map_err(|e| anyhow::anyhow!("{e}"))?;
             println!("wrote world {name} to {}", out.display());
@@ -313,6 +318,15 @@ pub fn world(a: &WorldArgs) -> Result<()> {
             rows,
             out,
         } => {
+            // The generator clamps its parameters; the CLI refuses instead of silently
+            // building another size than asked.
+            if !(2..=1000).contains(cols) {
+                bail!("--cols {cols}: must be in [2, 1000]");
+            }
+            if !(1..=1000).contains(rows) {
+                bail!("--rows {rows}: must be in [1, 1000]");
+            }
+            crate::checks::prepare_out_dir("--out", out)?;
             let style = match style.as_str() {
                 "grid" => maps::generator::BuildingStyle::Grid,
                 "tree" => maps::generator::BuildingStyle::Tree,
@@ -350,6 +364,7 @@ pub fn world(a: &WorldArgs) -> Result<()> {
             );
         }
         WorldAction::Draw { name, out } => {
+            crate::checks::prepare_out_file("OUT", out)?;
             let w = maps::builtin_world(name).map_err(|e| anyhow::anyhow!("{e}"))?;
             std::fs::write(out, picture::world_picture(&w))
                 .with_context(|| format!("writing {}", out.display()))?;
@@ -360,8 +375,17 @@ pub fn world(a: &WorldArgs) -> Result<()> {
 
 #[derive(Args)]
 pub struct TrackArgs {
-    /// Detections in MOTChallenge text format (`frame,id,x,y,w,h,conf,...`).
-    #[arg(long, conflicts_with = "images", required_unless_present = "images")]
+    /// Detections in MOTChallenge text format (`frame,id,x,y,w,h,conf,...`). The model flags
+    /// (`--model`, `--backend`, `--threads`, `--spin-wait`, `--score`, `--config`,
+    /// `--embedder-model`) and `--no-frames` belong to `--images` and are refused with it.
+    #[arg(
+        long,
+        conflicts_with_all = [
+            "images", "model", "backend", "threads", "spin_wait", "score", "config",
+            "embedder_model", "no_frames",
+        ],
+        required_unless_present = "images"
+    )]
     pub detections: Option<PathBuf>,
     /// Optional side file of embeddings: one comma-separated row per detection line.
     #[arg(long, requires = "detections")]
@@ -390,6 +414,9 @@ pub struct TrackArgs {
 }
 
 pub fn track(a: &TrackArgs) -> Result<()> {
+    if let Some(fps) = a.fps {
+        crate::checks::finite_in("--fps", fps, 0.0, 1000.0, true)?;
+    }
     if let Some(images) = &a.images {
         return crate::vision_cmd::run_track_images(&crate::vision_cmd::TrackImagesArgs {
             models: a.models.clone(),
@@ -404,12 +431,10 @@ pub fn track(a: &TrackArgs) -> Result<()> {
     let Some(detections) = &a.detections else {
         bail!("give --detections FILE or --images DIR")
     };
-    let det_text = std::fs::read_to_string(detections)
-        .with_context(|| format!("reading {}", detections.display()))?;
+    crate::checks::prepare_out_file("--out", &a.out)?;
+    let det_text = crate::checks::read_text("--detections", detections)?;
     let emb_text = match &a.embeddings {
-        Some(p) => {
-            Some(std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?)
-        }
+        Some(p) => Some(crate::checks::read_text("--embeddings", p)?),
         None => None,
     };
     use tagalong_tracking::motchallenge as mot;

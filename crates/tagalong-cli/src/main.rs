@@ -2,6 +2,7 @@
 //! shows progress, and calls the library crates.
 
 mod bench;
+mod checks;
 mod commands;
 mod picture;
 mod predict_eval;

@@ -39,6 +39,19 @@ pub struct PredictEvalArgs {
 }
 
 pub fn run(a: &PredictEvalArgs) -> Result<()> {
+    use crate::checks::count_in;
+    count_in("--losses", a.losses as u64, 1)?;
+    count_in("--per-run", a.per_run as u64, 1)?;
+    count_in("--occluded-per-run", a.occluded_per_run as u64, 1)?;
+    count_in("--jobs", a.jobs as u64, 1)?;
+    crate::checks::duration("--duration", a.duration)?;
+    if !["uniform", "occluded", "both"].contains(&a.sampling.as_str()) {
+        bail!(
+            "--sampling {:?}: expected uniform, occluded or both",
+            a.sampling
+        );
+    }
+    crate::checks::prepare_out_dir("--out", &a.out)?;
     let worlds = default_worlds();
     let variants = default_variants();
     let jobs = plan_jobs(worlds.len(), a.losses, a.per_run);

@@ -33,9 +33,8 @@ impl VisionConfig {
         match path {
             None => Ok(Self::default()),
             Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("reading {}", p.display()))?;
-                toml::from_str(&text).with_context(|| format!("parsing {}", p.display()))
+                let text = crate::checks::read_text("--config", p)?;
+                toml::from_str(&text).with_context(|| format!("--config {}: parsing", p.display()))
             }
         }
     }
@@ -66,6 +65,12 @@ pub struct ModelOptions {
 
 impl ModelOptions {
     fn resolve(&self) -> anyhow::Result<VisionConfig> {
+        if let Some(s) = self.score {
+            crate::checks::finite_in("--score", f64::from(s), 0.0, 1.0, false)?;
+        }
+        if let Some(t) = self.threads {
+            crate::checks::count_in("--threads", t as u64, 1)?;
+        }
         let mut c = VisionConfig::load(self.config.as_deref())?;
         if let Some(m) = &self.model {
             c.detector.model = Some(m.clone());
@@ -84,6 +89,21 @@ impl ModelOptions {
         }
         if let Some(s) = self.score {
             c.detector.score_threshold = s;
+        }
+        // The same ranges for values that came from the configuration file.
+        let origin = self
+            .config
+            .as_ref()
+            .map_or("defaults".to_string(), |p| p.display().to_string());
+        let score = f64::from(c.detector.score_threshold);
+        if !(score.is_finite() && (0.0..=1.0).contains(&score)) {
+            bail!(
+                "{origin}: detector.score_threshold = {score}: must be a finite number in [0, 1]"
+            );
+        }
+        let iou = c.detector.iou_threshold;
+        if !(iou.is_finite() && (0.0..=1.0).contains(&iou)) {
+            bail!("{origin}: detector.iou_threshold = {iou}: must be a finite number in [0, 1]");
         }
         Ok(c)
     }
@@ -168,11 +188,11 @@ fn save_annotated(img: &RgbImage, path: &Path) -> anyhow::Result<()> {
 pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
     let config = args.models.resolve()?;
     let cache = ModelCache::from_env();
+    crate::checks::prepare_out_dir("--out", &args.out)?;
     let files = list_images(&args.images)?;
     if files.is_empty() {
         bail!("no images found in {:?}", args.images);
     }
-    std::fs::create_dir_all(&args.out)?;
     let mut detector = Detector::new(config.detector, &cache)?;
     let bar = progress(files.len() as u64, "detect");
     let mut results = Vec::new();
@@ -282,6 +302,7 @@ impl Source {
 
 pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
     let mut config = args.models.resolve()?;
+    crate::checks::prepare_out_dir("--out", &args.out)?;
     if let Some(m) = &args.embedder_model {
         config.embedder.model = Some(m.clone());
     }
@@ -300,10 +321,10 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         bail!("frame rate must be positive, got {fps}");
     }
     let total = total.map(|n| args.max_frames.map_or(n, |m| n.min(m as u64)));
-    std::fs::create_dir_all(&args.out)?;
     let frames_dir = args.out.join("frames");
     if !args.no_frames {
-        std::fs::create_dir_all(&frames_dir)?;
+        std::fs::create_dir_all(&frames_dir)
+            .with_context(|| format!("--out: creating {}", frames_dir.display()))?;
     }
     let backend = config.detector.backend.name().to_string();
     let mut detector = Detector::new(config.detector, &cache)?;

@@ -490,7 +490,10 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     #[test]
-    #[ignore = "bug: with 1e300 inputs a DeepSORT track's covariance overflows (tracking/src/deepsort.rs:452, cov not finite). The localisation half of this bug (OdomEkf taking v = 1e300; KLD bin keys overflowing after a 1e6 s jump) is fixed and covered by tagalong-localization/tests/hostile.rs"]
+    /// Magnitudes up to 1e300 and clock jumps of 1e6 s: boxes that overflow the image
+    /// tracker's filter are dropped at the stack's input edge, and DeepSORT drops any track
+    /// whose belief stops being finite (tagalong-localization/tests/hostile.rs covers AMCL
+    /// and the odometry EKF).
     fn hostile_messages_never_panic(msgs in prop::collection::vec(msg(1e300, 1e6), 1..60)) {
         feed_hostile(msgs)?;
     }

@@ -296,6 +296,11 @@ fn debug_assert_psd(p: &StateMatrix) {
     );
 }
 
+/// Longest gap one prediction of [`OdomFusion`] spans, s (about 11.6 days). Real gaps are
+/// far shorter (the stack stops on stale odometry after a fraction of a second); the bound
+/// only keeps a hostile clock jump from overflowing the covariance.
+pub const MAX_PREDICT_GAP_S: f64 = 1e6;
+
 /// Orders stamped wheel and IMU messages into the EKF: predict to the message's stamp, then
 /// update. Messages older than the newest fused stamp, or carrying NaN, are rejected and the
 /// belief is unchanged, so a hostile stream can never make the pose jump back.
@@ -362,7 +367,11 @@ impl OdomFusion {
                 stamp: stamp.secs(),
                 last: last.secs(),
             }),
-            Some(last) => Ok(self.ekf.predict(&self.belief, stamp.since(last))),
+            // A gap longer than MAX_PREDICT_GAP_S (a hostile stamp of 1e300 s) is predicted
+            // over that bound: beyond it the covariance's dt² terms overflow to inf/NaN.
+            Some(last) => Ok(self
+                .ekf
+                .predict(&self.belief, stamp.since(last).min(MAX_PREDICT_GAP_S))),
         }
     }
 

@@ -66,3 +66,27 @@ proptest! {
         }
     }
 }
+
+/// A clock jump far beyond any real gap (found by the `stack_inputs` fuzz target: 0 s, then
+/// 1e300 s): the prediction spans at most `MAX_PREDICT_GAP_S`, so the covariance stays finite.
+#[test]
+fn an_absurd_clock_jump_keeps_the_odometry_covariance_finite() {
+    let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+    for (t, v) in [(0.0, 0.3), (1e300, 0.3), (f64::MAX, -0.2)] {
+        f.push_wheel(&WheelOdometry {
+            stamp: Stamp(t),
+            odom_from_base: Pose2::IDENTITY,
+            v,
+            omega: 0.1,
+        })
+        .expect("a finite, newer stamp is fused");
+        f.push_imu(&ImuSample {
+            stamp: Stamp(t),
+            yaw_rate: 0.1,
+            accel_x: 0.0,
+        })
+        .expect("imu at the same stamp");
+        assert!(f.belief().cov.iter().all(|x| x.is_finite()), "t = {t}");
+        assert!(f.odom_from_base().is_finite(), "t = {t}");
+    }
+}

@@ -177,10 +177,26 @@ impl Stack {
         self.on_scan(cloud_to_scan(points, stamp, &self.cfg.cloud))
     }
 
-    fn on_detections(&mut self, frame: DetectionFrame) -> Result<(), InputError> {
+    fn on_detections(&mut self, mut frame: DetectionFrame) -> Result<(), InputError> {
         if !frame.stamp.is_finite() {
             return Err(InputError::Detections);
         }
+        // Non-physical detections go at the edge (the frame itself still counts as a camera
+        // frame): a box must be finite and overlap the image grown by one image size on each
+        // side, its score a probability. Anything else is a detector fault, and a box of
+        // 1e300 px would overflow the image tracker's filter.
+        let (w, h) = (f64::from(frame.image_width), f64::from(frame.image_height));
+        frame.detections.retain(|d| {
+            let b = &d.bbox;
+            b.is_finite()
+                && b.x_max > -w
+                && b.x_min < 2.0 * w
+                && b.y_max > -h
+                && b.y_min < 2.0 * h
+                && b.width() <= 3.0 * w
+                && b.height() <= 3.0 * h
+                && (0.0..=1.0).contains(&d.score)
+        });
         self.pending_frames.push(frame);
         Ok(())
     }

@@ -160,3 +160,36 @@ fn a_tick_record_round_trips_through_json_with_the_planners_samples() {
     let small = r.plan.clone().without_samples();
     assert!(small.sampled.is_empty() && small.chosen == r.plan.chosen);
 }
+
+#[test]
+fn non_physical_detections_are_dropped_at_the_input_edge() {
+    use tagalong_core::{Detection, DetectionFrame, PixelBox};
+    let world = World::corridor(1, 3);
+    let mut s = stack(&world);
+    let det = |bbox: PixelBox, score: f64| Detection {
+        bbox,
+        score,
+        class_id: 0,
+        embedding: None,
+    };
+    let good = PixelBox::from_tlwh(600.0, 200.0, 60.0, 200.0);
+    let frame = DetectionFrame {
+        stamp: Stamp(0.05),
+        image_width: 1280,
+        image_height: 720,
+        detections: vec![
+            det(good, 0.9),
+            // Far outside the image, absurdly large, a NaN score, a score above 1.
+            det(PixelBox::from_tlwh(1e300, 0.0, 10.0, 10.0), 0.9),
+            det(PixelBox::from_tlwh(0.0, 0.0, 60.0, 1e300), 0.9),
+            det(PixelBox::from_tlwh(100.0, 200.0, 60.0, 200.0), f64::NAN),
+            det(PixelBox::from_tlwh(300.0, 200.0, 60.0, 200.0), 7.0),
+        ],
+    };
+    s.on_input(Input::Detections(frame))
+        .expect("the frame itself is valid");
+    s.tick(Stamp(0.1));
+    let tracks = s.perception().deepsort().tracks();
+    assert_eq!(tracks.len(), 1, "only the physical box starts a track");
+    assert_eq!(tracks[0].last_box, good);
+}

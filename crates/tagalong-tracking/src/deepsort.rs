@@ -26,6 +26,10 @@ type Mat48 = SMatrix<f64, 4, 8>;
 /// χ²(0.95) for 4 degrees of freedom: the Mahalanobis gate on `[u, v, γ, h]` (Wojke et al.).
 pub const CHI2_95_4DOF: f64 = 9.4877;
 
+/// Largest box coordinate (px, absolute) a detection may have: beyond it the box is not a
+/// camera's (no sensor is 10⁶ px wide) and its squared height overflows the filter.
+pub const MAX_BOX_COORD_PX: f64 = 1e6;
+
 /// How a detection's embedding is compared with a track's gallery.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum AppearanceMetric {
@@ -101,6 +105,16 @@ pub enum TrackStatus {
 pub struct BoxBelief {
     pub mean: Vec8,
     pub cov: Mat8,
+}
+
+impl BoxBelief {
+    /// Every entry of the mean and the covariance is finite.
+    pub fn is_finite(&self) -> bool {
+        self.mean
+            .iter()
+            .chain(self.cov.iter())
+            .all(|x| x.is_finite())
+    }
 }
 
 /// The image-space constant-velocity Kalman filter of Wojke et al. (their `kalman_filter.py`).
@@ -198,9 +212,16 @@ impl BoxKalman {
         let k = chol.solve(&pht.transpose()).transpose(); // P Hᵀ S⁻¹
         let mean = b.mean + k * (z - zp);
         let cov = b.cov - k * s * k.transpose();
-        BoxBelief {
+        let post = BoxBelief {
             mean,
             cov: 0.5 * (cov + cov.transpose()),
+        };
+        // Overflowing arithmetic (a hostile box of 1e300 px) must not poison the track with
+        // NaN: keep the prior, which the caller drops when it is itself non-finite.
+        if post.is_finite() {
+            post
+        } else {
+            b.clone()
         }
     }
 
@@ -447,10 +468,10 @@ impl DeepSort {
             });
             self.next_id += 1;
         }
-        self.tracks.retain(|t| t.status != TrackStatus::Deleted);
-        for t in &self.tracks {
-            debug_assert!(t.belief.cov.iter().all(|x| x.is_finite()));
-        }
+        // A track whose belief overflowed (boxes far outside any image) can never be matched
+        // or drawn again: drop it rather than carry NaN into the gating.
+        self.tracks
+            .retain(|t| t.status != TrackStatus::Deleted && t.belief.is_finite());
         true
     }
 
@@ -460,6 +481,9 @@ impl DeepSort {
             .enumerate()
             .filter(|(_, d)| {
                 d.bbox.is_finite()
+                    && [d.bbox.x_min, d.bbox.y_min, d.bbox.x_max, d.bbox.y_max]
+                        .iter()
+                        .all(|c| c.abs() <= MAX_BOX_COORD_PX)
                     && d.bbox.width() > 0.0
                     && d.bbox.height() > 0.0
                     && d.score.is_finite()
@@ -758,6 +782,36 @@ mod tests {
         assert!(
             !ds.step(Stamp(-1.0), &bad),
             "time going backwards is skipped"
+        );
+    }
+
+    #[test]
+    fn boxes_beyond_any_image_are_skipped_and_an_overflowed_track_is_dropped() {
+        let mut ds = DeepSort::new(DeepSortConfig::default());
+        let huge = vec![
+            det(1e300, 0.0, 10.0, 10.0, None),
+            det(0.0, 0.0, 10.0, 1e300, None),
+            det(0.0, 0.0, 2.0 * MAX_BOX_COORD_PX, 10.0, None),
+        ];
+        assert!(ds.step(Stamp(0.0), &huge));
+        assert!(ds.tracks().is_empty());
+        ds.step(Stamp(0.1), &[det(100.0, 100.0, 50.0, 150.0, None)]);
+        assert_eq!(ds.tracks().len(), 1);
+        // A belief that overflowed anyway (arithmetic far from any camera): the update keeps
+        // no NaN and the frame drops the track instead of panicking.
+        ds.tracks[0].belief.cov[(3, 3)] = f64::INFINITY;
+        let kf = ds.kf.clone();
+        let prior = ds.tracks[0].belief.clone();
+        let post = kf.update(
+            &prior,
+            &box_to_xyah(&PixelBox::from_tlwh(100.0, 100.0, 50.0, 150.0)),
+        );
+        assert!(post.mean.iter().all(|x| !x.is_nan()));
+        ds.step(Stamp(0.2), &[det(100.0, 100.0, 50.0, 150.0, None)]);
+        assert!(ds.tracks().iter().all(|t| t.belief.is_finite()));
+        assert!(
+            ds.tracks().iter().all(|t| t.id != 1),
+            "the overflowed track is gone"
         );
     }
 
