@@ -35,18 +35,19 @@ pub enum Input {
 /// rejected inputs also appears in the next [`TickRecord`] (`rejected_inputs`).
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum InputError {
-    /// Non-finite stamp or angles, or unusable range limits.
+    /// Non-finite or implausible stamp (beyond ±`MAX_STAMP_S`), non-finite angles, or
+    /// unusable range limits.
     #[error("scan rejected: unusable header (stamp, angles or range limits)")]
     Scan,
-    /// The point cloud's stamp is not finite.
-    #[error("point cloud rejected: non-finite stamp")]
+    /// The point cloud's stamp is not finite or beyond ±`MAX_STAMP_S`.
+    #[error("point cloud rejected: non-finite or implausible stamp")]
     PointCloud,
     #[error("odometry rejected: {0}")]
     Odometry(OdomError),
     #[error("IMU sample rejected: {0}")]
     Imu(OdomError),
-    /// The frame's stamp is not finite.
-    #[error("detection frame rejected: non-finite stamp")]
+    /// The frame's stamp is not finite or beyond ±`MAX_STAMP_S`.
+    #[error("detection frame rejected: non-finite or implausible stamp")]
     Detections,
     #[error("tag failed: {0}")]
     Tag(TagError),

@@ -53,8 +53,19 @@ pub struct Stack {
     /// The target's last estimate while it was held or coasting (the predictor's start).
     last_target: Option<(Stamp, TrackedPerson)>,
     spent: bool,
+    /// The newest finite stamp handed to perception (frames, scans, ticks).
+    perception_clock: Option<Stamp>,
     /// Inputs rejected since the last tick.
     rejected: InputCounts,
+}
+
+/// Largest stamp magnitude perception accepts, s (≈ 31 700 years; Unix time is ≈ 1.7e9 s).
+/// Beyond it `t + 10 s` rounds back to `t`, so a jump could not be coasted in steps.
+pub const MAX_STAMP_S: f64 = 1e12;
+
+/// A finite stamp within ±[`MAX_STAMP_S`].
+fn plausible(stamp: Stamp) -> bool {
+    stamp.is_finite() && stamp.secs().abs() <= MAX_STAMP_S
 }
 
 impl Stack {
@@ -90,6 +101,7 @@ impl Stack {
             last_prediction: None,
             last_target: None,
             spent: false,
+            perception_clock: None,
             rejected: InputCounts::default(),
         };
         // A non-finite start pose leaves AMCL where `Amcl::new` put it (as `init_pose` does).
@@ -163,7 +175,7 @@ impl Stack {
     }
 
     fn on_scan(&mut self, scan: LaserScan) -> Result<(), InputError> {
-        if !scan.header_is_sane() {
+        if !scan.header_is_sane() || !plausible(scan.stamp) {
             return Err(InputError::Scan);
         }
         self.pending_scan = Some(scan);
@@ -171,14 +183,14 @@ impl Stack {
     }
 
     fn on_point_cloud(&mut self, stamp: Stamp, points: &[[f32; 3]]) -> Result<(), InputError> {
-        if !stamp.is_finite() {
+        if !plausible(stamp) {
             return Err(InputError::PointCloud);
         }
         self.on_scan(cloud_to_scan(points, stamp, &self.cfg.cloud))
     }
 
     fn on_detections(&mut self, mut frame: DetectionFrame) -> Result<(), InputError> {
-        if !frame.stamp.is_finite() {
+        if !plausible(frame.stamp) {
             return Err(InputError::Detections);
         }
         // Non-physical detections go at the edge (the frame itself still counts as a camera
@@ -199,6 +211,26 @@ impl Stack {
         });
         self.pending_frames.push(frame);
         Ok(())
+    }
+
+    /// Before perception sees `stamp`: a clock jump longer than twice the person EKF's prune
+    /// interval is coasted in two steps, first to that bound past the newest stamp, where
+    /// every person track has gone `prune_after` without a LiDAR update and is pruned. The
+    /// paper's EKF then never predicts across the jump (a hostile 1e300 s would overflow its
+    /// covariance); on any real clock the bound is never reached between two inputs.
+    fn bridge_perception_gap(&mut self, stamp: Stamp) {
+        if !plausible(stamp) {
+            return;
+        }
+        let bound = 2.0 * self.cfg.perception.ekf.prune_after;
+        match self.perception_clock {
+            Some(last) if stamp.since(last) > bound => {
+                self.perception.predict_to(Stamp(last.secs() + bound));
+                self.perception_clock = Some(stamp);
+            }
+            Some(last) if stamp <= last => {}
+            _ => self.perception_clock = Some(stamp),
+        }
     }
 
     /// One control cycle at time `now`.
@@ -222,6 +254,7 @@ impl Stack {
 
         // 2. Detect → project: DeepSORT on each camera frame, at the pose of its capture.
         for frame in std::mem::take(&mut self.pending_frames) {
+            self.bridge_perception_gap(frame.stamp);
             let odom_at_capture = self.odom_history.at(frame.stamp).unwrap_or(odom_from_base);
             self.perception
                 .on_detections(&frame, map_from_odom * odom_at_capture);
@@ -229,6 +262,7 @@ impl Stack {
 
         // 3. Cluster → filter: LiDAR clusters near the camera seeds update the person EKFs.
         if let Some(scan) = self.pending_scan.take() {
+            self.bridge_perception_gap(scan.stamp);
             self.perception.on_scan(&scan, map_from_base, &self.grid);
             self.scan_points_in_map.clear();
             self.scan_points_in_map
@@ -236,7 +270,10 @@ impl Stack {
             self.last_scan_stamp = Some(scan.stamp);
             self.last_scan = Some(scan);
         }
-        self.perception.predict_to(now);
+        if plausible(now) {
+            self.bridge_perception_gap(now);
+            self.perception.predict_to(now);
+        }
         let people = self.perception.people();
         let target = self.perception.target();
 

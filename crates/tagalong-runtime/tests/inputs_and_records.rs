@@ -193,3 +193,33 @@ fn non_physical_detections_are_dropped_at_the_input_edge() {
     assert_eq!(tracks.len(), 1, "only the physical box starts a track");
     assert_eq!(tracks[0].last_box, good);
 }
+
+/// A tick after an absurd clock jump (found by the `stack_inputs` fuzz target: a tick at
+/// ≈ 1e300 s with a person tracked): the person EKF is never predicted across a jump (its
+/// covariance would overflow); the robot stops.
+#[test]
+fn a_tick_after_an_absurd_clock_jump_prunes_people_instead_of_overflowing() {
+    let mut world = World::corridor(1, 3);
+    let mut s = stack(&world);
+    let start = Pose2::new(1.0, 0.0, 0.0);
+    for k in 1..=20 {
+        let t = 0.1 * k as f64;
+        let (frame, _) = world.frame(t, start, &[]);
+        let _ = s.on_input(Input::Detections(frame));
+        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        s.tick(Stamp(t));
+    }
+    assert!(
+        !s.perception().people().is_empty(),
+        "the walker is tracked before the jump"
+    );
+    // Beyond MAX_STAMP_S perception does not move at all; the robot stops (stale inputs).
+    for now in [1e300, f64::MAX] {
+        let r = s.tick(Stamp(now));
+        assert_eq!(r.command, tagalong_core::Twist::STOP);
+    }
+    // A jump within it (a year): coasted in two steps, so the tracks are pruned.
+    let r = s.tick(Stamp(3.2e7));
+    assert!(r.people.is_empty(), "tracks pruned after the jump");
+    assert_eq!(r.command, tagalong_core::Twist::STOP);
+}
