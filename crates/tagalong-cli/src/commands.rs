@@ -377,12 +377,13 @@ pub fn world(a: &WorldArgs) -> Result<()> {
 pub struct TrackArgs {
     /// Detections in MOTChallenge text format (`frame,id,x,y,w,h,conf,...`). The model flags
     /// (`--model`, `--backend`, `--threads`, `--spin-wait`, `--score`, `--config`,
-    /// `--embedder-model`) and `--no-frames` belong to `--images` and are refused with it.
+    /// `--embedder-model`), `--no-frames` and `--max-frames` belong to `--images` and are
+    /// refused with it.
     #[arg(
         long,
         conflicts_with_all = [
             "images", "model", "backend", "threads", "spin_wait", "score", "config",
-            "embedder_model", "no_frames",
+            "embedder_model", "no_frames", "max_frames",
         ],
         required_unless_present = "images"
     )]

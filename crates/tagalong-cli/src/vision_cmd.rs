@@ -432,8 +432,10 @@ pub fn run_models_fetch(args: &ModelsFetchArgs) -> anyhow::Result<()> {
         .clone()
         .map(|root| ModelCache { root })
         .unwrap_or_else(ModelCache::from_env);
+    crate::checks::prepare_out_dir("--cache", &cache.root)?;
     let scripts = cache.root.join("scripts");
-    std::fs::create_dir_all(&scripts)?;
+    std::fs::create_dir_all(&scripts)
+        .with_context(|| format!("--cache: creating {}", scripts.display()))?;
     for (name, text) in [
         ("fetch_models.py", models::FETCH_SCRIPT),
         ("convert_embedder.py", models::CONVERT_SCRIPT),
@@ -441,7 +443,8 @@ pub fn run_models_fetch(args: &ModelsFetchArgs) -> anyhow::Result<()> {
         ("fetch_test_assets.sh", models::TEST_ASSETS_SCRIPT),
         ("reference_outputs.py", models::REFERENCE_SCRIPT),
     ] {
-        std::fs::write(scripts.join(name), text)?;
+        let p = scripts.join(name);
+        std::fs::write(&p, text).with_context(|| format!("--cache: writing {}", p.display()))?;
     }
     let mut cmd = std::process::Command::new(&args.python);
     cmd.arg(scripts.join("fetch_models.py"))

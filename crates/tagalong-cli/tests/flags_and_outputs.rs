@@ -75,6 +75,11 @@ fn an_unwritable_out_is_refused_before_the_run() {
     );
     let e = fails(&["world", "draw", "paper", "/proc/tagalong-test.svg"]);
     assert!(e.contains("/proc"), "{e}");
+    let e = fails(&["models", "fetch", "--cache", "/proc/tagalong-test-cache"]);
+    assert!(
+        e.contains("--cache") && e.contains("/proc/tagalong-test-cache"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -128,6 +133,7 @@ fn track_detections_refuses_the_image_only_flags() {
         ("--config", Some("c.toml")),
         ("--embedder-model", Some("e.onnx")),
         ("--no-frames", None),
+        ("--max-frames", Some("10")),
     ] {
         let mut args = vec!["track", "--detections", d, "--out", o, flag];
         args.extend(value);
