@@ -192,6 +192,17 @@ pub fn main(cmd: &BenchCommand) -> Result<()> {
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
+    crate::checks::count_in("--seeds", a.seeds(), 1)?;
+    if let Some(j) = a.jobs {
+        crate::checks::count_in("--jobs", j as u64, 1)?;
+    }
+    if let Some(d) = a.duration {
+        crate::checks::duration("--duration", d)?;
+    }
+    if a.predictors.is_empty() {
+        bail!("--predictors: name at least one predictor");
+    }
+    crate::checks::prepare_out_dir("--out", &a.out)?;
     let cases = suite_cases(a)?;
     let stack = crate::commands::load_stack_config(a.config.as_deref())?;
     let all = all_jobs(&cases, &a.predictors);
@@ -282,6 +293,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 }
 
 fn merge(m: &MergeArgs) -> Result<()> {
+    crate::checks::prepare_out_dir("--out", &m.out)?;
     let mut partials = Vec::new();
     for d in &m.dirs {
         let p = d.join("partial.json");
