@@ -1,14 +1,13 @@
 //! The centre of a partly seen body: a circle fit whose radius is estimated too, within the
 //! range of human bodies, pulled toward the nominal radius where the arc does not tell.
 //!
-//! With a known radius r₀ (`clustering::body_centre`) a body of radius r ≠ r₀ seen from one
+//! With a known radius r₀ ([`body_centre`]) a body of radius r ≠ r₀ seen from one
 //! side is placed |r − r₀| too near or too far along the ray: 5 cm for a 0.25 m body fitted
 //! as 0.2 m. Here the fit minimises Σ(|pᵢ − c| − ρ)² + w²(ρ − r₀)² over (c, ρ) by
 //! Gauss–Newton, with ρ kept in [`r_min`, `r_max`] and w = σ_range / σ_ρ: a wide arc fixes ρ
 //! from its curvature, a narrow or short one leaves it near r₀. It starts from the known-radius
 //! fit and falls back to it when the joint fit degenerates or wanders (> r_max from it).
 
-use crate::clustering::body_centre;
 use tagalong_core::Point2;
 
 /// Prior weight of the nominal radius: range noise over the spread of body radii
@@ -90,6 +89,64 @@ fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
         *xi = det(m) / d;
     }
     Some(x)
+}
+
+/// Mean of the points (the origin for none).
+pub fn mean(points: &[Point2]) -> Point2 {
+    let s = points.iter().fold(Point2::ZERO, |a, &p| a + p);
+    s * (1.0 / points.len().max(1) as f64)
+}
+
+/// Mean of the points pushed back by `radius` along their rays from `sensor`.
+pub fn pushed_back_mean(points: &[Point2], sensor: Point2, radius: f64) -> Point2 {
+    let pushed: Vec<Point2> = points
+        .iter()
+        .map(|&p| p + (p - sensor).normalized().unwrap_or(Point2::ZERO) * radius)
+        .collect();
+    mean(&pushed)
+}
+
+/// Body centre: known-radius circle fit (Gauss–Newton on Σ(|pᵢ − c| − r)²) started from the
+/// pushed-back mean; falls back to the pushed-back mean if the fit wanders off (> r) or
+/// degenerates.
+pub fn body_centre(points: &[Point2], sensor: Point2, radius: f64) -> Point2 {
+    let start = pushed_back_mean(points, sensor, radius);
+    if points.len() < 3 || radius <= 0.0 {
+        return start;
+    }
+    let mut c = start;
+    for _ in 0..8 {
+        // Normal equations JᵀJ δ = −Jᵀ r with rᵢ = |pᵢ − c| − R, ∂rᵢ/∂c = −(pᵢ − c)/|pᵢ − c|.
+        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &p in points {
+            let d = p - c;
+            let n = d.norm();
+            if n < 1e-9 {
+                continue;
+            }
+            let j = d * (-1.0 / n);
+            let r = n - radius;
+            a11 += j.x * j.x;
+            a12 += j.x * j.y;
+            a22 += j.y * j.y;
+            b1 -= j.x * r;
+            b2 -= j.y * r;
+        }
+        let det = a11 * a22 - a12 * a12;
+        if det.abs() < 1e-12 {
+            break;
+        }
+        let step = Point2::new((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
+        c = c + step;
+        if step.norm() < 1e-6 {
+            break;
+        }
+    }
+    if c.is_finite() && c.distance(start) <= radius {
+        c
+    } else {
+        start
+    }
 }
 
 #[cfg(test)]

@@ -15,6 +15,8 @@
 //! (1 − π/4)·r ≈ 0.21·r) and refine with a known-radius circle fit (Gauss–Newton, a few
 //! iterations): `circle_centre_estimators_compared` measures all three.
 
+use crate::body::mean;
+pub use crate::body::{body_centre, pushed_back_mean};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2};
 
@@ -380,63 +382,6 @@ fn split_on_wall_flag(seg: &[usize], rets: &[Ret], min_run: usize) -> Vec<Vec<us
         }
     }
     merged.into_iter().map(|(_, v)| v).collect()
-}
-
-fn mean(points: &[Point2]) -> Point2 {
-    let s = points.iter().fold(Point2::ZERO, |a, &p| a + p);
-    s * (1.0 / points.len().max(1) as f64)
-}
-
-/// Mean of the points pushed back by `radius` along their rays from `sensor`.
-pub fn pushed_back_mean(points: &[Point2], sensor: Point2, radius: f64) -> Point2 {
-    let pushed: Vec<Point2> = points
-        .iter()
-        .map(|&p| p + (p - sensor).normalized().unwrap_or(Point2::ZERO) * radius)
-        .collect();
-    mean(&pushed)
-}
-
-/// Body centre: known-radius circle fit (Gauss–Newton on Σ(|pᵢ − c| − r)²) started from the
-/// pushed-back mean; falls back to the pushed-back mean if the fit wanders off (> r) or
-/// degenerates.
-pub fn body_centre(points: &[Point2], sensor: Point2, radius: f64) -> Point2 {
-    let start = pushed_back_mean(points, sensor, radius);
-    if points.len() < 3 || radius <= 0.0 {
-        return start;
-    }
-    let mut c = start;
-    for _ in 0..8 {
-        // Normal equations JᵀJ δ = −Jᵀ r with rᵢ = |pᵢ − c| − R, ∂rᵢ/∂c = −(pᵢ − c)/|pᵢ − c|.
-        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
-        for &p in points {
-            let d = p - c;
-            let n = d.norm();
-            if n < 1e-9 {
-                continue;
-            }
-            let j = d * (-1.0 / n);
-            let r = n - radius;
-            a11 += j.x * j.x;
-            a12 += j.x * j.y;
-            a22 += j.y * j.y;
-            b1 -= j.x * r;
-            b2 -= j.y * r;
-        }
-        let det = a11 * a22 - a12 * a12;
-        if det.abs() < 1e-12 {
-            break;
-        }
-        let step = Point2::new((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
-        c = c + step;
-        if step.norm() < 1e-6 {
-            break;
-        }
-    }
-    if c.is_finite() && c.distance(start) <= radius {
-        c
-    } else {
-        start
-    }
 }
 
 /// RMS of `|pᵢ − centre| − radius` over `points`, m (0 for none).
