@@ -212,7 +212,6 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let started = std::time::Instant::now();
     let results = crate::progress::run_with_bar(
         "bench",
@@ -316,7 +315,6 @@ fn merge(m: &MergeArgs) -> Result<()> {
     let cases = suite_cases(&a)?;
     let stack = crate::commands::load_stack_config(a.config.as_deref())?;
     let all = all_jobs(&cases, &a.predictors);
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let pairs: Vec<(&RunMetrics, &TimelineScore)> = runs
         .iter()
         .map(|r| (&r.metrics, &r.timeline_score))
