@@ -331,6 +331,10 @@ enum Msg {
         u: f64,
         v: f64,
     },
+    TagMap {
+        x: f64,
+        y: f64,
+    },
     Tick {
         dt: f64,
     },
@@ -404,6 +408,7 @@ fn msg(huge: f64, jump: f64) -> impl Strategy<Value = Msg> {
             .prop_map(|(dt, yaw_rate, accel_x)| Msg::Imu { dt, yaw_rate, accel_x }),
         1 => (hostile_dt(jump), boxes).prop_map(|(dt, boxes)| Msg::Detections { dt, boxes }),
         1 => (hostile_f64(huge), hostile_f64(huge)).prop_map(|(u, v)| Msg::Tag { u, v }),
+        1 => (hostile_f64(huge), hostile_f64(huge)).prop_map(|(x, y)| Msg::TagMap { x, y }),
         2 => hostile_dt(jump).prop_map(|dt| Msg::Tick { dt }),
     ]
 }
@@ -471,6 +476,7 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
                     .collect(),
             }),
             Msg::Tag { u, v } => Input::TagAtPixel { u, v },
+            Msg::TagMap { x, y } => Input::TagAtMap { x, y },
             Msg::Tick { dt } => {
                 let out = stack.tick(clock(dt));
                 prop_assert!(limits.admits(out.command), "command {:?}", out.command);

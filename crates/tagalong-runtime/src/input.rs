@@ -26,6 +26,9 @@ pub enum Input {
     TagImageTrack(u64),
     /// The operator clicks pixel (u, v): the smallest confirmed box containing it is tagged.
     TagAtPixel { u: f64, v: f64 },
+    /// The operator clicks a map point (RViz's "Publish Point", a dashboard's map), map frame,
+    /// m: the person seen by the camera nearest it within 1.5 m is tagged.
+    TagAtMap { x: f64, y: f64 },
     /// The operator gives the robot's pose (RViz's "2D Pose Estimate"): AMCL restarts around
     /// it with `StackConfig.initial_pose_sigma`.
     InitialPose { map_from_base: Pose2 },

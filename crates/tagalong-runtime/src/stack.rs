@@ -138,6 +138,11 @@ impl Stack {
                 .tag_at_pixel(u, v)
                 .map(|_| ())
                 .map_err(InputError::Tag),
+            Input::TagAtMap { x, y } => self
+                .perception
+                .tag_at_map(Point2::new(x, y))
+                .map(|_| ())
+                .map_err(InputError::Tag),
             Input::InitialPose { map_from_base } => self.set_initial_pose(map_from_base),
         };
         if let Err(e) = &result {

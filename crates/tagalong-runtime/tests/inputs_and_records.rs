@@ -223,3 +223,52 @@ fn a_tick_after_an_absurd_clock_jump_prunes_people_instead_of_overflowing() {
     assert!(r.people.is_empty(), "tracks pruned after the jump");
     assert_eq!(r.command, tagalong_core::Twist::STOP);
 }
+
+#[test]
+fn a_map_click_tags_the_person_nearest_it_and_a_click_on_nobody_says_why() {
+    let mut world = World::corridor(3, 3);
+    let mut s = stack(&world);
+    let start = Pose2::new(1.0, 0.0, 0.0);
+    let mut t = 0.0;
+    for k in 1..=12 {
+        t = 0.1 * k as f64;
+        let (frame, _) = world.frame(t, start, &[]);
+        let _ = s.on_input(Input::Detections(frame));
+        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        s.tick(Stamp(t));
+    }
+    assert_eq!(
+        s.on_input(Input::TagAtMap {
+            x: f64::NAN,
+            y: 0.0
+        }),
+        Err(InputError::Tag(TagError::NonFinitePoint))
+    );
+    // Far from both walkers: refused, with the distance to the nearest.
+    let far = s.on_input(Input::TagAtMap { x: 25.0, y: -1.0 });
+    match far {
+        Err(InputError::Tag(TagError::NoPersonNearPoint {
+            radius_m,
+            nearest_m: Some(d),
+            ..
+        })) => assert!(radius_m == 1.5 && d > 1.5, "{far:?}"),
+        other => panic!("expected NoPersonNearPoint, got {other:?}"),
+    }
+    assert!(!s.perception().target().estimate.is_some());
+    // A click 0.6 m beside walker 2 (5 m ahead of walker 0) tags walker 2, not walker 0.
+    let w1 = world.walkers[2].at(t);
+    assert_eq!(
+        s.on_input(Input::TagAtMap {
+            x: w1.x + 0.6,
+            y: w1.y
+        }),
+        Ok(())
+    );
+    let est = s.perception().target().estimate.expect("target tracked");
+    let w0 = world.walkers[0].at(t);
+    assert!(
+        est.position.distance(w1) < 0.5 && est.position.distance(w0) > 1.0,
+        "target at {:?}, walker 2 at {w1:?}, walker 0 at {w0:?}",
+        est.position
+    );
+}

@@ -8,7 +8,9 @@ use crate::deepsort::{DeepSort, DeepSortConfig};
 use crate::homography::GroundHomography;
 use crate::people::{FusionConfig, PeopleTracker, Seed};
 use crate::person_ekf::{PersonEkf, PersonEkfConfig};
-use crate::tagging::{check_tag, track_at_pixel, ImageTrackView, TagError};
+use crate::tagging::{
+    check_tag, track_at_pixel, track_near_point, ImageTrackView, TagError, TAG_AT_MAP_RADIUS_M,
+};
 use crate::target::{FrameSeed, ReacquisitionDecision, TargetConfig, TargetReport, TargetTracker};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
@@ -289,6 +291,30 @@ impl Perception {
     /// Tag the smallest confirmed box containing pixel `(u, v)`; returns its id.
     pub fn tag_at_pixel(&mut self, u: f64, v: f64) -> Result<u64, TagError> {
         let id = track_at_pixel(&self.views, u, v)?;
+        self.tag_track(id)?;
+        Ok(id)
+    }
+
+    /// Tag the person seen by the camera nearest the map point `point` (RViz's "Publish
+    /// Point"), within [`TAG_AT_MAP_RADIUS_M`]; returns the image track's id. A person is
+    /// placed where its LiDAR track is, or where its box meets the floor when no LiDAR track
+    /// is bound to it yet.
+    pub fn tag_at_map(&mut self, point: Point2) -> Result<u64, TagError> {
+        let positions: Vec<(u64, Point2)> = self
+            .views
+            .iter()
+            .filter_map(|v| {
+                let on_lidar = self.people.bound_to(v.id).map(|t| t.belief.position());
+                let on_floor = || {
+                    self.seeds
+                        .iter()
+                        .find(|s| s.seed.image_track_id == v.id)
+                        .map(|s| s.seed.position)
+                };
+                on_lidar.or_else(on_floor).map(|p| (v.id, p))
+            })
+            .collect();
+        let id = track_near_point(&self.views, &positions, point)?;
         self.tag_track(id)?;
         Ok(id)
     }
