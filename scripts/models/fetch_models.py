@@ -8,7 +8,8 @@ Steps (each skipped when its output is already there):
   4. convert the embedder to ONNX with convert_embedder.py (no torch) and check it against
      an independent numpy forward pass;
   5. link ONNX Runtime's shared library to CACHE/lib/libonnxruntime.so;
-  6. verify every artefact's sha256 against manifest.json.
+  6. verify every artefact's sha256 against manifest.json;
+  7. build the detector's 480 and 416 input variants (detector_variants.py).
 Python runs only here; tagalong itself never calls Python at run time.
 
 Usage: fetch_models.py [--cache DIR] [--manifest manifest.json] [--force]
@@ -23,6 +24,7 @@ import sys
 import zipfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+DETECTOR = "yolov8-person-fall.onnx"
 
 
 def sha256(path):
@@ -44,6 +46,7 @@ def main():
                     or os.path.expanduser("~/.cache/tagalong"))
     ap.add_argument("--manifest", default=os.path.join(HERE, "manifest.json"))
     ap.add_argument("--converter", default=os.path.join(HERE, "convert_embedder.py"))
+    ap.add_argument("--variants", default=os.path.join(HERE, "detector_variants.py"))
     ap.add_argument("--force", action="store_true", help="redo every step")
     args = ap.parse_args()
 
@@ -68,10 +71,12 @@ def main():
 
     # 2. conversion-time Python dependencies, venv-free
     marker = os.path.join(pydeps, ".tagalong-complete")
-    if args.force or not os.path.exists(marker):
+    wanted = "\n".join(manifest["python_deps"])
+    have = open(marker).read() if os.path.exists(marker) else None
+    if args.force or have != wanted:
         run([sys.executable, "-m", "pip", "install", "-q", "--upgrade", "--target", pydeps]
             + manifest["python_deps"])
-        open(marker, "w").write("\n".join(manifest["python_deps"]))
+        open(marker, "w").write(wanted)
 
     # 3. extract artefacts
     for a in manifest["artefacts"]:
@@ -116,6 +121,13 @@ def main():
             bad.append(a["file"])
     if bad:
         sys.exit(f"checksum mismatch: {', '.join(bad)} (delete them and re-run with --force)")
+
+    # 7. the detector's smaller-input builds (head constants recomputed, weights unchanged);
+    #    the int8 builds need calibration photos and are made with the test assets
+    #    (fetch_test_assets.sh)
+    run([sys.executable, args.variants, "--model", os.path.join(models, DETECTOR),
+         "--out", models, "--sizes", "480", "416"] + (["--force"] if args.force else []),
+        env=env)
     print(f"models ready in {models}; ONNX Runtime at {link}")
 
 

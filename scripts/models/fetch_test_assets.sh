@@ -27,14 +27,25 @@ for n in ("bus.jpg", "zidane.jpg"):
     open(sys.argv[1] + "/" + n, "wb").write(z.read("ultralytics/assets/" + n))
 PY
 fi
-if [ ! -f "$ASSETS/vtest.avi" ]; then
+# Calibration photos for the int8 detector (never the evaluation video): people and
+# scenes from opencv-doc's sample data.
+CALIB_PHOTOS="basketball1.png basketball2.png messi5.jpg aero3.jpg building.jpg"
+if [ ! -f "$ASSETS/vtest.avi" ] || [ ! -f "$ASSETS/calib/messi5.jpg" ]; then
   tmp="$(mktemp -d)"
   (cd "$tmp" && apt-get download opencv-doc >/dev/null 2>&1 && dpkg -x opencv-doc_*.deb x)
-  cp "$tmp/x/usr/share/doc/opencv-doc/examples/data/vtest.avi" "$ASSETS/vtest.avi"
+  data="$tmp/x/usr/share/doc/opencv-doc/examples/data"
+  cp "$data/vtest.avi" "$ASSETS/vtest.avi"
+  mkdir -p "$ASSETS/calib"
+  for f in $CALIB_PHOTOS; do cp "$data/$f" "$ASSETS/calib/$f"; done
   rm -rf "$tmp"
 fi
 (cd "$ASSETS" && sha256sum astronaut.png bus.jpg zidane.jpg vtest.avi)
 # Python ONNX Runtime reference outputs for the Rust tests (needs `tagalong models fetch` first).
 if [ -f "$CACHE/models/yolov8-person-fall.onnx" ]; then
   PYTHONPATH="$CACHE/pydeps" python3 "$HERE/reference_outputs.py"
+  # The detector's int8 builds (640 and 416), ONNX Runtime's static quantisation calibrated
+  # on the photos above and the three test photos (docs/vision.md). Skipped when present.
+  PYTHONPATH="$CACHE/pydeps" python3 "$HERE/detector_variants.py" \
+    --model "$CACHE/models/yolov8-person-fall.onnx" --out "$CACHE/models" --sizes --int8 640 416 \
+    --calib "$ASSETS"/calib/* "$ASSETS/bus.jpg" "$ASSETS/zidane.jpg" "$ASSETS/astronaut.png"
 fi

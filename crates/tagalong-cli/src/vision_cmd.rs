@@ -16,7 +16,8 @@ use tagalong_vision::frames::{is_video, list_images, load_rgb, save_rgb, RgbImag
 use tagalong_vision::models::{self, ModelCache};
 use tagalong_vision::mot::mot_line;
 use tagalong_vision::{
-    draw, BackendKind, Detector, DetectorConfig, Embedder, EmbedderConfig, PersonDetection,
+    draw, BackendKind, Backpressure, CameraJob, CameraOutput, CameraWorker, Detector,
+    DetectorConfig, Embedder, EmbedderConfig, Networks, PersonDetection,
 };
 
 /// Everything vision reads from one TOML file; every field optional (defaults in code).
@@ -58,6 +59,12 @@ pub struct ModelOptions {
     /// Minimum class score, [0, 1].
     #[arg(long)]
     pub score: Option<f32>,
+    /// Input side of the fetched detector's build to run: 640 (as published), 480 or 416.
+    #[arg(long)]
+    pub input_size: Option<u32>,
+    /// Precision of the fetched detector's build: `float32` or `int8` (made at fetch time).
+    #[arg(long)]
+    pub precision: Option<tagalong_vision::Precision>,
     /// TOML file overriding `[detector]`, `[embedder]`, `[tracker]` defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -89,6 +96,12 @@ impl ModelOptions {
         }
         if let Some(s) = self.score {
             c.detector.score_threshold = s;
+        }
+        if let Some(n) = self.input_size {
+            c.detector.input_size = n;
+        }
+        if let Some(p) = self.precision {
+            c.detector.precision = p;
         }
         // The same ranges for values that came from the configuration file.
         let origin = self
@@ -300,6 +313,21 @@ impl Source {
     }
 }
 
+/// What `track` accumulates over the frames for its summary.
+#[derive(Default)]
+struct TrackReport {
+    /// Frames each confirmed identity was reported in.
+    lengths: std::collections::BTreeMap<u64, usize>,
+    /// First and last frame each identity was reported in.
+    spans: std::collections::BTreeMap<u64, (usize, usize)>,
+    t_det: f64,
+    t_emb: f64,
+    t_trk: f64,
+    n_dets: usize,
+    t_read: f64,
+    t_write: f64,
+}
+
 pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
     let mut config = args.models.resolve()?;
     crate::checks::prepare_out_dir("--out", &args.out)?;
@@ -327,42 +355,41 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
             .with_context(|| format!("--out: creating {}", frames_dir.display()))?;
     }
     let backend = config.detector.backend.name().to_string();
-    let mut detector = Detector::new(config.detector, &cache)?;
-    let mut embedder = Embedder::new(config.embedder, &cache)?;
+    let detector = Detector::new(config.detector, &cache)?;
+    let embedder = Embedder::new(config.embedder, &cache)?;
     config.tracker.frame_period = 1.0 / fps;
     let mut tracker = DeepSort::new(config.tracker);
-    let mut mot = std::io::BufWriter::new(std::fs::File::create(args.out.join("tracks.txt"))?);
+    let mot_path = args.out.join("tracks.txt");
+    let mut mot = std::io::BufWriter::new(
+        std::fs::File::create(&mot_path)
+            .with_context(|| format!("--out: creating {}", mot_path.display()))?,
+    );
     let bar = progress(total.unwrap_or(0), "track");
-    let mut lengths: std::collections::BTreeMap<u64, usize> = Default::default();
-    // first and last frame each identity was reported in
-    let mut spans: std::collections::BTreeMap<u64, (usize, usize)> = Default::default();
-    let (mut t_det, mut t_emb, mut t_trk, mut n_dets) = (0.0, 0.0, 0.0, 0usize);
-    let (mut t_read, mut t_write) = (0.0, 0.0);
+    let mut report = TrackReport::default();
+    // The networks run on their own thread; reading the next frame, tracking, drawing and
+    // writing overlap them. Every frame is processed, in order (Backpressure::Block).
+    let worker = CameraWorker::spawn(
+        Networks {
+            detector,
+            embedder: Some(embedder),
+        },
+        2,
+        Backpressure::Block,
+    );
     let start = Instant::now();
     let mut frame = 0usize;
-    while args.max_frames.is_none_or(|m| frame < m) {
-        let t_start = Instant::now();
-        let Some(mut img) = source.next()? else { break };
-        frame += 1;
-        let t0 = Instant::now();
-        t_read += (t0 - t_start).as_secs_f64();
-        let people = detector.detect(&img)?;
-        let t1 = Instant::now();
-        let boxes: Vec<_> = people.iter().map(|p| p.bbox).collect();
-        let embeddings = embedder.embed(&img, &boxes)?;
+    let mut handle = |out: CameraOutput, report: &mut TrackReport| -> anyhow::Result<()> {
         let t2 = Instant::now();
-        let dets: Vec<_> = people
-            .iter()
-            .zip(embeddings)
-            .map(|(p, e)| p.to_core(e))
-            .collect();
+        let dets = out.detections();
         // Stamps from the frame index: the capture time, not the processing time.
-        tracker.step(Stamp((frame - 1) as f64 / fps), &dets);
+        tracker.step(out.stamp, &dets);
         let t3 = Instant::now();
-        t_det += (t1 - t0).as_secs_f64();
-        t_emb += (t2 - t1).as_secs_f64();
-        t_trk += (t3 - t2).as_secs_f64();
-        n_dets += dets.len();
+        report.t_det += out.detect_s;
+        report.t_emb += out.embed_s;
+        report.t_trk += (t3 - t2).as_secs_f64();
+        report.n_dets += dets.len();
+        let frame = out.seq as usize;
+        let mut img = out.image;
         for tr in tracker
             .tracks()
             .iter()
@@ -373,8 +400,8 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
                 .and_then(|i| dets.get(i))
                 .map_or(1.0, |d| d.score);
             writeln!(mot, "{}", mot_line(frame, tr.id, &tr.last_box, score))?;
-            *lengths.entry(tr.id).or_default() += 1;
-            spans.entry(tr.id).or_insert((frame, frame)).1 = frame;
+            *report.lengths.entry(tr.id).or_default() += 1;
+            report.spans.entry(tr.id).or_insert((frame, frame)).1 = frame;
             if !args.no_frames {
                 draw::annotate(&mut img, &tr.last_box, tr.id, draw::colour_for(tr.id));
             }
@@ -382,10 +409,44 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         if !args.no_frames {
             save_annotated(&img, &frames_dir.join(format!("{frame:06}.jpg")))?;
         }
-        t_write += t3.elapsed().as_secs_f64();
-        bar.set_message(format!("{} people, {} tracks", dets.len(), lengths.len()));
+        report.t_write += t3.elapsed().as_secs_f64();
+        bar.set_message(format!(
+            "{} people, {} tracks",
+            dets.len(),
+            report.lengths.len()
+        ));
         bar.inc(1);
+        Ok(())
+    };
+    while args.max_frames.is_none_or(|m| frame < m) {
+        let t_start = Instant::now();
+        let Some(img) = source.next()? else { break };
+        frame += 1;
+        report.t_read += t_start.elapsed().as_secs_f64();
+        worker.submit(CameraJob {
+            seq: frame as u64,
+            stamp: Stamp((frame - 1) as f64 / fps),
+            image: img,
+        });
+        while let Some(out) = worker.try_next() {
+            handle(out?, &mut report)?;
+        }
     }
+    worker.close();
+    while let Some(out) = worker.next() {
+        handle(out?, &mut report)?;
+    }
+    drop(handle);
+    let TrackReport {
+        lengths,
+        spans,
+        t_det,
+        t_emb,
+        t_trk,
+        n_dets,
+        t_read,
+        t_write,
+    } = report;
     bar.finish();
     mot.flush()?;
     if frame == 0 {
@@ -442,6 +503,7 @@ pub fn run_models_fetch(args: &ModelsFetchArgs) -> anyhow::Result<()> {
         ("manifest.json", models::MANIFEST_JSON),
         ("fetch_test_assets.sh", models::TEST_ASSETS_SCRIPT),
         ("reference_outputs.py", models::REFERENCE_SCRIPT),
+        ("detector_variants.py", models::VARIANTS_SCRIPT),
     ] {
         let p = scripts.join(name);
         std::fs::write(&p, text).with_context(|| format!("--cache: writing {}", p.display()))?;

@@ -8,9 +8,7 @@ use crate::deepsort::{DeepSort, DeepSortConfig};
 use crate::homography::GroundHomography;
 use crate::people::{FusionConfig, PeopleTracker, Seed};
 use crate::person_ekf::{PersonEkf, PersonEkfConfig};
-use crate::tagging::{
-    check_tag, track_at_pixel, track_near_point, ImageTrackView, TagError, TAG_AT_MAP_RADIUS_M,
-};
+use crate::tagging::{check_tag, track_at_pixel, track_near_point, ImageTrackView, TagError};
 use crate::target::{FrameSeed, ReacquisitionDecision, TargetConfig, TargetReport, TargetTracker};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
@@ -296,7 +294,7 @@ impl Perception {
     }
 
     /// Tag the person seen by the camera nearest the map point `point` (RViz's "Publish
-    /// Point"), within [`TAG_AT_MAP_RADIUS_M`]; returns the image track's id. A person is
+    /// Point"), within [`crate::tagging::TAG_AT_MAP_RADIUS_M`]; returns the image track's id. A person is
     /// placed where its LiDAR track is, or where its box meets the floor when no LiDAR track
     /// is bound to it yet.
     pub fn tag_at_map(&mut self, point: Point2) -> Result<u64, TagError> {

@@ -39,6 +39,59 @@ pub struct DetectorConfig {
     pub person_classes: Vec<String>,
     /// Class indices that are people, for models without `names` metadata. Default empty.
     pub person_class_ids: Vec<u32>,
+    /// Which fetched build of the default detector runs when `model` is `None`: its input
+    /// side, px, one of [`FETCHED_INPUT_SIZES`]. Default 640 (the model as published);
+    /// 480 and 416 cost ≈ 0.55× and 0.42× (docs/vision.md).
+    pub input_size: u32,
+    /// The fetched build's precision. Default `float32`; `int8` is ONNX Runtime's static
+    /// quantisation of it, made at fetch time (docs/vision.md).
+    pub precision: Precision,
+}
+
+/// Input sides the fetch step builds the default detector at, px.
+pub const FETCHED_INPUT_SIZES: [u32; 3] = [640, 480, 416];
+
+/// Numeric precision of the fetched detector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    #[default]
+    Float32,
+    Int8,
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "float32" => Ok(Self::Float32),
+            "int8" => Ok(Self::Int8),
+            other => Err(format!("unknown precision `{other}` (float32 or int8)")),
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// The model file this config runs: `model`, or the fetched build that `input_size` and
+    /// `precision` name. Choosing a build for a user's own model is refused.
+    pub fn model_path(&self, cache: &ModelCache) -> Result<PathBuf> {
+        let fetched_default = self.input_size == 640 && self.precision == Precision::Float32;
+        match &self.model {
+            Some(p) if fetched_default => Ok(p.clone()),
+            Some(p) => Err(VisionError::Config(format!(
+                "detector.input_size / detector.precision choose a build of the fetched \
+                 detector; they cannot apply to your own model {}",
+                p.display()
+            ))),
+            None if !FETCHED_INPUT_SIZES.contains(&self.input_size) => {
+                Err(VisionError::Config(format!(
+                    "detector.input_size = {}: the fetch step builds {:?} only",
+                    self.input_size, FETCHED_INPUT_SIZES
+                )))
+            }
+            None => Ok(cache.detector_build(self.input_size, self.precision == Precision::Int8)),
+        }
+    }
 }
 
 impl Default for DetectorConfig {
@@ -53,6 +106,8 @@ impl Default for DetectorConfig {
             max_detections: 300,
             person_classes: vec!["person".into(), "Normal".into(), "Fall".into()],
             person_class_ids: Vec::new(),
+            input_size: 640,
+            precision: Precision::Float32,
         }
     }
 }
@@ -123,7 +178,7 @@ impl Detector {
     /// Opens the model, reads its input size and class names, and runs it once on a blank
     /// frame to check its output is a YOLOv8 head with as many classes as it names.
     pub fn new(config: DetectorConfig, cache: &ModelCache) -> Result<Self> {
-        let path = config.model.clone().unwrap_or_else(|| cache.detector());
+        let path = config.model_path(cache)?;
         let options = BackendOptions {
             kind: config.backend,
             threads: config.threads,
@@ -258,5 +313,34 @@ mod tests {
         assert_eq!(coco, vec!["person", "bicycle", "traffic light"]);
         assert!(parse_class_names("garbage").is_empty());
         assert_eq!(parse_class_names("{1: 'b'}"), vec!["class0", "b"]);
+    }
+
+    #[test]
+    fn the_config_names_the_fetched_build_and_refuses_builds_of_a_users_model() {
+        let cache = ModelCache {
+            root: PathBuf::from("/c"),
+        };
+        let mut c = DetectorConfig::default();
+        assert_eq!(
+            c.model_path(&cache).unwrap(),
+            PathBuf::from("/c/models/yolov8-person-fall.onnx")
+        );
+        c.input_size = 416;
+        c.precision = Precision::Int8;
+        assert_eq!(
+            c.model_path(&cache).unwrap(),
+            PathBuf::from("/c/models/yolov8-person-fall-416-int8.onnx")
+        );
+        c.input_size = 500;
+        let e = c.model_path(&cache).unwrap_err().to_string();
+        assert!(e.contains("detector.input_size = 500"), "{e}");
+        c.input_size = 640;
+        c.model = Some("mine.onnx".into());
+        let e = c.model_path(&cache).unwrap_err().to_string();
+        assert!(e.contains("mine.onnx"), "{e}");
+        c.precision = Precision::Float32;
+        assert_eq!(c.model_path(&cache).unwrap(), PathBuf::from("mine.onnx"));
+        assert_eq!("int8".parse::<Precision>(), Ok(Precision::Int8));
+        assert!("fp16".parse::<Precision>().is_err());
     }
 }

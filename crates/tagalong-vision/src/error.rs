@@ -36,6 +36,8 @@ pub enum VisionError {
     },
     #[error("video {path}: {reason}")]
     Video { path: PathBuf, reason: String },
+    #[error("{0}")]
+    Config(String),
     #[error("model manifest: {0}")]
     Manifest(String),
 }

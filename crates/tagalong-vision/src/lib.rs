@@ -13,6 +13,8 @@
 //!   behind one trait.
 //! - [`models`]: the cache of fetched models and the checked-in checksum manifest.
 //! - [`frames`]: image files, folders and videos (through `ffmpeg`) in, annotated frames out.
+//! - [`worker`]: the detector and embedder on their own thread, blocking (offline) or
+//!   dropping the oldest frame (live), so the LiDAR tick never waits on them.
 //!
 //! Models are fetched by `tagalong models fetch`, never committed; Python runs only there.
 
@@ -27,10 +29,12 @@ pub mod models;
 pub mod mot;
 pub mod preprocess;
 pub mod tensor;
+pub mod worker;
 
 pub use backend::{BackendKind, BackendOptions, InferenceBackend, UnknownBackend};
-pub use detector::{Detector, DetectorConfig, PersonDetection};
+pub use detector::{Detector, DetectorConfig, PersonDetection, Precision};
 pub use embedder::{cosine, Embedder, EmbedderConfig};
 pub use error::VisionError;
 pub use models::ModelCache;
 pub use tensor::Tensor;
+pub use worker::{Backpressure, CameraJob, CameraOutput, CameraWorker, Networks};

@@ -15,6 +15,7 @@ pub const FETCH_SCRIPT: &str = include_str!("../../../scripts/models/fetch_model
 pub const CONVERT_SCRIPT: &str = include_str!("../../../scripts/models/convert_embedder.py");
 pub const TEST_ASSETS_SCRIPT: &str = include_str!("../../../scripts/models/fetch_test_assets.sh");
 pub const REFERENCE_SCRIPT: &str = include_str!("../../../scripts/models/reference_outputs.py");
+pub const VARIANTS_SCRIPT: &str = include_str!("../../../scripts/models/detector_variants.py");
 
 /// File name of the default detector in the cache (YOLOv8, classes `Normal` and `Fall`).
 pub const DEFAULT_DETECTOR: &str = "yolov8-person-fall.onnx";
@@ -46,6 +47,18 @@ impl ModelCache {
     }
     pub fn detector(&self) -> PathBuf {
         self.models().join(DEFAULT_DETECTOR)
+    }
+    /// A build of the default detector made at fetch time: `input` px square, int8 or not
+    /// (640 and float32: the default detector itself).
+    pub fn detector_build(&self, input: u32, int8: bool) -> PathBuf {
+        let stem = DEFAULT_DETECTOR.trim_end_matches(".onnx");
+        let size = if input == 640 {
+            String::new()
+        } else {
+            format!("-{input}")
+        };
+        let precision = if int8 { "-int8" } else { "" };
+        self.models().join(format!("{stem}{size}{precision}.onnx"))
     }
     pub fn embedder(&self) -> PathBuf {
         self.models().join(DEFAULT_EMBEDDER)

@@ -9,7 +9,8 @@ use tagalong_core::PixelBox;
 use tagalong_vision::frames::VideoFrames;
 use tagalong_vision::preprocess::{IMAGENET_MEAN, IMAGENET_STD};
 use tagalong_vision::{
-    cosine, Detector, DetectorConfig, Embedder, EmbedderConfig, Tensor, VisionError,
+    cosine, Backpressure, CameraJob, CameraWorker, Detector, DetectorConfig, Embedder,
+    EmbedderConfig, Networks, Precision, Tensor, VisionError,
 };
 
 /// Stated tolerance of raw outputs against Python ONNX Runtime, relative to max(1, |ref|).
@@ -149,6 +150,96 @@ fn detector_finds_the_people_in_real_photos() {
                 );
             }
         }
+    }
+}
+
+/// The faster builds made at fetch time (smaller inputs, int8) are the same detector: on the
+/// real photos each finds the people the float32 640 model finds, with boxes that overlap.
+/// (How closely, frame by frame on the video, is measured in docs/vision.md.)
+#[test]
+fn the_detectors_faster_builds_find_the_same_people() {
+    let Some(cache) = fetched("the_detectors_faster_builds_find_the_same_people") else {
+        return;
+    };
+    let mut reference = Detector::new(DetectorConfig::default(), &cache).unwrap();
+    for (size, precision) in [
+        (480, Precision::Float32),
+        (416, Precision::Float32),
+        (640, Precision::Int8),
+        (416, Precision::Int8),
+    ] {
+        let config = DetectorConfig {
+            input_size: size,
+            precision,
+            ..Default::default()
+        };
+        let mut det = Detector::new(config, &cache).unwrap();
+        assert_eq!(det.input_size(), (size, size));
+        for name in ["bus.jpg", "zidane.jpg", "astronaut.png"] {
+            let img = image::open(cache.assets().join(name)).unwrap().to_rgb8();
+            let want: Vec<_> = reference
+                .detect(&img)
+                .unwrap()
+                .into_iter()
+                .filter(|p| p.score >= 0.5)
+                .collect();
+            let got = det.detect(&img).unwrap();
+            for w in &want {
+                let best = got.iter().map(|g| g.bbox.iou(&w.bbox)).fold(0.0, f64::max);
+                eprintln!("{size} {precision:?} {name}: best IoU {best:.3}");
+                assert!(
+                    best >= 0.6,
+                    "{size} {precision:?} {name}: a confident person ({:?}) is missing (best IoU {best:.3})",
+                    w.bbox
+                );
+            }
+        }
+    }
+}
+
+/// The camera thread gives the same boxes and embeddings as calling the networks directly.
+#[test]
+fn the_camera_thread_gives_what_the_networks_give() {
+    let Some(cache) = fetched("the_camera_thread_gives_what_the_networks_give") else {
+        return;
+    };
+    let imgs: Vec<RgbImage> = ["bus.jpg", "zidane.jpg"]
+        .iter()
+        .map(|n| image::open(cache.assets().join(n)).unwrap().to_rgb8())
+        .collect();
+    let mut det = Detector::new(DetectorConfig::default(), &cache).unwrap();
+    let mut emb = Embedder::new(EmbedderConfig::default(), &cache).unwrap();
+    let direct: Vec<_> = imgs
+        .iter()
+        .map(|img| {
+            let people = det.detect(img).unwrap();
+            let boxes: Vec<_> = people.iter().map(|p| p.bbox).collect();
+            (people, emb.embed(img, &boxes).unwrap())
+        })
+        .collect();
+    let worker = CameraWorker::spawn(
+        Networks {
+            detector: det,
+            embedder: Some(emb),
+        },
+        1,
+        Backpressure::Block,
+    );
+    for (k, img) in imgs.iter().enumerate() {
+        worker.submit(CameraJob {
+            seq: k as u64,
+            stamp: tagalong_core::Stamp(k as f64),
+            image: img.clone(),
+        });
+    }
+    worker.close();
+    let outs: Vec<_> = std::iter::from_fn(|| worker.next())
+        .map(|r| r.unwrap())
+        .collect();
+    assert_eq!(outs.len(), 2);
+    for (out, (people, embeddings)) in outs.iter().zip(&direct) {
+        assert_eq!(&out.people, people);
+        assert_eq!(&out.embeddings, embeddings);
     }
 }
 

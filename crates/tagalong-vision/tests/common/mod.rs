@@ -20,6 +20,10 @@ pub fn fetched(what: &str) -> Option<ModelCache> {
         cache.assets().join("vtest.avi"),
         cache.reference().join("detector_astronaut.f32"),
         cache.reference().join("embedder_astronaut_crop.f32"),
+        cache.detector_build(416, false),
+        cache.detector_build(480, false),
+        cache.detector_build(640, true),
+        cache.detector_build(416, true),
     ];
     let missing: Vec<_> = needed.iter().filter(|p| !p.exists()).collect();
     if missing.is_empty() {
