@@ -1,6 +1,7 @@
 //! The safety supervisor between the planner and the motors.
 //!
-//! Rules, in order: an unusable clock, a stale (or missing, or future-stamped) scan and stale
+//! Rules, in order: the operator's stop (a dashboard's stop button, held until resumed),
+//! an unusable clock, a stale (or missing, or future-stamped) scan and stale
 //! odometry each give [`Twist::STOP`]; so does a non-finite command, and a moving command
 //! that is not backed by an admissible rollout that re-checks clear against the scan points
 //! (and the static map). Whatever passes is clamped to the velocity limits; last, a forward
@@ -71,6 +72,9 @@ pub struct SafetyInput<'a> {
     /// The scan points the planner was given, map frame.
     pub obstacles_in_map: &'a [Point2],
     pub static_map: Option<&'a DistanceField>,
+    /// The operator holds the robot stopped (a dashboard's stop button): the first rule,
+    /// before any other, gives [`Twist::STOP`].
+    pub operator_stop: bool,
 }
 
 /// Why the supervisor let the command through or stopped the robot.
@@ -78,6 +82,8 @@ pub struct SafetyInput<'a> {
 pub enum SafetyState {
     /// The planner's command (clamped) is sent.
     Ok,
+    /// The operator stopped the robot and has not resumed it.
+    OperatorStop,
     /// `now` is not a finite time.
     InvalidClock,
     /// No scan, or the last is older than the timeout (or from the future). `age_s` is
@@ -142,6 +148,9 @@ impl SafetySupervisor {
 
     /// The command to send this cycle.
     pub fn supervise(&self, input: &SafetyInput<'_>) -> SafetyDecision {
+        if input.operator_stop {
+            return SafetyDecision::stop(SafetyState::OperatorStop);
+        }
         if !input.now.is_finite() {
             return SafetyDecision::stop(SafetyState::InvalidClock);
         }

@@ -182,6 +182,7 @@ proptest! {
             plan: &plan,
             obstacles_in_map: &obstacles,
             static_map: None,
+            operator_stop: false,
         });
         prop_assert!(d.command.is_finite());
     }
@@ -202,6 +203,7 @@ proptest! {
             plan: &plan,
             obstacles_in_map: &[],
             static_map: None,
+            operator_stop: false,
         });
         let fresh = (0.0..=0.5).contains(&scan_age) && (0.0..=0.3).contains(&odom_age);
         if fresh {

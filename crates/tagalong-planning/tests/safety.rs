@@ -34,6 +34,7 @@ fn input<'a>(plan: &'a Plan, obstacles: &'a [Point2], scan: f64, odom: f64) -> S
         plan,
         obstacles_in_map: obstacles,
         static_map: None,
+        operator_stop: false,
     }
 }
 
@@ -217,4 +218,19 @@ fn something_off_the_map_right_ahead_stops_forward_motion_but_not_turning() {
         sup.supervise(&i).state,
         SafetyState::ObstacleAhead { .. }
     ));
+}
+
+#[test]
+fn the_operators_stop_zeros_a_command_that_would_pass_and_comes_first() {
+    let plan = moving_plan(&[]);
+    let mut fresh = input(&plan, &[], 9.9, 9.95);
+    fresh.operator_stop = true;
+    let d = SafetySupervisor::default().supervise(&fresh);
+    assert_eq!(d.state, SafetyState::OperatorStop);
+    assert_eq!(d.command, Twist::STOP);
+    // Before the stale-input rules too: the operator's reason is the one reported.
+    let mut stale = input(&plan, &[], 1.0, 1.0);
+    stale.operator_stop = true;
+    let d = SafetySupervisor::default().supervise(&stale);
+    assert_eq!(d.state, SafetyState::OperatorStop);
 }

@@ -29,6 +29,12 @@ pub enum Input {
     /// The operator gives the robot's pose (RViz's "2D Pose Estimate"): AMCL restarts around
     /// it with `StackConfig.initial_pose_sigma`.
     InitialPose { map_from_base: Pose2 },
+    /// The operator stops the robot (a dashboard's stop button): from the next tick the
+    /// safety supervisor sends zero (`SafetyState::OperatorStop`) until [`Input::OperatorResume`].
+    /// Perception, localisation and prediction keep running.
+    OperatorStop,
+    /// The operator releases an [`Input::OperatorStop`]; the other safety rules still apply.
+    OperatorResume,
 }
 
 /// Why an input was not used. The stack's state is unchanged in every case; the count of

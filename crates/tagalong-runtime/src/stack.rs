@@ -57,6 +57,8 @@ pub struct Stack {
     perception_clock: Option<Stamp>,
     /// Inputs rejected since the last tick.
     rejected: InputCounts,
+    /// The operator holds the robot stopped ([`Input::OperatorStop`]).
+    operator_stop: bool,
 }
 
 /// Largest stamp magnitude perception accepts, s (≈ 31 700 years; Unix time is ≈ 1.7e9 s).
@@ -103,6 +105,7 @@ impl Stack {
             spent: false,
             perception_clock: None,
             rejected: InputCounts::default(),
+            operator_stop: false,
         };
         // A non-finite start pose leaves AMCL where `Amcl::new` put it (as `init_pose` does).
         let _ = stack.set_initial_pose(map_from_base);
@@ -115,6 +118,11 @@ impl Stack {
 
     pub fn perception(&self) -> &Perception {
         &self.perception
+    }
+
+    /// Whether the operator holds the robot stopped ([`Input::OperatorStop`]).
+    pub fn operator_stopped(&self) -> bool {
+        self.operator_stop
     }
 
     /// Whether the predictor gave up since the last loss (a re-tag failure for the operator).
@@ -139,6 +147,14 @@ impl Stack {
                 .map(|_| ())
                 .map_err(InputError::Tag),
             Input::InitialPose { map_from_base } => self.set_initial_pose(map_from_base),
+            Input::OperatorStop => {
+                self.operator_stop = true;
+                Ok(())
+            }
+            Input::OperatorResume => {
+                self.operator_stop = false;
+                Ok(())
+            }
         };
         if let Err(e) = &result {
             self.rejected.count(e);
@@ -291,7 +307,7 @@ impl Stack {
             people: &people,
         });
 
-        // 6. Supervise: stale inputs or an unverified rollout stop the robot.
+        // 6. Supervise: the operator's stop, stale inputs or an unverified rollout stop the robot.
         let decision = self.safety.supervise(&SafetyInput {
             now,
             last_scan: self.last_scan_stamp,
@@ -299,6 +315,7 @@ impl Stack {
             plan: &plan,
             obstacles_in_map: &self.scan_points_in_map,
             static_map: Some(&self.static_field),
+            operator_stop: self.operator_stop,
         });
         let mut decision = decision;
         let scanning = self.pursuing_loss

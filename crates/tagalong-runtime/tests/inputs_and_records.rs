@@ -223,3 +223,71 @@ fn a_tick_after_an_absurd_clock_jump_prunes_people_instead_of_overflowing() {
     assert!(r.people.is_empty(), "tracks pruned after the jump");
     assert_eq!(r.command, tagalong_core::Twist::STOP);
 }
+
+/// Drive the synthetic corridor for `ticks` ticks from tick `from`, tagging the walker once
+/// it is in view, with `before(k)` handing in operator inputs before tick k.
+fn drive(
+    s: &mut Stack,
+    world: &mut World,
+    ticks: std::ops::RangeInclusive<usize>,
+    mut before: impl FnMut(usize, &mut Stack),
+) -> Vec<TickRecord> {
+    let start = Pose2::new(1.0, 0.0, 0.0);
+    let mut out = Vec::new();
+    for k in ticks {
+        let t = 0.1 * k as f64;
+        if k > 10 && s.perception().target_person_id().is_none() {
+            let p = start.inverse() * world.walkers[0].at(t);
+            if let Some((u, v)) = synthetic::project(&world.camera, p, 0.3) {
+                let _ = s.on_input(Input::TagAtPixel { u, v: v - 5.0 });
+            }
+        }
+        before(k, s);
+        let _ = s.on_input(Input::Odometry(WheelOdometry {
+            stamp: Stamp(t),
+            odom_from_base: Pose2::default(),
+            v: 0.0,
+            omega: 0.0,
+        }));
+        let (frame, _) = world.frame(t, start, &[]);
+        let _ = s.on_input(Input::Detections(frame));
+        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        out.push(s.tick(Stamp(t)));
+    }
+    out
+}
+
+#[test]
+fn the_operators_stop_zeros_the_command_through_the_supervisor_until_resumed() {
+    use tagalong_planning::SafetyState;
+    let mut world = World::corridor(1, 3);
+    let mut s = stack(&world);
+    let records = drive(&mut s, &mut world, 1..=60, |k, s| {
+        if k == 35 {
+            assert_eq!(s.on_input(Input::OperatorStop), Ok(()));
+        }
+        if k == 45 {
+            assert_eq!(s.on_input(Input::OperatorResume), Ok(()));
+        }
+    });
+    let moving = |r: &TickRecord| r.command.v.abs() + r.command.omega.abs() > 1e-6;
+    // The walker is followed before the stop: the planner commands motion.
+    assert!(
+        records[20..34].iter().any(moving),
+        "the robot moves before the stop"
+    );
+    for r in &records[34..44] {
+        assert_eq!(r.safety, SafetyState::OperatorStop, "at {}", r.stamp.secs());
+        assert_eq!(r.command, tagalong_core::Twist::STOP);
+        // Perception keeps running while stopped.
+        assert!(r.target.estimate.is_some(), "the target is still tracked");
+    }
+    assert!(records[44..]
+        .iter()
+        .all(|r| r.safety != SafetyState::OperatorStop));
+    assert!(
+        records[44..].iter().any(moving),
+        "the robot moves after resume"
+    );
+    assert!(!s.operator_stopped());
+}
