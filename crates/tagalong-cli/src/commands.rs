@@ -36,6 +36,8 @@ pub struct SimArgs {
     /// only the chosen one (about 400 rollouts per sample: tens of MB per minute).
     #[arg(long)]
     pub trace_candidates: bool,
+    #[command(flatten)]
+    pub serve: crate::serve_cmd::ServeArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, serde::Serialize, serde::Deserialize)]
@@ -94,6 +96,7 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
         .map(|d| crate::checks::duration("--duration", d))
         .transpose()?;
     opts.trace_candidates = a.trace_candidates;
+    opts.simulated_operator = a.serve.operator == crate::serve_cmd::OperatorArg::Sim;
     Ok(opts)
 }
 
@@ -140,6 +143,9 @@ fn run_title(run: &RunOutput) -> String {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
+    if a.serve.serve.is_some() {
+        return crate::serve_cmd::sim_serve(a);
+    }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
     let opts = run_options(a)?;
@@ -221,6 +227,7 @@ pub fn demo() -> Result<()> {
         config: None,
         out: PathBuf::from("out/demo"),
         trace_candidates: false,
+        serve: crate::serve_cmd::ServeArgs::default(),
     };
     sim(&a)
 }

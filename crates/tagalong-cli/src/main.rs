@@ -7,6 +7,7 @@ mod commands;
 mod picture;
 mod predict_eval;
 mod progress;
+mod serve_cmd;
 mod vision_cmd;
 
 use anyhow::Result;

@@ -42,6 +42,10 @@ pub struct RunOptions {
     /// Keep every sampled planner candidate in the trace (large: ~400 rollouts a sample);
     /// by default the trace keeps only the chosen one. Default false.
     pub trace_candidates: bool,
+    /// The simulated operator tags the target at the start (and re-tags it when
+    /// `operator_retags`). False leaves tagging to someone else: a person at a dashboard,
+    /// through [`run_scenario_observed`]'s observer. Default true.
+    pub simulated_operator: bool,
 }
 
 impl RunOptions {
@@ -59,6 +63,7 @@ impl RunOptions {
             trace_period_s: 0.2,
             operator_retags: true,
             trace_candidates: false,
+            simulated_operator: true,
         }
     }
 }
@@ -233,11 +238,41 @@ pub fn target_click(
     frame.detections.get(i).map(|d| d.bbox.center())
 }
 
+/// What an observer of the closed loop sees after each tick (a live dashboard): the stack
+/// itself, to hand it operator inputs (they act on the next tick), this tick's record, the
+/// truth, and the latest camera frame with its truth.
+pub struct LoopView<'a> {
+    pub stack: &'a mut Stack,
+    pub tick: &'a TickRecord,
+    pub truth: &'a TruthFrame,
+    pub frame: Option<&'a (DetectionFrame, CameraTruth)>,
+}
+
+/// Whether the closed loop goes on after an observer saw a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopControl {
+    Continue,
+    /// End the run now (its output covers the time simulated so far).
+    Finish,
+}
+
 /// Run one scenario to the end. `progress` is called with the fraction done now and then.
 pub fn run_scenario(
     scenario: &Scenario,
     opts: &RunOptions,
     progress: &mut dyn FnMut(f64),
+) -> Result<RunOutput, ScenarioError> {
+    run_scenario_observed(scenario, opts, progress, &mut |_| LoopControl::Continue)
+}
+
+/// [`run_scenario`] with an observer called after every tick; it may block (to pace the run
+/// at real time, or pause it) and hand the stack operator inputs. The observer never changes
+/// a run it only watches: the same seed gives the same run.
+pub fn run_scenario_observed(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64),
+    observer: &mut dyn FnMut(LoopView<'_>) -> LoopControl,
 ) -> Result<RunOutput, ScenarioError> {
     let mut scenario = scenario.clone();
     if let Some(d) = opts.duration_s {
@@ -301,7 +336,7 @@ pub fn run_scenario(
             && last_frame
                 .as_ref()
                 .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
-        if !tagged || retag_due {
+        if opts.simulated_operator && (!tagged || retag_due) {
             if let Some((frame, ct)) = &last_frame {
                 if let Some((u, v)) = target_click(frame, ct, truth.target_id) {
                     let ok = stack.on_input(Input::TagAtPixel { u, v }).is_ok();
@@ -312,6 +347,12 @@ pub fn run_scenario(
                 }
             }
         }
+        let control = observer(LoopView {
+            stack: &mut stack,
+            tick: &out,
+            truth,
+            frame: last_frame.as_ref(),
+        });
         cmd = match opts.driver {
             Driver::Stack => out.command,
             Driver::Truth => follower.command(truth),
@@ -401,6 +442,9 @@ pub fn run_scenario(
         if now.secs() >= next_progress {
             next_progress += 5.0;
             progress(now.secs() / scenario.duration_s.max(1e-9));
+        }
+        if control == LoopControl::Finish {
+            break;
         }
     }
     progress(1.0);

@@ -1,0 +1,323 @@
+//! `tagalong sim --serve [ADDR]`: the closed loop paced at real time (`--rate`) with the
+//! operator's dashboard (tagalong-dashboard) live beside it. Each tick is published as a
+//! snapshot; the operator's commands (tag, stop/resume, pause/step/rate) are applied to the
+//! stack between ticks. When the run ends its files are written as by `tagalong sim`, and
+//! the page keeps showing the last tick until the program is stopped (Ctrl-C).
+
+use crate::commands::{load_scenario, run_options, write_run, SimArgs};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use std::time::{Duration, Instant};
+use tagalong_dashboard::snapshot::{EventKind, SimView};
+use tagalong_dashboard::{
+    CameraView, Command, Dashboard, DashboardConfig, Pending, Reply, Scene, Snapshot,
+    SnapshotOptions, TagRequest, Timeline, DEFAULT_ADDR,
+};
+use tagalong_harness::{run_scenario_observed, LoopControl, LoopView};
+use tagalong_runtime::{Input, InputError, Stack};
+
+/// The dashboard options of `tagalong sim`.
+#[derive(Args, Clone, Debug)]
+pub struct ServeArgs {
+    /// Serve the operator's live dashboard while the run goes on, paced at real time
+    /// (default address 127.0.0.1:8787; open it in a browser).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_ADDR)]
+    pub serve: Option<String>,
+    /// With --serve: simulated seconds per wall second (0 < rate ≤ 100).
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// With --serve: every request to the dashboard must carry this token (`Authorization:
+    /// Bearer T`, or `?token=T` on the page). Default: the TAGALONG_TOKEN environment
+    /// variable; required for an address that is not loopback.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Who tags the target: the simulated operator, from truth (`sim`), or nobody
+    /// (`none`: tag it from the dashboard).
+    #[arg(long, value_enum, default_value = "sim")]
+    pub operator: OperatorArg,
+}
+
+impl Default for ServeArgs {
+    fn default() -> Self {
+        Self {
+            serve: None,
+            rate: 1.0,
+            token: None,
+            operator: OperatorArg::Sim,
+        }
+    }
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OperatorArg {
+    Sim,
+    None,
+}
+
+/// The token: `--token`, else TAGALONG_TOKEN (an empty variable counts as none).
+fn token(a: &ServeArgs) -> Option<String> {
+    a.token.clone().or_else(|| {
+        std::env::var("TAGALONG_TOKEN")
+            .ok()
+            .filter(|t| !t.is_empty())
+    })
+}
+
+/// The simulator's clock as the operator drives it.
+struct Pacer {
+    paused: bool,
+    step: bool,
+    rate: f64,
+    /// Wall time and simulated time that correspond.
+    anchor: (Instant, f64),
+}
+
+impl Pacer {
+    fn reanchor(&mut self, sim_t: f64) {
+        self.anchor = (Instant::now(), sim_t);
+    }
+
+    /// When simulated time `sim_t` is due on the wall clock.
+    fn due(&self, sim_t: f64) -> Instant {
+        self.anchor.0 + Duration::from_secs_f64(((sim_t - self.anchor.1) / self.rate).max(0.0))
+    }
+}
+
+/// What the observer keeps between ticks.
+struct Live {
+    dash: Dashboard,
+    timeline: Timeline,
+    pacer: Pacer,
+    last: Option<Snapshot>,
+    duration_s: f64,
+    period_s: f64,
+}
+
+impl Live {
+    fn sim_view(&self, finished: bool) -> SimView {
+        SimView {
+            paused: self.pacer.paused,
+            rate: self.pacer.rate,
+            duration_s: self.duration_s,
+            finished,
+        }
+    }
+
+    /// Publish the last snapshot again with the current clock and events (after a command
+    /// while paused, so the page shows its effect).
+    fn republish(&mut self, finished: bool) {
+        let sim = self.sim_view(finished);
+        let events = self.timeline.recent(60);
+        if let Some(s) = &mut self.last {
+            s.sim = Some(sim);
+            s.events = events;
+            self.dash.publish(s);
+        }
+    }
+
+    /// Apply one operator command to the stack and the clock, and answer it.
+    fn apply(&mut self, p: Pending, stack: &mut Stack, t: f64) {
+        let reply = match p.command {
+            Command::Tag(req) => self.tag(req, stack, t),
+            Command::Stop => {
+                let _ = stack.on_input(Input::OperatorStop);
+                self.timeline.note(
+                    t,
+                    EventKind::Operator,
+                    "stop pressed: the supervisor sends zero",
+                );
+                Reply::ok("stopped: the safety supervisor sends zero until resumed")
+            }
+            Command::Resume => {
+                let _ = stack.on_input(Input::OperatorResume);
+                self.timeline.note(t, EventKind::Operator, "resume pressed");
+                Reply::ok("resumed: the planner's command goes through the supervisor again")
+            }
+            Command::Pause => {
+                self.pacer.paused = true;
+                Reply::ok(format!("paused at {t:.1} s"))
+            }
+            Command::Play => {
+                self.pacer.paused = false;
+                self.pacer.reanchor(t);
+                Reply::ok(format!("running at {}×", self.pacer.rate))
+            }
+            Command::Step => {
+                self.pacer.paused = true;
+                self.pacer.step = true;
+                Reply::ok("one tick")
+            }
+            Command::Rate(r) => {
+                self.pacer.rate = r;
+                self.pacer.reanchor(t);
+                Reply::ok(format!("speed {r}×"))
+            }
+        };
+        p.answer(reply);
+        self.republish(false);
+    }
+
+    fn tag(&mut self, req: TagRequest, stack: &mut Stack, t: f64) -> Reply {
+        let before = stack.perception().target_person_id();
+        let was_tagged =
+            stack.perception().target().state != tagalong_tracking::target::TargetState::Untagged;
+        let (input, what) = match req {
+            TagRequest::TrackId(id) => {
+                let people = self.last.as_ref().map_or(&[][..], |s| &s.people[..]);
+                let Some(p) = people.iter().find(|p| p.id == id) else {
+                    let ids: Vec<String> = people.iter().map(|p| p.id.to_string()).collect();
+                    let why = format!(
+                        "no tracked person with id {id} (tracked now: {})",
+                        if ids.is_empty() {
+                            "nobody".into()
+                        } else {
+                            ids.join(", ")
+                        }
+                    );
+                    self.timeline.note(t, EventKind::TagFailed, why.clone());
+                    return Reply::refused(why);
+                };
+                (
+                    Input::TagAtMap { x: p.x, y: p.y },
+                    format!("person {id} on the map"),
+                )
+            }
+            TagRequest::ImageTrackId(id) => (Input::TagImageTrack(id), format!("image track {id}")),
+            TagRequest::Pixel([u, v]) => (
+                Input::TagAtPixel { u, v },
+                format!("pixel ({u:.0}, {v:.0})"),
+            ),
+            TagRequest::Map([x, y]) => (
+                Input::TagAtMap { x, y },
+                format!("map point ({x:.2}, {y:.2})"),
+            ),
+        };
+        match stack.on_input(input) {
+            Ok(()) => {
+                let now = stack.perception().target_person_id();
+                let who = now.map_or("the target".to_string(), |id| format!("person {id}"));
+                let (kind, verb) = if was_tagged && now != before {
+                    (EventKind::Retagged, "re-tagged")
+                } else {
+                    (EventKind::Tagged, "tagged")
+                };
+                let msg = format!("{verb} {who} (clicked {what})");
+                self.timeline.note(t, kind, msg.clone());
+                Reply {
+                    track_id: now,
+                    ..Reply::ok(msg)
+                }
+            }
+            Err(e) => {
+                let why = match e {
+                    InputError::Tag(e) => format!("tagged nobody: {e} (clicked {what})"),
+                    e => format!("tagged nobody: {e}"),
+                };
+                self.timeline.note(t, EventKind::TagFailed, why.clone());
+                Reply::refused(why)
+            }
+        }
+    }
+
+    /// After a tick: publish it, then hold until the next tick is due (or the operator
+    /// steps), applying commands as they come.
+    fn after_tick(&mut self, view: LoopView<'_>) -> LoopControl {
+        let t = view.tick.stamp.secs();
+        self.timeline.observe(view.tick);
+        let mut snap = Snapshot::from_tick(view.tick, &SnapshotOptions::default());
+        snap.camera = view
+            .frame
+            .map(|(f, _)| CameraView::new(f, view.stack.perception().image_tracks()));
+        snap.sim = Some(self.sim_view(false));
+        snap.events = self.timeline.recent(60);
+        self.dash.publish(&snap);
+        self.last = Some(snap);
+        let stack = view.stack;
+        let next = t + self.period_s;
+        loop {
+            while let Some(p) = self.dash.try_command() {
+                self.apply(p, stack, t);
+            }
+            if self.pacer.paused {
+                if self.pacer.step {
+                    self.pacer.step = false;
+                    self.pacer.reanchor(next);
+                    return LoopControl::Continue;
+                }
+                if let Some(p) = self.dash.wait_command(Duration::from_millis(100)) {
+                    self.apply(p, stack, t);
+                }
+                continue;
+            }
+            let due = self.pacer.due(next);
+            let now = Instant::now();
+            if now >= due {
+                // Far behind (a slow machine, or the rate too high): catch up from here
+                // instead of racing through the backlog.
+                if now - due > Duration::from_secs(1) {
+                    self.pacer.reanchor(next);
+                }
+                return LoopControl::Continue;
+            }
+            if let Some(p) = self
+                .dash
+                .wait_command((due - now).min(Duration::from_millis(20)))
+            {
+                self.apply(p, stack, t);
+            }
+        }
+    }
+}
+
+/// `tagalong sim` with `--serve`.
+pub fn sim_serve(a: &SimArgs) -> Result<()> {
+    let s = &a.serve;
+    let addr = s.serve.clone().unwrap_or_else(|| DEFAULT_ADDR.into());
+    if !(s.rate.is_finite() && s.rate > 0.0 && s.rate <= 100.0) {
+        bail!("--rate {}: must be a number in (0, 100]", s.rate);
+    }
+    crate::checks::prepare_out_dir("--out", &a.out)?;
+    let scenario = load_scenario(&a.scenario)?;
+    let mut opts = run_options(a)?;
+    opts.simulated_operator = s.operator == OperatorArg::Sim;
+    let world = scenario
+        .resolve_world()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let dash = Dashboard::start(&DashboardConfig {
+        addr: addr.clone(),
+        token: token(s),
+    })
+    .with_context(|| format!("--serve {addr}"))?;
+    dash.set_scene(&Scene::new(&scenario.name, &world.grid, &world.topo));
+    eprintln!("dashboard: {}", dash.url());
+    let duration_s = opts.duration_s.unwrap_or(scenario.duration_s);
+    let mut live = Live {
+        dash,
+        timeline: Timeline::default(),
+        pacer: Pacer {
+            paused: false,
+            step: false,
+            rate: s.rate,
+            anchor: (Instant::now(), 0.0),
+        },
+        last: None,
+        duration_s,
+        period_s: opts.stack.robot.control_period_s,
+    };
+    let run = run_scenario_observed(&scenario, &opts, &mut |_| {}, &mut |view| {
+        live.after_tick(view)
+    })
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
+    write_run(&a.out, &scenario, &run)?;
+    eprintln!(
+        "run finished ({:.0} s simulated); wrote {}; the dashboard keeps the last tick (Ctrl-C to quit)",
+        run.metrics.sim_seconds,
+        a.out.display()
+    );
+    live.republish(true);
+    loop {
+        if let Some(p) = live.dash.wait_command(Duration::from_secs(1)) {
+            p.answer(Reply::refused("the run has ended"));
+        }
+    }
+}
