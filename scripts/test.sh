@@ -20,6 +20,19 @@ python3 scripts/check_module_cycles.py
 echo "== cargo test --workspace =="
 cargo test --workspace --no-fail-fast "$@"
 
+# The operator's dashboard in a real browser: headless Chromium (installed from Debian when
+# missing) loads the page from `tagalong sim --serve --operator none`, tags a person by a
+# click and checks the stack's target, the stop button, pause/step, the token rules, and a
+# screenshot (docs/dashboard.md). It uses the binary `cargo test` just built.
+# TAGALONG_BROWSER=0 skips the step.
+if [ "${TAGALONG_BROWSER:-1}" != 0 ]; then
+  scripts/setup_browser.sh
+  target_dir="${CARGO_TARGET_DIR:-target}"
+  echo "== the dashboard in a real browser =="
+  python3 scripts/dashboard_browser_test.py --bin "$target_dir/debug/tagalong" \
+    --out "$target_dir/dashboard-test"
+fi
+
 # The pure-Rust tract backend's tests: opt-in, since tract adds ≈15 min to a clean build on
 # 2 cores (docs/benchmarks.md, vision).
 if [ "${TAGALONG_TEST_TRACT:-0}" = 1 ]; then
