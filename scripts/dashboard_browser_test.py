@@ -291,9 +291,10 @@ def main():
 
         # Update rate in the browser, and the server's CPU with the page streaming.
         time.sleep(1.0)
-        m0 = driver.js("return window.tagalongStats.messages")
+        m0, b0 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
         cpu_streaming = cpu_share(server.pid, a.measure_s)
-        m1 = driver.js("return window.tagalongStats.messages")
+        m1, b1 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
+        results["message_kib"] = round((b1 - b0) / max(m1 - m0, 1) / 1024, 1)
         results["browser_updates_hz"] = round((m1 - m0) / a.measure_s, 2)
         results["page_rate_hz_5s"] = round(driver.js("return window.tagalongStats.rateHz"), 2)
         results["server_cpu_streaming"] = round(cpu_streaming, 3)
