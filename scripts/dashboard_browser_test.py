@@ -216,10 +216,28 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def dashboard_threads_cpu(pid):
+    """CPU seconds of the server's own threads (named dashboard-*; the WebSocket writers)."""
+    total = 0.0
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as f:
+                if not f.read().startswith("dashboard-"):
+                    continue
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except OSError:  # a connection thread that just ended
+            pass
+    return total
+
+
 def cpu_share(pid, seconds):
-    c0, t0 = cpu_seconds(pid), time.monotonic()
+    """(whole process, the dashboard's threads) CPU over `seconds`, in cores."""
+    c0, d0, t0 = cpu_seconds(pid), dashboard_threads_cpu(pid), time.monotonic()
     time.sleep(seconds)
-    return (cpu_seconds(pid) - c0) / (time.monotonic() - t0)
+    dt = time.monotonic() - t0
+    return (cpu_seconds(pid) - c0) / dt, (dashboard_threads_cpu(pid) - d0) / dt
 
 
 def start_server(binary, port, out, extra=()):
@@ -289,17 +307,6 @@ def main():
         check(bool(driver.js("return document.querySelector('#grid-layer image') !== null")),
               "the map is drawn")
 
-        # Update rate in the browser, and the server's CPU with the page streaming.
-        time.sleep(1.0)
-        m0, b0 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
-        cpu_streaming = cpu_share(server.pid, a.measure_s)
-        m1, b1 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
-        results["message_kib"] = round((b1 - b0) / max(m1 - m0, 1) / 1024, 1)
-        results["browser_updates_hz"] = round((m1 - m0) / a.measure_s, 2)
-        results["page_rate_hz_5s"] = round(driver.js("return window.tagalongStats.rateHz"), 2)
-        results["server_cpu_streaming"] = round(cpu_streaming, 3)
-        check(results["browser_updates_hz"] >= 5, f"the page updates at the control rate ({results['browser_updates_hz']} Hz)")
-
         # A click on an empty spot of the map tags nobody, and the page says why.
         spot = driver.js("""
             const svg = document.getElementById('map'), world = document.getElementById('world');
@@ -334,8 +341,16 @@ def main():
                               "document.getElementById('tag-result').className='';")
                     driver.click(driver.find(f'#people-layer [data-track-id="{pid}"]'))
                 except RuntimeError as e:
-                    attempts.append((pid, f"click did not land: {str(e)[:80]}"))
-                    continue
+                    # Another marker over this one (people close together): click where
+                    # it is, as a person would, and let the page decide who was hit.
+                    c = driver.js("const g = document.querySelector(arguments[0]);"
+                                  "if (!g) return null; const r = g.getBoundingClientRect();"
+                                  "return [r.left + r.width / 2, r.top + r.height / 2];",
+                                  f'#people-layer [data-track-id="{pid}"]')
+                    if c is None:
+                        attempts.append((pid, f"gone before the click: {str(e)[:60]}"))
+                        continue
+                    driver.click_at(c[0], c[1])
                 res = wait(lambda: _result(driver, "ok") or _result(driver, "refused"), 10)
                 attempts.append((pid, res))
                 if res and _result(driver, "ok") and wait(lambda: _target_is(base, pid), 3):
@@ -345,6 +360,17 @@ def main():
         for pid, res in attempts[-12:]:
             print(f"  person {pid}: {res!r}")
         results["tag_attempts"] = len(attempts)
+        # Update rate in the browser, and the server's CPU with the page streaming.
+        m0, b0 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
+        cpu_streaming = cpu_share(server.pid, a.measure_s)
+        m1, b1 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
+        results["message_kib"] = round((b1 - b0) / max(m1 - m0, 1) / 1024, 1)
+        results["browser_updates_hz"] = round((m1 - m0) / a.measure_s, 2)
+        results["page_rate_hz_5s"] = round(driver.js("return window.tagalongStats.rateHz"), 2)
+        results["server_cpu_streaming"] = round(cpu_streaming[0], 4)
+        results["server_threads_cpu_streaming"] = round(cpu_streaming[1], 4)
+        check(results["browser_updates_hz"] >= 5, f"the page updates at the control rate ({results['browser_updates_hz']} Hz)")
+
         check(tagged is not None, f"clicking person {tagged} made it the stack's target (/api/state)")
         lat = wait(lambda: driver.js("return window.tagalongStats.tagLatencyMs"), 5)
         reply = driver.js("return window.tagalongStats.tagReplyMs")
@@ -382,7 +408,9 @@ def main():
         # The server's CPU with no page streaming, for the difference.
         driver.go("about:blank")
         time.sleep(1.0)
-        results["server_cpu_idle_page"] = round(cpu_share(server.pid, a.measure_s), 3)
+        idle = cpu_share(server.pid, a.measure_s)
+        results["server_cpu_idle_page"] = round(idle[0], 4)
+        results["server_threads_cpu_idle_page"] = round(idle[1], 4)
 
         # The token rules, on a second server.
         tport = free_port()

@@ -1,0 +1,75 @@
+//! The closed loop's observer seam (`run_scenario_observed`, what `tagalong sim --serve`
+//! drives): it sees every tick in order, a watching observer leaves the run unchanged,
+//! `Finish` ends the run early, operator inputs it hands in act on the stack, and without the
+//! simulated operator nobody tags the target.
+
+use tagalong_harness::{run_scenario, run_scenario_observed, LoopControl, RunOptions};
+use tagalong_prediction::PredictorKind;
+use tagalong_runtime::Input;
+use tagalong_sim::Scenario;
+use tagalong_tracking::target::TargetState;
+
+fn opts(secs: f64) -> RunOptions {
+    let mut o = RunOptions::new(5, PredictorKind::Belief);
+    o.duration_s = Some(secs);
+    o
+}
+
+#[test]
+fn an_observer_sees_every_tick_and_watching_changes_nothing() {
+    let scenario = Scenario::builtin("paper-6").expect("built-in");
+    let plain = run_scenario(&scenario, &opts(8.0), &mut |_| {}).expect("runs");
+    let mut stamps = Vec::new();
+    let watched = run_scenario_observed(&scenario, &opts(8.0), &mut |_| {}, &mut |v| {
+        stamps.push(v.tick.stamp.secs());
+        assert!(v.truth.stamp.secs() >= v.tick.stamp.secs() - 1e-9);
+        LoopControl::Continue
+    })
+    .expect("runs");
+    assert!(stamps.len() >= 79, "{} ticks", stamps.len());
+    // In order, at the control period on average (a tick runs at the first simulator step
+    // at or after its time).
+    assert!(stamps.windows(2).all(|w| w[1] > w[0]));
+    let mean = (stamps[stamps.len() - 1] - stamps[0]) / (stamps.len() - 1) as f64;
+    assert!((mean - 0.1).abs() < 0.005, "mean period {mean}");
+    assert_eq!(
+        serde_json::to_string(&plain.trace).unwrap(),
+        serde_json::to_string(&watched.trace).unwrap(),
+        "watching leaves the run bit for bit the same"
+    );
+}
+
+#[test]
+fn finish_ends_the_run_and_inputs_act_on_the_stack() {
+    let scenario = Scenario::builtin("paper-6").expect("built-in");
+    let mut o = opts(30.0);
+    o.simulated_operator = false;
+    let mut ticks = 0;
+    let mut states = Vec::new();
+    let out = run_scenario_observed(&scenario, &o, &mut |_| {}, &mut |v| {
+        ticks += 1;
+        states.push((v.tick.target.state, v.tick.safety));
+        if ticks == 20 {
+            let _ = v.stack.on_input(Input::OperatorStop);
+        }
+        if ticks == 30 {
+            LoopControl::Finish
+        } else {
+            LoopControl::Continue
+        }
+    })
+    .expect("runs");
+    assert_eq!(ticks, 30);
+    assert!(
+        out.metrics.sim_seconds < 3.5,
+        "{} s",
+        out.metrics.sim_seconds
+    );
+    assert!(
+        states.iter().all(|(s, _)| *s == TargetState::Untagged),
+        "without the simulated operator nobody tags"
+    );
+    assert!(states[20..]
+        .iter()
+        .all(|(_, s)| *s == tagalong_planning::SafetyState::OperatorStop));
+}
