@@ -333,13 +333,19 @@ def main():
         # stack's target (strict: the same id in /api/state).
         tagged, t_start, attempts = None, time.monotonic(), []
         while tagged is None and time.monotonic() - t_start < 60:
-            ids = driver.js("return [...document.querySelectorAll('#people-layer [data-track-id]')]"
-                            ".map(g => Number(g.getAttribute('data-track-id')))")
+            # The people in view (the map follows the robot; someone off the view cannot be
+            # clicked).
+            ids = driver.js("""
+                const m = document.getElementById('map').getBoundingClientRect();
+                return [...document.querySelectorAll('#people-layer [data-track-id]')].filter(g => {
+                  const r = g.getBoundingClientRect(), x = r.left + r.width / 2, y = r.top + r.height / 2;
+                  return x > m.left && x < m.right && y > m.top && y < m.bottom;
+                }).map(g => Number(g.getAttribute('data-track-id')));""")
             for pid in ids:
                 try:
                     driver.js("document.getElementById('tag-result').textContent='';"
                               "document.getElementById('tag-result').className='';")
-                    driver.click(driver.find(f'#people-layer [data-track-id="{pid}"]'))
+                    driver.click(driver.find(f'#people-layer [data-track-id="{pid}"] circle'))
                 except RuntimeError as e:
                     # Another marker over this one (people close together): click where
                     # it is, as a person would, and let the page decide who was hit.
@@ -350,7 +356,11 @@ def main():
                     if c is None:
                         attempts.append((pid, f"gone before the click: {str(e)[:60]}"))
                         continue
-                    driver.click_at(c[0], c[1])
+                    try:
+                        driver.click_at(c[0], c[1])
+                    except RuntimeError as e2:
+                        attempts.append((pid, f"click did not land: {str(e2)[:60]}"))
+                        continue
                 res = wait(lambda: _result(driver, "ok") or _result(driver, "refused"), 10)
                 attempts.append((pid, res))
                 if res and _result(driver, "ok") and wait(lambda: _target_is(base, pid), 3):
