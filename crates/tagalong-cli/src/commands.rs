@@ -37,7 +37,7 @@ pub struct SimArgs {
     #[arg(long)]
     pub trace_candidates: bool,
     #[command(flatten)]
-    pub serve: crate::serve_cmd::ServeArgs,
+    pub serve: crate::serve_args::ServeArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, serde::Serialize, serde::Deserialize)]
@@ -96,7 +96,7 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
         .map(|d| crate::checks::duration("--duration", d))
         .transpose()?;
     opts.trace_candidates = a.trace_candidates;
-    opts.simulated_operator = a.serve.operator == crate::serve_cmd::OperatorArg::Sim;
+    opts.simulated_operator = a.serve.operator == crate::serve_args::OperatorArg::Sim;
     Ok(opts)
 }
 
@@ -143,9 +143,6 @@ fn run_title(run: &RunOutput) -> String {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
-    if a.serve.serve.is_some() {
-        return crate::serve_cmd::sim_serve(a);
-    }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
     let opts = run_options(a)?;
@@ -227,7 +224,7 @@ pub fn demo() -> Result<()> {
         config: None,
         out: PathBuf::from("out/demo"),
         trace_candidates: false,
-        serve: crate::serve_cmd::ServeArgs::default(),
+        serve: crate::serve_args::ServeArgs::default(),
     };
     sim(&a)
 }

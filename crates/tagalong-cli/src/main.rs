@@ -7,6 +7,7 @@ mod commands;
 mod picture;
 mod predict_eval;
 mod progress;
+mod serve_args;
 mod serve_cmd;
 mod vision_cmd;
 
@@ -60,6 +61,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         None => commands::demo(),
+        Some(Command::Sim(a)) if a.serve.serve.is_some() => serve_cmd::sim_serve(&a),
         Some(Command::Sim(a)) => commands::sim(&a),
         Some(Command::Bench(a)) => bench::main(&a),
         Some(Command::Scenario(a)) => commands::scenario(&a),

@@ -1,0 +1,44 @@
+//! The dashboard flags of `tagalong sim` (`--serve`, `--rate`, `--token`, `--operator`), apart
+//! from `serve_cmd` so that `commands` (which holds `SimArgs`) and `serve_cmd` (which runs
+//! them) do not import each other.
+
+use clap::Args;
+use tagalong_dashboard::DEFAULT_ADDR;
+
+/// The dashboard options of `tagalong sim`.
+#[derive(Args, Clone, Debug)]
+pub struct ServeArgs {
+    /// Serve the operator's live dashboard while the run goes on, paced at real time
+    /// (default address 127.0.0.1:8787; open it in a browser).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_ADDR)]
+    pub serve: Option<String>,
+    /// With --serve: simulated seconds per wall second (0 < rate ≤ 100).
+    #[arg(long, default_value_t = 1.0)]
+    pub rate: f64,
+    /// With --serve: every request to the dashboard must carry this token (`Authorization:
+    /// Bearer T`, or `?token=T` on the page). Default: the TAGALONG_TOKEN environment
+    /// variable; required for an address that is not loopback.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Who tags the target: the simulated operator, from truth (`sim`), or nobody
+    /// (`none`: tag it from the dashboard).
+    #[arg(long, value_enum, default_value = "sim")]
+    pub operator: OperatorArg,
+}
+
+impl Default for ServeArgs {
+    fn default() -> Self {
+        Self {
+            serve: None,
+            rate: 1.0,
+            token: None,
+            operator: OperatorArg::Sim,
+        }
+    }
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OperatorArg {
+    Sim,
+    None,
+}
