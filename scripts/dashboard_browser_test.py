@@ -370,6 +370,25 @@ def main():
         for pid, res in attempts[-12:]:
             print(f"  person {pid}: {res!r}")
         results["tag_attempts"] = len(attempts)
+        # A click on a camera box tags by pixel: the box's image track becomes the target's.
+        cam, t_cam = None, time.monotonic()
+        while cam is None and time.monotonic() - t_cam < 30:
+            box = driver.js("""
+                const r = document.querySelector('#camera-tracks [data-image-track-id]');
+                if (!r) return null; const b = r.getBoundingClientRect();
+                return [Number(r.getAttribute('data-image-track-id')), b.left + b.width / 2, b.top + b.height / 2];""")
+            if box is None:
+                time.sleep(0.3)
+                continue
+            driver.js("document.getElementById('tag-result').className='';")
+            driver.click_at(box[1], box[2])
+            res = wait(lambda: _result(driver, "ok") or _result(driver, "refused"), 10)
+            if _result(driver, "ok") and wait(lambda: http("GET", base + "/api/state")[1]["target"]["image_track_id"] == box[0], 3):
+                cam = (box[0], res)
+            else:
+                time.sleep(0.3)
+        check(cam is not None, f"a click on a camera box tags its image track ({cam})")
+
         # Update rate in the browser, and the server's CPU with the page streaming.
         m0, b0 = driver.js("return [window.tagalongStats.messages, window.tagalongStats.bytes]")
         cpu_streaming = cpu_share(server.pid, a.measure_s)
