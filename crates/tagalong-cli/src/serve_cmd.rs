@@ -126,7 +126,7 @@ impl Live {
         let (input, what) = match req {
             TagRequest::TrackId(id) => {
                 let people = self.last.as_ref().map_or(&[][..], |s| &s.people[..]);
-                let Some(p) = people.iter().find(|p| p.id == id) else {
+                if !people.iter().any(|p| p.id == id) {
                     let ids: Vec<String> = people.iter().map(|p| p.id.to_string()).collect();
                     let why = format!(
                         "no tracked person with id {id} (tracked now: {})",
@@ -138,11 +138,8 @@ impl Live {
                     );
                     self.timeline.note(t, EventKind::TagFailed, why.clone());
                     return Reply::refused(why);
-                };
-                (
-                    Input::TagAtMap { x: p.x, y: p.y },
-                    format!("person {id} on the map"),
-                )
+                }
+                (Input::TagPerson(id), format!("person {id} on the map"))
             }
             TagRequest::ImageTrackId(id) => (Input::TagImageTrack(id), format!("image track {id}")),
             TagRequest::Pixel([u, v]) => (

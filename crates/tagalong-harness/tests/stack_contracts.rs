@@ -335,6 +335,7 @@ enum Msg {
         x: f64,
         y: f64,
     },
+    TagPerson(u64),
     Tick {
         dt: f64,
     },
@@ -409,6 +410,7 @@ fn msg(huge: f64, jump: f64) -> impl Strategy<Value = Msg> {
         1 => (hostile_dt(jump), boxes).prop_map(|(dt, boxes)| Msg::Detections { dt, boxes }),
         1 => (hostile_f64(huge), hostile_f64(huge)).prop_map(|(u, v)| Msg::Tag { u, v }),
         1 => (hostile_f64(huge), hostile_f64(huge)).prop_map(|(x, y)| Msg::TagMap { x, y }),
+        1 => (0u64..40).prop_map(Msg::TagPerson),
         2 => hostile_dt(jump).prop_map(|dt| Msg::Tick { dt }),
     ]
 }
@@ -477,6 +479,7 @@ fn feed_hostile(msgs: Vec<Msg>) -> Result<(), TestCaseError> {
             }),
             Msg::Tag { u, v } => Input::TagAtPixel { u, v },
             Msg::TagMap { x, y } => Input::TagAtMap { x, y },
+            Msg::TagPerson(id) => Input::TagPerson(id),
             Msg::Tick { dt } => {
                 let out = stack.tick(clock(dt));
                 prop_assert!(limits.admits(out.command), "command {:?}", out.command);

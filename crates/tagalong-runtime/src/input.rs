@@ -26,6 +26,9 @@ pub enum Input {
     TagImageTrack(u64),
     /// The operator clicks pixel (u, v): the smallest confirmed box containing it is tagged.
     TagAtPixel { u: f64, v: f64 },
+    /// The operator picks a LiDAR-tracked person by its id (`TrackedPerson::id`, as a
+    /// dashboard or RViz markers show them): the camera box on that person is tagged.
+    TagPerson(u64),
     /// The operator clicks a map point (RViz's "Publish Point", a dashboard's map), map frame,
     /// m: the person seen by the camera nearest it within 1.5 m is tagged.
     TagAtMap { x: f64, y: f64 },

@@ -146,6 +146,11 @@ impl Stack {
                 .tag_at_pixel(u, v)
                 .map(|_| ())
                 .map_err(InputError::Tag),
+            Input::TagPerson(id) => self
+                .perception
+                .tag_person(id)
+                .map(|_| ())
+                .map_err(InputError::Tag),
             Input::TagAtMap { x, y } => self
                 .perception
                 .tag_at_map(Point2::new(x, y))

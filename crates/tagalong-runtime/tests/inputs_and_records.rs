@@ -340,3 +340,32 @@ fn a_map_click_tags_the_person_nearest_it_and_a_click_on_nobody_says_why() {
         est.position
     );
 }
+
+#[test]
+fn a_person_picked_by_its_lidar_id_becomes_the_target_under_that_id() {
+    let mut world = World::corridor(3, 3);
+    let mut s = stack(&world);
+    let start = Pose2::new(1.0, 0.0, 0.0);
+    let mut t = 0.0;
+    for k in 1..=12 {
+        t = 0.1 * k as f64;
+        let (frame, _) = world.frame(t, start, &[]);
+        let _ = s.on_input(Input::Detections(frame));
+        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        s.tick(Stamp(t));
+    }
+    assert_eq!(
+        s.on_input(Input::TagPerson(9999)),
+        Err(InputError::Tag(TagError::UnknownPerson(9999)))
+    );
+    let w2 = world.walkers[2].at(t);
+    let person = s
+        .perception()
+        .people()
+        .into_iter()
+        .min_by(|a, b| a.position.distance(w2).total_cmp(&b.position.distance(w2)))
+        .expect("people tracked");
+    assert!(person.position.distance(w2) < 0.5);
+    assert_eq!(s.on_input(Input::TagPerson(person.id)), Ok(()));
+    assert_eq!(s.perception().target_person_id(), Some(person.id));
+}

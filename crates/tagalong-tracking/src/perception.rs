@@ -293,11 +293,59 @@ impl Perception {
         Ok(id)
     }
 
-    /// Tag the person seen by the camera nearest the map point `point` (RViz's "Publish
-    /// Point"), within [`crate::tagging::TAG_AT_MAP_RADIUS_M`]; returns the image track's id. A person is
-    /// placed where its LiDAR track is, or where its box meets the floor when no LiDAR track
-    /// is bound to it yet.
+    /// Tag the LiDAR-tracked person `person_id` (a dashboard's or RViz's person marker): the
+    /// confirmed image track bound to it, else the one whose latest floor point lies within
+    /// `fusion.seed_radius` of it, is tagged and bound to this person. Returns the image
+    /// track's id.
+    pub fn tag_person(&mut self, person_id: u64) -> Result<u64, TagError> {
+        let person = self
+            .people
+            .track(person_id)
+            .filter(|t| t.confirmed)
+            .ok_or(TagError::UnknownPerson(person_id))?;
+        let at = person.belief.position();
+        let confirmed = |id: u64| self.views.iter().any(|v| v.id == id && v.confirmed);
+        let image_id = person
+            .image_track_id
+            .filter(|id| confirmed(*id))
+            .or_else(|| {
+                self.seeds
+                    .iter()
+                    .filter(|s| confirmed(s.seed.image_track_id))
+                    .map(|s| (s.seed.image_track_id, s.seed.position.distance(at)))
+                    .filter(|(_, d)| *d <= self.cfg.fusion.seed_radius)
+                    .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+                    .map(|(id, _)| id)
+            });
+        let image_id = image_id.ok_or(TagError::PersonNotSeenByCamera(person_id))?;
+        self.people.bind(person_id, image_id);
+        self.tag_track(image_id)?;
+        Ok(image_id)
+    }
+
+    /// Tag the person nearest the map point `point` (RViz's "Publish Point"), within
+    /// [`crate::tagging::TAG_AT_MAP_RADIUS_M`]: the nearest LiDAR-tracked person seen by the
+    /// camera ([`Self::tag_person`]), else a person the camera sees where no LiDAR track is
+    /// yet (placed where its box meets the floor). Returns the image track's id.
     pub fn tag_at_map(&mut self, point: Point2) -> Result<u64, TagError> {
+        if !point.is_finite() {
+            return Err(TagError::NonFinitePoint);
+        }
+        let mut people: Vec<(u64, f64)> = self
+            .people
+            .tracks()
+            .iter()
+            .filter(|t| t.confirmed)
+            .map(|t| (t.id, t.belief.position().distance(point)))
+            .filter(|(_, d)| *d <= crate::tagging::TAG_AT_MAP_RADIUS_M)
+            .collect();
+        people.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        for (id, _) in people {
+            match self.tag_person(id) {
+                Err(TagError::PersonNotSeenByCamera(_)) => continue,
+                other => return other,
+            }
+        }
         let positions: Vec<(u64, Point2)> = self
             .views
             .iter()

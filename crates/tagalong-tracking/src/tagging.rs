@@ -45,6 +45,12 @@ pub enum TagError {
     },
     #[error("map point is not finite")]
     NonFinitePoint,
+    #[error("no tracked person with id {0}")]
+    UnknownPerson(u64),
+    /// The person is tracked by the LiDAR but no confirmed camera box lies on it, so there is
+    /// no appearance to follow it by.
+    #[error("person {0} is not seen by the camera (no confirmed box on it)")]
+    PersonNotSeenByCamera(u64),
 }
 
 /// How far from a clicked map point a person may be and still be tagged by it, m (RViz's

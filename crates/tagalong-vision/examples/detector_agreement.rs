@@ -16,7 +16,9 @@ use tagalong_vision::{Detector, DetectorConfig, ModelCache, Precision};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let video = args.first().ok_or("usage: detector_agreement VIDEO [EVERY]")?;
+    let video = args
+        .first()
+        .ok_or("usage: detector_agreement VIDEO [EVERY]")?;
     let every: usize = args.get(1).map_or(Ok(5), |s| s.parse())?;
     let cache = ModelCache::from_env();
     let build = |size: u32, precision: Precision| -> Result<Detector, Box<dyn std::error::Error>> {
