@@ -89,6 +89,13 @@ pub const RULES: &[(&str, Range)] = &[
     ("perception.target.min_appearance", PROBABILITY),
     ("perception.target.min_appearance_blind", PROBABILITY),
     ("perception.target.confirm_frames", above(0.0, 1000.0)),
+    ("perception.target.evidence_frames", above(0.0, 1000.0)),
+    ("perception.target.min_mean_appearance", PROBABILITY),
+    ("perception.target.distractor_min_appearance", PROBABILITY),
+    (
+        "perception.target.min_distractor_margin",
+        between(-1.0, 1.0),
+    ),
     ("perception.camera.width", above(0.0, 20_000.0)),
     ("perception.camera.height", above(0.0, 20_000.0)),
     ("perception.camera.fx", above(0.0, 1e5)),

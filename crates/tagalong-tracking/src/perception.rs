@@ -534,35 +534,59 @@ mod tests {
         }
     }
 
-    /// When (s) the hidden walker 0 is re-acquired after a 6 s loss, with `confirm_frames`.
-    fn reacquired_at(confirm_frames: u32) -> Option<f64> {
+    /// When (s) the hidden walker 0 is re-acquired after a 6 s loss (the first instant it has
+    /// an image track again), with the target configuration `tweak` made.
+    fn reacquired_at(tweak: impl Fn(&mut TargetConfig)) -> Option<f64> {
         let mut w = World::corridor(4, 2);
         let mut cfg = PerceptionConfig::default();
-        cfg.target.confirm_frames = confirm_frames;
+        tweak(&mut cfg.target);
         let mut p = Perception::new(cfg);
         run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
         tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
         run(&mut p, &mut w, 1.0, 8.0, &[0], |_, _| {});
+        assert_eq!(p.target().image_track_id, None, "lost during the occlusion");
         let t_back = 9.0;
         p.set_reacquisition_prior(Some(prior_on_walker0(&w, t_back + 0.5)));
         let mut at = None;
         run(&mut p, &mut w, t_back, 2.0, &[], |p, t| {
-            if at.is_none() && p.target().state == TargetState::Reacquired {
+            if at.is_none() && p.target().image_track_id.is_some() {
                 at = Some(t);
             }
         });
         at
     }
 
+    /// The single-frame test (one frame of evidence at the single-frame threshold).
+    fn single_frame(c: &mut TargetConfig) {
+        c.evidence_frames = 1;
+        c.min_mean_appearance = c.min_appearance;
+    }
+
     #[test]
     fn reacquisition_waits_for_consecutive_confirming_frames() {
-        let one = reacquired_at(1).expect("re-acquired on the first passing frame");
-        let three = reacquired_at(3).expect("re-acquired after three");
+        let one = reacquired_at(single_frame).expect("re-acquired on the first passing frame");
+        let three = reacquired_at(|c| {
+            single_frame(c);
+            c.confirm_frames = 3;
+        })
+        .expect("re-acquired after three");
         // Frames come every 5/80 s: three confirming frames take two frame periods more.
         assert!(
             three - one >= 2.0 * 5.0 / 80.0 - 1e-9,
             "one frame: {one:.3} s, three frames: {three:.3} s"
         );
+    }
+
+    #[test]
+    fn tentative_reacquisition_gathers_evidence_over_frames() {
+        let one = reacquired_at(single_frame).expect("re-acquired on the first passing frame");
+        let tentative = reacquired_at(|_| {}).expect("re-acquired with the default evidence");
+        assert!(
+            tentative >= one - 1e-9 && tentative - one < 1.0,
+            "one frame: {one:.3} s, tentative: {tentative:.3} s"
+        );
+        // Asking for 2.5 s of evidence (40 frames at 16 Hz): not within the 2 s shown.
+        assert_eq!(reacquired_at(|c| c.evidence_frames = 40), None);
     }
 
     #[test]

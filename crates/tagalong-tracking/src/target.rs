@@ -83,6 +83,46 @@ pub struct TargetConfig {
     /// truth-following driver, 3 lowered re-acquisition (58.6 → 52.6 %) without fewer ID
     /// switches (docs/benchmarks.md).
     pub confirm_frames: u32,
+    /// While the target's EKF still lives (coasting, not yet pruned), a re-acquisition
+    /// candidate must lie inside the EKF's gate (`ekf_gate_chi2`) as well as inside the
+    /// prior: the prior is a belief about a target nobody measures, the EKF was measuring
+    /// it moments ago. Default true (`false` = the prior alone, the session-3 test).
+    pub gate_by_coasting_ekf: bool,
+    /// Tentative re-acquisition: a candidate image track is taken as the target only after
+    /// it passed the position test on this many camera frames (not necessarily
+    /// consecutive; a failed position test restarts it) with the mean of its per-frame
+    /// appearance scores ≥ `min_mean_appearance`: one lucky frame of a passer-by is not
+    /// enough. Default 3 (≈0.19 s at 16 Hz). 1 with `min_mean_appearance` =
+    /// `min_appearance` is the single-frame test.
+    pub evidence_frames: u32,
+    /// Minimum mean appearance score over the `evidence_frames` frames. Default 0.88, the
+    /// single-frame threshold: an absolute score depends on the gallery's size (a young
+    /// gallery scores its own person 0.87–0.89 in the corridor fixture, a full one ≈0.925),
+    /// so look-alikes are told apart by the distractor margin, not by a higher threshold.
+    pub min_mean_appearance: f64,
+    /// While held: when the target's image track (scoring ≥ `min_appearance` over its latest
+    /// `candidate_features` features) is seen more than 0.6 m from the target's LiDAR track
+    /// and another fresh LiDAR person track lies within 0.6 m of the camera point, the
+    /// LiDAR track slid onto a neighbour in a crossing: the target moves to the track under
+    /// the camera point instead of resetting its own. Default true.
+    pub rebind_to_camera_track: bool,
+    /// Distractor gallery budget (features; 0 = off). While the target is held and seen,
+    /// the features of other people in the same frame, at least
+    /// `distractor_min_distance_m` from it, that score ≥ `distractor_min_appearance`
+    /// against the target's gallery (look-alikes) are kept as negatives. Default 100.
+    pub distractor_budget: usize,
+    /// Minimum distance from the target's camera point for another person's features to
+    /// enter the distractor gallery, m. Default 1.0 (the paper's reset distance).
+    pub distractor_min_distance_m: f64,
+    /// Only people this much like the target become distractors. Default 0.85 (the
+    /// simulator's others p95 ≈ 0.88: look-alikes and the few others close to them).
+    pub distractor_min_appearance: f64,
+    /// With a non-empty distractor gallery, a re-acquisition candidate must score at least
+    /// this much higher against the target's gallery than against the distractors. The
+    /// common noise of a crop (blur, occlusion) cancels in the difference: with the
+    /// simulator's embeddings and 5 features, the target's margin is +0.023…+0.044
+    /// (p5…p95), a look-alike's −0.030…−0.008. Default 0.005.
+    pub min_distractor_margin: f64,
 }
 
 impl Default for TargetConfig {
@@ -98,6 +138,14 @@ impl Default for TargetConfig {
             prior_gate_sigmas: 3.0,
             ekf_gate_chi2: CHI2_99_2DOF,
             confirm_frames: 1,
+            gate_by_coasting_ekf: true,
+            evidence_frames: 3,
+            min_mean_appearance: 0.88,
+            rebind_to_camera_track: true,
+            distractor_budget: 100,
+            distractor_min_distance_m: 1.0,
+            distractor_min_appearance: 0.85,
+            min_distractor_margin: 0.005,
         }
     }
 }
@@ -118,6 +166,13 @@ pub enum PositionEvidence {
 pub struct ReacquisitionDecision {
     pub appearance: f64,
     pub position: PositionEvidence,
+    /// Whether the position test alone passed (the prior's and, if configured, the coasting
+    /// EKF's gate; with no position evidence, true).
+    pub position_ok: bool,
+    /// Appearance against the target's gallery minus against the distractor gallery (None
+    /// while the distractor gallery is empty).
+    pub margin: Option<f64>,
+    /// Whether this frame's test passed (position and appearance).
     pub accepted: bool,
 }
 
@@ -164,10 +219,15 @@ pub struct TargetTracker {
     matched_detection: Option<usize>,
     /// A re-acquisition candidate (image track id) and the consecutive frames it passed.
     pending_reacquisition: Option<(u64, u32)>,
+    /// Tentative re-acquisition candidates: image track id → its appearance scores on the
+    /// latest frames where it passed the position test (newest last).
+    tentative: Vec<(u64, Vec<f64>)>,
     /// The re-acquisition verdicts of the latest camera frame, per candidate image track.
     last_decisions: Vec<(u64, ReacquisitionDecision)>,
     prior: Option<ReacquisitionPrior>,
     gallery: VecDeque<Vec<f32>>,
+    /// Features of other people who look like the target (negatives).
+    distractors: VecDeque<Vec<f32>>,
     reacquired_pending: bool,
     /// False from the moment the LiDAR track coasted until the camera saw the target again:
     /// a coasting track that picks up a cluster without the camera may have picked up a
@@ -187,9 +247,11 @@ impl TargetTracker {
             last_lidar: None,
             matched_detection: None,
             pending_reacquisition: None,
+            tentative: Vec::new(),
             last_decisions: Vec::new(),
             prior: None,
             gallery: VecDeque::new(),
+            distractors: VecDeque::new(),
             reacquired_pending: false,
             lidar_confirmed: true,
         }
@@ -234,9 +296,12 @@ impl TargetTracker {
         self.image_track_id = Some(image_track_id);
         self.person_id = person_id;
         self.gallery.clear();
+        self.distractors.clear();
         for f in features {
             self.add_feature(f);
         }
+        self.tentative.clear();
+        self.pending_reacquisition = None;
         self.reacquired_pending = false;
         self.lidar_confirmed = true;
         self.state = TargetState::Tracking;
@@ -261,6 +326,32 @@ impl TargetTracker {
 
     pub fn gallery_len(&self) -> usize {
         self.gallery.len()
+    }
+
+    /// Keep `f` as a negative: someone else who looks like the target.
+    pub fn add_distractor(&mut self, f: &[f32]) {
+        if self.config.distractor_budget == 0 {
+            return;
+        }
+        self.distractors.push_back(f.to_vec());
+        while self.distractors.len() > self.config.distractor_budget {
+            self.distractors.pop_front();
+        }
+    }
+
+    pub fn distractor_len(&self) -> usize {
+        self.distractors.len()
+    }
+
+    /// Appearance against the target's gallery minus against the distractors (None while
+    /// there are no distractors).
+    pub fn distractor_margin(&self, features: &[&[f32]], appearance: f64) -> Option<f64> {
+        let negative = appearance_score(
+            features,
+            self.distractors.iter().map(|v| v.as_slice()),
+            self.config.top_k,
+        )?;
+        Some(appearance - negative)
     }
 
     pub fn set_prior(&mut self, prior: Option<ReacquisitionPrior>) {
@@ -292,20 +383,30 @@ impl TargetTracker {
             },
             (None, None) => PositionEvidence::None,
         };
-        let accepted = match position {
+        // The coasting EKF's gate too, when configured and the EKF lives.
+        let in_ekf_gate = !self.config.gate_by_coasting_ekf
+            || coasting.is_none_or(|(ekf, b)| {
+                ground.is_finite() && ekf.mahalanobis2(b, ground) <= self.config.ekf_gate_chi2
+            });
+        let position_ok = match position {
             PositionEvidence::Prior { sigmas } => {
-                sigmas <= self.config.prior_gate_sigmas && appearance >= self.config.min_appearance
+                sigmas <= self.config.prior_gate_sigmas && in_ekf_gate
             }
-            PositionEvidence::Ekf { mahalanobis2 } => {
-                mahalanobis2 <= self.config.ekf_gate_chi2
-                    && appearance >= self.config.min_appearance
-            }
-            PositionEvidence::None => appearance >= self.config.min_appearance_blind,
+            PositionEvidence::Ekf { mahalanobis2 } => mahalanobis2 <= self.config.ekf_gate_chi2,
+            PositionEvidence::None => true,
         };
+        let min_appearance = match position {
+            PositionEvidence::None => self.config.min_appearance_blind,
+            _ => self.config.min_appearance,
+        };
+        let margin = self.distractor_margin(features, appearance);
+        let distinct = margin.is_none_or(|m| m >= self.config.min_distractor_margin);
         ReacquisitionDecision {
             appearance,
             position,
-            accepted,
+            position_ok,
+            margin,
+            accepted: position_ok && appearance >= min_appearance && distinct,
         }
     }
 
@@ -406,6 +507,8 @@ impl TargetTracker {
         }
         if self.image_track_id.is_none() {
             self.try_reacquire(stamp, seeds, deepsort, people);
+        } else {
+            self.tentative.clear();
         }
         let Some(id) = self.image_track_id else {
             return;
@@ -442,11 +545,27 @@ impl TargetTracker {
         // other one: if the LiDAR still measures the target elsewhere, the target lets go of
         // that image track (the re-acquisition test then finds its own box again) and its
         // features never enter the target's gallery.
-        let lidar_target = self
-            .person_id
-            .and_then(|pid| people.track(pid))
-            .filter(|t| self.lidar_fresh(t, stamp));
-        let gap = lidar_target.map(|t| t.belief.position().distance(fs.seed.position));
+        let mut gap = self.camera_lidar_gap(fs.seed, people);
+        // The LiDAR track slid onto a neighbour (two people close in a crossing) while the
+        // camera still shows the target: move the target to the LiDAR track under the
+        // camera point, if the image track looks like the target over its latest features.
+        if self.config.rebind_to_camera_track
+            && fs.reliable
+            && gap.is_some_and(|g| g > CAMERA_LIDAR_AGREEMENT_M)
+        {
+            let clearly_nearer = |(_, d): &(u64, f64)| gap.is_some_and(|g| *d < 0.5 * g);
+            if let Some((other, _)) = self
+                .fresh_track_under(fs.seed, people)
+                .filter(clearly_nearer)
+            {
+                let recent = self.image_track_appearance(id, deepsort);
+                if recent.is_some_and(|a| a >= self.config.min_appearance) {
+                    self.person_id = Some(other);
+                    self.last_lidar = people.track(other).and_then(|t| t.last_lidar);
+                    gap = self.camera_lidar_gap(fs.seed, people);
+                }
+            }
+        }
         let disagrees = gap.is_some_and(|g| g > CAMERA_LIDAR_AGREEMENT_M);
         // Who is right, the camera or the LiDAR? The box's appearance decides: the target's
         // look → the LiDAR track slipped to someone else, reset it to the camera (paper's 1 m
@@ -471,6 +590,9 @@ impl TargetTracker {
             if let Some(f) = &feature {
                 self.add_feature(f);
             }
+        }
+        if !disagrees {
+            self.learn_distractors(frame, seeds, &fs);
         }
         let trust_camera = jumped && looks_like_target;
         self.bind_camera_seed(fs.seed, fs.reliable, trust_camera, people, now);
@@ -509,6 +631,70 @@ impl TargetTracker {
             last_camera_update: self.last_camera,
             matched_detection: self.matched_detection,
         }
+    }
+
+    /// The target was seen in `frame` at `target` (camera and LiDAR agreeing): the other
+    /// people of the frame far enough from it who look like it become distractors.
+    fn learn_distractors(
+        &mut self,
+        frame: &DetectionFrame,
+        seeds: &[FrameSeed],
+        target: &FrameSeed,
+    ) {
+        if self.config.distractor_budget == 0 {
+            return;
+        }
+        for other in seeds {
+            if other.seed.image_track_id == target.seed.image_track_id
+                || other.detection == target.detection
+                || other.seed.position.distance(target.seed.position)
+                    < self.config.distractor_min_distance_m
+            {
+                continue;
+            }
+            let Some(f) = frame
+                .detections
+                .get(other.detection)
+                .and_then(unit_embedding)
+            else {
+                continue;
+            };
+            if self
+                .appearance_of(&[&f])
+                .is_some_and(|a| a >= self.config.distractor_min_appearance)
+            {
+                self.add_distractor(&f);
+            }
+        }
+    }
+
+    /// Distance from a camera seed to the target's LiDAR track, if that track is fresh, m.
+    fn camera_lidar_gap(&self, seed: Seed, people: &PeopleTracker) -> Option<f64> {
+        self.person_id
+            .and_then(|pid| people.track(pid))
+            .filter(|t| self.lidar_fresh(t, seed.stamp))
+            .map(|t| t.belief.position().distance(seed.position))
+    }
+
+    /// The confirmed, freshly measured LiDAR track nearest to the camera seed within
+    /// `CAMERA_LIDAR_AGREEMENT_M`, other than the target's, with its distance (m).
+    fn fresh_track_under(&self, seed: Seed, people: &PeopleTracker) -> Option<(u64, f64)> {
+        people
+            .tracks()
+            .iter()
+            .filter(|t| Some(t.id) != self.person_id && t.confirmed)
+            .filter(|t| self.lidar_fresh(t, seed.stamp))
+            .map(|t| (t.id, t.belief.position().distance(seed.position)))
+            .filter(|&(_, d)| d <= CAMERA_LIDAR_AGREEMENT_M)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Appearance score of an image track's latest `candidate_features` features.
+    fn image_track_appearance(&self, id: u64, deepsort: &DeepSort) -> Option<f64> {
+        let track = deepsort.track(id)?;
+        let all: Vec<&[f32]> = track.gallery().collect();
+        let feats = &all[all.len().saturating_sub(self.config.candidate_features)..];
+        self.appearance_of(feats)
     }
 
     /// Whether the LiDAR measured `track` within `lidar_timeout` of `stamp`.
@@ -595,6 +781,7 @@ impl TargetTracker {
         people: &PeopleTracker,
     ) {
         let mut best: Option<(u64, f64)> = None;
+        let mut tentative = Vec::with_capacity(seeds.len());
         for fs in seeds {
             let (id, ground) = (fs.seed.image_track_id, fs.seed.position);
             let Some(d) = self.evaluate_image_track(id, ground, stamp, None, deepsort, people)
@@ -602,10 +789,35 @@ impl TargetTracker {
                 continue;
             };
             self.last_decisions.push((id, d));
-            if d.accepted && best.is_none_or(|(_, a)| d.appearance > a) {
-                best = Some((id, d.appearance));
+            // Tentative evidence: the appearance scores of the frames this track stood where
+            // the target may be; a frame outside the gate restarts it.
+            if d.position_ok && d.appearance.is_finite() {
+                let mut scores = self
+                    .tentative
+                    .iter()
+                    .find(|(t, _)| *t == id)
+                    .map(|(_, s)| s.clone())
+                    .unwrap_or_default();
+                scores.push(d.appearance);
+                let keep = self.config.evidence_frames.max(1) as usize;
+                let excess = scores.len().saturating_sub(keep);
+                scores.drain(..excess);
+                let enough = scores.len() >= keep;
+                let mean = scores.iter().sum::<f64>() / scores.len() as f64;
+                let passes = d.accepted && enough && mean >= self.config.min_mean_appearance;
+                if passes && best.is_none_or(|(_, a)| mean > a) {
+                    best = Some((id, mean));
+                }
+                tentative.push((id, scores));
             }
         }
+        // Tracks not seen in this frame keep their evidence (a missed detection is no
+        // evidence against), tracks seen outside the gate lose it.
+        let seen: Vec<u64> = seeds.iter().map(|s| s.seed.image_track_id).collect();
+        let kept = std::mem::take(&mut self.tentative)
+            .into_iter()
+            .filter(|(id, _)| !seen.contains(id) && deepsort.track(*id).is_some());
+        self.tentative = kept.chain(tentative).collect();
         // The same image track must pass on `confirm_frames` consecutive frames: a look-alike
         // passes one frame's test often, several in a row (moving where the belief says)
         // much less.
@@ -620,6 +832,7 @@ impl TargetTracker {
             .map(|(id, _)| id);
         if let Some(id) = confirmed {
             self.pending_reacquisition = None;
+            self.tentative.clear();
             self.reacquire(id);
             if let Some(pid) = self.person_id {
                 if people.track(pid).is_none() {
@@ -755,6 +968,101 @@ mod tests {
         let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
         assert!(
             t.evaluate_candidate(&r, Point2::new(6.5, 4.6), None)
+                .accepted
+        );
+    }
+
+    /// Someone dressed like `of`: true appearances at cosine 0.80/0.83 (the simulator's
+    /// look-alike model), so that observations score almost like the same person's.
+    fn look_alike(rng: &mut SplitMix, of: &[f64]) -> Vec<f64> {
+        let rho = 0.80 / 0.83;
+        let mut u: Vec<f64> = (0..of.len()).map(|_| rng.normal()).collect();
+        let d: f64 = u.iter().zip(of).map(|(a, b)| a * b).sum();
+        u.iter_mut().zip(of).for_each(|(x, t)| *x -= d * t);
+        let n = u.iter().map(|x| x * x).sum::<f64>().sqrt();
+        of.iter()
+            .zip(&u)
+            .map(|(t, x)| rho * t + (1.0 - rho * rho).sqrt() * x / n)
+            .collect()
+    }
+
+    #[test]
+    fn distractor_gallery_refuses_a_look_alike_seen_beside_the_target() {
+        let mut rng = SplitMix(21);
+        let app = appearances(&mut rng, 1);
+        let look = look_alike(&mut rng, &app[0]);
+        let mut t = tagged_target(&mut rng, &app[0]);
+        let prior = ReacquisitionPrior {
+            hypotheses: vec![WeightedPoint {
+                position: Point2::new(10.0, 0.0),
+                weight: 1.0,
+                sigma: 1.0,
+            }],
+        };
+        t.set_prior(Some(prior));
+        let at = Point2::new(10.2, 0.1);
+        // Without distractors, the look-alike in the right place passes often.
+        let trials = 40;
+        let (mut look_before, mut look_after, mut target_after) = (0, 0, 0);
+        for _ in 0..trials {
+            let f = features(&mut rng, &look);
+            let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
+            look_before += usize::from(t.evaluate_candidate(&r, at, None).accepted);
+        }
+        // The look-alike was seen beside the target while it was held.
+        for _ in 0..100 {
+            t.add_distractor(&observe(&mut rng, &look));
+        }
+        for _ in 0..trials {
+            let f = features(&mut rng, &look);
+            let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
+            let d = t.evaluate_candidate(&r, at, None);
+            assert!(d.margin.is_some());
+            look_after += usize::from(d.accepted);
+            let f = features(&mut rng, &app[0]);
+            let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
+            target_after += usize::from(t.evaluate_candidate(&r, at, None).accepted);
+        }
+        println!(
+            "look-alike accepted {look_before} → {look_after} of {trials}, target {target_after}"
+        );
+        assert!(
+            look_before >= trials / 4,
+            "the look-alike is a real threat: {look_before}"
+        );
+        assert_eq!(look_after, 0, "refused once known as a distractor");
+        assert!(
+            target_after >= trials * 9 / 10,
+            "the target still passes: {target_after}"
+        );
+    }
+
+    #[test]
+    fn a_living_ekf_gates_reacquisition_together_with_the_prior() {
+        let mut rng = SplitMix(9);
+        let app = appearances(&mut rng, 1);
+        let mut t = tagged_target(&mut rng, &app[0]);
+        // A broad prior around (5, 0); the EKF coasted 0.5 s from (3, 0), still sharp.
+        t.set_prior(Some(ReacquisitionPrior {
+            hypotheses: vec![WeightedPoint {
+                position: Point2::new(5.0, 0.0),
+                weight: 1.0,
+                sigma: 1.5,
+            }],
+        }));
+        let ekf = PersonEkf::new(PersonEkfConfig::default());
+        let b = ekf.predict(&ekf.init(Point2::new(3.0, 0.0)), 0.5);
+        let f = features(&mut rng, &app[0]);
+        let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
+        // Inside the prior but far outside the EKF's gate: refused; inside both: accepted.
+        let far = t.evaluate_candidate(&r, Point2::new(6.5, 0.0), Some((&ekf, &b)));
+        assert!(!far.position_ok && !far.accepted, "{far:?}");
+        let near = t.evaluate_candidate(&r, Point2::new(3.4, 0.2), Some((&ekf, &b)));
+        assert!(near.accepted, "{near:?}");
+        // Switched off, the prior alone decides.
+        t.config.gate_by_coasting_ekf = false;
+        assert!(
+            t.evaluate_candidate(&r, Point2::new(6.5, 0.0), Some((&ekf, &b)))
                 .accepted
         );
     }
