@@ -92,8 +92,9 @@ pub struct TargetConfig {
     /// it passed the position test on this many camera frames (not necessarily
     /// consecutive; a failed position test restarts it) with the mean of its per-frame
     /// appearance scores ≥ `min_mean_appearance`: one lucky frame of a passer-by is not
-    /// enough. Default 3 (≈0.19 s at 16 Hz). 1 with `min_mean_appearance` =
-    /// `min_appearance` is the single-frame test.
+    /// enough. Default 1 (the single-frame test): 3 frames cost re-acquisition in the closed
+    /// loop on the tuning seeds (map 61.7 % → 46.3 %, docs/results/identity-session4.md);
+    /// kept switchable for ablation.
     pub evidence_frames: u32,
     /// Minimum mean appearance score over the `evidence_frames` frames. Default 0.88, the
     /// single-frame threshold: an absolute score depends on the gallery's size (a young
@@ -139,7 +140,7 @@ impl Default for TargetConfig {
             ekf_gate_chi2: CHI2_99_2DOF,
             confirm_frames: 1,
             gate_by_coasting_ekf: true,
-            evidence_frames: 3,
+            evidence_frames: 1,
             min_mean_appearance: 0.88,
             rebind_to_camera_track: true,
             distractor_budget: 100,
