@@ -8,8 +8,8 @@ use clap::Args;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use tagalong_harness::prediction_eval::{
-    default_variants, default_worlds, evaluate_run, plan_jobs, summarize, EvalJob, EvalWorld,
-    LossSampling, PredictionEvalConfig, RunScores, Variant, VariantSummary,
+    default_variants, default_worlds, evaluate_run, plan_jobs, suite_worlds, summarize, EvalJob,
+    EvalWorld, LossSampling, PredictionEvalConfig, RunScores, Variant, VariantSummary,
 };
 
 #[derive(Args, Clone)]
@@ -36,6 +36,17 @@ pub struct PredictEvalArgs {
     /// Output folder.
     #[arg(long, default_value = "out/predict-eval")]
     pub out: PathBuf,
+    /// Cut the losses from a bench suite's buildings instead of the default five worlds
+    /// (`generated` or `warehouse`: the same buildings `tagalong bench --suite` runs, so the
+    /// offline and closed-loop tables can be read side by side).
+    #[arg(long)]
+    pub suite: Option<String>,
+    /// With `--suite`: how many of its cases (buildings).
+    #[arg(long, default_value_t = 24)]
+    pub seeds: u64,
+    /// With `--suite`: skip the first N cases (as `tagalong bench --seed-offset`).
+    #[arg(long, default_value_t = 0)]
+    pub seed_offset: u64,
 }
 
 pub fn run(a: &PredictEvalArgs) -> Result<()> {
@@ -52,7 +63,14 @@ pub fn run(a: &PredictEvalArgs) -> Result<()> {
         );
     }
     crate::checks::prepare_out_dir("--out", &a.out)?;
-    let worlds = default_worlds();
+    let worlds = match &a.suite {
+        None => default_worlds(),
+        Some(name) => {
+            count_in("--seeds", a.seeds, 1)?;
+            suite_worlds(name, a.seeds, a.seed_offset)
+                .with_context(|| format!("--suite {name:?}: expected generated or warehouse"))?
+        }
+    };
     let variants = default_variants();
     let jobs = plan_jobs(worlds.len(), a.losses, a.per_run);
     if jobs.is_empty() {
@@ -161,7 +179,10 @@ fn write_section(
          `tagalong predict-eval --losses {}` (section `{}`).\n\n\
          minADE / minFDE: error of the best hypothesis (mean over (0, h] / at h); top-hyp. \
          FDE: error of the heaviest hypothesis at h; hit: the truth within {:.1} m of some \
-         hypothesis at h. `belief+look1s`: `belief` after two more updates (+0.5 s, +1 s) \
+         hypothesis at h; weight ≤ 1 m: the hypotheses' weight within that radius (what \
+         pursuit follows); prior covers: the re-acquisition prior, after the filter ran on to \
+         h (robot where it stood), had the truth within 3 σ of a hypothesis (what the tracker's \
+         position gate asks); gate area: where a look-alike would pass that gate. `belief+look1s`: `belief` after two more updates (+0.5 s, +1 s) \
          while the robot stays where it stood at the loss. `(min speed 0.2)`: branches timed \
          from a 0.2 m/s floor instead of the default 0.5 m/s.",
         worlds.len(),
@@ -235,19 +256,23 @@ fn markdown_tables(summaries: &[VariantSummary]) -> String {
         let _ = writeln!(s, "\n**{h:.0} s after the loss** (N = {n} losses)\n");
         let _ = writeln!(
             s,
-            "| predictor | minADE (m) | minFDE (m) | top-hyp. FDE (m) | hit rate (≤ 1 m) |"
+            "| predictor | minADE (m) | minFDE (m) | top-hyp. FDE (m) | hit rate (≤ 1 m) | \
+             weight ≤ 1 m | prior covers (3 σ) | prior gate area (m²) |"
         );
-        let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+        let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|");
         for v in summaries {
             if let Some(x) = v.per_horizon.get(k) {
                 let _ = writeln!(
                     s,
-                    "| {} | {:.2} | {:.2} | {:.2} | {:.1} % |",
+                    "| {} | {:.2} | {:.2} | {:.2} | {:.1} % | {:.2} | {:.1} % | {:.1} |",
                     v.label,
                     x.mean_min_ade_m,
                     x.mean_min_fde_m,
                     x.mean_top_fde_m,
-                    100.0 * x.hit_rate
+                    100.0 * x.hit_rate,
+                    x.mean_mass_near,
+                    100.0 * x.prior_cover_rate,
+                    x.mean_prior_area_m2
                 );
             }
         }

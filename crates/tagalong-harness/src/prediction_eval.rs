@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{Point2, Pose2, Stamp, TimedPoint, Twist};
 use tagalong_prediction::quality::{
-    aggregate, score_loss, HorizonSummary, LossScore, QualityConfig,
+    aggregate, score_loss, score_prior, HorizonSummary, LossScore, QualityConfig,
 };
 use tagalong_prediction::{
     make_predictor, LostTarget, Observation, PredictionConfig, PredictorKind,
@@ -155,6 +155,26 @@ pub fn default_worlds() -> Vec<EvalWorld> {
         }
     }));
     worlds
+}
+
+/// The buildings of a bench suite (`generated`, `warehouse`: cases `offset + 1 ..= offset +
+/// seeds`), each a world named after its case (`generated-7`): the same buildings the closed
+/// loop runs, crowd included. `None` for another name. The simulator seeds are the
+/// evaluation's own (1, 2, … per world, [`plan_jobs`]), not the bench's.
+pub fn suite_worlds(name: &str, seeds: u64, offset: u64) -> Option<Vec<EvalWorld>> {
+    if !matches!(name, "generated" | "warehouse") {
+        return None;
+    }
+    let cases = crate::suites::suite_cases(name, seeds, offset)?;
+    Some(
+        cases
+            .into_iter()
+            .map(|c| EvalWorld {
+                name: format!("{name}-{}", c.seed),
+                scenario: c.scenario,
+            })
+            .collect(),
+    )
 }
 
 /// One unit of work: `losses` losses from one run of world `world` with simulator seed `seed`.
@@ -367,6 +387,14 @@ pub fn evaluate_run(
             .filter(|s| s.is_finite() && *s > 0.0)
             .collect();
         looks.push(0.0);
+        // The prior is scored at every horizon, after an update at that time.
+        looks.extend(
+            cfg.quality
+                .horizons_s
+                .iter()
+                .copied()
+                .filter(|h| h.is_finite() && *h > 0.0),
+        );
         looks.sort_by(f64::total_cmp);
         looks.dedup();
         let scans: Vec<_> = looks
@@ -394,12 +422,28 @@ pub fn evaluate_run(
             for &s in variant.look_s.iter().filter(|s| s.is_finite() && **s > 0.0) {
                 prediction = predictor.update(topo, grid, &obs_at(s));
             }
-            scores.push(score_loss(
-                &prediction.hypotheses,
-                f0.stamp,
-                &truth,
-                &cfg.quality,
-            ));
+            let mut score = score_loss(&prediction.hypotheses, f0.stamp, &truth, &cfg.quality);
+            // Then the filter runs on to each horizon (the robot still where it stood) and its
+            // re-acquisition prior there is scored against where the person really was.
+            let last_look = variant
+                .look_s
+                .iter()
+                .copied()
+                .filter(|s| s.is_finite())
+                .fold(0.0_f64, f64::max);
+            for (k, &h) in cfg.quality.horizons_s.iter().enumerate() {
+                if !(h.is_finite() && h > last_look) {
+                    continue;
+                }
+                let prior = predictor.update(topo, grid, &obs_at(h)).prior;
+                let at = tagalong_prediction::predictor::position_at(&truth, f0.stamp.offset(h));
+                if let (Some(Some(hs)), Some(at)) = (score.per_horizon.get_mut(k), at) {
+                    let (covered, area) = score_prior(prior.as_ref(), at, &cfg.quality);
+                    hs.prior_covered = Some(covered);
+                    hs.prior_area_m2 = Some(area);
+                }
+            }
+            scores.push(score);
         }
         out.losses.push(LossRecord {
             stamp: f0.stamp.secs(),

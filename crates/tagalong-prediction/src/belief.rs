@@ -5,9 +5,15 @@
 //!    says little) × the turn priors of every node passed × the occlusion factor for a branch
 //!    that goes straight into the robot's view; plus a "stopped where last seen" hypothesis
 //!    and an `outside` mass for what the map does not explain.
-//! 2. Every update, negative information: a hypothesis whose predicted positions (over a
-//!    timing window) the robot sees clearly and empty is multiplied by `miss_factor`; what it
-//!    cannot see keeps its weight; normalise (the `outside` mass is never seen empty).
+//! 2. Every update, negative information over a grid filter of (branch, walking speed)
+//!    cells ([`crate::cells`], `belief.filter = "cells"`, the default): a cell whose position
+//!    now the robot sees clearly and empty is multiplied by `miss_factor`; what it cannot see
+//!    keeps its mass; normalise (the `outside` mass is never seen empty). A branch weighs what
+//!    its cells hold, and its path is re-timed with its cells' mean speed. The previous rule
+//!    (`filter = "branches"`) multiplies a whole branch whose nominal positions over a timing
+//!    window were all seen empty.
+//! 2b. The re-acquisition prior is the cells' positions now, grouped; groups without mass are
+//!    left out, so a look-alike where the belief holds nothing is not admitted.
 //! 3. Goal: the likeliest branch as a timed path, kept until another branch outweighs it by
 //!    `viewpoint.switch_ratio`; optionally (`viewpoint.enabled`) the viewpoint that brings the
 //!    most belief into view soon, minus travel time (off by default: in closed loop it left
@@ -15,8 +21,9 @@
 //! 4. Spent (the hypotheses hold less than `spent_floor`, or `pursue_timeout_s` passed): the
 //!    explicit search of [`crate::search`].
 
-use crate::baseline::{advance, elapsed, mixture_prior};
-use crate::config::PredictionConfig;
+use crate::baseline::{advance, elapsed, mixture_prior, sigma0};
+use crate::cells::{retime, CellBelief};
+use crate::config::{BeliefFilter, PredictionConfig};
 use crate::index::LaneIndex;
 use crate::lanes::{map_candidates, Candidate};
 use crate::predictor::{
@@ -43,6 +50,8 @@ pub struct BeliefPredictor {
     viewpoint: Option<Point2>,
     /// The hypothesis whose path is pursued (kept until another clearly outweighs it).
     pursued: Option<usize>,
+    /// The cell filter (`belief.filter = "cells"`); `None` with the branch rule.
+    cells: Option<CellBelief>,
     now: Stamp,
     last_evidence: Stamp,
 }
@@ -62,6 +71,7 @@ impl BeliefPredictor {
             index: None,
             viewpoint: None,
             pursued: None,
+            cells: None,
             now: Stamp(f64::NEG_INFINITY),
             last_evidence: Stamp(f64::NEG_INFINITY),
         }
@@ -70,6 +80,11 @@ impl BeliefPredictor {
     /// Share of the belief the hypotheses still hold (the rest is `outside`).
     pub fn hypothesis_mass(&self) -> f64 {
         self.mass.iter().sum()
+    }
+
+    /// The cell filter's cells (empty with the branch rule or before a loss).
+    pub fn cells(&self) -> &[crate::cells::Cell] {
+        self.cells.as_ref().map_or(&[], |c| c.cells.as_slice())
     }
 
     /// The viewpoint pursued at the last update, if the goal was one.
@@ -106,6 +121,9 @@ impl BeliefPredictor {
         if total > 0.0 && total.is_finite() {
             self.mass.iter_mut().for_each(|m| *m /= total);
             self.outside /= total;
+            if let Some(cells) = &mut self.cells {
+                cells.scale(1.0 / total);
+            }
         }
         let hyp_total = self.hypothesis_mass();
         let floor = self.cfg.belief.hypothesis_floor;
@@ -134,6 +152,20 @@ impl BeliefPredictor {
     /// Negative information from one observation (step 2).
     fn apply_negative_information(&mut self, test: &EmptinessTest, lost: &LostTarget, now: Stamp) {
         let b = &self.cfg.belief;
+        if let Some(cells) = &mut self.cells {
+            let seen = cells.observe(&self.hypotheses, test, now, b.miss_factor);
+            self.mass = cells.branch_mass(self.hypotheses.len());
+            for (i, s) in seen.into_iter().enumerate() {
+                self.seen_empty[i] |= s;
+            }
+            for (i, h) in self.hypotheses.iter_mut().enumerate() {
+                if let Some(v) = cells.mean_speed(i) {
+                    retime(h, lost.stamp, v);
+                }
+            }
+            self.normalise();
+            return;
+        }
         let window = b.timing_sigma_s.max(0.0) + b.timing_growth.max(0.0) * elapsed(lost, now);
         let earliest = lost.stamp;
         let times = [now.offset(-window), now, now.offset(window)].map(|t| {
@@ -337,12 +369,21 @@ impl Predictor for BeliefPredictor {
     ) {
         let sight = Sight::from_observation(obs);
         let index = LaneIndex::cached(&mut self.index, map);
+        let cell_filter = self.cfg.belief.filter == BeliefFilter::Cells;
+        // The cells' faster walkers need branches longer than the nominal horizon.
+        let mut search_cfg = self.cfg.clone();
+        if cell_filter {
+            search_cfg.lanes.horizon_s = search_cfg
+                .lanes
+                .horizon_s
+                .max(self.cfg.belief.cell_horizon_s);
+        }
         let cands = map_candidates(
             lost,
             map,
             grid,
             sight.as_ref(),
-            &self.cfg,
+            &search_cfg,
             Some(index),
             true,
         );
@@ -392,6 +433,16 @@ impl Predictor for BeliefPredictor {
             outside
         };
         self.seen_empty = vec![false; self.hypotheses.len()];
+        self.cells = cell_filter.then(|| {
+            CellBelief::new(
+                &self.hypotheses,
+                &self.mass,
+                lost.stamp,
+                lost.speed,
+                &self.cfg.belief,
+                self.cfg.lanes.max_speed_mps,
+            )
+        });
         self.lost = Some(*lost);
         self.search = None;
         self.viewpoint = None;
@@ -443,10 +494,19 @@ impl Predictor for BeliefPredictor {
                 },
             }
         };
+        let prior = match &self.cells {
+            Some(cells) => {
+                let b = &self.cfg.belief;
+                let s0 = sigma0(&lost.position_cov);
+                let base = (s0 * s0 + b.lateral_sigma_m.max(0.0).powi(2)).sqrt();
+                cells.prior(&self.hypotheses, now, base, self.cfg.prior.sigma_min_m, b)
+            }
+            None => mixture_prior(&self.hypotheses, &lost, now, &self.cfg.prior),
+        };
         Prediction {
             goal,
             hypotheses: self.hypotheses.clone(),
-            prior: mixture_prior(&self.hypotheses, &lost, now, &self.cfg.prior),
+            prior,
             mode,
         }
     }

@@ -192,6 +192,42 @@ pub struct BeliefConfig {
     /// The belief is spent when the hypotheses hold less than this share of the mass (the
     /// rest being `outside`). Default 0.1.
     pub spent_floor: f64,
+    /// How the belief is filtered (`cells`, the default, or `branches`, the previous
+    /// whole-branch rule; kept so the ablation row can be measured).
+    pub filter: BeliefFilter,
+    /// Speeds per branch in the cell filter (a quadrature over `v̂ ± 2σ_v`). Default 9.
+    pub speed_cells: usize,
+    /// Speed spread relative to the lost speed: `σ_v² = (rel · v̂)² + speed_sigma_mps²`.
+    /// Default 0.25.
+    pub speed_sigma_rel: f64,
+    /// Absolute speed spread, m/s. Default 0.2 (the tracker's speed at a loss is noisy).
+    pub speed_sigma_mps: f64,
+    /// Branches are searched this long ahead in the cell filter (faster cells need longer
+    /// branches than the nominal `lanes.horizon_s`), s. Default 15.
+    pub cell_horizon_s: f64,
+    /// Cells within this distance of a group's first cell form one hypothesis of the
+    /// re-acquisition prior, m. Default 1.0.
+    pub cluster_radius_m: f64,
+    /// A prior group holding less than this share of the cells' mass is left out of the
+    /// re-acquisition prior. Default 0.03.
+    pub prior_min_mass: f64,
+    /// Most hypotheses in the re-acquisition prior. Default 24.
+    pub prior_max_points: usize,
+    /// Position uncertainty across the corridor (the person walks anywhere in its width)
+    /// added to each prior group's spread, m. Default 0.4.
+    pub lateral_sigma_m: f64,
+}
+
+/// How the belief predictor filters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BeliefFilter {
+    /// A grid filter over (branch, walking speed) cells ([`crate::cells`]).
+    #[default]
+    Cells,
+    /// Whole branches, seen empty when all of a timing window around their nominal
+    /// position is.
+    Branches,
 }
 
 impl Default for BeliefConfig {
@@ -210,6 +246,15 @@ impl Default for BeliefConfig {
             fov_margin_deg: 3.0,
             hypothesis_floor: 0.02,
             spent_floor: 0.1,
+            filter: BeliefFilter::Cells,
+            speed_cells: 9,
+            speed_sigma_rel: 0.25,
+            speed_sigma_mps: 0.2,
+            cell_horizon_s: 15.0,
+            cluster_radius_m: 1.0,
+            prior_min_mass: 0.03,
+            prior_max_points: 24,
+            lateral_sigma_m: 0.4,
         }
     }
 }

@@ -18,6 +18,7 @@
 
 pub mod baseline;
 pub mod belief;
+pub mod cells;
 pub mod config;
 pub mod index;
 pub mod lanes;
@@ -31,8 +32,8 @@ pub mod visibility;
 pub use baseline::{CvPredictor, NonePredictor};
 pub use belief::BeliefPredictor;
 pub use config::{
-    BeliefConfig, LaneSearchConfig, NodeTurnPriors, OcclusionConfig, PredictionConfig, PriorConfig,
-    SearchConfig, TurnPriors, ViewpointConfig,
+    BeliefConfig, BeliefFilter, LaneSearchConfig, NodeTurnPriors, OcclusionConfig,
+    PredictionConfig, PriorConfig, SearchConfig, TurnPriors, ViewpointConfig,
 };
 pub use map::MapPredictor;
 

@@ -18,6 +18,9 @@ pub struct QualityConfig {
     pub hit_radius_m: f64,
     /// Sampling step of the displacement errors, s. Default 0.25.
     pub sample_dt_s: f64,
+    /// The re-acquisition gate the prior is scored with, in σ of the nearest hypothesis.
+    /// Default 3 (the tracker's `prior_gate_sigmas`).
+    pub prior_gate_sigmas: f64,
 }
 
 impl Default for QualityConfig {
@@ -26,6 +29,7 @@ impl Default for QualityConfig {
             horizons_s: vec![1.0, 3.0, 5.0, 7.0],
             hit_radius_m: 1.0,
             sample_dt_s: 0.25,
+            prior_gate_sigmas: 3.0,
         }
     }
 }
@@ -43,6 +47,39 @@ pub struct HorizonScore {
     pub top_fde_m: f64,
     /// Some hypothesis within `hit_radius_m` of the truth at the horizon.
     pub hit: bool,
+    /// Weight of the hypotheses within `hit_radius_m` of the truth at the horizon, in [0, 1]
+    /// (what pursuit and the prior act on: a hit by a branch of weight 0.01 helps little).
+    #[serde(default)]
+    pub mass_near: f64,
+    /// The re-acquisition prior at the horizon had the truth within `prior_gate_sigmas` of a
+    /// hypothesis (`None` when no prior was scored, see [`score_prior`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_covered: Option<bool>,
+    /// Area of the prior's gate discs (π (gate σ)² summed over its hypotheses): where a
+    /// look-alike passes the position test, m² (an upper bound on their union).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior_area_m2: Option<f64>,
+}
+
+/// Score a re-acquisition prior against the truth position at a horizon: (covered, gate
+/// area in m²). No prior covers nothing with zero area.
+pub fn score_prior(
+    prior: Option<&tagalong_core::ReacquisitionPrior>,
+    truth: tagalong_core::Point2,
+    cfg: &QualityConfig,
+) -> (bool, f64) {
+    let g = cfg.prior_gate_sigmas.max(0.0);
+    match prior {
+        Some(p) => (
+            p.nearest_sigmas(truth).is_some_and(|s| s <= g),
+            p.hypotheses
+                .iter()
+                .filter(|h| h.weight > 0.0)
+                .map(|h| std::f64::consts::PI * (g * h.sigma).powi(2))
+                .sum(),
+        ),
+        None => (false, 0.0),
+    }
 }
 
 /// Scores of one loss: one entry per configured horizon, `None` where the truth track ends
@@ -95,6 +132,7 @@ pub fn score_loss(
             let mut min_fde = f64::INFINITY;
             let mut top_fde = f64::INFINITY;
             let mut hit = false;
+            let mut mass_near = 0.0;
             for (j, h) in usable.iter().enumerate() {
                 let mut sum = 0.0;
                 for (&t, g) in times.iter().zip(&truth_at) {
@@ -109,6 +147,9 @@ pub fn score_loss(
                 min_ade = min_ade.min(sum / n as f64);
                 min_fde = min_fde.min(fde);
                 hit |= fde <= cfg.hit_radius_m;
+                if fde <= cfg.hit_radius_m && h.weight.is_finite() {
+                    mass_near += h.weight.max(0.0);
+                }
                 if j == top {
                     top_fde = fde;
                 }
@@ -119,6 +160,9 @@ pub fn score_loss(
                 min_fde_m: min_fde,
                 top_fde_m: top_fde,
                 hit,
+                mass_near: mass_near.min(1.0),
+                prior_covered: None,
+                prior_area_m2: None,
             })
         })
         .collect();
@@ -140,6 +184,25 @@ pub struct HorizonSummary {
     pub mean_top_fde_m: f64,
     /// Share of the losses with a hit, in [0, 1].
     pub hit_rate: f64,
+    /// Mean weight near the truth, in [0, 1].
+    #[serde(default)]
+    pub mean_mass_near: f64,
+    /// Share of the losses whose prior covered the truth, over those with a scored prior
+    /// (NaN when none).
+    #[serde(default)]
+    pub prior_cover_rate: f64,
+    /// Mean gate area of the prior, m² (NaN when none scored).
+    #[serde(default)]
+    pub mean_prior_area_m2: f64,
+}
+
+fn mean_some(at: &[&HorizonScore], f: fn(&HorizonScore) -> Option<f64>) -> f64 {
+    let v: Vec<f64> = at.iter().filter_map(|s| f(s)).collect();
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
 }
 
 /// Average per horizon over the losses that could be scored there (NaN means when none).
@@ -167,6 +230,11 @@ pub fn aggregate(scores: &[LossScore], cfg: &QualityConfig) -> Vec<HorizonSummar
                 mean_min_fde_m: mean(|s| s.min_fde_m),
                 mean_top_fde_m: mean(|s| s.top_fde_m),
                 hit_rate: mean(|s| if s.hit { 1.0 } else { 0.0 }),
+                mean_mass_near: mean(|s| s.mass_near),
+                prior_cover_rate: mean_some(&at, |s| {
+                    s.prior_covered.map(|c| if c { 1.0 } else { 0.0 })
+                }),
+                mean_prior_area_m2: mean_some(&at, |s| s.prior_area_m2),
             }
         })
         .collect()
@@ -239,5 +307,36 @@ mod tests {
         assert_eq!(agg[0].losses, 2);
         assert!((agg[0].hit_rate - 0.5).abs() < 1e-12);
         assert!((agg[0].mean_min_fde_m - 2.5).abs() < 1e-9);
+        assert!((agg[0].mean_mass_near - 0.5).abs() < 1e-12);
+        assert!(agg[0].prior_cover_rate.is_nan(), "no prior scored");
+    }
+
+    #[test]
+    fn mass_near_counts_only_the_weight_close_to_the_truth() {
+        let truth = line(10.0, Point2::ZERO, Point2::new(1.0, 0.0), 8.0);
+        let good = hyp(0, truth.clone(), 0.3);
+        let bad = hyp(1, line(10.0, Point2::ZERO, Point2::new(0.0, 1.0), 8.0), 0.7);
+        let s = score_loss(&[good, bad], Stamp(10.0), &truth, &QualityConfig::default());
+        assert!((s.per_horizon[3].unwrap().mass_near - 0.3).abs() < 1e-12);
+        // At 1 s the northbound one is already √2 m from the truth: only the good one counts.
+        assert!((s.per_horizon[0].unwrap().mass_near - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn prior_covers_within_the_gate_and_reports_its_area() {
+        use tagalong_core::{ReacquisitionPrior, WeightedPoint};
+        let prior = ReacquisitionPrior {
+            hypotheses: vec![WeightedPoint {
+                position: Point2::new(1.0, 0.0),
+                weight: 1.0,
+                sigma: 0.5,
+            }],
+        };
+        let cfg = QualityConfig::default();
+        let (c, area) = score_prior(Some(&prior), Point2::new(2.4, 0.0), &cfg);
+        assert!(c);
+        assert!((area - std::f64::consts::PI * 1.5 * 1.5).abs() < 1e-9);
+        assert!(!score_prior(Some(&prior), Point2::new(2.6, 0.0), &cfg).0);
+        assert_eq!(score_prior(None, Point2::ZERO, &cfg), (false, 0.0));
     }
 }

@@ -366,6 +366,10 @@ fn tee_belief(look_west: bool) -> (Prediction, Prediction) {
     // People here mostly turn left (west).
     cfg.belief.turn_priors.intersection.left = 0.6;
     cfg.belief.turn_priors.intersection.right = 0.15;
+    // A well-known walking speed: with the default spread the slowest walkers would still be
+    // in the stem beside the robot, outside the camera's view (see
+    // `cells_keep_the_walkers_a_look_came_too_early_for`).
+    narrow_speeds(&mut cfg);
     let mut p = BeliefPredictor::new(cfg);
     let stem = Pose2::new(-0.3, -3.0, FRAC_PI_2);
     p.on_lost(&lost, &map, &grid, &obs(0.0, stem, None, &cam, &[]));
@@ -381,6 +385,11 @@ fn tee_belief(look_west: bool) -> (Prediction, Prediction) {
     };
     let then = p.update(&map, &grid, &obs(2.1, stem, None, &cam, &[]));
     (first, then)
+}
+
+fn narrow_speeds(cfg: &mut PredictionConfig) {
+    cfg.belief.speed_sigma_rel = 0.02;
+    cfg.belief.speed_sigma_mps = 0.02;
 }
 
 fn branch(pred: &Prediction, west: bool) -> &tagalong_prediction::Hypothesis {
@@ -409,7 +418,9 @@ fn negative_information_moves_weight_away_from_a_branch_seen_empty() {
     // Seen empty again and again, the west branch is reported so.
     let (map, grid) = tee();
     let cam = CameraIntrinsics::default();
-    let mut p = BeliefPredictor::new(PredictionConfig::default());
+    let mut cfg = PredictionConfig::default();
+    narrow_speeds(&mut cfg);
+    let mut p = BeliefPredictor::new(cfg);
     let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
     p.on_lost(
         &lost,
@@ -437,14 +448,17 @@ fn a_tracked_person_near_the_prediction_blocks_negative_information() {
     let (map, grid) = tee();
     let cam = CameraIntrinsics::default();
     let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
-    let mut p = BeliefPredictor::new(PredictionConfig::default());
+    // One walking speed: every cell of the west branch is near that person.
+    let mut cfg = PredictionConfig::default();
+    narrow_speeds(&mut cfg);
+    let mut p = BeliefPredictor::new(cfg);
+    let scan = open_scan(2.0);
     p.on_lost(
         &lost,
         &map,
         &grid,
         &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
     );
-    let scan = open_scan(2.0);
     let someone = tagalong_core::TrackedPerson {
         id: 7,
         position: Point2::new(-1.5, -0.5),
@@ -734,4 +748,136 @@ fn map_hypotheses_score_better_than_cv_when_the_person_turns() {
         assert!(h5(i).min_ade_m < h5(0).min_ade_m);
         assert!(scores[i].per_horizon[0].unwrap().hit);
     }
+}
+
+/// A scan whose every beam hits something `r` m away (the view ends there).
+fn short_scan(stamp: f64, r: f32) -> tagalong_core::LaserScan {
+    let mut s = open_scan(stamp);
+    s.ranges.iter_mut().for_each(|x| *x = r);
+    s
+}
+
+/// The person walked east at about 1 m/s; from 2.6 s to 3.0 s the robot looks at the stretch
+/// where a 1 m/s walker is due (6.7–8.8 m, its view ends there) and sees nobody. The branch
+/// rule takes the whole forward branch as seen empty; the cell filter rules out only the
+/// speeds that would have put the person in view, keeps the branch the likeliest, and a
+/// slower walker reappearing at 8 m at 5 s is inside its re-acquisition prior.
+#[test]
+fn cells_keep_the_walkers_a_look_came_too_early_for() {
+    use tagalong_prediction::BeliefFilter;
+    let map = corridor(WalkingSide::Left);
+    let grid = open_grid();
+    let cam = CameraIntrinsics::default();
+    let lost = lost(0.0, 5.0, 0.5, 0.0, 1.0);
+    let robot = Pose2::new(6.2, 0.5, 0.0);
+    let run = |filter: BeliefFilter| {
+        let mut cfg = PredictionConfig::default();
+        cfg.belief.filter = filter;
+        let mut p = BeliefPredictor::new(cfg);
+        p.on_lost(
+            &lost,
+            &map,
+            &grid,
+            &obs(0.0, Pose2::new(2.0, 0.5, 0.0), None, &cam, &[]),
+        );
+        let forward = |pred: &Prediction| {
+            pred.hypotheses
+                .iter()
+                .filter(|h| h.points.last().is_some_and(|q| q.position.x > 10.0))
+                .map(|h| h.weight)
+                .sum::<f64>()
+        };
+        let before = forward(&p.update(
+            &map,
+            &grid,
+            &obs(0.1, Pose2::new(2.0, 0.5, 0.0), None, &cam, &[]),
+        ));
+        for k in 0..3 {
+            let t = 2.6 + 0.2 * k as f64;
+            let scan = short_scan(t, 2.6);
+            p.update(&map, &grid, &obs(t, robot, Some(&scan), &cam, &[]));
+        }
+        let late = p.update(&map, &grid, &obs(5.0, robot, None, &cam, &[]));
+        (before, forward(&late), late)
+    };
+    let (cb, cells_forward, cells) = run(BeliefFilter::Cells);
+    let (bb, branch_forward, branches) = run(BeliefFilter::Branches);
+    assert!(
+        cb > 0.5 && bb > 0.5,
+        "walking on is likeliest first: {cb} {bb}"
+    );
+    assert!(
+        branch_forward < 0.5 * bb,
+        "the branch rule takes the branch as seen empty: {branch_forward} of {bb}"
+    );
+    assert!(
+        cells_forward > 0.6 * cb && cells_forward > 1.5 * branch_forward,
+        "the cells keep the slower and faster walkers: {cells_forward} of {cb}"
+    );
+    let slow = Point2::new(8.0, 0.5);
+    let sig = |p: &Prediction| {
+        p.prior
+            .as_ref()
+            .and_then(|pr| pr.nearest_sigmas(slow))
+            .unwrap_or(f64::INFINITY)
+    };
+    assert!(
+        sig(&cells) <= 3.0,
+        "cells prior covers the slow walker: {}",
+        sig(&cells)
+    );
+    // (The branch rule's prior covers it too, by a σ grown with time: 0.2 m/s.)
+    assert!(sig(&branches).is_finite());
+    // And where nobody can be (the far end of the corridor), the prior holds nothing.
+    let far = cells
+        .prior
+        .as_ref()
+        .unwrap()
+        .nearest_sigmas(Point2::new(20.0, 0.5))
+        .unwrap();
+    assert!(far > 3.0, "{far}");
+}
+
+#[test]
+fn cell_filter_is_deterministic_and_its_weights_stay_normalised() {
+    let (map, grid) = tee();
+    let cam = CameraIntrinsics::default();
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    let go = || {
+        let mut p = BeliefPredictor::new(PredictionConfig::default());
+        p.on_lost(
+            &lost,
+            &map,
+            &grid,
+            &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
+        );
+        let mut out = Vec::new();
+        for k in 0..20 {
+            let t = 0.5 + 0.25 * k as f64;
+            let scan = open_scan(t);
+            let pred = p.update(
+                &map,
+                &grid,
+                &obs(
+                    t,
+                    Pose2::new(0.0, -0.5 + 0.05 * k as f64, PI),
+                    Some(&scan),
+                    &cam,
+                    &[],
+                ),
+            );
+            let total: f64 = pred.hypotheses.iter().map(|h| h.weight).sum();
+            assert!((total - 1.0).abs() < 1e-9, "{total}");
+            if let Some(prior) = &pred.prior {
+                let pt: f64 = prior.hypotheses.iter().map(|h| h.weight).sum();
+                assert!((pt - 1.0).abs() < 1e-9);
+                assert!(prior.hypotheses.iter().all(|h| h.sigma > 0.0));
+            }
+            let mass: f64 = p.cells().iter().map(|c| c.mass).sum();
+            assert!((mass - p.hypothesis_mass()).abs() < 1e-9);
+            out.push(pred);
+        }
+        out
+    };
+    assert_eq!(go(), go());
 }

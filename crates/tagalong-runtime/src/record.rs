@@ -8,7 +8,7 @@
 use crate::input::InputError;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
-use tagalong_core::{Pose2, PursuitGoal, Stamp, TrackedPerson, Twist};
+use tagalong_core::{Pose2, PursuitGoal, ReacquisitionPrior, Stamp, TrackedPerson, Twist};
 use tagalong_planning::{
     Candidate, DynamicWindow, Plan, PlanOutcome, RejectReason, SafetyState, Verdict,
 };
@@ -45,6 +45,10 @@ pub struct PredictionRecord {
     pub mode: PursuitMode,
     /// Weighted hypotheses (weights sum to 1), each a timed polyline.
     pub hypotheses: Vec<Hypothesis>,
+    /// The re-acquisition prior handed to the tracker this tick (for the event analysis:
+    /// did it cover the person when they reappeared?).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prior: Option<ReacquisitionPrior>,
 }
 
 impl PredictionRecord {
@@ -52,6 +56,7 @@ impl PredictionRecord {
         Self {
             mode: p.mode,
             hypotheses: p.hypotheses.clone(),
+            prior: p.prior.clone(),
         }
     }
 }
