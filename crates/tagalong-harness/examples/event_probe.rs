@@ -15,6 +15,7 @@
 use tagalong_core::{Point2, ReacquisitionPrior};
 use tagalong_eval::events::{EventOutcome, OcclusionEvent};
 use tagalong_harness::closed_loop::{run_scenario, RunOptions, TraceSample};
+use tagalong_harness::pool::run_parallel;
 use tagalong_harness::suites::suite_cases;
 use tagalong_prediction::PredictorKind;
 use tagalong_runtime::StackConfig;
@@ -38,6 +39,33 @@ struct Counts {
     next_other_outside_prior: usize,
     next_other_no_prior: usize,
     next_none: usize,
+    held_success: usize,
+    held_engaged_covered: usize,
+    covered_nothing_taken: usize,
+    not_held_failed: usize,
+}
+
+impl Counts {
+    fn add(&mut self, o: &Counts) {
+        self.events += o.events;
+        self.success += o.success;
+        self.held_at_start += o.held_at_start;
+        self.engaged += o.engaged;
+        self.covered += o.covered;
+        self.covered_success += o.covered_success;
+        self.uncovered_success += o.uncovered_success;
+        self.in_fov += o.in_fov;
+        self.in_fov_success += o.in_fov_success;
+        self.next_target += o.next_target;
+        self.next_other_in_prior += o.next_other_in_prior;
+        self.next_other_outside_prior += o.next_other_outside_prior;
+        self.next_other_no_prior += o.next_other_no_prior;
+        self.next_none += o.next_none;
+        self.held_success += o.held_success;
+        self.held_engaged_covered += o.held_engaged_covered;
+        self.covered_nothing_taken += o.covered_nothing_taken;
+        self.not_held_failed += o.not_held_failed;
+    }
 }
 
 fn held(s: TargetState) -> bool {
@@ -143,6 +171,13 @@ fn probe(ev: &OcclusionEvent, trace: &[TraceSample], hfov: f64, c: &mut Counts) 
     }
     if next == "none" {
         c.next_none += 1;
+        c.covered_nothing_taken += usize::from(cov == Some(true));
+    }
+    if ev.held_at_start {
+        c.held_success += usize::from(success);
+        c.held_engaged_covered += usize::from(engaged && cov == Some(true));
+    } else {
+        c.not_held_failed += usize::from(!success);
     }
     let outcome = match ev.outcome {
         EventOutcome::Reacquired { .. } => "ok".to_string(),
@@ -182,10 +217,20 @@ fn main() {
         None => StackConfig::default(),
     };
     let cases = suite_cases(suite, seeds, offset).expect("built-in suite");
-    let mut table = Vec::new();
-    for kind in kinds {
-        let mut c = Counts::default();
-        for case in &cases {
+    let workers: usize = std::env::var("PROBE_JOBS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2);
+    let jobs: Vec<(PredictorKind, usize)> = kinds
+        .iter()
+        .flat_map(|&k| (0..cases.len()).map(move |i| (k, i)))
+        .collect();
+    // One run per job on the pool; each returns its events' lines and counts.
+    let results = run_parallel(
+        &jobs,
+        workers,
+        |&(kind, i)| {
+            let case = &cases[i];
             let mut opts = RunOptions::new(case.seed, kind);
             opts.stack = StackConfig {
                 predictor: kind,
@@ -194,23 +239,43 @@ fn main() {
             opts.trace_period_s = 0.1;
             let out = run_scenario(&case.scenario, &opts, &mut |_| {}).expect("run");
             let hfov = case.scenario.sensors.camera.intrinsics.hfov();
-            for ev in out.timeline_score.events.iter().filter(|e| e.is_scored()) {
-                let line = probe(ev, &out.trace, hfov, &mut c);
-                println!("{kind} {} seed {}: {line}", case.scenario.name, case.seed);
-            }
+            let mut c = Counts::default();
+            let lines: Vec<String> = out
+                .timeline_score
+                .events
+                .iter()
+                .filter(|e| e.is_scored())
+                .map(|ev| {
+                    let line = probe(ev, &out.trace, hfov, &mut c);
+                    format!("{kind} {} seed {}: {line}", case.scenario.name, case.seed)
+                })
+                .collect();
+            (lines, c)
+        },
+        |_, _| {},
+    );
+    let mut table: Vec<(PredictorKind, Counts)> =
+        kinds.iter().map(|&k| (k, Counts::default())).collect();
+    for (&(kind, _), r) in jobs.iter().zip(results) {
+        let (lines, c) = r.expect("job");
+        for l in lines {
+            println!("{l}");
         }
-        table.push((kind, c));
+        if let Some((_, t)) = table.iter_mut().find(|(k, _)| *k == kind) {
+            t.add(&c);
+        }
     }
     println!(
         "\n| predictor | scored events | re-acquired | held at start | predictor engaged at \
          reappearance | prior covered the person (re-acquired) | not covered: re-acquired | \
          person in camera FOV (re-acquired) | next take-over: target / other in prior / other \
-         outside prior / other, no prior / none |"
+         outside prior / other, no prior / none | held at start: re-acquired / engaged and \
+         covered | covered, nobody taken | failed, began not held (cascade) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (k, c) in table {
         println!(
-            "| {k} | {} | {} | {} | {} | {} ({}) | {} | {} ({}) | {} / {} / {} / {} / {} |",
+            "| {k} | {} | {} | {} | {} | {} ({}) | {} | {} ({}) | {} / {} / {} / {} / {} | {} / {} | {} | {} |",
             c.events,
             c.success,
             c.held_at_start,
@@ -224,7 +289,11 @@ fn main() {
             c.next_other_in_prior,
             c.next_other_outside_prior,
             c.next_other_no_prior,
-            c.next_none
+            c.next_none,
+            c.held_success,
+            c.held_engaged_covered,
+            c.covered_nothing_taken,
+            c.not_held_failed
         );
     }
 }
