@@ -137,6 +137,9 @@ pub fn default_variants() -> Vec<Variant> {
 pub struct EvalWorld {
     pub name: String,
     pub scenario: Scenario,
+    /// Added to every job's seed for the simulator: 0 for the default worlds; a bench case's
+    /// seed − 1 for a suite's building, so its first run is the closed loop's own run.
+    pub seed_offset: u64,
 }
 
 /// The `paper` world (paper-6's crowd) and four procedural buildings: two `Grid` (loops)
@@ -146,12 +149,14 @@ pub fn default_worlds() -> Vec<EvalWorld> {
     let mut worlds = vec![EvalWorld {
         name: "paper".into(),
         scenario: base.clone(),
+        seed_offset: 0,
     }];
     worlds.extend(crate::suites::BUILDINGS.iter().map(|b| {
         let name = format!("{}-s{}", b.style_label(), b.seed);
         EvalWorld {
             scenario: b.with_scenario(&base, name.clone()),
             name,
+            seed_offset: 0,
         }
     }));
     worlds
@@ -159,8 +164,8 @@ pub fn default_worlds() -> Vec<EvalWorld> {
 
 /// The buildings of a bench suite (`generated`, `warehouse`: cases `offset + 1 ..= offset +
 /// seeds`), each a world named after its case (`generated-7`): the same buildings the closed
-/// loop runs, crowd included. `None` for another name. The simulator seeds are the
-/// evaluation's own (1, 2, … per world, [`plan_jobs`]), not the bench's.
+/// loop runs, crowd included. `None` for another name. A world's first run uses the bench
+/// case's own simulator seed, later runs the seeds after it.
 pub fn suite_worlds(name: &str, seeds: u64, offset: u64) -> Option<Vec<EvalWorld>> {
     if !matches!(name, "generated" | "warehouse") {
         return None;
@@ -172,6 +177,7 @@ pub fn suite_worlds(name: &str, seeds: u64, offset: u64) -> Option<Vec<EvalWorld
             .map(|c| EvalWorld {
                 name: format!("{name}-{}", c.seed),
                 scenario: c.scenario,
+                seed_offset: c.seed.saturating_sub(1),
             })
             .collect(),
     )
@@ -286,6 +292,7 @@ pub fn evaluate_run(
     };
     scenario.duration_s = duration.max(cfg.lead_in_s + max_h + 2.0);
     let map_world = scenario.resolve_world().map_err(|e| err(e.to_string()))?;
+    let seed = seed.wrapping_add(world.seed_offset);
     let mut sim =
         Simulator::new(&scenario, map_world.clone(), seed).map_err(|e| err(e.to_string()))?;
     let frames = record(&mut sim, &map_world, scenario.robot.limits, cfg);
