@@ -81,3 +81,18 @@ fn lane_belief_hits_at_least_as_often_as_cv_at_5_and_7_s_on_a_tree_building() {
         assert!(lanes >= cv, "at {horizon} s: belief {lanes} < cv {cv}");
     }
 }
+
+#[test]
+fn suite_worlds_are_the_bench_cases_with_their_own_simulator_seeds() {
+    use tagalong_harness::prediction_eval::suite_worlds;
+    use tagalong_harness::suites::generated_case;
+    let w = suite_worlds("generated", 2, 6).expect("generated is a suite");
+    assert_eq!(w.len(), 2);
+    assert_eq!(w[0].name, "generated-7");
+    assert_eq!(w[0].scenario, generated_case(7).scenario);
+    // The first run of a world (job seed 1) is the bench case's seed.
+    assert_eq!(1 + w[0].seed_offset, 7);
+    assert_eq!(1 + w[1].seed_offset, 8);
+    assert!(suite_worlds("paper", 2, 0).is_none());
+    assert!(default_worlds().iter().all(|w| w.seed_offset == 0));
+}
