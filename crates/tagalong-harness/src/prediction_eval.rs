@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{Point2, Pose2, Stamp, TimedPoint, Twist};
 use tagalong_prediction::quality::{
-    aggregate, score_loss, HorizonSummary, LossScore, QualityConfig,
+    aggregate, score_loss, score_prior, HorizonSummary, LossScore, QualityConfig,
 };
 use tagalong_prediction::{
     make_predictor, LostTarget, Observation, PredictionConfig, PredictorKind,
@@ -137,6 +137,9 @@ pub fn default_variants() -> Vec<Variant> {
 pub struct EvalWorld {
     pub name: String,
     pub scenario: Scenario,
+    /// Added to every job's seed for the simulator: 0 for the default worlds; a bench case's
+    /// seed − 1 for a suite's building, so its first run is the closed loop's own run.
+    pub seed_offset: u64,
 }
 
 /// The `paper` world (paper-6's crowd) and four procedural buildings: two `Grid` (loops)
@@ -146,15 +149,38 @@ pub fn default_worlds() -> Vec<EvalWorld> {
     let mut worlds = vec![EvalWorld {
         name: "paper".into(),
         scenario: base.clone(),
+        seed_offset: 0,
     }];
     worlds.extend(crate::suites::BUILDINGS.iter().map(|b| {
         let name = format!("{}-s{}", b.style_label(), b.seed);
         EvalWorld {
             scenario: b.with_scenario(&base, name.clone()),
             name,
+            seed_offset: 0,
         }
     }));
     worlds
+}
+
+/// The buildings of a bench suite (`generated`, `warehouse`: cases `offset + 1 ..= offset +
+/// seeds`), each a world named after its case (`generated-7`): the same buildings the closed
+/// loop runs, crowd included. `None` for another name. A world's first run uses the bench
+/// case's own simulator seed, later runs the seeds after it.
+pub fn suite_worlds(name: &str, seeds: u64, offset: u64) -> Option<Vec<EvalWorld>> {
+    if !matches!(name, "generated" | "warehouse") {
+        return None;
+    }
+    let cases = crate::suites::suite_cases(name, seeds, offset)?;
+    Some(
+        cases
+            .into_iter()
+            .map(|c| EvalWorld {
+                name: format!("{name}-{}", c.seed),
+                scenario: c.scenario,
+                seed_offset: c.seed.saturating_sub(1),
+            })
+            .collect(),
+    )
 }
 
 /// One unit of work: `losses` losses from one run of world `world` with simulator seed `seed`.
@@ -266,6 +292,7 @@ pub fn evaluate_run(
     };
     scenario.duration_s = duration.max(cfg.lead_in_s + max_h + 2.0);
     let map_world = scenario.resolve_world().map_err(|e| err(e.to_string()))?;
+    let seed = seed.wrapping_add(world.seed_offset);
     let mut sim =
         Simulator::new(&scenario, map_world.clone(), seed).map_err(|e| err(e.to_string()))?;
     let frames = record(&mut sim, &map_world, scenario.robot.limits, cfg);
@@ -367,6 +394,14 @@ pub fn evaluate_run(
             .filter(|s| s.is_finite() && *s > 0.0)
             .collect();
         looks.push(0.0);
+        // The prior is scored at every horizon, after an update at that time.
+        looks.extend(
+            cfg.quality
+                .horizons_s
+                .iter()
+                .copied()
+                .filter(|h| h.is_finite() && *h > 0.0),
+        );
         looks.sort_by(f64::total_cmp);
         looks.dedup();
         let scans: Vec<_> = looks
@@ -394,12 +429,28 @@ pub fn evaluate_run(
             for &s in variant.look_s.iter().filter(|s| s.is_finite() && **s > 0.0) {
                 prediction = predictor.update(topo, grid, &obs_at(s));
             }
-            scores.push(score_loss(
-                &prediction.hypotheses,
-                f0.stamp,
-                &truth,
-                &cfg.quality,
-            ));
+            let mut score = score_loss(&prediction.hypotheses, f0.stamp, &truth, &cfg.quality);
+            // Then the filter runs on to each horizon (the robot still where it stood) and its
+            // re-acquisition prior there is scored against where the person really was.
+            let last_look = variant
+                .look_s
+                .iter()
+                .copied()
+                .filter(|s| s.is_finite())
+                .fold(0.0_f64, f64::max);
+            for (k, &h) in cfg.quality.horizons_s.iter().enumerate() {
+                if !(h.is_finite() && h > last_look) {
+                    continue;
+                }
+                let prior = predictor.update(topo, grid, &obs_at(h)).prior;
+                let at = tagalong_prediction::predictor::position_at(&truth, f0.stamp.offset(h));
+                if let (Some(Some(hs)), Some(at)) = (score.per_horizon.get_mut(k), at) {
+                    let (covered, area) = score_prior(prior.as_ref(), at, &cfg.quality);
+                    hs.prior_covered = Some(covered);
+                    hs.prior_area_m2 = Some(area);
+                }
+            }
+            scores.push(score);
         }
         out.losses.push(LossRecord {
             stamp: f0.stamp.secs(),
