@@ -36,6 +36,8 @@ pub struct SimArgs {
     /// only the chosen one (about 400 rollouts per sample: tens of MB per minute).
     #[arg(long)]
     pub trace_candidates: bool,
+    #[command(flatten)]
+    pub ros: crate::ros_cmd::SimRosArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, serde::Serialize, serde::Deserialize)]
@@ -140,6 +142,9 @@ fn run_title(run: &RunOutput) -> String {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
+    if a.ros.ros {
+        return crate::ros_cmd::sim_ros(a);
+    }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
     let opts = run_options(a)?;
@@ -167,7 +172,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(run: &RunOutput) {
+pub(crate) fn print_summary(run: &RunOutput) {
     let m = &run.metrics;
     let rate = m
         .reacquisition
@@ -221,6 +226,7 @@ pub fn demo() -> Result<()> {
         config: None,
         out: PathBuf::from("out/demo"),
         trace_candidates: false,
+        ros: crate::ros_cmd::SimRosArgs::default(),
     };
     sim(&a)
 }

@@ -7,6 +7,7 @@ mod commands;
 mod picture;
 mod predict_eval;
 mod progress;
+mod ros_cmd;
 mod vision_cmd;
 
 use anyhow::Result;
@@ -45,6 +46,10 @@ enum Command {
         #[command(subcommand)]
         action: ModelsAction,
     },
+    /// The stack as a ROS 2 node over DDS (no ROS install needed): sensors in, /cmd_vel out.
+    Ros(ros_cmd::RosArgs),
+    /// Feed a `tagalong ros --record` recording back to the stack; compare its /cmd_vel.
+    Replay(ros_cmd::ReplayArgs),
     /// Score every predictor's hypotheses offline on simulated losses (minADE/minFDE, hit rate).
     PredictEval(predict_eval::PredictEvalArgs),
 }
@@ -76,5 +81,7 @@ fn main() -> Result<()> {
             action: ModelsAction::Fetch(a),
         }) => vision_cmd::run_models_fetch(&a),
         Some(Command::PredictEval(a)) => predict_eval::run(&a),
+        Some(Command::Ros(a)) => ros_cmd::ros(&a),
+        Some(Command::Replay(a)) => ros_cmd::replay(&a),
     }
 }

@@ -9,12 +9,13 @@
 use crate::operator::Operator;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-use tagalong_core::{DetectionFrame, Point2, Pose2, Twist};
+use tagalong_core::{DetectionFrame, Point2, Pose2, Stamp, Twist};
 use tagalong_eval::run_metrics::{CollisionMetrics, RunAccumulator, RunFacts};
+use tagalong_maps::World;
 pub use tagalong_eval::run_metrics::{Driver, RunMetrics};
 use tagalong_eval::{score_timeline, EvalConfig, SafetySample, TimelineSample, TimelineScore};
 use tagalong_prediction::PredictorKind;
-use tagalong_runtime::{Input, Stack, StackConfig, TickRecord};
+use tagalong_runtime::{Input, InputError, Stack, StackConfig, TickRecord};
 use tagalong_sim::{
     lidar_beams_on, Scenario, ScenarioError, SensorMessage, SensorPayload, Simulator,
     TruthFollower, TruthFrame,
@@ -42,6 +43,10 @@ pub struct RunOptions {
     /// Keep every sampled planner candidate in the trace (large: ~400 rollouts a sample);
     /// by default the trace keeps only the chosen one. Default false.
     pub trace_candidates: bool,
+    /// The simulated operator tags the target at the start (and re-tags per
+    /// `operator_retags`). False: nothing is tagged unless a tag comes from elsewhere (an
+    /// operator on the wire, `tagalong sim --ros --operator none`). Default true.
+    pub operator_tags: bool,
 }
 
 impl RunOptions {
@@ -59,6 +64,7 @@ impl RunOptions {
             trace_period_s: 0.2,
             operator_retags: true,
             trace_candidates: false,
+            operator_tags: true,
         }
     }
 }
@@ -198,6 +204,41 @@ fn people_clearance(truth: &TruthFrame, footprint: f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The robot's side of the closed loop: it takes the sensor messages and the operator's
+/// clicks and answers each control tick. The stack in process is one; a bridge that puts the
+/// messages on a wire to a stack elsewhere (`tagalong-ros-sim`) is another.
+pub trait Brain {
+    /// One sensor message or operator command.
+    fn on_input(&mut self, input: Input) -> Result<(), InputError>;
+    /// Called once per control tick before [`Brain::tick`] with the simulator's truth (the
+    /// in-process stack ignores it; a bridge paces the run to real time here and shows a test
+    /// operator on the wire where the target is).
+    fn before_tick(&mut self, _now: Stamp, _truth: &TruthFrame) {}
+    /// One control cycle at `now`.
+    fn tick(&mut self, now: Stamp) -> TickRecord;
+}
+
+impl<B: Brain + ?Sized> Brain for &mut B {
+    fn on_input(&mut self, input: Input) -> Result<(), InputError> {
+        (**self).on_input(input)
+    }
+    fn before_tick(&mut self, now: Stamp, truth: &TruthFrame) {
+        (**self).before_tick(now, truth)
+    }
+    fn tick(&mut self, now: Stamp) -> TickRecord {
+        (**self).tick(now)
+    }
+}
+
+impl Brain for Stack {
+    fn on_input(&mut self, input: Input) -> Result<(), InputError> {
+        Stack::on_input(self, input)
+    }
+    fn tick(&mut self, now: Stamp) -> TickRecord {
+        Stack::tick(self, now)
+    }
+}
+
 /// The stack's input for one simulated sensor message; a camera frame also comes back with
 /// its truth (for the operator and the evaluation).
 pub fn to_input(payload: SensorPayload) -> (Input, Option<(DetectionFrame, CameraTruth)>) {
@@ -214,7 +255,10 @@ pub fn to_input(payload: SensorPayload) -> (Input, Option<(DetectionFrame, Camer
 /// Hand one simulated sensor message to the stack; a camera frame comes back with its truth.
 /// A message the stack rejects is counted in its next tick's record (the simulator's hostile
 /// data, NaN ranges and all, is part of the test).
-pub fn deliver(stack: &mut Stack, payload: SensorPayload) -> Option<(DetectionFrame, CameraTruth)> {
+pub fn deliver<B: Brain + ?Sized>(
+    stack: &mut B,
+    payload: SensorPayload,
+) -> Option<(DetectionFrame, CameraTruth)> {
     let (input, frame) = to_input(payload);
     let _ = stack.on_input(input);
     frame
@@ -239,6 +283,22 @@ pub fn run_scenario(
     opts: &RunOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutput, ScenarioError> {
+    run_scenario_with(
+        scenario,
+        opts,
+        |cfg, world, start| Stack::new(cfg, world.grid.clone(), world.topo.clone(), start),
+        progress,
+    )
+}
+
+/// [`run_scenario`] with the robot's side of the loop made by `make_brain` from the stack's
+/// configuration (the scenario's robot filled in), the world and the true start pose.
+pub fn run_scenario_with<B: Brain>(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    make_brain: impl FnOnce(StackConfig, &World, Pose2) -> B,
+    progress: &mut dyn FnMut(f64),
+) -> Result<RunOutput, ScenarioError> {
     let mut scenario = scenario.clone();
     if let Some(d) = opts.duration_s {
         scenario.duration_s = d;
@@ -261,7 +321,7 @@ pub fn run_scenario(
         stack_cfg.safety.scan_timeout_s,
         stack_cfg.safety.odom_timeout_s,
     );
-    let mut stack = Stack::new(stack_cfg, world.grid.clone(), world.topo.clone(), start);
+    let mut stack = make_brain(stack_cfg, &world, start);
     let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
 
     let mut next_tick = 0.0;
@@ -289,6 +349,7 @@ pub fn run_scenario(
         }
         next_tick += period;
 
+        stack.before_tick(now, sim.truth());
         let t0 = Instant::now();
         let out = stack.tick(now);
         acc.latency_us(t0.elapsed().as_secs_f64() * 1e6);
@@ -301,7 +362,7 @@ pub fn run_scenario(
             && last_frame
                 .as_ref()
                 .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
-        if !tagged || retag_due {
+        if opts.operator_tags && (!tagged || retag_due) {
             if let Some((frame, ct)) = &last_frame {
                 if let Some((u, v)) = target_click(frame, ct, truth.target_id) {
                     let ok = stack.on_input(Input::TagAtPixel { u, v }).is_ok();

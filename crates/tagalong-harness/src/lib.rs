@@ -13,4 +13,6 @@ pub mod pool;
 pub mod prediction_eval;
 pub mod suites;
 
-pub use closed_loop::{run_scenario, Driver, RunOptions, RunOutput, TraceSample};
+pub use closed_loop::{
+    run_scenario, run_scenario_with, Brain, Driver, RunOptions, RunOutput, TraceSample,
+};

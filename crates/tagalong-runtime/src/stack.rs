@@ -117,6 +117,11 @@ impl Stack {
         &self.perception
     }
 
+    /// The localisation's correction of odometry (`/tf` map → odom for a ROS node).
+    pub fn map_from_odom(&self) -> Pose2 {
+        self.localization.map_from_odom
+    }
+
     /// Whether the predictor gave up since the last loss (a re-tag failure for the operator).
     pub fn prediction_spent(&self) -> bool {
         self.spent

@@ -1,0 +1,159 @@
+//! The node over real DDS sockets, in a network namespace of its own: the test re-executes
+//! itself under `unshare -n` (loopback only, multicast on), so discovery never leaves the
+//! machine. If the namespace cannot be made the test fails; `TAGALONG_SKIP_DDS=1` skips it.
+
+use std::process::Command;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tagalong_core::{LaserScan, Pose2, Stamp, WheelOdometry};
+use tagalong_ros::convert;
+use tagalong_ros::msg::*;
+use tagalong_ros::node::{self, NodeOptions};
+use tagalong_ros::topics::{self, Qos, Wire};
+use tagalong_runtime::{StackConfig, TickRecord};
+
+/// Run `test` in a fresh network namespace (re-executing this test binary there).
+fn in_network_namespace(name: &str, test: impl FnOnce()) {
+    if std::env::var_os("TAGALONG_IN_NETNS").is_some() {
+        for args in [["link", "set", "lo", "up"], ["link", "set", "lo", "multicast"]] {
+            let mut a: Vec<&str> = args.to_vec();
+            if a[3] == "multicast" {
+                a.push("on");
+            }
+            let ok = Command::new("ip").args(&a).status().is_ok_and(|s| s.success());
+            assert!(ok, "ip {a:?} failed inside the namespace");
+        }
+        let links = Command::new("ip").args(["-o", "link", "show"]).output().unwrap();
+        let links = String::from_utf8_lossy(&links.stdout);
+        assert_eq!(links.lines().count(), 1, "only loopback expected: {links}");
+        test();
+        return;
+    }
+    if std::env::var("TAGALONG_SKIP_DDS").as_deref() == Ok("1") {
+        eprintln!("{name}: SKIPPED (TAGALONG_SKIP_DDS=1)");
+        return;
+    }
+    let exe = std::env::current_exe().unwrap();
+    let status = Command::new("unshare")
+        .arg("-n")
+        .arg("--")
+        .arg(&exe)
+        .args(["--exact", name, "--nocapture", "--test-threads=1"])
+        .env("TAGALONG_IN_NETNS", "1")
+        .status();
+    match status {
+        Ok(s) if s.success() => {}
+        Ok(s) => panic!(
+            "{name} failed inside its network namespace, or `unshare -n` could not make one \
+             ({s}); a DDS test never runs on the host network (TAGALONG_SKIP_DDS=1 skips it)"
+        ),
+        Err(e) => panic!("cannot run `unshare -n` ({e}); TAGALONG_SKIP_DDS=1 skips DDS tests"),
+    }
+}
+
+#[test]
+fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly() {
+    in_network_namespace(
+        "the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly",
+        || {
+            let world = tagalong_maps::builtin_world("paper").unwrap();
+            let dir = std::env::temp_dir().join(format!("tagalong-ros-wire-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).unwrap();
+            let rec = dir.join("node.mcap");
+            let start = Pose2::new(2.0, 2.0, 0.0);
+            let opts = NodeOptions {
+                config: StackConfig::default(),
+                grid: Some(world.grid.clone()),
+                topo: world.topo.clone(),
+                start,
+                use_sim_time: true,
+                record: Some(rec.clone()),
+                domain_id: 42,
+            };
+            let stop = Arc::new(AtomicBool::new(false));
+            let node = {
+                let stop = Arc::clone(&stop);
+                std::thread::spawn(move || node::run(opts, &stop))
+            };
+
+            let wire = Wire::new(42).unwrap();
+            let clock = wire.writer::<Clock>(topics::CLOCK, Qos::SensorData).unwrap();
+            let odom = wire.writer::<Odometry>(topics::ODOM, Qos::SensorData).unwrap();
+            let scan = wire.writer::<LaserScanMsg>(topics::SCAN, Qos::SensorData).unwrap();
+            let mut cmd = wire.reader::<TwistMsg>(topics::CMD_VEL, Qos::Default).unwrap();
+            let mut records = wire.reader::<StringMsg>(topics::RECORD, Qos::Default).unwrap();
+
+            // Discovery: /clock at 0 until the node's first tick answers.
+            let t0 = Instant::now();
+            let mut got: Vec<TickRecord> = Vec::new();
+            while got.is_empty() {
+                assert!(t0.elapsed() < Duration::from_secs(30), "the node never answered");
+                clock.write(Clock::default()).unwrap();
+                std::thread::sleep(Duration::from_millis(50));
+                got.extend(
+                    records
+                        .take()
+                        .iter()
+                        .filter_map(|m| serde_json::from_str(&m.data).ok()),
+                );
+            }
+            let mut commands = cmd.take().len();
+            // 3 s of sim time at 10 Hz: odometry and a scan, then /clock; wait for each tick.
+            for k in 1..=30 {
+                let t = Stamp(k as f64 * 0.1);
+                odom.write(convert::odometry_msg(&WheelOdometry {
+                    stamp: t,
+                    odom_from_base: Pose2::IDENTITY,
+                    v: 0.0,
+                    omega: 0.0,
+                }))
+                .unwrap();
+                scan.write(convert::scan_msg(&LaserScan {
+                    stamp: t,
+                    angle_min: -1.5,
+                    angle_increment: 0.01,
+                    range_min: 0.1,
+                    range_max: 20.0,
+                    ranges: vec![5.0; 300],
+                }))
+                .unwrap();
+                std::thread::sleep(Duration::from_millis(5));
+                clock.write(Clock { clock: convert::time_of(t) }).unwrap();
+                let wait = Instant::now();
+                loop {
+                    assert!(wait.elapsed() < Duration::from_secs(5), "no tick at {t:?}");
+                    commands += cmd.take().len();
+                    let new: Vec<TickRecord> = records
+                        .take()
+                        .iter()
+                        .filter_map(|m| serde_json::from_str(&m.data).ok())
+                        .collect();
+                    got.extend(new);
+                    if got.last().is_some_and(|r| (r.stamp.secs() - t.secs()).abs() < 1e-6) {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            }
+            stop.store(true, Ordering::Relaxed);
+            let summary = node.join().unwrap().unwrap();
+            // The stop's zero twist reaches the reader too.
+            std::thread::sleep(Duration::from_millis(100));
+            commands += cmd.take().len();
+            assert!(summary.ticks >= 31, "{summary:?}");
+            assert!(commands as u64 >= summary.ticks, "{commands} commands, {summary:?}");
+            // Each tick at a published clock value, in order.
+            assert!(got.windows(2).all(|w| w[0].stamp < w[1].stamp));
+
+            let contents =
+                tagalong_ros::mcap::read_mcap(std::fs::File::open(&rec).unwrap()).unwrap();
+            assert!(contents.complete, "the recording was closed cleanly");
+            let report = tagalong_ros::replay::replay(&contents).unwrap();
+            assert_eq!(report.ticks as u64, summary.ticks);
+            assert!(report.reproduced(), "{:?}", report.first_difference);
+            assert!(report.inputs >= 60, "{} inputs replayed", report.inputs);
+            let _ = std::fs::remove_dir_all(&dir);
+        },
+    );
+}

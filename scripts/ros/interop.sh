@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# The DDS closed loop and interop test, in a network namespace of its own (only loopback, with
+# multicast) so that DDS discovery never leaves the machine:
+#   tagalong ros --use-sim-time --record  +  tagalong sim --ros --operator none  +  a Cyclone
+#   DDS peer (Python) that clicks the target on /clicked_point and watches /cmd_vel,
+#   /tagalong/target and /scan; then the simulator's metrics are checked, the recording is
+#   decoded with mcap-ros2-support, and `tagalong replay` must reproduce its /cmd_vel exactly.
+#
+# Usage: scripts/ros/interop.sh [--bin PATH] [--out DIR] [--duration S] [--rate X]
+# The namespace is made here (unshare -n, needs root or user namespaces). If it cannot be made
+# the script FAILS; TAGALONG_SKIP_DDS=1 skips it explicitly instead.
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
+BIN="$ROOT/target/release/tagalong"
+OUT="$ROOT/out/ros-interop"
+DURATION=40
+RATE=4
+SCENARIO=paper-6
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --bin) BIN="$2"; shift 2 ;;
+    --out) OUT="$2"; shift 2 ;;
+    --duration) DURATION="$2"; shift 2 ;;
+    --rate) RATE="$2"; shift 2 ;;
+    --scenario) SCENARIO="$2"; shift 2 ;;
+    *) echo "unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+
+if [ "${TAGALONG_IN_NETNS:-}" != 1 ]; then
+  if [ "${TAGALONG_SKIP_DDS:-0}" = 1 ]; then
+    echo "== DDS interop test SKIPPED (TAGALONG_SKIP_DDS=1) =="
+    exit 0
+  fi
+  PY="$("$ROOT/scripts/ros/venv.sh")"
+  if ! unshare -n true 2>/dev/null; then
+    echo "interop.sh: cannot create a network namespace (unshare -n); refusing to run DDS" \
+         "discovery on the host network. Run as root, or set TAGALONG_SKIP_DDS=1 to skip." >&2
+    exit 1
+  fi
+  exec unshare -n env TAGALONG_IN_NETNS=1 PEER_PY="$PY" "$0" --bin "$BIN" --out "$OUT" \
+    --duration "$DURATION" --rate "$RATE" --scenario "$SCENARIO"
+fi
+
+# Inside the namespace: loopback only, with multicast.
+ip link set lo up
+ip link set lo multicast on
+others="$(ip -o link show | awk -F': ' '{print $2}' | grep -v '^lo$' || true)"
+if [ -n "$others" ]; then
+  echo "interop.sh: the namespace has other interfaces ($others); refusing" >&2
+  exit 1
+fi
+
+rm -rf "$OUT"; mkdir -p "$OUT"
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+
+echo "== tagalong ros --use-sim-time (records $OUT/node.mcap) =="
+"$BIN" ros --use-sim-time --world paper --record "$OUT/node.mcap" >"$OUT/node.log" 2>&1 &
+NODE=$!; pids+=("$NODE")
+"$PEER_PY" "$ROOT/scripts/ros/peer.py" --out "$OUT/peer.json" >"$OUT/peer.log" 2>&1 &
+PEER=$!; pids+=("$PEER")
+echo "== tagalong sim --ros --operator none ($SCENARIO, ${DURATION} s at rate $RATE) =="
+"$BIN" sim --ros --operator none --scenario "$SCENARIO" --duration "$DURATION" --rate "$RATE" \
+  --out "$OUT/sim" --ros-record "$OUT/sim.mcap" 2>&1 | tee "$OUT/sim.log"
+kill -INT "$NODE"
+node_rc=0; wait "$NODE" || node_rc=$?
+peer_rc=0; wait "$PEER" || peer_rc=$?
+pids=()
+cat "$OUT/node.log"
+cat "$OUT/peer.log"
+[ "$node_rc" = 0 ] || { echo "interop.sh: tagalong ros exited $node_rc on SIGINT" >&2; exit 1; }
+[ "$peer_rc" = 0 ] || { echo "interop.sh: the Cyclone DDS peer failed" >&2; exit 1; }
+
+echo "== the simulator's metrics =="
+"$PEER_PY" "$ROOT/scripts/ros/check_run.py" "$OUT/sim"
+echo "== the recording decodes with mcap-ros2-support =="
+"$PEER_PY" "$ROOT/scripts/ros/check_mcap.py" "$OUT/node.mcap" /scan /odom /cmd_vel /tagalong/target
+echo "== tagalong replay reproduces /cmd_vel =="
+"$BIN" replay "$OUT/node.mcap" --out "$OUT/replay"
+echo "== DDS interop test passed =="
