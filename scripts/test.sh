@@ -20,6 +20,13 @@ python3 scripts/check_module_cycles.py
 echo "== cargo test --workspace =="
 cargo test --workspace --no-fail-fast "$@"
 
+# The DDS closed loop and interop test (docs/ros.md): the node, the simulator on the wire and a
+# Cyclone DDS Python peer, in a network namespace the script makes itself; the peer's venv is
+# installed into the cache on first use. TAGALONG_SKIP_DDS=1 skips it explicitly.
+echo "== scripts/ros/interop.sh (DDS closed loop, Cyclone DDS peer, MCAP, replay) =="
+scripts/ros/interop.sh --bin "${CARGO_TARGET_DIR:-target}/debug/tagalong" --rate 0 \
+  --out "${CARGO_TARGET_DIR:-target}/ros-interop"
+
 # The pure-Rust tract backend's tests: opt-in, since tract adds ≈15 min to a clean build on
 # 2 cores (docs/benchmarks.md, vision).
 if [ "${TAGALONG_TEST_TRACT:-0}" = 1 ]; then

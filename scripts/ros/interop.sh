@@ -56,11 +56,15 @@ pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
 
+echo "== the Cyclone DDS peer (Python) =="
+"$PEER_PY" "$ROOT/scripts/ros/peer.py" --out "$OUT/peer.json" --ready "$OUT/peer.ready" \
+  >"$OUT/peer.log" 2>&1 &
+PEER=$!; pids+=("$PEER")
+for _ in $(seq 600); do [ -f "$OUT/peer.ready" ] && break; sleep 0.1; done
+[ -f "$OUT/peer.ready" ] || { cat "$OUT/peer.log"; echo "interop.sh: the peer did not start" >&2; exit 1; }
 echo "== tagalong ros --use-sim-time (records $OUT/node.mcap) =="
 "$BIN" ros --use-sim-time --world paper --record "$OUT/node.mcap" >"$OUT/node.log" 2>&1 &
 NODE=$!; pids+=("$NODE")
-"$PEER_PY" "$ROOT/scripts/ros/peer.py" --out "$OUT/peer.json" >"$OUT/peer.log" 2>&1 &
-PEER=$!; pids+=("$PEER")
 echo "== tagalong sim --ros --operator none ($SCENARIO, ${DURATION} s at rate $RATE) =="
 "$BIN" sim --ros --operator none --scenario "$SCENARIO" --duration "$DURATION" --rate "$RATE" \
   --out "$OUT/sim" --ros-record "$OUT/sim.mcap" 2>&1 | tee "$OUT/sim.log"

@@ -40,6 +40,7 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=600.0, help="wall s in all")
     ap.add_argument("--quiet-end", type=float, default=8.0,
                     help="wall s without /scan (after some) that end the watch")
+    ap.add_argument("--ready", help="file to create once the peer's endpoints exist")
     args = ap.parse_args()
 
     dp = DomainParticipant(0)
@@ -59,15 +60,24 @@ def main() -> int:
     truth = None
     last_click_wall = 0.0
     last_scan_wall = None
+    if args.ready:
+        # The readers exist; give discovery a moment, then tell the test to start the rest.
+        time.sleep(1.0)
+        open(args.ready, "w").write("ready\n")
     t0 = time.monotonic()
+    last_report = t0
     while time.monotonic() - t0 < args.timeout:
         busy = False
         for s in r_scan.take(N=100):
+            if not isinstance(s, LaserScan):
+                continue
             seen["scans"] += 1
             seen["scan_beams"] = len(s.ranges)
             last_scan_wall = time.monotonic()
             busy = True
         for c in r_cmd.take(N=100):
+            if not isinstance(c, Twist):
+                continue
             seen["cmd_vel"] += 1
             speed = abs(c.linear.x)
             seen["max_speed_mps"] = max(seen["max_speed_mps"], speed)
@@ -75,9 +85,13 @@ def main() -> int:
                 seen["cmd_vel_moving"] += 1
             busy = True
         for p in r_truth.take(N=100):
+            if not isinstance(p, PointStamped):
+                continue
             truth = p
             busy = True
         for tgt in r_target.take(N=100):
+            if not isinstance(tgt, PoseStamped):
+                continue
             seen["targets"] += 1
             if seen["first_target_sim_s"] is None:
                 seen["first_target_sim_s"] = stamp_s(tgt.header)
@@ -87,6 +101,8 @@ def main() -> int:
                 seen["target_truth_error_m"].append((dx * dx + dy * dy) ** 0.5)
             busy = True
         for st in r_state.take(N=100):
+            if not isinstance(st, String):
+                continue
             seen["states"] += 1
             seen["last_state"] = st.data
             if "tag" in st.data and "fail" in st.data:
@@ -105,6 +121,11 @@ def main() -> int:
             seen["clicks"] += 1
             seen["click_sim_s"].append(stamp_s(truth.header))
             last_click_wall = now
+        if now - last_report > 5.0:
+            last_report = now
+            print(f"peer: {now - t0:.0f} s: scans {seen['scans']} cmd_vel {seen['cmd_vel']} "
+                  f"targets {seen['targets']} clicks {seen['clicks']} truth {truth is not None}",
+                  flush=True)
         if last_scan_wall is not None and now - last_scan_wall > args.quiet_end:
             break
         if not busy:

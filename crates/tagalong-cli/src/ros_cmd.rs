@@ -107,7 +107,11 @@ pub fn ros(a: &RosArgs) -> Result<()> {
     eprintln!(
         "tagalong ros: domain {}, {} time{}",
         opts.domain_id,
-        if opts.use_sim_time { "sim (/clock)" } else { "wall" },
+        if opts.use_sim_time {
+            "sim (/clock)"
+        } else {
+            "wall"
+        },
         match &opts.grid {
             Some(_) => ", map from file".to_string(),
             None => ", waiting for /map".to_string(),
@@ -133,7 +137,8 @@ pub struct ReplayArgs {
 
 pub fn replay(a: &ReplayArgs) -> Result<()> {
     crate::checks::prepare_out_dir("--out", &a.out)?;
-    let file = std::fs::File::open(&a.file).with_context(|| format!("opening {}", a.file.display()))?;
+    let file =
+        std::fs::File::open(&a.file).with_context(|| format!("opening {}", a.file.display()))?;
     let contents = tagalong_ros::mcap::read_mcap(std::io::BufReader::new(file))
         .with_context(|| format!("reading {}", a.file.display()))?;
     let report = tagalong_ros::replay::replay(&contents)
@@ -185,12 +190,19 @@ pub fn replay(a: &ReplayArgs) -> Result<()> {
 }
 
 /// The believed robot path and the target's estimates over the map.
-fn replay_picture(grid: &tagalong_core::OccupancyGrid, r: &tagalong_ros::replay::ReplayReport) -> String {
+fn replay_picture(
+    grid: &tagalong_core::OccupancyGrid,
+    r: &tagalong_ros::replay::ReplayReport,
+) -> String {
     let mut scene = Scene::for_grid(grid, 20.0);
     if let Some(t) = &r.topo {
         scene.draw_lanes(t, "#56B4E9");
     }
-    let robot: Vec<_> = r.records.iter().map(|t| t.map_from_base.translation()).collect();
+    let robot: Vec<_> = r
+        .records
+        .iter()
+        .map(|t| t.map_from_base.translation())
+        .collect();
     scene.polyline(&robot, &Style::new("#D55E00", 0.06));
     for t in &r.records {
         if let Some(e) = &t.target.estimate {
@@ -253,7 +265,9 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
     let scenario = load_scenario(&a.scenario)?;
     let mut opts = run_options(a)?;
     opts.operator_tags = r.operator == OperatorArg::Sim;
-    let world = scenario.resolve_world().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let world = scenario
+        .resolve_world()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(p) = &r.ros_record {
         crate::checks::prepare_out_file("--ros-record", p)?;
     }
@@ -267,25 +281,26 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
         "sim --ros: waiting for `tagalong ros --use-sim-time` on domain {}",
         bridge_opts.domain_id
     );
-    let mut bridge = WireBrain::connect(&world.grid, opts.stack.robot.control_period_s, bridge_opts)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    eprintln!("sim --ros: node answered; running {} at rate {rate}", scenario.name);
-    let mut start_err = None;
-    let run = run_scenario_with(
-        &scenario,
-        &opts,
-        |_, _, start| {
-            if let Err(e) = bridge.send_initial_pose(start) {
-                start_err = Some(e);
-            }
-            &mut bridge
-        },
-        &mut |_| {},
+    // The operator's "2D Pose Estimate" is the robot's true start pose (as in process).
+    let start = tagalong_sim::Simulator::new(&scenario, world.clone(), a.seed)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .truth()
+        .robot
+        .map_from_base;
+    let mut bridge = WireBrain::connect(
+        &world.grid,
+        start,
+        opts.stack.robot.control_period_s,
+        bridge_opts,
     )
     .map_err(|e| anyhow::anyhow!("{e}"))?;
-    if let Some(e) = start_err {
-        bail!("sending /initialpose: {e}");
-    }
+    eprintln!(
+        "sim --ros: node answered; running {} at rate {rate}",
+        scenario.name
+    );
+    let brain = &mut bridge;
+    let run = run_scenario_with(&scenario, &opts, move |_, _, _| brain, &mut |_| {})
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     bridge.finish().map_err(|e| anyhow::anyhow!("{e}"))?;
     write_run(&a.out, &scenario, &run)?;
     crate::commands::print_summary(&run);
@@ -293,10 +308,17 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
     let lat = latency_summary(&stats.scan_to_cmd_us);
     println!(
         "  wire: {} ticks, {} missed; scan → /cmd_vel p50 {:.0} µs, p99 {:.0} µs ({} samples)",
-        stats.ticks, stats.missed, lat.0, lat.1, stats.scan_to_cmd_us.len()
+        stats.ticks,
+        stats.missed,
+        lat.0,
+        lat.1,
+        stats.scan_to_cmd_us.len()
     );
     write_wire_stats(&a.out, stats)?;
-    println!("wrote {}/{{metrics.json,trace.json,events.json,run.svg,wire.json}}", a.out.display());
+    println!(
+        "wrote {}/{{metrics.json,trace.json,events.json,run.svg,wire.json}}",
+        a.out.display()
+    );
     Ok(())
 }
 
@@ -317,6 +339,9 @@ fn write_wire_stats(out: &Path, s: &tagalong_ros_sim::BridgeStats) -> Result<()>
         "missed_ticks": s.missed,
         "scan_to_cmd_vel_us": {"p50": p50, "p99": p99, "samples": s.scan_to_cmd_us.len()},
     });
-    std::fs::write(out.join("wire.json"), serde_json::to_string_pretty(&j)? + "\n")
-        .with_context(|| format!("writing {}/wire.json", out.display()))
+    std::fs::write(
+        out.join("wire.json"),
+        serde_json::to_string_pretty(&j)? + "\n",
+    )
+    .with_context(|| format!("writing {}/wire.json", out.display()))
 }

@@ -11,9 +11,9 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 use tagalong_core::{DetectionFrame, Point2, Pose2, Stamp, Twist};
 use tagalong_eval::run_metrics::{CollisionMetrics, RunAccumulator, RunFacts};
-use tagalong_maps::World;
 pub use tagalong_eval::run_metrics::{Driver, RunMetrics};
 use tagalong_eval::{score_timeline, EvalConfig, SafetySample, TimelineSample, TimelineScore};
+use tagalong_maps::World;
 use tagalong_prediction::PredictorKind;
 use tagalong_runtime::{Input, InputError, Stack, StackConfig, TickRecord};
 use tagalong_sim::{

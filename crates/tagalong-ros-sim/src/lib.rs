@@ -82,6 +82,7 @@ struct Out {
     map: Writer<OccupancyGridMsg>,
     initial_pose: Writer<PoseWithCovarianceStamped>,
     pixel: Writer<PointStamped>,
+    click: Writer<PointStamped>,
     tag: Writer<Int32>,
     truth: Writer<PointStamped>,
 }
@@ -104,10 +105,12 @@ pub struct WireBrain {
 }
 
 impl WireBrain {
-    /// Join the domain, publish `/map`, and wait for the node's first tick (the bridge sends
-    /// `/clock` at 0 until it answers).
+    /// Join the domain, publish `/map`, give the robot's true start pose on `/initialpose`
+    /// (the operator's "2D Pose Estimate", once the node's reader is matched), and wait for
+    /// the node's first tick (the bridge sends `/clock` at 0 until it answers).
     pub fn connect(
         grid: &OccupancyGrid,
+        start: Pose2,
         period_s: f64,
         opts: BridgeOptions,
     ) -> Result<Self, BridgeError> {
@@ -122,11 +125,12 @@ impl WireBrain {
             map: wire.writer(topics::MAP, Qos::Latched)?,
             initial_pose: wire.writer(topics::INITIAL_POSE, Qos::Default)?,
             pixel: wire.writer(topics::PIXEL_CLICK, Qos::Default)?,
+            click: wire.writer(topics::CLICKED_POINT, Qos::Default)?,
             tag: wire.writer(topics::TAG, Qos::Default)?,
             truth: wire.writer(topics::SIM_TARGET_TRUTH, Qos::Default)?,
         };
-        let cmd_vel = wire.reader(topics::CMD_VEL, Qos::Default)?;
-        let mut records = wire.reader(topics::RECORD, Qos::Default)?;
+        let cmd_vel: Reader<TwistMsg> = wire.reader(topics::CMD_VEL, Qos::Default)?;
+        let mut records: Reader<StringMsg> = wire.reader(topics::RECORD, Qos::Default)?;
         let mut rec = match &opts.record {
             Some(p) => Some(Recorder::create(p.clone())?),
             None => None,
@@ -137,6 +141,26 @@ impl WireBrain {
             r.message(topics::MAP, &map, Time::default())?;
         }
         let t0 = Instant::now();
+        while out.initial_pose.matched() == 0 {
+            if t0.elapsed().as_secs_f64() > opts.connect_timeout_s {
+                return Err(BridgeError::NoNode {
+                    domain: opts.domain_id,
+                    secs: opts.connect_timeout_s,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let mut pose = PoseWithCovarianceStamped {
+            header: Header::new(Time::default(), convert::frames::MAP),
+            ..Default::default()
+        };
+        pose.pose.pose = convert::pose_of(start);
+        out.initial_pose.write(pose.clone())?;
+        if let Some(r) = &mut rec {
+            r.message(topics::INITIAL_POSE, &pose, Time::default())?;
+        }
+        // The pose is on its way before the first /clock makes the node tick.
+        std::thread::sleep(Duration::from_millis(200));
         let first = loop {
             if t0.elapsed().as_secs_f64() > opts.connect_timeout_s {
                 return Err(BridgeError::NoNode {
@@ -172,13 +196,8 @@ impl WireBrain {
         })
     }
 
-    /// The operator's "2D Pose Estimate": the robot's true start pose on `/initialpose`,
-    /// once the node's reader is matched.
+    /// Send an operator's pose estimate.
     pub fn send_initial_pose(&mut self, map_from_base: Pose2) -> Result<(), BridgeError> {
-        let t0 = Instant::now();
-        while self.out.initial_pose.matched() == 0 && t0.elapsed().as_secs_f64() < 10.0 {
-            std::thread::sleep(Duration::from_millis(20));
-        }
         let mut m = PoseWithCovarianceStamped {
             header: Header::new(self.now, convert::frames::MAP),
             ..Default::default()
@@ -246,6 +265,14 @@ impl WireBrain {
                 let _ = self.out.pixel.write(m.clone());
                 self.record(topics::PIXEL_CLICK, &m);
             }
+            Input::TagAtMap { x, y } => {
+                let m = PointStamped {
+                    header: Header::new(self.now, convert::frames::MAP),
+                    point: Point { x, y, z: 0.0 },
+                };
+                let _ = self.out.click.write(m.clone());
+                self.record(topics::CLICKED_POINT, &m);
+            }
             Input::TagImageTrack(id) => {
                 let m = Int32 {
                     data: i32::try_from(id).unwrap_or(i32::MAX),
@@ -268,9 +295,10 @@ impl Brain for WireBrain {
     fn on_input(&mut self, input: Input) -> Result<(), InputError> {
         // Operator commands go out at once; sensor messages at the next tick's time.
         match input {
-            Input::TagAtPixel { .. } | Input::TagImageTrack(_) | Input::InitialPose { .. } => {
-                self.send(input)
-            }
+            Input::TagAtPixel { .. }
+            | Input::TagAtMap { .. }
+            | Input::TagImageTrack(_)
+            | Input::InitialPose { .. } => self.send(input),
             other => self.queued.push(other),
         }
         Ok(())
@@ -280,7 +308,8 @@ impl Brain for WireBrain {
         self.now = convert::time_of(now);
         if self.opts.rate > 0.0 {
             let (wall0, sim0) = *self.wall_start.get_or_insert((Instant::now(), now.secs()));
-            let due = wall0 + Duration::from_secs_f64(((now.secs() - sim0) / self.opts.rate).max(0.0));
+            let due =
+                wall0 + Duration::from_secs_f64(((now.secs() - sim0) / self.opts.rate).max(0.0));
             if let Some(wait) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(wait);
             }

@@ -146,14 +146,21 @@ pub fn tag_input(m: &Int32) -> Result<Input, ConvertError> {
         .map_err(|_| bad("/tagalong/tag", "data", "a track id is not negative"))
 }
 
-/// `/clicked_point` (rviz's Publish Point): tag the tracked person nearest the point.
+/// `/clicked_point` (rviz's Publish Point, frame `map`): tag the tracked person nearest the
+/// point (within 1.5 m, the stack's rule).
 pub fn clicked_point_input(m: &PointStamped) -> Result<Input, ConvertError> {
-    let _ = m;
-    Err(bad(
-        "/clicked_point",
-        "point",
-        "tagging at a map point is not wired yet",
-    ))
+    let (x, y) = (m.point.x, m.point.y);
+    if !(x.is_finite() && y.is_finite()) {
+        return Err(bad("/clicked_point", "point", "not finite"));
+    }
+    if !m.header.frame_id.is_empty() && m.header.frame_id != frames::MAP {
+        return Err(bad(
+            "/clicked_point",
+            "header.frame_id",
+            format!("{:?}: only `map` clicks can tag", m.header.frame_id),
+        ));
+    }
+    Ok(Input::TagAtMap { x, y })
 }
 
 /// `/camera/image_raw_mouse_left`: a click in pixel coordinates (rqt_image_view).
@@ -503,7 +510,13 @@ pub fn state_text(r: &TickRecord) -> String {
     let mode = r
         .prediction
         .as_ref()
-        .map(|p| format!(" predicting {:?} ({} hypotheses)", p.mode, p.hypotheses.len()))
+        .map(|p| {
+            format!(
+                " predicting {:?} ({} hypotheses)",
+                p.mode,
+                p.hypotheses.len()
+            )
+        })
         .unwrap_or_default();
     format!(
         "t={:.2} target {target}{mode}; safety {:?}; plan {:?}; cmd v={:.2} m/s ω={:.2} rad/s",
@@ -609,7 +622,11 @@ pub fn markers_msg(r: &TickRecord) -> MarkerArray {
     if let Some(pred) = &r.prediction {
         for (i, h) in pred.hypotheses.iter().enumerate() {
             markers.push(Marker {
-                points: h.points.iter().map(|tp| point3(tp.position, 0.05)).collect(),
+                points: h
+                    .points
+                    .iter()
+                    .map(|tp| point3(tp.position, 0.05))
+                    .collect(),
                 color: ColorRgba {
                     a: (0.3 + 0.7 * h.weight) as f32,
                     ..color(1.0, 0.6, 0.0)
@@ -620,7 +637,11 @@ pub fn markers_msg(r: &TickRecord) -> MarkerArray {
     }
     if let Some(c) = &r.plan.chosen {
         markers.push(Marker {
-            points: c.trajectory.iter().map(|p| point3(p.translation(), 0.02)).collect(),
+            points: c
+                .trajectory
+                .iter()
+                .map(|p| point3(p.translation(), 0.02))
+                .collect(),
             color: color(0.1, 0.8, 0.2),
             ..base("trajectory", 0, marker::LINE_STRIP)
         });
@@ -650,7 +671,13 @@ mod tests {
             let back = stamp_of(time_of(stamp_of(t)));
             assert!((back.secs() - stamp_of(t).secs()).abs() < 1e-6);
         }
-        assert_eq!(time_of(Stamp(12.1)), Time { sec: 12, nanosec: 100_000_000 });
+        assert_eq!(
+            time_of(Stamp(12.1)),
+            Time {
+                sec: 12,
+                nanosec: 100_000_000
+            }
+        );
         assert_eq!(time_of(Stamp(f64::NAN)), Time::default());
         assert_eq!(time_of(Stamp(-1.5)).sec, -2);
     }
@@ -787,7 +814,8 @@ mod tests {
 
     #[test]
     fn a_grid_round_trips_through_map_and_a_bad_map_is_refused() {
-        let mut g = OccupancyGrid::new(4, 3, 0.05, Pose2::new(-1.0, 2.0, 0.0), OccupancyState::Free);
+        let mut g =
+            OccupancyGrid::new(4, 3, 0.05, Pose2::new(-1.0, 2.0, 0.0), OccupancyState::Free);
         g.cells[5] = OccupancyState::Occupied;
         g.cells[7] = OccupancyState::Unknown;
         let back = grid_of(&grid_msg(&g, Time::default())).unwrap();
@@ -799,6 +827,27 @@ mod tests {
         let mut m = grid_msg(&g, Time::default());
         m.info.resolution = f32::NAN;
         assert!(grid_of(&m).is_err());
+    }
+
+    #[test]
+    fn a_map_click_tags_at_its_point_and_other_frames_are_refused() {
+        let mut m = PointStamped {
+            header: Header::new(Time::default(), "map"),
+            point: Point {
+                x: 3.0,
+                y: -1.0,
+                z: 0.0,
+            },
+        };
+        assert_eq!(
+            clicked_point_input(&m),
+            Ok(Input::TagAtMap { x: 3.0, y: -1.0 })
+        );
+        m.header.frame_id = "base_link".into();
+        assert!(clicked_point_input(&m).is_err());
+        m.header.frame_id = "map".into();
+        m.point.x = f64::NAN;
+        assert!(clicked_point_input(&m).is_err());
     }
 
     #[test]

@@ -733,7 +733,8 @@ pub fn from_cdr<M: RosMessage>(bytes: &[u8]) -> Result<M, CdrError> {
         0x0000 => rustdds::cdr_encoding::from_bytes::<M, byteorder::BigEndian>(body),
         k => return Err(CdrError::Encapsulation(k)),
     };
-    r.map(|(m, _)| m).map_err(|e| CdrError::Decode(e.to_string()))
+    r.map(|(m, _)| m)
+        .map_err(|e| CdrError::Decode(e.to_string()))
 }
 
 #[cfg(test)]
@@ -742,10 +743,7 @@ mod tests {
 
     #[test]
     fn dds_type_names_follow_the_ros2_convention() {
-        assert_eq!(
-            LASER_SCAN.dds_type(),
-            "sensor_msgs::msg::dds_::LaserScan_"
-        );
+        assert_eq!(LASER_SCAN.dds_type(), "sensor_msgs::msg::dds_::LaserScan_");
         assert_eq!(TWIST.dds_type(), "geometry_msgs::msg::dds_::Twist_");
     }
 

@@ -89,7 +89,12 @@ impl Recorder {
         }
     }
 
-    pub fn message<M: RosMessage>(&mut self, topic: &str, m: &M, now: Time) -> Result<(), NodeError> {
+    pub fn message<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        m: &M,
+        now: Time,
+    ) -> Result<(), NodeError> {
         let data = crate::msg::to_cdr(m);
         let t = convert::nanos_of(now);
         let def = M::DEF;
@@ -228,7 +233,12 @@ impl Readers {
         v.extend(self.points.take().into_iter().map(Inbound::Points));
         v.extend(self.camera_info.take().into_iter().map(Inbound::CameraInfo));
         v.extend(self.detections.take().into_iter().map(Inbound::Detections));
-        v.extend(self.initial_pose.take().into_iter().map(Inbound::InitialPose));
+        v.extend(
+            self.initial_pose
+                .take()
+                .into_iter()
+                .map(Inbound::InitialPose),
+        );
         v.extend(self.clicked.take().into_iter().map(Inbound::ClickedPoint));
         v.extend(self.tag.take().into_iter().map(Inbound::Tag));
         v.extend(self.pixel.take().into_iter().map(Inbound::PixelClick));
@@ -384,7 +394,12 @@ pub fn run(opts: NodeOptions, stop: &AtomicBool) -> Result<NodeSummary, NodeErro
     Ok(summary)
 }
 
-fn publish(w: &Writers, rec: &mut Option<Recorder>, out: &Outbound, now: Time) -> Result<(), NodeError> {
+fn publish(
+    w: &Writers,
+    rec: &mut Option<Recorder>,
+    out: &Outbound,
+    now: Time,
+) -> Result<(), NodeError> {
     w.cmd_vel.write(out.cmd_vel)?;
     if let Some(t) = &out.target {
         w.target.write(t.clone())?;

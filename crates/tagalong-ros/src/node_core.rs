@@ -229,17 +229,9 @@ mod tests {
 
     #[test]
     fn without_a_map_inputs_are_refused_and_a_map_message_starts_the_stack() {
-        let mut core = NodeCore::new(
-            StackConfig::default(),
-            None,
-            paper_topo(),
-            Pose2::IDENTITY,
-        );
+        let mut core = NodeCore::new(StackConfig::default(), None, paper_topo(), Pose2::IDENTITY);
         let odom = Inbound::Odom(Odometry::default());
-        assert_eq!(
-            core.on_message(&odom),
-            Err(InboundError::NoMap("odometry"))
-        );
+        assert_eq!(core.on_message(&odom), Err(InboundError::NoMap("odometry")));
         assert!(core.tick(Time::default()).is_none());
         let grid = OccupancyGrid::new(
             40,
@@ -262,12 +254,7 @@ mod tests {
 
     #[test]
     fn detections_need_the_camera_size_first() {
-        let mut core = NodeCore::new(
-            StackConfig::default(),
-            None,
-            paper_topo(),
-            Pose2::IDENTITY,
-        );
+        let mut core = NodeCore::new(StackConfig::default(), None, paper_topo(), Pose2::IDENTITY);
         let d = Inbound::Detections(Detection2DArray::default());
         assert_eq!(core.on_message(&d), Err(InboundError::NoCameraInfo));
         let bad = Inbound::CameraInfo(CameraInfo::default());

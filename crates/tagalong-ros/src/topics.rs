@@ -88,7 +88,8 @@ pub struct Wire {
 
 impl Wire {
     pub fn new(domain_id: u16) -> Result<Self, WireError> {
-        let participant = DomainParticipant::new(domain_id).map_err(|e| WireError(e.to_string()))?;
+        let participant =
+            DomainParticipant::new(domain_id).map_err(|e| WireError(e.to_string()))?;
         let qos = QosPolicyBuilder::new().build();
         let publisher = participant
             .create_publisher(&qos)
@@ -103,13 +104,26 @@ impl Wire {
         })
     }
 
-    fn topic<M: RosMessage>(&self, name: &str, qos: &QosPolicies) -> Result<rustdds::Topic, WireError> {
+    fn topic<M: RosMessage>(
+        &self,
+        name: &str,
+        qos: &QosPolicies,
+    ) -> Result<rustdds::Topic, WireError> {
         self.participant
-            .create_topic(dds_topic_name(name), M::DEF.dds_type(), qos, TopicKind::NoKey)
+            .create_topic(
+                dds_topic_name(name),
+                M::DEF.dds_type(),
+                qos,
+                TopicKind::NoKey,
+            )
             .map_err(|e| WireError(format!("topic {name}: {e}")))
     }
 
-    pub fn writer<M: RosMessage>(&self, name: &'static str, qos: Qos) -> Result<Writer<M>, WireError> {
+    pub fn writer<M: RosMessage>(
+        &self,
+        name: &'static str,
+        qos: Qos,
+    ) -> Result<Writer<M>, WireError> {
         let q = qos.policies();
         let topic = self.topic::<M>(name, &q)?;
         let inner = self
@@ -123,7 +137,11 @@ impl Wire {
         })
     }
 
-    pub fn reader<M: RosMessage>(&self, name: &'static str, qos: Qos) -> Result<Reader<M>, WireError> {
+    pub fn reader<M: RosMessage>(
+        &self,
+        name: &'static str,
+        qos: Qos,
+    ) -> Result<Reader<M>, WireError> {
         let q = qos.policies();
         let topic = self.topic::<M>(name, &q)?;
         let inner = self

@@ -16,15 +16,24 @@ use tagalong_runtime::{StackConfig, TickRecord};
 /// Run `test` in a fresh network namespace (re-executing this test binary there).
 fn in_network_namespace(name: &str, test: impl FnOnce()) {
     if std::env::var_os("TAGALONG_IN_NETNS").is_some() {
-        for args in [["link", "set", "lo", "up"], ["link", "set", "lo", "multicast"]] {
+        for args in [
+            ["link", "set", "lo", "up"],
+            ["link", "set", "lo", "multicast"],
+        ] {
             let mut a: Vec<&str> = args.to_vec();
             if a[3] == "multicast" {
                 a.push("on");
             }
-            let ok = Command::new("ip").args(&a).status().is_ok_and(|s| s.success());
+            let ok = Command::new("ip")
+                .args(&a)
+                .status()
+                .is_ok_and(|s| s.success());
             assert!(ok, "ip {a:?} failed inside the namespace");
         }
-        let links = Command::new("ip").args(["-o", "link", "show"]).output().unwrap();
+        let links = Command::new("ip")
+            .args(["-o", "link", "show"])
+            .output()
+            .unwrap();
         let links = String::from_utf8_lossy(&links.stdout);
         assert_eq!(links.lines().count(), 1, "only loopback expected: {links}");
         test();
@@ -58,7 +67,8 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
         "the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly",
         || {
             let world = tagalong_maps::builtin_world("paper").unwrap();
-            let dir = std::env::temp_dir().join(format!("tagalong-ros-wire-{}", std::process::id()));
+            let dir =
+                std::env::temp_dir().join(format!("tagalong-ros-wire-{}", std::process::id()));
             std::fs::create_dir_all(&dir).unwrap();
             let rec = dir.join("node.mcap");
             let start = Pose2::new(2.0, 2.0, 0.0);
@@ -78,17 +88,30 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
             };
 
             let wire = Wire::new(42).unwrap();
-            let clock = wire.writer::<Clock>(topics::CLOCK, Qos::SensorData).unwrap();
-            let odom = wire.writer::<Odometry>(topics::ODOM, Qos::SensorData).unwrap();
-            let scan = wire.writer::<LaserScanMsg>(topics::SCAN, Qos::SensorData).unwrap();
-            let mut cmd = wire.reader::<TwistMsg>(topics::CMD_VEL, Qos::Default).unwrap();
-            let mut records = wire.reader::<StringMsg>(topics::RECORD, Qos::Default).unwrap();
+            let clock = wire
+                .writer::<Clock>(topics::CLOCK, Qos::SensorData)
+                .unwrap();
+            let odom = wire
+                .writer::<Odometry>(topics::ODOM, Qos::SensorData)
+                .unwrap();
+            let scan = wire
+                .writer::<LaserScanMsg>(topics::SCAN, Qos::SensorData)
+                .unwrap();
+            let mut cmd = wire
+                .reader::<TwistMsg>(topics::CMD_VEL, Qos::Default)
+                .unwrap();
+            let mut records = wire
+                .reader::<StringMsg>(topics::RECORD, Qos::Default)
+                .unwrap();
 
             // Discovery: /clock at 0 until the node's first tick answers.
             let t0 = Instant::now();
             let mut got: Vec<TickRecord> = Vec::new();
             while got.is_empty() {
-                assert!(t0.elapsed() < Duration::from_secs(30), "the node never answered");
+                assert!(
+                    t0.elapsed() < Duration::from_secs(30),
+                    "the node never answered"
+                );
                 clock.write(Clock::default()).unwrap();
                 std::thread::sleep(Duration::from_millis(50));
                 got.extend(
@@ -119,7 +142,11 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
                 }))
                 .unwrap();
                 std::thread::sleep(Duration::from_millis(5));
-                clock.write(Clock { clock: convert::time_of(t) }).unwrap();
+                clock
+                    .write(Clock {
+                        clock: convert::time_of(t),
+                    })
+                    .unwrap();
                 let wait = Instant::now();
                 loop {
                     assert!(wait.elapsed() < Duration::from_secs(5), "no tick at {t:?}");
@@ -130,7 +157,10 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
                         .filter_map(|m| serde_json::from_str(&m.data).ok())
                         .collect();
                     got.extend(new);
-                    if got.last().is_some_and(|r| (r.stamp.secs() - t.secs()).abs() < 1e-6) {
+                    if got
+                        .last()
+                        .is_some_and(|r| (r.stamp.secs() - t.secs()).abs() < 1e-6)
+                    {
                         break;
                     }
                     std::thread::sleep(Duration::from_millis(1));
@@ -142,7 +172,10 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
             std::thread::sleep(Duration::from_millis(100));
             commands += cmd.take().len();
             assert!(summary.ticks >= 31, "{summary:?}");
-            assert!(commands as u64 >= summary.ticks, "{commands} commands, {summary:?}");
+            assert!(
+                commands as u64 >= summary.ticks,
+                "{commands} commands, {summary:?}"
+            );
             // Each tick at a published clock value, in order.
             assert!(got.windows(2).all(|w| w[0].stamp < w[1].stamp));
 
