@@ -77,7 +77,7 @@ struct Out {
     odom: Writer<Odometry>,
     imu: Writer<Imu>,
     camera_info: Writer<CameraInfo>,
-    detections: Writer<Detection2DArray>,
+    person_detections: Writer<PersonDetections>,
     clock: Writer<Clock>,
     map: Writer<OccupancyGridMsg>,
     initial_pose: Writer<PoseWithCovarianceStamped>,
@@ -120,7 +120,7 @@ impl WireBrain {
             odom: wire.writer(topics::ODOM, Qos::SensorData)?,
             imu: wire.writer(topics::IMU, Qos::SensorData)?,
             camera_info: wire.writer(topics::CAMERA_INFO, Qos::SensorData)?,
-            detections: wire.writer(topics::DETECTIONS, Qos::SensorData)?,
+            person_detections: wire.writer(topics::PERSON_DETECTIONS, Qos::SensorData)?,
             clock: wire.writer(topics::CLOCK, Qos::SensorData)?,
             map: wire.writer(topics::MAP, Qos::Latched)?,
             initial_pose: wire.writer(topics::INITIAL_POSE, Qos::Default)?,
@@ -253,9 +253,12 @@ impl WireBrain {
                 };
                 let _ = self.out.camera_info.write(info.clone());
                 self.record(topics::CAMERA_INFO, &info);
-                let m = convert::detections_msg(&f);
-                let _ = self.out.detections.write(m.clone());
-                self.record(topics::DETECTIONS, &m);
+                // The simulated camera's frames carry appearance embeddings (as the
+                // in-process detector and embedder's do), which vision_msgs cannot: they go
+                // on /tagalong/detections.
+                let p = convert::person_detections_msg(&f);
+                let _ = self.out.person_detections.write(p.clone());
+                self.record(topics::PERSON_DETECTIONS, &p);
             }
             Input::TagAtPixel { u, v } => {
                 let m = PointStamped {

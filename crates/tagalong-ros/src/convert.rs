@@ -294,6 +294,54 @@ pub fn detections_input(m: &Detection2DArray, image: (u32, u32)) -> Input {
     })
 }
 
+/// `/tagalong/detections`: a frame with its embeddings, as the stack's detection frame.
+pub fn person_detections_input(m: &PersonDetections) -> Result<Input, ConvertError> {
+    if m.image_width == 0 || m.image_height == 0 {
+        return Err(bad(
+            "/tagalong/detections",
+            "image_width",
+            "zero image size",
+        ));
+    }
+    Ok(Input::Detections(DetectionFrame {
+        stamp: stamp_of(m.header.stamp),
+        image_width: m.image_width,
+        image_height: m.image_height,
+        detections: m
+            .detections
+            .iter()
+            .map(|d| Detection {
+                bbox: PixelBox::new(d.x_min, d.y_min, d.x_max, d.y_max),
+                score: d.score,
+                class_id: d.class_id,
+                embedding: (!d.embedding.is_empty()).then(|| d.embedding.clone()),
+            })
+            .collect(),
+    }))
+}
+
+/// A detection frame with its embeddings as `/tagalong/detections`.
+pub fn person_detections_msg(frame: &DetectionFrame) -> PersonDetections {
+    PersonDetections {
+        header: Header::new(time_of(frame.stamp), frames::CAMERA),
+        image_width: frame.image_width,
+        image_height: frame.image_height,
+        detections: frame
+            .detections
+            .iter()
+            .map(|d| PersonDetection {
+                x_min: d.bbox.x_min,
+                y_min: d.bbox.y_min,
+                x_max: d.bbox.x_max,
+                y_max: d.bbox.y_max,
+                score: d.score,
+                class_id: d.class_id,
+                embedding: d.embedding.clone().unwrap_or_default(),
+            })
+            .collect(),
+    }
+}
+
 /// A detection frame as `/detections` (the simulator's camera, or a test).
 pub fn detections_msg(frame: &DetectionFrame) -> Detection2DArray {
     let header = Header::new(time_of(frame.stamp), frames::CAMERA);
@@ -810,6 +858,27 @@ mod tests {
             Input::Detections(back) => assert!(back.detections.is_empty()),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn person_detections_keep_their_embeddings() {
+        let frame = DetectionFrame {
+            stamp: Stamp(2.5),
+            image_width: 640,
+            image_height: 480,
+            detections: vec![Detection {
+                bbox: PixelBox::new(100.0, 50.0, 140.0, 250.0),
+                score: 0.8,
+                class_id: 0,
+                embedding: Some(vec![0.5, -0.25, 1.0]),
+            }],
+        };
+        let m = person_detections_msg(&frame);
+        let back: PersonDetections = from_cdr(&to_cdr(&m)).unwrap();
+        assert_eq!(person_detections_input(&back), Ok(Input::Detections(frame)));
+        let mut zero = m;
+        zero.image_width = 0;
+        assert!(person_detections_input(&zero).is_err());
     }
 
     #[test]

@@ -699,6 +699,42 @@ pub static MARKER_ARRAY: MsgDef = MsgDef {
 };
 ros_message!(MarkerArray, MARKER_ARRAY);
 
+// ---- tagalong_msgs: person detections with appearance embeddings ----
+
+/// One person box with its appearance embedding (vision_msgs has no field for one).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PersonDetection {
+    pub x_min: f64,
+    pub y_min: f64,
+    pub x_max: f64,
+    pub y_max: f64,
+    pub score: f64,
+    pub class_id: u32,
+    /// Empty when the detector has no embedder.
+    pub embedding: Vec<f32>,
+}
+pub static PERSON_DETECTION: MsgDef = MsgDef {
+    name: "tagalong_msgs/msg/PersonDetection",
+    fields: "float64 x_min\nfloat64 y_min\nfloat64 x_max\nfloat64 y_max\nfloat64 score\nuint32 class_id\nfloat32[] embedding\n",
+    deps: &[],
+};
+
+/// One camera frame's person detections with embeddings and the image size: what the
+/// in-process detector and embedder produce, on the wire (`/tagalong/detections`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PersonDetections {
+    pub header: Header,
+    pub image_width: u32,
+    pub image_height: u32,
+    pub detections: Vec<PersonDetection>,
+}
+pub static PERSON_DETECTIONS: MsgDef = MsgDef {
+    name: "tagalong_msgs/msg/PersonDetections",
+    fields: "std_msgs/Header header\nuint32 image_width\nuint32 image_height\ntagalong_msgs/PersonDetection[] detections\n",
+    deps: &[&HEADER, &PERSON_DETECTION],
+};
+ros_message!(PersonDetections, PERSON_DETECTIONS);
+
 /// Why bytes did not decode as a message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CdrError {

@@ -128,6 +128,7 @@ pub fn inbound_topic(m: &Inbound) -> &'static str {
         Inbound::Imu(_) => topics::IMU,
         Inbound::CameraInfo(_) => topics::CAMERA_INFO,
         Inbound::Detections(_) => topics::DETECTIONS,
+        Inbound::PersonDetections(_) => topics::PERSON_DETECTIONS,
         Inbound::InitialPose(_) => topics::INITIAL_POSE,
         Inbound::ClickedPoint(_) => topics::CLICKED_POINT,
         Inbound::Tag(_) => topics::TAG,
@@ -147,6 +148,7 @@ pub fn record_inbound(rec: &mut Recorder, m: &Inbound, now: Time) -> Result<(), 
         Inbound::Imu(x) => rec.message(t, x, now),
         Inbound::CameraInfo(x) => rec.message(t, x, now),
         Inbound::Detections(x) => rec.message(t, x, now),
+        Inbound::PersonDetections(x) => rec.message(t, x, now),
         Inbound::InitialPose(x) => rec.message(t, x, now),
         Inbound::ClickedPoint(x) | Inbound::PixelClick(x) => rec.message(t, x, now),
         Inbound::Tag(x) => rec.message(t, x, now),
@@ -164,6 +166,7 @@ pub fn decode_inbound(topic: &str, data: &[u8]) -> Option<Result<Inbound, CdrErr
         topics::IMU => from_cdr(data).map(Inbound::Imu),
         topics::CAMERA_INFO => from_cdr(data).map(Inbound::CameraInfo),
         topics::DETECTIONS => from_cdr(data).map(Inbound::Detections),
+        topics::PERSON_DETECTIONS => from_cdr(data).map(Inbound::PersonDetections),
         topics::INITIAL_POSE => from_cdr(data).map(Inbound::InitialPose),
         topics::CLICKED_POINT => from_cdr(data).map(Inbound::ClickedPoint),
         topics::TAG => from_cdr(data).map(Inbound::Tag),
@@ -185,6 +188,7 @@ struct Readers {
     imu: Reader<Imu>,
     camera_info: Reader<CameraInfo>,
     detections: Reader<Detection2DArray>,
+    person_detections: Reader<PersonDetections>,
     initial_pose: Reader<PoseWithCovarianceStamped>,
     clicked: Reader<PointStamped>,
     tag: Reader<Int32>,
@@ -202,6 +206,7 @@ impl Readers {
             imu: wire.reader(topics::IMU, Qos::SensorData)?,
             camera_info: wire.reader(topics::CAMERA_INFO, Qos::SensorData)?,
             detections: wire.reader(topics::DETECTIONS, Qos::SensorData)?,
+            person_detections: wire.reader(topics::PERSON_DETECTIONS, Qos::SensorData)?,
             initial_pose: wire.reader(topics::INITIAL_POSE, Qos::Default)?,
             clicked: wire.reader(topics::CLICKED_POINT, Qos::Default)?,
             tag: wire.reader(topics::TAG, Qos::Default)?,
@@ -217,9 +222,27 @@ impl Readers {
         })
     }
 
-    /// Everything that arrived, in a fixed topic order (clock first, then the map, sensors,
-    /// operator commands).
+    /// Everything that arrived: `/clock`, the map and camera info first, then the sensor
+    /// messages in the
+    /// order of their stamps (a turn can hold several topics' messages; the odometry filter
+    /// wants them in time order, as they were taken), then operator commands.
     fn take(&mut self) -> Vec<Inbound> {
+        let mut v = self.take_by_topic();
+        v.sort_by_key(|m| match sensor_stamp(m) {
+            None if matches!(
+                m,
+                Inbound::Clock(_) | Inbound::Map(_) | Inbound::CameraInfo(_)
+            ) =>
+            {
+                (0, Time::default())
+            }
+            Some(t) => (1, t),
+            None => (2, Time::default()),
+        });
+        v
+    }
+
+    fn take_by_topic(&mut self) -> Vec<Inbound> {
         let mut v = Vec::new();
         if let Some(c) = &mut self.clock {
             v.extend(c.take().into_iter().map(Inbound::Clock));
@@ -234,6 +257,12 @@ impl Readers {
         v.extend(self.camera_info.take().into_iter().map(Inbound::CameraInfo));
         v.extend(self.detections.take().into_iter().map(Inbound::Detections));
         v.extend(
+            self.person_detections
+                .take()
+                .into_iter()
+                .map(Inbound::PersonDetections),
+        );
+        v.extend(
             self.initial_pose
                 .take()
                 .into_iter()
@@ -243,6 +272,19 @@ impl Readers {
         v.extend(self.tag.take().into_iter().map(Inbound::Tag));
         v.extend(self.pixel.take().into_iter().map(Inbound::PixelClick));
         v
+    }
+}
+
+/// The stamp of a sensor message (None: clock, map, camera info or an operator command).
+fn sensor_stamp(m: &Inbound) -> Option<Time> {
+    match m {
+        Inbound::Scan(x) => Some(x.header.stamp),
+        Inbound::Points(x) => Some(x.header.stamp),
+        Inbound::Odom(x) => Some(x.header.stamp),
+        Inbound::Imu(x) => Some(x.header.stamp),
+        Inbound::Detections(x) => Some(x.header.stamp),
+        Inbound::PersonDetections(x) => Some(x.header.stamp),
+        _ => None,
     }
 }
 

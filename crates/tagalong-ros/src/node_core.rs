@@ -18,6 +18,7 @@ pub enum Inbound {
     Imu(Imu),
     CameraInfo(CameraInfo),
     Detections(Detection2DArray),
+    PersonDetections(PersonDetections),
     InitialPose(PoseWithCovarianceStamped),
     ClickedPoint(PointStamped),
     Tag(Int32),
@@ -60,6 +61,9 @@ pub struct NodeCore {
     start: Pose2,
     stack: Option<Stack>,
     camera_size: Option<(u32, u32)>,
+    /// Whether `/tagalong/detections` (with embeddings) arrived: `/detections` is then
+    /// ignored, or each frame would count twice.
+    with_embeddings: bool,
 }
 
 impl NodeCore {
@@ -71,6 +75,7 @@ impl NodeCore {
             start,
             stack: None,
             camera_size: None,
+            with_embeddings: false,
         };
         if let Some(g) = grid {
             core.start_stack(g);
@@ -115,9 +120,14 @@ impl NodeCore {
             Inbound::Points(p) => convert::point_cloud_input(p)?,
             Inbound::Odom(o) => convert::odometry_input(o),
             Inbound::Imu(i) => convert::imu_input(i),
+            Inbound::Detections(_) if self.with_embeddings => return Ok(()),
             Inbound::Detections(d) => {
                 let size = self.camera_size.ok_or(InboundError::NoCameraInfo)?;
                 convert::detections_input(d, size)
+            }
+            Inbound::PersonDetections(d) => {
+                self.with_embeddings = true;
+                convert::person_detections_input(d)?
             }
             Inbound::InitialPose(p) => convert::initial_pose_input(p),
             Inbound::ClickedPoint(p) => convert::clicked_point_input(p)?,
@@ -162,6 +172,7 @@ fn kind(m: &Inbound) -> &'static str {
         Inbound::Imu(_) => "IMU sample",
         Inbound::CameraInfo(_) => "camera info",
         Inbound::Detections(_) => "detections",
+        Inbound::PersonDetections(_) => "person detections",
         Inbound::InitialPose(_) => "initial pose",
         Inbound::ClickedPoint(_) => "clicked point",
         Inbound::Tag(_) => "tag",

@@ -18,6 +18,8 @@ pub const ODOM: &str = "/odom";
 pub const IMU: &str = "/imu/data";
 pub const CAMERA_INFO: &str = "/camera/camera_info";
 pub const DETECTIONS: &str = "/detections";
+/// Detections with appearance embeddings (tagalong_msgs/PersonDetections).
+pub const PERSON_DETECTIONS: &str = "/tagalong/detections";
 pub const INITIAL_POSE: &str = "/initialpose";
 pub const CLOCK: &str = "/clock";
 pub const CLICKED_POINT: &str = "/clicked_point";
