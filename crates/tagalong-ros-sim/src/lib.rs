@@ -288,8 +288,6 @@ impl WireBrain {
             }
             // The simulator has no 3-D LiDAR; a cloud would go on /points.
             Input::PointCloud { .. } => {}
-            #[allow(unreachable_patterns)]
-            _ => {}
         }
     }
 }
