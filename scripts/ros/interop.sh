@@ -42,14 +42,9 @@ if [ "${TAGALONG_IN_NETNS:-}" != 1 ]; then
     --duration "$DURATION" --rate "$RATE" --scenario "$SCENARIO"
 fi
 
-# Inside the namespace: loopback only, with multicast.
-ip link set lo up
-ip link set lo multicast on
-others="$(ip -o link show | awk -F': ' '{print $2}' | grep -v '^lo$' || true)"
-if [ -n "$others" ]; then
-  echo "interop.sh: the namespace has other interfaces ($others); refusing" >&2
-  exit 1
-fi
+# Inside the namespace: loopback up with multicast, and nothing else (python, not iproute2,
+# which a fresh machine may lack).
+python3 "$ROOT/scripts/ros/lo_up.py"
 
 rm -rf "$OUT"; mkdir -p "$OUT"
 pids=()

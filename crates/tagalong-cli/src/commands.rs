@@ -37,7 +37,7 @@ pub struct SimArgs {
     #[arg(long)]
     pub trace_candidates: bool,
     #[command(flatten)]
-    pub ros: crate::ros_cmd::SimRosArgs,
+    pub ros: crate::ros_args::SimRosArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, serde::Serialize, serde::Deserialize)]
@@ -142,9 +142,6 @@ fn run_title(run: &RunOutput) -> String {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
-    if a.ros.ros {
-        return crate::ros_cmd::sim_ros(a);
-    }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
     let opts = run_options(a)?;
@@ -226,7 +223,7 @@ pub fn demo() -> Result<()> {
         config: None,
         out: PathBuf::from("out/demo"),
         trace_candidates: false,
-        ros: crate::ros_cmd::SimRosArgs::default(),
+        ros: crate::ros_args::SimRosArgs::default(),
     };
     sim(&a)
 }

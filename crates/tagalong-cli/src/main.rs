@@ -7,6 +7,7 @@ mod commands;
 mod picture;
 mod predict_eval;
 mod progress;
+mod ros_args;
 mod ros_cmd;
 mod vision_cmd;
 
@@ -64,6 +65,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         None => commands::demo(),
+        Some(Command::Sim(a)) if a.ros.ros => ros_cmd::sim_ros(&a),
         Some(Command::Sim(a)) => commands::sim(&a),
         Some(Command::Bench(a)) => bench::main(&a),
         Some(Command::Scenario(a)) => commands::scenario(&a),

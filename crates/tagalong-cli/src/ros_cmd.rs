@@ -2,6 +2,7 @@
 //! back, its /cmd_vel compared) and `tagalong sim --ros` (the simulator on the wire).
 
 use crate::commands::{load_scenario, load_stack_config, run_options, write_run, SimArgs};
+use crate::ros_args::OperatorArg;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -216,46 +217,6 @@ fn replay_picture(
         r.identical, r.ticks
     ));
     scene.to_svg()
-}
-
-/// `tagalong sim --ros` and its options (flattened into `tagalong sim`).
-#[derive(clap::Args, Clone)]
-pub struct SimRosArgs {
-    /// Run the simulator as the robot on the wire: publish its sensors over DDS and take
-    /// /cmd_vel from a `tagalong ros --use-sim-time` node.
-    #[arg(long)]
-    pub ros: bool,
-    /// With --ros: sim seconds per wall second (0: as fast as the node answers).
-    #[arg(long, default_value_t = 1.0, requires = "ros")]
-    pub rate: f64,
-    /// With --ros: `sim` tags (and re-tags) the target by clicking its box; `none` leaves
-    /// tagging to an operator on the wire.
-    #[arg(long, value_enum, default_value = "sim", requires = "ros")]
-    pub operator: OperatorArg,
-    /// With --ros: record what the simulator sends and receives to this MCAP file.
-    #[arg(long = "ros-record", requires = "ros")]
-    pub ros_record: Option<PathBuf>,
-    /// With --ros: DDS domain; default `ROS_DOMAIN_ID` or 0.
-    #[arg(long = "ros-domain", requires = "ros")]
-    pub ros_domain: Option<u16>,
-}
-
-impl Default for SimRosArgs {
-    fn default() -> Self {
-        Self {
-            ros: false,
-            rate: 1.0,
-            operator: OperatorArg::Sim,
-            ros_record: None,
-            ros_domain: None,
-        }
-    }
-}
-
-#[derive(clap::ValueEnum, Clone, Copy, PartialEq, Eq)]
-pub enum OperatorArg {
-    Sim,
-    None,
 }
 
 pub fn sim_ros(a: &SimArgs) -> Result<()> {

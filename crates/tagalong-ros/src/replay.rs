@@ -143,3 +143,98 @@ pub fn replay(c: &McapContents) -> Result<ReplayReport, ReplayError> {
     }
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mcap::{read_mcap, McapWriter};
+    use crate::msg::{to_cdr, RosMessage, Time};
+    use crate::node_core::Inbound;
+    use tagalong_core::{LaserScan, Stamp, WheelOdometry};
+
+    fn json<T: serde::Serialize>(v: &T) -> Vec<u8> {
+        serde_json::to_vec(v).unwrap()
+    }
+
+    fn put<M: RosMessage>(w: &mut McapWriter<Vec<u8>>, topic: &str, m: &M, t: Time) {
+        w.channel(topic, M::DEF.name, &M::DEF.ros2msg_schema())
+            .unwrap();
+        let ns = convert::nanos_of(t);
+        w.message(topic, ns, ns, &to_cdr(m)).unwrap();
+    }
+
+    /// A recording made the way the node makes one (a core ticking on a 10 Hz clock), with
+    /// the command of tick `tamper` (if any) changed.
+    fn recording(tamper: Option<usize>) -> Vec<u8> {
+        let world = tagalong_maps::builtin_world("paper").unwrap();
+        let cfg = StackConfig::default();
+        let start = Pose2::new(6.0, 5.0, 0.0);
+        let mut core = NodeCore::new(
+            cfg.clone(),
+            Some(world.grid.clone()),
+            world.topo.clone(),
+            start,
+        );
+        let mut w = McapWriter::new(Vec::new(), "test").unwrap();
+        w.attachment(attachment::CONFIG, "", 0, &json(&cfg))
+            .unwrap();
+        w.attachment(attachment::TOPO, "", 0, &json(&world.topo))
+            .unwrap();
+        w.attachment(attachment::START, "", 0, &json(&start))
+            .unwrap();
+        w.attachment(attachment::GRID, "", 0, &json(&world.grid))
+            .unwrap();
+        for k in 1..=20 {
+            let t = Stamp(k as f64 * 0.1);
+            let now = convert::time_of(t);
+            let odom = convert::odometry_msg(&WheelOdometry {
+                stamp: t,
+                odom_from_base: Pose2::IDENTITY,
+                v: 0.0,
+                omega: 0.0,
+            });
+            let scan = convert::scan_msg(&LaserScan {
+                stamp: t,
+                angle_min: -1.5,
+                angle_increment: 0.01,
+                range_min: 0.1,
+                range_max: 20.0,
+                ranges: (0..300).map(|i| 2.0 + 0.01 * i as f32).collect(),
+            });
+            let _ = core.on_message(&Inbound::Odom(odom.clone()));
+            put(&mut w, topics::ODOM, &odom, now);
+            let _ = core.on_message(&Inbound::Scan(scan.clone()));
+            put(&mut w, topics::SCAN, &scan, now);
+            let mut cmd = core.tick(now).unwrap().cmd_vel;
+            if tamper == Some(k - 1) {
+                cmd.angular.z += 1e-9;
+            }
+            put(&mut w, topics::CMD_VEL, &cmd, now);
+        }
+        w.finish().unwrap()
+    }
+
+    #[test]
+    fn a_faithful_recording_replays_every_command_bit_for_bit() {
+        let r = replay(&read_mcap(recording(None).as_slice()).unwrap()).unwrap();
+        assert_eq!((r.ticks, r.identical, r.inputs), (20, 20, 40));
+        assert!(r.reproduced());
+    }
+
+    #[test]
+    fn a_changed_command_is_reported_as_the_first_difference() {
+        let r = replay(&read_mcap(recording(Some(7)).as_slice()).unwrap()).unwrap();
+        assert!(!r.reproduced());
+        let d = r.first_difference.unwrap();
+        assert_eq!(d.tick, 7);
+        assert!((d.stamp_s - 0.8).abs() < 1e-9);
+        assert_eq!(r.identical, 19);
+    }
+
+    #[test]
+    fn a_recording_without_the_nodes_attachments_is_refused() {
+        let w = McapWriter::new(Vec::new(), "test").unwrap();
+        let c = read_mcap(w.finish().unwrap().as_slice()).unwrap();
+        assert!(matches!(replay(&c), Err(ReplayError::Missing(_))));
+    }
+}

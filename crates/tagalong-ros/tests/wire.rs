@@ -16,26 +16,14 @@ use tagalong_runtime::{StackConfig, TickRecord};
 /// Run `test` in a fresh network namespace (re-executing this test binary there).
 fn in_network_namespace(name: &str, test: impl FnOnce()) {
     if std::env::var_os("TAGALONG_IN_NETNS").is_some() {
-        for args in [
-            ["link", "set", "lo", "up"],
-            ["link", "set", "lo", "multicast"],
-        ] {
-            let mut a: Vec<&str> = args.to_vec();
-            if a[3] == "multicast" {
-                a.push("on");
-            }
-            let ok = Command::new("ip")
-                .args(&a)
-                .status()
-                .is_ok_and(|s| s.success());
-            assert!(ok, "ip {a:?} failed inside the namespace");
-        }
-        let links = Command::new("ip")
-            .args(["-o", "link", "show"])
-            .output()
-            .unwrap();
-        let links = String::from_utf8_lossy(&links.stdout);
-        assert_eq!(links.lines().count(), 1, "only loopback expected: {links}");
+        // Loopback up with multicast, and no other interface (scripts/ros/lo_up.py: an
+        // ioctl, so no iproute2 is needed).
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scripts/ros/lo_up.py");
+        let ok = Command::new("python3")
+            .arg(script)
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "{script} failed inside the namespace");
         test();
         return;
     }
