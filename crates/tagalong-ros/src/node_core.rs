@@ -264,6 +264,28 @@ mod tests {
     }
 
     #[test]
+    fn a_click_on_nobody_says_why() {
+        let world = tagalong_maps::builtin_world("paper").unwrap();
+        let mut core = NodeCore::new(
+            StackConfig::default(),
+            Some(world.grid),
+            world.topo,
+            Pose2::new(6.0, 5.0, 0.0),
+        );
+        let click = Inbound::ClickedPoint(PointStamped {
+            header: Header::new(Time::default(), "map"),
+            point: Point {
+                x: 8.0,
+                y: 5.0,
+                z: 0.0,
+            },
+        });
+        let err = core.on_message(&click).unwrap_err();
+        assert!(matches!(err, InboundError::Input(_)), "{err:?}");
+        assert!(err.to_string().contains("tag"), "{err}");
+    }
+
+    #[test]
     fn detections_need_the_camera_size_first() {
         let mut core = NodeCore::new(StackConfig::default(), None, paper_topo(), Pose2::IDENTITY);
         let d = Inbound::Detections(Detection2DArray::default());
