@@ -26,6 +26,18 @@ cargo test --workspace --no-fail-fast "$@"
 echo "== scripts/ros/interop.sh (DDS closed loop, Cyclone DDS peer, MCAP, replay) =="
 scripts/ros/interop.sh --bin "${CARGO_TARGET_DIR:-target}/debug/tagalong" --rate 0 \
   --out "${CARGO_TARGET_DIR:-target}/ros-interop"
+# The operator's dashboard in a real browser: headless Chromium (installed from Debian when
+# missing) loads the page from `tagalong sim --serve --operator none`, tags a person by a
+# click and checks the stack's target, the stop button, pause/step, the token rules, and a
+# screenshot (docs/dashboard.md). It uses the binary `cargo test` just built.
+# TAGALONG_BROWSER=0 skips the step.
+if [ "${TAGALONG_BROWSER:-1}" != 0 ]; then
+  scripts/setup_browser.sh
+  target_dir="${CARGO_TARGET_DIR:-target}"
+  echo "== the dashboard in a real browser =="
+  python3 scripts/dashboard_browser_test.py --bin "$target_dir/debug/tagalong" \
+    --out "$target_dir/dashboard-test"
+fi
 
 # The pure-Rust tract backend's tests: opt-in, since tract adds ≈15 min to a clean build on
 # 2 cores (docs/benchmarks.md, vision).

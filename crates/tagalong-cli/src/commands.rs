@@ -38,6 +38,8 @@ pub struct SimArgs {
     pub trace_candidates: bool,
     #[command(flatten)]
     pub ros: crate::ros_args::SimRosArgs,
+    #[command(flatten)]
+    pub serve: crate::serve_args::ServeArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, serde::Serialize, serde::Deserialize)]
@@ -96,6 +98,7 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
         .map(|d| crate::checks::duration("--duration", d))
         .transpose()?;
     opts.trace_candidates = a.trace_candidates;
+    opts.simulated_operator = a.serve.operator == crate::serve_args::OperatorArg::Sim;
     Ok(opts)
 }
 
@@ -224,6 +227,7 @@ pub fn demo() -> Result<()> {
         out: PathBuf::from("out/demo"),
         trace_candidates: false,
         ros: crate::ros_args::SimRosArgs::default(),
+        serve: crate::serve_args::ServeArgs::default(),
     };
     sim(&a)
 }

@@ -9,6 +9,8 @@ mod predict_eval;
 mod progress;
 mod ros_args;
 mod ros_cmd;
+mod serve_args;
+mod serve_cmd;
 mod vision_cmd;
 
 use anyhow::Result;
@@ -66,6 +68,7 @@ fn main() -> Result<()> {
     match cli.command {
         None => commands::demo(),
         Some(Command::Sim(a)) if a.ros.ros => ros_cmd::sim_ros(&a),
+        Some(Command::Sim(a)) if a.serve.serve.is_some() => serve_cmd::sim_serve(&a),
         Some(Command::Sim(a)) => commands::sim(&a),
         Some(Command::Bench(a)) => bench::main(&a),
         Some(Command::Scenario(a)) => commands::scenario(&a),

@@ -2,13 +2,13 @@
 //! back, its /cmd_vel compared) and `tagalong sim --ros` (the simulator on the wire).
 
 use crate::commands::{load_scenario, load_stack_config, run_options, write_run, SimArgs};
-use crate::ros_args::OperatorArg;
+use crate::serve_args::OperatorArg;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use tagalong_core::Pose2;
-use tagalong_harness::run_scenario_with;
+use tagalong_harness::{run_scenario_with, LoopControl};
 use tagalong_ros::node::NodeOptions;
 use tagalong_ros_sim::{BridgeOptions, WireBrain};
 use tagalong_viz::{Scene, Style};
@@ -221,11 +221,15 @@ fn replay_picture(
 
 pub fn sim_ros(a: &SimArgs) -> Result<()> {
     let r = &a.ros;
+    if a.serve.serve.is_some() {
+        bail!("--ros and --serve: the dashboard is not wired to the simulator on the wire");
+    }
     crate::checks::prepare_out_dir("--out", &a.out)?;
-    let rate = crate::checks::finite_in("--rate", r.rate, 0.0, 1000.0, false)?;
+    // 0: as fast as the node answers (lockstep keeps the run the same).
+    let rate = crate::checks::finite_in("--rate", a.serve.rate, 0.0, 1000.0, false)?;
     let scenario = load_scenario(&a.scenario)?;
     let mut opts = run_options(a)?;
-    opts.operator_tags = r.operator == OperatorArg::Sim;
+    opts.simulated_operator = a.serve.operator == OperatorArg::Sim;
     let world = scenario
         .resolve_world()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -260,8 +264,14 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
         scenario.name
     );
     let brain = &mut bridge;
-    let run = run_scenario_with(&scenario, &opts, move |_, _, _| brain, &mut |_| {})
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let run = run_scenario_with(
+        &scenario,
+        &opts,
+        move |_, _, _| brain,
+        &mut |_| {},
+        &mut |_| LoopControl::Continue,
+    )
+    .map_err(|e| anyhow::anyhow!("{e}"))?;
     bridge.finish().map_err(|e| anyhow::anyhow!("{e}"))?;
     write_run(&a.out, &scenario, &run)?;
     crate::commands::print_summary(&run);

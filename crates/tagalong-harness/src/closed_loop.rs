@@ -43,10 +43,10 @@ pub struct RunOptions {
     /// Keep every sampled planner candidate in the trace (large: ~400 rollouts a sample);
     /// by default the trace keeps only the chosen one. Default false.
     pub trace_candidates: bool,
-    /// The simulated operator tags the target at the start (and re-tags per
-    /// `operator_retags`). False: nothing is tagged unless a tag comes from elsewhere (an
-    /// operator on the wire, `tagalong sim --ros --operator none`). Default true.
-    pub operator_tags: bool,
+    /// The simulated operator tags the target at the start (and re-tags it when
+    /// `operator_retags`). False leaves tagging to someone else: a person at a dashboard,
+    /// through [`run_scenario_observed`]'s observer. Default true.
+    pub simulated_operator: bool,
 }
 
 impl RunOptions {
@@ -64,7 +64,7 @@ impl RunOptions {
             trace_period_s: 0.2,
             operator_retags: true,
             trace_candidates: false,
-            operator_tags: true,
+            simulated_operator: true,
         }
     }
 }
@@ -277,27 +277,60 @@ pub fn target_click(
     frame.detections.get(i).map(|d| d.bbox.center())
 }
 
+/// What an observer of the closed loop sees after each tick (a live dashboard): the stack
+/// itself, to hand it operator inputs (they act on the next tick), this tick's record, the
+/// truth, and the latest camera frame with its truth.
+pub struct LoopView<'a, B = Stack> {
+    pub stack: &'a mut B,
+    pub tick: &'a TickRecord,
+    pub truth: &'a TruthFrame,
+    pub frame: Option<&'a (DetectionFrame, CameraTruth)>,
+}
+
+/// Whether the closed loop goes on after an observer saw a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LoopControl {
+    Continue,
+    /// End the run now (its output covers the time simulated so far).
+    Finish,
+}
+
 /// Run one scenario to the end. `progress` is called with the fraction done now and then.
 pub fn run_scenario(
     scenario: &Scenario,
     opts: &RunOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutput, ScenarioError> {
+    run_scenario_observed(scenario, opts, progress, &mut |_| LoopControl::Continue)
+}
+
+/// [`run_scenario`] with an observer called after every tick; it may block (to pace the run
+/// at real time, or pause it) and hand the stack operator inputs. The observer never changes
+/// a run it only watches: the same seed gives the same run.
+pub fn run_scenario_observed(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(f64),
+    observer: &mut dyn FnMut(LoopView<'_>) -> LoopControl,
+) -> Result<RunOutput, ScenarioError> {
     run_scenario_with(
         scenario,
         opts,
         |cfg, world, start| Stack::new(cfg, world.grid.clone(), world.topo.clone(), start),
         progress,
+        observer,
     )
 }
 
-/// [`run_scenario`] with the robot's side of the loop made by `make_brain` from the stack's
-/// configuration (the scenario's robot filled in), the world and the true start pose.
+/// [`run_scenario_observed`] with the robot's side of the loop made by `make_brain` from the
+/// stack's configuration (the scenario's robot filled in), the world and the true start pose:
+/// the in-process [`Stack`], or a bridge to a stack elsewhere (`tagalong-ros-sim`).
 pub fn run_scenario_with<B: Brain>(
     scenario: &Scenario,
     opts: &RunOptions,
     make_brain: impl FnOnce(StackConfig, &World, Pose2) -> B,
     progress: &mut dyn FnMut(f64),
+    observer: &mut dyn FnMut(LoopView<'_, B>) -> LoopControl,
 ) -> Result<RunOutput, ScenarioError> {
     let mut scenario = scenario.clone();
     if let Some(d) = opts.duration_s {
@@ -362,7 +395,7 @@ pub fn run_scenario_with<B: Brain>(
             && last_frame
                 .as_ref()
                 .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
-        if opts.operator_tags && (!tagged || retag_due) {
+        if opts.simulated_operator && (!tagged || retag_due) {
             if let Some((frame, ct)) = &last_frame {
                 if let Some((u, v)) = target_click(frame, ct, truth.target_id) {
                     let ok = stack.on_input(Input::TagAtPixel { u, v }).is_ok();
@@ -373,6 +406,12 @@ pub fn run_scenario_with<B: Brain>(
                 }
             }
         }
+        let control = observer(LoopView {
+            stack: &mut stack,
+            tick: &out,
+            truth,
+            frame: last_frame.as_ref(),
+        });
         cmd = match opts.driver {
             Driver::Stack => out.command,
             Driver::Truth => follower.command(truth),
@@ -462,6 +501,9 @@ pub fn run_scenario_with<B: Brain>(
         if now.secs() >= next_progress {
             next_progress += 5.0;
             progress(now.secs() / scenario.duration_s.max(1e-9));
+        }
+        if control == LoopControl::Finish {
+            break;
         }
     }
     progress(1.0);

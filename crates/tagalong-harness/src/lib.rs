@@ -14,5 +14,6 @@ pub mod prediction_eval;
 pub mod suites;
 
 pub use closed_loop::{
-    run_scenario, run_scenario_with, Brain, Driver, RunOptions, RunOutput, TraceSample,
+    run_scenario, run_scenario_observed, run_scenario_with, Brain, Driver, LoopControl, LoopView,
+    RunOptions, RunOutput, TraceSample,
 };

@@ -288,6 +288,9 @@ impl WireBrain {
             }
             // The simulator has no 3-D LiDAR; a cloud would go on /points.
             Input::PointCloud { .. } => {}
+            // Dashboard commands (tag a LiDAR person by id, stop, resume) have no topic on
+            // the wire yet; the simulated operator never sends them.
+            Input::TagPerson(_) | Input::OperatorStop | Input::OperatorResume => {}
         }
     }
 }

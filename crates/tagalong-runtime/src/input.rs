@@ -26,12 +26,21 @@ pub enum Input {
     TagImageTrack(u64),
     /// The operator clicks pixel (u, v): the smallest confirmed box containing it is tagged.
     TagAtPixel { u: f64, v: f64 },
+    /// The operator picks a LiDAR-tracked person by its id (`TrackedPerson::id`, as a
+    /// dashboard or RViz markers show them): the camera box on that person is tagged.
+    TagPerson(u64),
     /// The operator clicks a map point (RViz's "Publish Point", a dashboard's map), map frame,
     /// m: the person seen by the camera nearest it within 1.5 m is tagged.
     TagAtMap { x: f64, y: f64 },
     /// The operator gives the robot's pose (RViz's "2D Pose Estimate"): AMCL restarts around
     /// it with `StackConfig.initial_pose_sigma`.
     InitialPose { map_from_base: Pose2 },
+    /// The operator stops the robot (a dashboard's stop button): from the next tick the
+    /// safety supervisor sends zero (`SafetyState::OperatorStop`) until [`Input::OperatorResume`].
+    /// Perception, localisation and prediction keep running.
+    OperatorStop,
+    /// The operator releases an [`Input::OperatorStop`]; the other safety rules still apply.
+    OperatorResume,
 }
 
 /// Why an input was not used. The stack's state is unchanged in every case; the count of
