@@ -37,6 +37,8 @@ pub struct SimArgs {
     #[arg(long)]
     pub trace_candidates: bool,
     #[command(flatten)]
+    pub ros: crate::ros_args::SimRosArgs,
+    #[command(flatten)]
     pub serve: crate::serve_args::ServeArgs,
 }
 
@@ -170,7 +172,7 @@ pub fn sim(a: &SimArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(run: &RunOutput) {
+pub(crate) fn print_summary(run: &RunOutput) {
     let m = &run.metrics;
     let rate = m
         .reacquisition
@@ -224,6 +226,7 @@ pub fn demo() -> Result<()> {
         config: None,
         out: PathBuf::from("out/demo"),
         trace_candidates: false,
+        ros: crate::ros_args::SimRosArgs::default(),
         serve: crate::serve_args::ServeArgs::default(),
     };
     sim(&a)

@@ -7,6 +7,8 @@ mod commands;
 mod picture;
 mod predict_eval;
 mod progress;
+mod ros_args;
+mod ros_cmd;
 mod serve_args;
 mod serve_cmd;
 mod vision_cmd;
@@ -47,6 +49,10 @@ enum Command {
         #[command(subcommand)]
         action: ModelsAction,
     },
+    /// The stack as a ROS 2 node over DDS (no ROS install needed): sensors in, /cmd_vel out.
+    Ros(ros_cmd::RosArgs),
+    /// Feed a `tagalong ros --record` recording back to the stack; compare its /cmd_vel.
+    Replay(ros_cmd::ReplayArgs),
     /// Score every predictor's hypotheses offline on simulated losses (minADE/minFDE, hit rate).
     PredictEval(predict_eval::PredictEvalArgs),
 }
@@ -61,6 +67,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         None => commands::demo(),
+        Some(Command::Sim(a)) if a.ros.ros => ros_cmd::sim_ros(&a),
         Some(Command::Sim(a)) if a.serve.serve.is_some() => serve_cmd::sim_serve(&a),
         Some(Command::Sim(a)) => commands::sim(&a),
         Some(Command::Bench(a)) => bench::main(&a),
@@ -79,5 +86,7 @@ fn main() -> Result<()> {
             action: ModelsAction::Fetch(a),
         }) => vision_cmd::run_models_fetch(&a),
         Some(Command::PredictEval(a)) => predict_eval::run(&a),
+        Some(Command::Ros(a)) => ros_cmd::ros(&a),
+        Some(Command::Replay(a)) => ros_cmd::replay(&a),
     }
 }

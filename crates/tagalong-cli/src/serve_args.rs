@@ -12,7 +12,8 @@ pub struct ServeArgs {
     /// (default address 127.0.0.1:8787; open it in a browser).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_ADDR)]
     pub serve: Option<String>,
-    /// With --serve: simulated seconds per wall second (0 < rate ≤ 100).
+    /// With --serve: simulated seconds per wall second (0 < rate ≤ 100). With --ros: the
+    /// same, 0 running as fast as the node on the wire answers.
     #[arg(long, default_value_t = 1.0)]
     pub rate: f64,
     /// With --serve: every request to the dashboard must carry this token (`Authorization:
@@ -21,7 +22,7 @@ pub struct ServeArgs {
     #[arg(long)]
     pub token: Option<String>,
     /// Who tags the target: the simulated operator, from truth (`sim`), or nobody
-    /// (`none`: tag it from the dashboard).
+    /// (`none`: tag it from the dashboard, or over the wire with --ros).
     #[arg(long, value_enum, default_value = "sim")]
     pub operator: OperatorArg,
 }

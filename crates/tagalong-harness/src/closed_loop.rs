@@ -9,12 +9,13 @@
 use crate::operator::Operator;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-use tagalong_core::{DetectionFrame, Point2, Pose2, Twist};
+use tagalong_core::{DetectionFrame, Point2, Pose2, Stamp, Twist};
 use tagalong_eval::run_metrics::{CollisionMetrics, RunAccumulator, RunFacts};
 pub use tagalong_eval::run_metrics::{Driver, RunMetrics};
 use tagalong_eval::{score_timeline, EvalConfig, SafetySample, TimelineSample, TimelineScore};
+use tagalong_maps::World;
 use tagalong_prediction::PredictorKind;
-use tagalong_runtime::{Input, Stack, StackConfig, TickRecord};
+use tagalong_runtime::{Input, InputError, Stack, StackConfig, TickRecord};
 use tagalong_sim::{
     lidar_beams_on, Scenario, ScenarioError, SensorMessage, SensorPayload, Simulator,
     TruthFollower, TruthFrame,
@@ -203,6 +204,41 @@ fn people_clearance(truth: &TruthFrame, footprint: f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The robot's side of the closed loop: it takes the sensor messages and the operator's
+/// clicks and answers each control tick. The stack in process is one; a bridge that puts the
+/// messages on a wire to a stack elsewhere (`tagalong-ros-sim`) is another.
+pub trait Brain {
+    /// One sensor message or operator command.
+    fn on_input(&mut self, input: Input) -> Result<(), InputError>;
+    /// Called once per control tick before [`Brain::tick`] with the simulator's truth (the
+    /// in-process stack ignores it; a bridge paces the run to real time here and shows a test
+    /// operator on the wire where the target is).
+    fn before_tick(&mut self, _now: Stamp, _truth: &TruthFrame) {}
+    /// One control cycle at `now`.
+    fn tick(&mut self, now: Stamp) -> TickRecord;
+}
+
+impl<B: Brain + ?Sized> Brain for &mut B {
+    fn on_input(&mut self, input: Input) -> Result<(), InputError> {
+        (**self).on_input(input)
+    }
+    fn before_tick(&mut self, now: Stamp, truth: &TruthFrame) {
+        (**self).before_tick(now, truth)
+    }
+    fn tick(&mut self, now: Stamp) -> TickRecord {
+        (**self).tick(now)
+    }
+}
+
+impl Brain for Stack {
+    fn on_input(&mut self, input: Input) -> Result<(), InputError> {
+        Stack::on_input(self, input)
+    }
+    fn tick(&mut self, now: Stamp) -> TickRecord {
+        Stack::tick(self, now)
+    }
+}
+
 /// The stack's input for one simulated sensor message; a camera frame also comes back with
 /// its truth (for the operator and the evaluation).
 pub fn to_input(payload: SensorPayload) -> (Input, Option<(DetectionFrame, CameraTruth)>) {
@@ -219,7 +255,10 @@ pub fn to_input(payload: SensorPayload) -> (Input, Option<(DetectionFrame, Camer
 /// Hand one simulated sensor message to the stack; a camera frame comes back with its truth.
 /// A message the stack rejects is counted in its next tick's record (the simulator's hostile
 /// data, NaN ranges and all, is part of the test).
-pub fn deliver(stack: &mut Stack, payload: SensorPayload) -> Option<(DetectionFrame, CameraTruth)> {
+pub fn deliver<B: Brain + ?Sized>(
+    stack: &mut B,
+    payload: SensorPayload,
+) -> Option<(DetectionFrame, CameraTruth)> {
     let (input, frame) = to_input(payload);
     let _ = stack.on_input(input);
     frame
@@ -241,8 +280,8 @@ pub fn target_click(
 /// What an observer of the closed loop sees after each tick (a live dashboard): the stack
 /// itself, to hand it operator inputs (they act on the next tick), this tick's record, the
 /// truth, and the latest camera frame with its truth.
-pub struct LoopView<'a> {
-    pub stack: &'a mut Stack,
+pub struct LoopView<'a, B = Stack> {
+    pub stack: &'a mut B,
     pub tick: &'a TickRecord,
     pub truth: &'a TruthFrame,
     pub frame: Option<&'a (DetectionFrame, CameraTruth)>,
@@ -274,6 +313,25 @@ pub fn run_scenario_observed(
     progress: &mut dyn FnMut(f64),
     observer: &mut dyn FnMut(LoopView<'_>) -> LoopControl,
 ) -> Result<RunOutput, ScenarioError> {
+    run_scenario_with(
+        scenario,
+        opts,
+        |cfg, world, start| Stack::new(cfg, world.grid.clone(), world.topo.clone(), start),
+        progress,
+        observer,
+    )
+}
+
+/// [`run_scenario_observed`] with the robot's side of the loop made by `make_brain` from the
+/// stack's configuration (the scenario's robot filled in), the world and the true start pose:
+/// the in-process [`Stack`], or a bridge to a stack elsewhere (`tagalong-ros-sim`).
+pub fn run_scenario_with<B: Brain>(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    make_brain: impl FnOnce(StackConfig, &World, Pose2) -> B,
+    progress: &mut dyn FnMut(f64),
+    observer: &mut dyn FnMut(LoopView<'_, B>) -> LoopControl,
+) -> Result<RunOutput, ScenarioError> {
     let mut scenario = scenario.clone();
     if let Some(d) = opts.duration_s {
         scenario.duration_s = d;
@@ -296,7 +354,7 @@ pub fn run_scenario_observed(
         stack_cfg.safety.scan_timeout_s,
         stack_cfg.safety.odom_timeout_s,
     );
-    let mut stack = Stack::new(stack_cfg, world.grid.clone(), world.topo.clone(), start);
+    let mut stack = make_brain(stack_cfg, &world, start);
     let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
 
     let mut next_tick = 0.0;
@@ -324,6 +382,7 @@ pub fn run_scenario_observed(
         }
         next_tick += period;
 
+        stack.before_tick(now, sim.truth());
         let t0 = Instant::now();
         let out = stack.tick(now);
         acc.latency_us(t0.elapsed().as_secs_f64() * 1e6);

@@ -120,6 +120,11 @@ impl Stack {
         &self.perception
     }
 
+    /// The localisation's correction of odometry (`/tf` map → odom for a ROS node).
+    pub fn map_from_odom(&self) -> Pose2 {
+        self.localization.map_from_odom
+    }
+
     /// Whether the operator holds the robot stopped ([`Input::OperatorStop`]).
     pub fn operator_stopped(&self) -> bool {
         self.operator_stop
