@@ -39,4 +39,6 @@ pub use navfn::NavField;
 pub use plan::{
     Candidate, CriticScore, DynamicWindow, Plan, PlanOutcome, PlannerInput, RejectReason, Verdict,
 };
-pub use safety::{SafetyConfig, SafetyDecision, SafetyInput, SafetyState, SafetySupervisor};
+pub use safety::{
+    map_distance_bound, SafetyConfig, SafetyDecision, SafetyInput, SafetyState, SafetySupervisor,
+};

@@ -4,9 +4,12 @@
 //! odometry each give [`Twist::STOP`]; so does a non-finite command, and a moving command
 //! that is not backed by an admissible rollout that re-checks clear against the scan points
 //! (and the static map). Whatever passes is clamped to the velocity limits; last, a forward
-//! speed with something that is not in the static map (a person) inside the footprint plus
-//! [`SafetyConfig::stop_margin_m`] straight ahead is cut to zero (turning on the spot stays
-//! allowed: a circular footprint cannot hit anything by rotating). The rollout re-check only
+//! command near something that is not in the static map (a person: within
+//! [`SafetyConfig::stop_margin_m`] of the footprint) is slowed along its arc until the
+//! footprint approaches it no faster than gap / [`SafetyConfig::min_time_to_contact_s`];
+//! below a creep it becomes a turn on the spot (a circular footprint cannot hit anything by
+//! rotating). The re-check lets a rollout that starts in contact (a person stepped
+//! into the footprint) back off or turn away, but never get closer. The rollout re-check only
 //! sees people where the scan saw them; people move, so the robot never drives on into one
 //! that stepped in front of it.
 //!
@@ -18,6 +21,9 @@
 use crate::plan::{Plan, PlanOutcome, Verdict};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{DistanceField, Point2, RobotDescription, Stamp, Twist};
+
+/// Below this forward speed a slowed command becomes a turn on the spot, m/s.
+const MIN_CREEP_MPS: f64 = 0.02;
 
 /// Parameters of the supervisor.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -31,10 +37,15 @@ pub struct SafetyConfig {
     /// Default 0.05.
     pub future_tolerance_s: f64,
     /// A scan point off the static map (farther than `static_map_tolerance_m` from it)
-    /// within this gap straight ahead of the footprint stops forward motion, m. 0 disables
+    /// within this gap of the footprint limits the speed towards it
+    /// (`min_time_to_contact_s`), m. 0 disables
     /// the rule. Default 0.3 (a person walking at 1.3 m/s towards the robot closes it in
     /// about the base's braking time from 0.4 m/s).
     pub stop_margin_m: f64,
+    /// Within `stop_margin_m`, the footprint approaches a point off the static map no faster
+    /// than its gap over this time (so it is still this far from contact at the current
+    /// approach, longer than the base's 0.5 s braking from 0.4 m/s), s. Default 1.0.
+    pub min_time_to_contact_s: f64,
     /// How near the static map a scan point counts as the map (a wall), not a person, m.
     /// Default 0.2.
     pub static_map_tolerance_m: f64,
@@ -52,6 +63,7 @@ impl Default for SafetyConfig {
             odom_timeout_s: 0.3,
             future_tolerance_s: 0.05,
             stop_margin_m: 0.3,
+            min_time_to_contact_s: 1.0,
             static_map_tolerance_m: 0.2,
             robot: RobotDescription::default(),
         }
@@ -91,8 +103,9 @@ pub enum SafetyState {
     UnverifiedCommand,
     /// The chosen rollout touches an obstacle on re-check; `clearance_m` ≤ 0.
     Collision { clearance_m: f64 },
-    /// Something off the static map (a person) is within the stop margin straight ahead:
-    /// the forward speed was cut to zero, the turn rate kept. `gap_m`: its distance from
+    /// Something off the static map (a person) is within the stop margin and the command
+    /// moved towards it too fast: the command was slowed along its arc (or, below a creep,
+    /// the forward speed cut to zero and the turn rate kept). `gap_m`: its distance from
     /// the footprint.
     ObstacleAhead { gap_m: f64 },
 }
@@ -175,17 +188,24 @@ impl SafetySupervisor {
         }
         let command = self.cfg.robot.limits.clamp(plan.command);
         debug_assert!(self.cfg.robot.limits.admits(command));
-        if command.v > 0.0 {
-            if let Some(gap_m) = chosen
-                .trajectory
-                .first()
-                .and_then(|pose| self.obstacle_ahead(*pose, input))
-            {
-                return SafetyDecision {
-                    command: Twist::new(0.0, command.omega),
-                    state: SafetyState::ObstacleAhead { gap_m },
-                };
-            }
+        if let Some((factor, gap_m)) = chosen
+            .trajectory
+            .first()
+            .and_then(|pose| self.approach_limit(*pose, command.v, input))
+        {
+            // Slower along the same arc (v and ω scaled together: the re-checked path), or,
+            // below a creep, turning on the spot (a circular footprint cannot hit anything
+            // by rotating).
+            let slowed = Twist::new(command.v * factor, command.omega * factor);
+            let command = if slowed.v < MIN_CREEP_MPS {
+                Twist::new(0.0, command.omega)
+            } else {
+                slowed
+            };
+            return SafetyDecision {
+                command,
+                state: SafetyState::ObstacleAhead { gap_m },
+            };
         }
         SafetyDecision {
             command,
@@ -193,12 +213,20 @@ impl SafetySupervisor {
         }
     }
 
-    /// The nearest gap to a scan point off the static map inside the corridor straight
-    /// ahead of the footprint at `pose` (as wide as the footprint, `stop_margin_m` long),
-    /// if any.
-    fn obstacle_ahead(&self, pose: tagalong_core::Pose2, input: &SafetyInput<'_>) -> Option<f64> {
+    /// The speed factor (≤ 1) that keeps the footprint's approach to every scan point off
+    /// the static map within `stop_margin_m` of it below `gap / min_time_to_contact_s`, and
+    /// the nearest such gap; `None` when no point limits the command. The approach speed is
+    /// the forward speed's component towards the point, so this holds straight ahead,
+    /// ahead-and-aside while turning and beside the robot while it drives past.
+    fn approach_limit(
+        &self,
+        pose: tagalong_core::Pose2,
+        v: f64,
+        input: &SafetyInput<'_>,
+    ) -> Option<(f64, f64)> {
         let margin = self.cfg.stop_margin_m;
-        if !(margin > 0.0) || !pose.is_finite() {
+        let ttc = self.cfg.min_time_to_contact_s;
+        if !(margin > 0.0 && ttc > 0.0 && v > 0.0) || !pose.is_finite() {
             return None;
         }
         let r = self.cfg.robot.footprint_radius_m;
@@ -210,42 +238,72 @@ impl SafetySupervisor {
                 .and_then(|f| f.distance_at(*q))
                 .is_none_or(|d| d > self.cfg.static_map_tolerance_m)
         };
-        input
-            .obstacles_in_map
-            .iter()
-            .filter(|q| q.is_finite())
-            .filter_map(|q| {
-                let (dx, dy) = (q.x - p.x, q.y - p.y);
-                let ahead = c * dx + s * dy;
-                let lateral = (-s * dx + c * dy).abs();
-                let gap = p.distance(*q) - r;
-                (ahead > 0.0 && lateral < r && gap < margin && off_map(q)).then_some(gap)
-            })
-            .reduce(f64::min)
+        let mut limit: Option<(f64, f64)> = None;
+        for q in input.obstacles_in_map.iter().filter(|q| q.is_finite()) {
+            let d = p.distance(*q);
+            let gap = d - r;
+            if gap >= margin || d < 1e-9 || !off_map(q) {
+                continue;
+            }
+            let towards = (c * (q.x - p.x) + s * (q.y - p.y)) / d;
+            if towards <= 0.0 {
+                continue;
+            }
+            let factor = (gap.max(0.0) / ttc / (v * towards)).min(1.0);
+            if factor < 1.0 {
+                limit = Some(match limit {
+                    Some((f, g)) => (f.min(factor), g.min(gap)),
+                    None => (factor, gap),
+                });
+            }
+        }
+        limit
     }
 
-    /// The worst clearance of a trajectory if it touches anything, brute force.
+    /// The worst clearance of a trajectory if it touches anything it does not already touch
+    /// now, brute force: a pose in contact with a scan point (or the static map) counts only
+    /// where it is nearer to that point (the map) than the start, so backing off or turning
+    /// away from something already inside the footprint stays allowed. The static map's
+    /// clearance is a lower bound ([`map_distance_bound`]).
     fn contact(&self, trajectory: &[tagalong_core::Pose2], input: &SafetyInput<'_>) -> Option<f64> {
         let r = self.cfg.robot.footprint_radius_m;
         let mut worst: Option<f64> = None;
-        let mut note = |c: f64| {
-            if c <= 0.0 {
+        let mut note = |c: f64, now: f64| {
+            if c <= 0.0 && c < now {
                 worst = Some(worst.map_or(c, |w: f64| w.min(c)));
             }
         };
         if trajectory.iter().any(|p| !p.is_finite()) {
             return Some(f64::NEG_INFINITY);
         }
+        let Some(start) = trajectory.first().map(|p| p.translation()) else {
+            return None;
+        };
+        let map_now = input
+            .static_map
+            .and_then(|f| map_distance_bound(f, start))
+            .map_or(f64::INFINITY, |d| d - r);
         for pose in trajectory {
             let p = pose.translation();
             for q in input.obstacles_in_map.iter().filter(|q| q.is_finite()) {
-                note(p.distance(*q) - r);
+                note(p.distance(*q) - r, start.distance(*q) - r);
             }
-            if let Some(d) = input.static_map.and_then(|f| f.distance_at(p)) {
-                let res = input.static_map.map_or(0.0, |f| f.resolution);
-                note(d - 0.5 * std::f64::consts::SQRT_2 * res - r);
+            if let Some(d) = input.static_map.and_then(|f| map_distance_bound(f, p)) {
+                note(d - r, map_now);
             }
         }
         worst
     }
+}
+
+/// A lower bound on the distance from `p` to the nearest occupied cell of `field`'s grid (the
+/// cell's square), m: the field holds centre-to-centre distances, so half a cell diagonal and
+/// `p`'s offset from its own cell's centre are taken off. `None` outside the field.
+pub fn map_distance_bound(field: &DistanceField, p: Point2) -> Option<f64> {
+    let d = field.distance_at(p)?;
+    let res = field.resolution;
+    let q = field.origin.inverse() * p;
+    let (gx, gy) = (q.x / res, q.y / res);
+    let centre_offset = res * (gx - gx.floor() - 0.5).hypot(gy - gy.floor() - 0.5);
+    Some(d - centre_offset - std::f64::consts::FRAC_1_SQRT_2 * res)
 }

@@ -93,7 +93,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     #[test]
-    fn chosen_rollout_never_collides(
+    fn chosen_rollout_never_collides_nor_closes_in_on_what_it_touches(
         obstacles in prop::collection::vec(point(), 0..60),
         people in people(),
         goal in goal(),
@@ -106,7 +106,13 @@ proptest! {
         if let Some(c) = plan.chosen_candidate() {
             prop_assert_eq!(c.twist, plan.command);
             for (k, p) in c.trajectory.iter().enumerate() {
-                prop_assert!(nearest(p.translation(), &obstacles) > cfg.robot.footprint_radius_m);
+                // Clear of every point, or (something already inside the footprint) the
+                // nearest point no nearer than the nearest is now.
+                let (d, d0) = (
+                    nearest(p.translation(), &obstacles),
+                    nearest(pose.translation(), &obstacles),
+                );
+                prop_assert!(d > cfg.robot.footprint_radius_m || d >= d0 - 1e-9);
                 let t = k as f64 * cfg.rollout_dt_s;
                 for person in &people {
                     let at = person.predict_position(t);

@@ -147,9 +147,11 @@ fn stopping_is_always_allowed_even_next_to_an_obstacle() {
         static_map: None,
         people: &[],
     });
-    assert_eq!(plan.outcome, PlanOutcome::NoAdmissibleCommand);
+    // The wall is inside the footprint: nothing may close in on it, turning on the spot may.
+    assert!(plan.command.v == 0.0, "{:?}", plan.command);
     let d = SafetySupervisor::default().supervise(&input(&plan, &obstacles, 9.9, 9.95));
-    assert_eq!((d.state, d.command), (SafetyState::Ok, Twist::STOP));
+    assert_eq!(d.state, SafetyState::Ok);
+    assert_eq!(d.command.v, 0.0);
 }
 
 #[test]
@@ -167,9 +169,9 @@ fn configs_default_from_empty_and_reject_unknown_keys() {
 }
 
 #[test]
-fn something_off_the_map_right_ahead_stops_forward_motion_but_not_turning() {
+fn near_someone_off_the_map_the_robot_approaches_no_faster_than_gap_over_time_to_contact() {
     // A plan turning left towards a goal on the left; then a person appears just ahead and
-    // to the right, clear of the curving rollout but inside the stop margin straight ahead.
+    // to the right, clear of the curving rollout but inside the stop margin.
     let mut dwa = Dwa::new(DwaConfig::default());
     let plan = dwa.plan(&PlannerInput {
         stamp: Stamp(10.0),
@@ -185,18 +187,32 @@ fn something_off_the_map_right_ahead_stops_forward_motion_but_not_turning() {
     assert_eq!(plan.outcome, PlanOutcome::Moving);
     assert!(plan.command.v > 0.0);
     let sup = SafetySupervisor::default();
-    let person = [Point2::new(0.6, -0.3)];
-    let d = sup.supervise(&input(&plan, &person, 9.9, 9.95));
-    match d.state {
-        SafetyState::ObstacleAhead { gap_m } => {
-            assert!(gap_m > 0.0 && gap_m < 0.3, "{gap_m}");
-            assert_eq!(d.command.v, 0.0);
-            assert_eq!(d.command.omega, plan.command.omega);
-        }
-        other => panic!("{other:?}"),
+    let ttc = sup.config().min_time_to_contact_s;
+    // Ahead and to the right, and 3 cm beside the robot (the geometry of the session-3
+    // contact: the person at 80° while the robot drove on), each within the 0.3 m margin.
+    for q in [Point2::new(0.6, -0.3), Point2::new(0.08, -0.475)] {
+        let d = sup.supervise(&input(&plan, &[q], 9.9, 9.95));
+        let SafetyState::ObstacleAhead { gap_m } = d.state else {
+            panic!("{q:?}: {:?}", d.state);
+        };
+        assert!(gap_m > 0.0 && gap_m < 0.3, "{gap_m}");
+        let towards = d.command.v * q.x / q.norm();
+        assert!(
+            towards <= gap_m / ttc + 1e-9,
+            "{q:?}: {towards} m/s at {gap_m} m"
+        );
+        assert!(d.command.v < plan.command.v);
+        // Slower along the same arc.
+        let ratio = |t: Twist| t.omega / t.v;
+        assert!((ratio(d.command) - ratio(plan.command)).abs() < 1e-9);
     }
-    // Farther than the margin, or beside the robot: the command passes.
-    for far in [Point2::new(1.3, -0.3), Point2::new(-0.2, -0.8)] {
+    let person = [Point2::new(0.6, -0.3)];
+    // Farther than the margin, or behind the robot: the command passes.
+    for far in [
+        Point2::new(1.3, -0.3),
+        Point2::new(-0.2, -0.8),
+        Point2::new(-0.6, 0.1),
+    ] {
         let d = sup.supervise(&input(&plan, &[far], 9.9, 9.95));
         assert_eq!(d.state, SafetyState::Ok, "{far:?}");
     }

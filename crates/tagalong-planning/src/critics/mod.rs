@@ -4,7 +4,8 @@
 //! documented per critic and recorded for the dashboard) or rejects the rollout with a reason.
 //! The planner multiplies each raw cost by the critic's weight and sums.
 //!
-//! Clearance critics reject on contact with the 0.45 m circular footprint (paper §IV-A).
+//! Clearance critics reject on contact with the 0.45 m circular footprint (paper §IV-A), and
+//! keep a small padding beyond it (`score_clearance`).
 //!
 //! One file per critic, each with its config and its contract tests: [`obstacle`] (scan
 //! points), [`static_map`] (distance field), [`people`] (predicted people), [`progress`],
@@ -132,18 +133,33 @@ pub struct CriticsConfig {
 }
 
 /// Score a rollout by its smallest clearance (`clearance_of` each pose, `None` = not
-/// known there): rejected at the first pose in contact, else the clearance cost.
+/// known there), keeping `padding` m of clearance beyond contact.
+///
+/// A pose is inadmissible when its clearance is below `min(padding, clearance now)`, or when
+/// it is in contact and closer than now. So a robot that stands clear of the padding never
+/// enters it, and one that stands inside it (a person stepped in, the estimate moved) may turn
+/// in place or back off but never get closer: rejection never traps the robot where it stands.
+/// The padding absorbs what the rollout does not model (localisation error, the wheels' ramp
+/// towards the command, scan noise); contact itself is `clearance ≤ 0`.
 fn score_clearance(
     r: &Rollout<'_>,
     margin: f64,
+    padding: f64,
     clearance_of: impl Fn(&Pose2) -> Option<f64>,
 ) -> CriticResult {
+    let now = r
+        .poses
+        .first()
+        .and_then(&clearance_of)
+        .filter(|c| !c.is_nan())
+        .unwrap_or(f64::INFINITY);
+    let floor = padding.max(0.0).min(now);
     let mut min_clear = f64::INFINITY;
     for (k, pose) in r.poses.iter().enumerate() {
         let Some(clear) = clearance_of(pose) else {
             continue;
         };
-        if clear <= 0.0 {
+        if clear < floor || (clear <= 0.0 && clear < now) || clear.is_nan() {
             return CriticResult::Reject(RejectReason::Contact {
                 time_s: r.time(k),
                 clearance_m: clear,

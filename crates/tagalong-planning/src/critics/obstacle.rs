@@ -14,6 +14,10 @@ pub struct ObstacleClearanceConfig {
     pub weight: f64,
     /// Clearance beyond which obstacles cost nothing, m. Default 0.3.
     pub margin_m: f64,
+    /// Clearance kept beyond contact: no rollout enters it, and one that starts inside it
+    /// may not get closer (localisation error, the wheels' ramp, scan noise), m. Default
+    /// 0.02.
+    pub padding_m: f64,
 }
 
 impl Default for ObstacleClearanceConfig {
@@ -21,6 +25,7 @@ impl Default for ObstacleClearanceConfig {
         Self {
             weight: 1.0,
             margin_m: 0.3,
+            padding_m: 0.02,
         }
     }
 }
@@ -69,7 +74,7 @@ impl Critic for ObstacleClearance {
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let margin = self.cfg.margin_m.max(0.0);
         let cap = self.footprint + margin + 1e-6;
-        score_clearance(r, margin, |pose| {
+        score_clearance(r, margin, self.cfg.padding_m, |pose| {
             let p = pose.translation();
             // The O(1) estimate decides far from contact; near contact the exact search does.
             Some(match self.buckets.estimate(p) {
@@ -132,11 +137,50 @@ mod tests {
         let tolerance = FIELD_ERR / 0.3 + 1e-9;
         let far = cost(scored(&[Point2::new(0.4, 1.0)], straight));
         let near = cost(scored(&[Point2::new(0.4, 0.7)], straight));
-        let nearer = cost(scored(&[Point2::new(0.4, 0.47)], straight));
+        let nearer = cost(scored(&[Point2::new(0.4, 0.49)], straight));
         assert_eq!(far, 0.0);
         assert!((near - 0.05 / 0.3).abs() <= tolerance, "{near}");
-        assert!((nearer - 0.28 / 0.3).abs() <= tolerance, "{nearer}");
+        assert!((nearer - 0.26 / 0.3).abs() <= tolerance, "{nearer}");
         assert!(nearer > near, "{nearer} vs {near}");
+    }
+
+    #[test]
+    fn the_padding_is_never_entered_and_inside_it_the_robot_may_only_back_off_or_turn() {
+        let straight = Twist::new(0.4, 0.0);
+        // Passing 0.46 m beside a point: 0.01 m of clearance, inside the 0.02 m padding.
+        assert!(matches!(
+            scored(&[Point2::new(0.5, 0.46)], straight),
+            CriticResult::Reject(RejectReason::Contact { clearance_m, .. })
+                if clearance_m > 0.0 && clearance_m < 0.02
+        ));
+        // Starting 0.01 m from a point ahead (inside the padding, e.g. a person stepped in):
+        // turning on the spot keeps the clearance, driving on loses it.
+        let touching = [Point2::new(0.46, 0.0)];
+        assert!(matches!(
+            scored(&touching, Twist::new(0.0, 1.0)),
+            CriticResult::Cost(_)
+        ));
+        assert!(matches!(
+            scored(&touching, Twist::new(0.1, 0.0)),
+            CriticResult::Reject(RejectReason::Contact { .. })
+        ));
+        // Already overlapping it (the estimate says so): moving away is admissible.
+        let inside = [Point2::new(0.3, 0.0)];
+        assert!(matches!(
+            scored(&inside, Twist::new(0.0, 1.0)),
+            CriticResult::Cost(_)
+        ));
+        let start = Pose2::new(0.0, 0.0, std::f64::consts::PI);
+        let goal = PursuitGoal::Hold;
+        let input = input(start, &goal, &inside, None, &[]);
+        let mut critic = ObstacleClearance::new(ObstacleClearanceConfig::default());
+        let away = score(
+            &mut critic,
+            &input,
+            &cycle(start, AHEAD),
+            Twist::new(0.2, 0.0),
+        );
+        assert!(matches!(away, CriticResult::Cost(_)), "{away:?}");
     }
 
     #[test]

@@ -17,6 +17,11 @@ pub struct PeopleClearanceConfig {
     pub person_radius_m: f64,
     /// Personal-space margin beyond contact that costs, m. Default 0.5.
     pub personal_space_m: f64,
+    /// Clearance kept from a person's predicted position beyond contact: a rollout that
+    /// comes nearer than this (and nearer than standing still would) is rejected, m. It
+    /// covers the track's position error and the person's change of pace within the
+    /// horizon. Default 0.1.
+    pub padding_m: f64,
 }
 
 impl Default for PeopleClearanceConfig {
@@ -25,6 +30,7 @@ impl Default for PeopleClearanceConfig {
             weight: 1.5,
             person_radius_m: 0.25,
             personal_space_m: 0.5,
+            padding_m: 0.1,
         }
     }
 }
@@ -36,7 +42,8 @@ struct MovingPerson {
     velocity: Point2,
 }
 
-/// People vs the footprint: rejects on contact with the *predicted* person, unless the
+/// People vs the footprint: rejects on contact (within `padding_m`) with the *predicted*
+/// person, unless the
 /// rollout is no closer to them at that time than standing still would be (stopping, turning
 /// in place and backing off stay admissible when someone walks at us; the robot never freezes
 /// into `NoAdmissibleCommand` because of another's motion).
@@ -89,6 +96,7 @@ impl Critic for PeopleClearance {
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let space = self.cfg.personal_space_m.max(0.0);
+        let padding = self.cfg.padding_m.max(0.0);
         let mut min_clear = f64::INFINITY;
         for (k, pose) in r.poses.iter().enumerate() {
             let t = r.time(k);
@@ -98,7 +106,7 @@ impl Critic for PeopleClearance {
                 // A person walking into a robot that stays put is not the rollout's fault:
                 // only contact that is worse than standing still rejects.
                 let standing = r.cycle.start.translation().distance(at) - self.contact;
-                if clear <= 0.0 && clear < standing - 1e-9 {
+                if clear <= padding && clear < standing - 1e-9 {
                     return CriticResult::Reject(RejectReason::PersonContact {
                         person_id: p.id,
                         time_s: t,
@@ -141,7 +149,7 @@ mod tests {
                 clearance_m,
             }) => {
                 assert_eq!(person_id, 7);
-                assert!(time_s > 0.0 && clearance_m <= 0.0, "{time_s} {clearance_m}");
+                assert!(time_s > 0.0 && clearance_m <= 0.1, "{time_s} {clearance_m}");
             }
             other => panic!("driving into a person must be rejected: {other:?}"),
         }

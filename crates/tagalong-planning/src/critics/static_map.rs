@@ -13,6 +13,10 @@ pub struct StaticMapClearanceConfig {
     pub weight: f64,
     /// Clearance beyond which walls cost nothing, m. Default 0.3.
     pub margin_m: f64,
+    /// Clearance kept beyond contact: no rollout enters it, and one that starts inside it
+    /// may not get closer (localisation error, the wheels' ramp, scan noise), m. Default
+    /// 0.02.
+    pub padding_m: f64,
 }
 
 impl Default for StaticMapClearanceConfig {
@@ -20,13 +24,16 @@ impl Default for StaticMapClearanceConfig {
         Self {
             weight: 1.0,
             margin_m: 0.3,
+            padding_m: 0.02,
         }
     }
 }
 
 /// The static map's distance field vs the footprint (inflation by the footprint radius).
-/// The field measures to occupied cell centres, so half a cell diagonal is taken off to stay
-/// conservative. Poses outside the map carry no information (the scan still guards them).
+/// The field measures between cell centres, so each pose's clearance is a lower bound
+/// (`LocalField::distance_bound`): half a cell diagonal for the occupied cell's extent and
+/// the pose's own offset from its cell's centre. (Half a diagonal alone let the footprint
+/// graze walls by up to that much: the wall contacts of the session-3 paper bench.) Poses outside the map carry no information (the scan still guards them).
 /// `prepare` copies the window of the field the rollouts can reach, so the critic holds no
 /// borrow across cycles.
 #[derive(Debug, Clone, Default)]
@@ -91,21 +98,30 @@ impl LocalField {
         self.valid = true;
     }
 
-    /// Distance to the nearest occupied cell centre from the cell holding `p`, m.
-    fn distance_at(&self, p: Point2) -> Option<f64> {
+    /// A lower bound on the distance from `p` to the nearest occupied cell (its square, not
+    /// its centre), m: the field holds centre-to-centre distances, so the bound takes off
+    /// how far `p` lies from its own cell's centre and half an occupied cell's diagonal
+    /// (`|p − o| ≥ |c − o_c| − |p − c| − res/√2`). `None` off the copied window.
+    fn distance_bound(&self, p: Point2) -> Option<f64> {
         if !self.valid {
             return None;
         }
         let (t, (s, c)) = (self.origin_from_map, self.sin_cos);
         // Pose2::transform_point, term for term.
         let q = Point2::new(t.x + c * p.x - s * p.y, t.y + s * p.x + c * p.y);
-        let fx = (q.x / self.resolution).floor() - self.ix0 as f64;
-        let fy = (q.y / self.resolution).floor() - self.iy0 as f64;
+        let (gx, gy) = (q.x / self.resolution, q.y / self.resolution);
+        let fx = gx.floor() - self.ix0 as f64;
+        let fy = gy.floor() - self.iy0 as f64;
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
             return None;
         }
         let (ix, iy) = (fx as usize, fy as usize);
-        (ix < self.w && iy < self.h).then(|| self.distances[iy * self.w + ix] as f64)
+        if ix >= self.w || iy >= self.h {
+            return None;
+        }
+        let centre_offset = self.resolution * (gx - gx.floor() - 0.5).hypot(gy - gy.floor() - 0.5);
+        let d = f64::from(self.distances[iy * self.w + ix]);
+        Some(d - centre_offset - std::f64::consts::FRAC_1_SQRT_2 * self.resolution)
     }
 }
 
@@ -139,10 +155,8 @@ impl Critic for StaticMapClearance {
             return CriticResult::Cost(0.0);
         }
         let margin = self.cfg.margin_m.max(0.0);
-        let slack = 0.5 * std::f64::consts::SQRT_2 * self.local.resolution;
-        score_clearance(r, margin, |pose| {
-            let d = self.local.distance_at(pose.translation())?;
-            Some(d - slack - self.footprint)
+        score_clearance(r, margin, self.cfg.padding_m, |pose| {
+            Some(self.local.distance_bound(pose.translation())? - self.footprint)
         })
     }
 }
@@ -211,6 +225,32 @@ mod tests {
             cost(scored(None, Pose2::IDENTITY, Twist::new(0.4, 0.0))),
             0.0
         );
+    }
+
+    #[test]
+    fn the_clearance_bound_never_exceeds_the_distance_to_the_wall_cells() {
+        // Wall cells along x = 1.0 m (cell 70 of 0.05 m from −2.5): their squares start at
+        // x = 1.0. Anywhere in front of the wall the bound is below the true distance, and
+        // at most a cell's diagonal below it.
+        let f = field(1.0);
+        let mut local = LocalField::default();
+        local.copy_window(&f, Point2::ZERO, 2.4);
+        let wall_x = -2.5 + 70.0 * 0.05;
+        for i in 0..400 {
+            let x = -1.0 + 1.99 * f64::from(i) / 400.0;
+            let y = 0.013 * f64::from(i % 37);
+            let p = Point2::new(x, y);
+            let truth = wall_x - x;
+            let bound = local.distance_bound(p).unwrap();
+            assert!(
+                bound <= truth + 1e-9,
+                "at {p:?}: bound {bound} > truth {truth}"
+            );
+            assert!(
+                bound >= truth - 0.05 * std::f64::consts::SQRT_2 - 1e-9,
+                "{p:?}"
+            );
+        }
     }
 
     #[test]
