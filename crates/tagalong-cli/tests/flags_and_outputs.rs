@@ -168,3 +168,79 @@ fn world_generate_refuses_sizes_the_generator_would_clamp() {
     assert!(e.contains("--rows"), "{e}");
     assert!(!std::path::Path::new("unused").exists());
 }
+
+/// Run `tagalong args…` with its address space limited to 1 GiB (`ulimit -v`): an input that
+/// made it allocate more would abort it (a signal, no exit code) instead of answering.
+fn under_one_gib(args: &[&str]) -> std::process::Output {
+    let t0 = Instant::now();
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 1048576 && exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_tagalong"))
+        .args(args)
+        .output()
+        .expect("run tagalong under sh");
+    assert!(
+        out.status.code().is_some(),
+        "tagalong {args:?} was killed ({:?}); stderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        t0.elapsed() < Duration::from_secs(60),
+        "tagalong {args:?} took {:?}",
+        t0.elapsed()
+    );
+    out
+}
+
+#[test]
+fn hostile_files_get_a_clear_answer_within_one_gib_of_memory() {
+    let dir = scratch("hostile-gib");
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    let topo = path("t.topo.yaml");
+    std::fs::write(
+        &topo,
+        "nodes:\n  - { id: A, x: 1.0, y: 1.0, kind: end }\n  - { id: B, x: 2.0, y: 1.0, kind: end }\nedges:\n  - [A, B]\n",
+    )
+    .unwrap();
+    // A 30-byte PGM claiming 16000 × 16000 pixels, and /dev/zero as the image.
+    std::fs::write(path("big.pgm"), b"P5\n16000 16000\n255\n0123456789").unwrap();
+    let yaml = |image: &str| {
+        format!("image: {image}\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    };
+    std::fs::write(path("big.yaml"), yaml("big.pgm")).unwrap();
+    std::fs::write(path("zero.yaml"), yaml("/dev/zero")).unwrap();
+    for (map, expect) in [("big.yaml", "too large"), ("zero.yaml", "/dev/zero")] {
+        let out = under_one_gib(&["world", "check", &path(map), &topo]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && stderr.contains(expect), "{map}: {stderr}");
+    }
+    // Configurations that allocated 32 GB or never finished: refused by field.
+    for (field, line) in [
+        ("amcl.max_particles", "[amcl]\nmax_particles = 1000000000\n"),
+        ("perception.deepsort.max_age", "[perception.deepsort]\nmax_age = 1000000000\n"),
+        (
+            "perception.clustering.wall_dilation_cells",
+            "[perception.clustering]\nwall_dilation_cells = 1000000000\n",
+        ),
+    ] {
+        let cfg = path("hostile.toml");
+        std::fs::write(&cfg, line).unwrap();
+        for cmd in ["sim", "bench"] {
+            let out = under_one_gib(&[cmd, "--config", &cfg, "--out", &path("out")]);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(!out.status.success() && stderr.contains(field), "{cmd} {field}: {stderr}");
+        }
+    }
+    // A detections file with frames 1 and 2³² − 1: a bounded run, not a loop over every frame.
+    let dets = path("dets.txt");
+    std::fs::write(&dets, "1,-1,5,5,10,20,0.9\n4294967295,-1,5,5,10,20,0.9\n").unwrap();
+    let out = under_one_gib(&["track", "--detections", &dets, "--out", &path("track")]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
