@@ -5,19 +5,46 @@
 //! 5 m × 2 m corridor (small: the stack builds three distance fields over it per run). No
 //! input may panic, every command must be finite and within the robot's velocity limits, and
 //! a tick long after the last input must stop the robot.
+//!
+//! Cheaper per input than the defaults, so that a campaign reaches 10⁶ inputs on a shared
+//! machine: at most [`MAX_TICKS`] ticks per input, 100–200 AMCL particles (not 500–2000)
+//! and a 6 × 6 velocity grid (not 20 × 20). Every stage, and every code path a message can
+//! take, still runs; only the sizes of the loops over particles and candidates shrink (they
+//! are bounded by `StackConfig::validate` and covered by the crates' own tests at full size).
 #![no_main]
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
 use tagalong_core::{
-    Detection, DetectionFrame, ImuSample, LaserScan, PixelBox, Pose2, Stamp, Twist, WheelOdometry,
+    CellIndex, Detection, DetectionFrame, ImuSample, LaserScan, OccupancyGrid, OccupancyState,
+    PixelBox, Pose2, Stamp, Twist, WheelOdometry,
 };
 use tagalong_maps::World;
 use tagalong_runtime::{Input, Stack, StackConfig};
 
-/// The world, built once (every run gets its own stack on a copy).
+/// The world, built once (every run gets its own stack on a copy): the simulator's 5 m × 2 m
+/// corridor and its lanes, on a 0.1 m grid with 0.3 m walls (1 456 cells, not the
+/// simulator's 7 200 at 0.05 m): each `Stack::new` computes several distance fields over the
+/// grid, which is most of an input's cost under the fuzzer's instrumentation.
 fn world() -> &'static World {
     static WORLD: OnceLock<World> = OnceLock::new();
-    WORLD.get_or_init(|| tagalong_sim::corridor_world(5.0, 2.0).expect("corridor"))
+    WORLD.get_or_init(|| {
+        let (length, width, res, wall) = (5.0, 2.0, 0.1, 0.3);
+        let sim = tagalong_sim::corridor_world(length, width).expect("corridor");
+        let w = ((length + 2.0 * wall) / res).round() as usize;
+        let h = ((width + 2.0 * wall) / res).round() as usize;
+        let origin = Pose2::new(-wall, -0.5 * width - wall, 0.0);
+        let mut grid = OccupancyGrid::new(w, h, res, origin, OccupancyState::Occupied);
+        for iy in 0..h {
+            for ix in 0..w {
+                let c = CellIndex { ix, iy };
+                let p = grid.cell_center(c);
+                if p.x > 0.0 && p.x < length && p.y.abs() < 0.5 * width {
+                    grid.set(c, OccupancyState::Free);
+                }
+            }
+        }
+        World { grid, ..sim }
+    })
 }
 
 /// Reads the fuzz bytes; past the end every read is 0.
@@ -153,9 +180,23 @@ impl Bytes<'_> {
     }
 }
 
+/// Ticks per input at most (each runs the planner over every candidate).
+const MAX_TICKS: usize = 64;
+
+/// The stack's configuration for fuzzing: the defaults with small particle and candidate
+/// counts (see the module comment).
+fn config() -> StackConfig {
+    let mut cfg = StackConfig::default();
+    cfg.amcl.min_particles = 100;
+    cfg.amcl.max_particles = 200;
+    cfg.planner.v_samples = 6;
+    cfg.planner.w_samples = 6;
+    cfg
+}
+
 fuzz_target!(|data: &[u8]| {
     let world = world();
-    let cfg = StackConfig::default();
+    let cfg = config();
     let limits = cfg.robot.limits;
     let mut stack = Stack::new(
         cfg,
@@ -167,7 +208,7 @@ fuzz_target!(|data: &[u8]| {
     let mut t = 0.0f64;
     let mut newest = 0.0f64;
     let mut ticks = 0usize;
-    while !bytes.done() && ticks < 200 {
+    while !bytes.done() && ticks < MAX_TICKS {
         let input = match bytes.u8() % 12 {
             0 | 1 => Input::Scan(bytes.scan(&mut t, &mut newest)),
             2 => {
