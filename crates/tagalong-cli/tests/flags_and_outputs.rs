@@ -214,12 +214,18 @@ fn hostile_files_get_a_clear_answer_within_one_gib_of_memory() {
     for (map, expect) in [("big.yaml", "too large"), ("zero.yaml", "/dev/zero")] {
         let out = under_one_gib(&["world", "check", &path(map), &topo]);
         let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success() && stderr.contains(expect), "{map}: {stderr}");
+        assert!(
+            !out.status.success() && stderr.contains(expect),
+            "{map}: {stderr}"
+        );
     }
     // Configurations that allocated 32 GB or never finished: refused by field.
     for (field, line) in [
         ("amcl.max_particles", "[amcl]\nmax_particles = 1000000000\n"),
-        ("perception.deepsort.max_age", "[perception.deepsort]\nmax_age = 1000000000\n"),
+        (
+            "perception.deepsort.max_age",
+            "[perception.deepsort]\nmax_age = 1000000000\n",
+        ),
         (
             "perception.clustering.wall_dilation_cells",
             "[perception.clustering]\nwall_dilation_cells = 1000000000\n",
@@ -230,7 +236,10 @@ fn hostile_files_get_a_clear_answer_within_one_gib_of_memory() {
         for cmd in ["sim", "bench"] {
             let out = under_one_gib(&[cmd, "--config", &cfg, "--out", &path("out")]);
             let stderr = String::from_utf8_lossy(&out.stderr);
-            assert!(!out.status.success() && stderr.contains(field), "{cmd} {field}: {stderr}");
+            assert!(
+                !out.status.success() && stderr.contains(field),
+                "{cmd} {field}: {stderr}"
+            );
         }
     }
     // A detections file with frames 1 and 2³² − 1: a bounded run, not a loop over every frame.

@@ -226,7 +226,7 @@ impl SafetySupervisor {
     ) -> Option<(f64, f64)> {
         let margin = self.cfg.stop_margin_m;
         let ttc = self.cfg.min_time_to_contact_s;
-        if !(margin > 0.0 && ttc > 0.0 && v > 0.0) || !pose.is_finite() {
+        if !(margin > 0.0 && ttc > 0.0 && v > 0.0 && pose.is_finite()) {
             return None;
         }
         let r = self.cfg.robot.footprint_radius_m;
@@ -276,9 +276,7 @@ impl SafetySupervisor {
         if trajectory.iter().any(|p| !p.is_finite()) {
             return Some(f64::NEG_INFINITY);
         }
-        let Some(start) = trajectory.first().map(|p| p.translation()) else {
-            return None;
-        };
+        let start = trajectory.first()?.translation();
         let map_now = input
             .static_map
             .and_then(|f| map_distance_bound(f, start))
