@@ -396,7 +396,9 @@ fn the_fuzz_seed_images_decode() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if !name.starts_with("seed-") {
+        // `seed-cmin-*` are the fuzzer's minimised corpus (mostly invalid images by design);
+        // the hand-made seeds are the other `seed-*` files.
+        if !name.starts_with("seed-") || name.starts_with("seed-cmin-") {
             continue;
         }
         let bytes = std::fs::read(&path).unwrap();
