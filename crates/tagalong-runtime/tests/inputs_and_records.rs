@@ -292,19 +292,26 @@ fn the_operators_stop_zeros_the_command_through_the_supervisor_until_resumed() {
     assert!(!s.operator_stopped());
 }
 
-#[test]
-fn a_map_click_tags_the_person_nearest_it_and_a_click_on_nobody_says_why() {
-    let mut world = World::corridor(3, 3);
-    let mut s = stack(&world);
+/// `ticks` camera frames and scans of `world` from a robot standing at (1, 0); returns the
+/// last stamp.
+fn see_the_walkers(s: &mut Stack, world: &mut World, ticks: u32) -> f64 {
     let start = Pose2::new(1.0, 0.0, 0.0);
     let mut t = 0.0;
-    for k in 1..=12 {
-        t = 0.1 * k as f64;
+    for k in 1..=ticks {
+        t = 0.1 * f64::from(k);
         let (frame, _) = world.frame(t, start, &[]);
         let _ = s.on_input(Input::Detections(frame));
         let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
         s.tick(Stamp(t));
     }
+    t
+}
+
+#[test]
+fn a_map_click_tags_the_person_nearest_it_and_a_click_on_nobody_says_why() {
+    let mut world = World::corridor(3, 3);
+    let mut s = stack(&world);
+    let t = see_the_walkers(&mut s, &mut world, 12);
     assert_eq!(
         s.on_input(Input::TagAtMap {
             x: f64::NAN,
@@ -345,15 +352,7 @@ fn a_map_click_tags_the_person_nearest_it_and_a_click_on_nobody_says_why() {
 fn a_person_picked_by_its_lidar_id_becomes_the_target_under_that_id() {
     let mut world = World::corridor(3, 3);
     let mut s = stack(&world);
-    let start = Pose2::new(1.0, 0.0, 0.0);
-    let mut t = 0.0;
-    for k in 1..=12 {
-        t = 0.1 * k as f64;
-        let (frame, _) = world.frame(t, start, &[]);
-        let _ = s.on_input(Input::Detections(frame));
-        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
-        s.tick(Stamp(t));
-    }
+    let t = see_the_walkers(&mut s, &mut world, 12);
     assert_eq!(
         s.on_input(Input::TagPerson(9999)),
         Err(InputError::Tag(TagError::UnknownPerson(9999)))
