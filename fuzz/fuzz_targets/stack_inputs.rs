@@ -1,10 +1,11 @@
 //! The whole stack on arbitrary message sequences: the fuzz bytes decode into scans (random,
 //! NaN and inf ranges and headers), 3-D sweeps, wheel odometry and IMU samples (stamps that
 //! jump and go backwards), detection frames (random boxes, scores and embeddings), operator
-//! tags and initial poses, interleaved with `tick(now)` calls, fed to a fresh `Stack` on a
-//! 5 m × 2 m corridor (small: the stack builds three distance fields over it per run). No
-//! input may panic, every command must be finite and within the robot's velocity limits, and
-//! a tick long after the last input must stop the robot.
+//! inputs (tags by image track, person, pixel and map point; stop and resume) and initial
+//! poses, interleaved with `tick(now)` calls, fed to a fresh `Stack` on a 5 m × 2 m corridor
+//! (small: the stack builds three distance fields over it per run). No input may panic, every
+//! command must be finite and within the robot's velocity limits, the robot must stand still
+//! while the operator holds it stopped, and a tick long after the last input must stop it.
 //!
 //! Cheaper per input than the defaults, so that a campaign reaches 10⁶ inputs on a shared
 //! machine: at most [`MAX_TICKS`] ticks per input, 100–200 AMCL particles (not 500–2000)
@@ -243,7 +244,17 @@ fuzz_target!(|data: &[u8]| {
                 })
             }
             5 | 6 => Input::Detections(bytes.detections(&mut t, &mut newest)),
-            7 => Input::TagImageTrack(u64::from(bytes.u8() % 8)),
+            // Operator inputs, one selector between them so the others keep their share.
+            7 => match bytes.u8() % 6 {
+                0 | 1 => Input::TagImageTrack(u64::from(bytes.u8() % 8)),
+                2 => Input::TagPerson(u64::from(bytes.u8() % 16)),
+                3 => Input::TagAtMap {
+                    x: bytes.f64_in(-1.0, 6.0),
+                    y: bytes.f64_in(-1.0, 3.0),
+                },
+                4 => Input::OperatorStop,
+                _ => Input::OperatorResume,
+            },
             8 => Input::TagAtPixel {
                 u: bytes.f64_in(-100.0, 1400.0),
                 v: bytes.f64_in(-100.0, 800.0),
@@ -260,6 +271,10 @@ fuzz_target!(|data: &[u8]| {
                     "command {:?} at {now:?}",
                     out.command
                 );
+                // The operator's stop holds whatever else arrives, until a resume.
+                if stack.operator_stopped() {
+                    assert_eq!(out.command, Twist::STOP, "moving while operator-stopped");
+                }
                 continue;
             }
         };
