@@ -17,9 +17,10 @@ pub struct SimArgs {
     /// Seed of the simulated world (crowd, sensors' noise). Same seed, same run.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Lost-target predictor: none, cv, map or belief.
-    #[arg(long, default_value = "belief")]
-    pub predictor: PredictorKind,
+    /// Lost-target predictor: none, cv, map or belief (default belief). Refused with --ros:
+    /// the predictor runs in the node (its --config).
+    #[arg(long)]
+    pub predictor: Option<PredictorKind>,
     /// Who drives: the stack, or a placeholder following the true target (`truth`).
     #[arg(long, value_enum, default_value = "stack")]
     pub driver: DriverArg,
@@ -58,6 +59,42 @@ impl From<DriverArg> for Driver {
     }
 }
 
+/// Every flag of `tagalong sim` is either used or refused: the flags that only mean something
+/// with `--serve` or `--ros` are refused without them, with the reason, rather than quietly
+/// ignored (a `--rate 4` that did nothing would mislead a timing; a `--token` that protected
+/// nothing would mislead about security).
+pub fn refuse_unused_sim_flags(a: &SimArgs) -> Result<()> {
+    let serving = a.serve.serve.is_some();
+    let ros = a.ros.ros;
+    if let Some(r) = a.serve.rate {
+        if !serving && !ros {
+            bail!(
+                "--rate {r}: only --serve (the dashboard's pace) and --ros (the wire's pace) use it; \
+                 a plain `tagalong sim` runs as fast as it can"
+            );
+        }
+    }
+    if a.serve.token.is_some() && !serving {
+        bail!(
+            "--token: only --serve uses it (it guards the dashboard){}",
+            if ros {
+                "; `sim --ros` serves nothing (DDS has no token: keep it inside a network namespace or a private domain)"
+            } else {
+                ""
+            }
+        );
+    }
+    if ros {
+        if let Some(p) = a.predictor {
+            bail!(
+                "--predictor {p} with --ros: the stack, and its predictor, run in the node on the \
+                 wire; set `predictor` in the node's `tagalong ros --config`"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// A built-in name or a TOML file.
 pub fn load_scenario(spec: &str) -> Result<Scenario> {
     let path = Path::new(spec);
@@ -89,9 +126,10 @@ pub fn load_stack_config(path: Option<&Path>) -> Result<StackConfig> {
 }
 
 pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
-    let mut opts = RunOptions::new(a.seed, a.predictor);
+    let predictor = a.predictor.unwrap_or(PredictorKind::Belief);
+    let mut opts = RunOptions::new(a.seed, predictor);
     opts.stack = load_stack_config(a.config.as_deref())?;
-    opts.stack.predictor = a.predictor;
+    opts.stack.predictor = predictor;
     opts.driver = a.driver.into();
     opts.duration_s = a
         .duration
@@ -220,7 +258,7 @@ pub fn demo() -> Result<()> {
     let a = SimArgs {
         scenario: "paper-6".into(),
         seed: 1,
-        predictor: PredictorKind::Belief,
+        predictor: Some(PredictorKind::Belief),
         driver: DriverArg::Stack,
         duration: None,
         config: None,

@@ -65,6 +65,9 @@ enum ModelsAction {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
+    if let Some(Command::Sim(a)) = &cli.command {
+        commands::refuse_unused_sim_flags(a)?;
+    }
     match cli.command {
         None => commands::demo(),
         Some(Command::Sim(a)) if a.ros.ros => ros_cmd::sim_ros(&a),

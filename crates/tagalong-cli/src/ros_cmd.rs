@@ -226,7 +226,7 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
     }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     // 0: as fast as the node answers (lockstep keeps the run the same).
-    let rate = crate::checks::finite_in("--rate", a.serve.rate, 0.0, 1000.0, false)?;
+    let rate = crate::checks::finite_in("--rate", a.serve.rate_or_real_time(), 0.0, 1000.0, false)?;
     let scenario = load_scenario(&a.scenario)?;
     let mut opts = run_options(a)?;
     opts.simulated_operator = a.serve.operator == OperatorArg::Sim;

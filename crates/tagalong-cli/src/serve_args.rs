@@ -12,13 +12,14 @@ pub struct ServeArgs {
     /// (default address 127.0.0.1:8787; open it in a browser).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_ADDR)]
     pub serve: Option<String>,
-    /// With --serve: simulated seconds per wall second (0 < rate ≤ 100). With --ros: the
-    /// same, 0 running as fast as the node on the wire answers.
-    #[arg(long, default_value_t = 1.0)]
-    pub rate: f64,
+    /// With --serve: simulated seconds per wall second (0 < rate ≤ 100; default 1). With
+    /// --ros: the same, 0 running as fast as the node on the wire answers. Refused without
+    /// either (a plain `sim` runs as fast as it can).
+    #[arg(long)]
+    pub rate: Option<f64>,
     /// With --serve: every request to the dashboard must carry this token (`Authorization:
     /// Bearer T`, or `?token=T` on the page). Default: the TAGALONG_TOKEN environment
-    /// variable; required for an address that is not loopback.
+    /// variable; required for an address that is not loopback. Refused without --serve.
     #[arg(long)]
     pub token: Option<String>,
     /// Who tags the target: the simulated operator, from truth (`sim`), or nobody
@@ -31,10 +32,17 @@ impl Default for ServeArgs {
     fn default() -> Self {
         Self {
             serve: None,
-            rate: 1.0,
+            rate: None,
             token: None,
             operator: OperatorArg::Sim,
         }
+    }
+}
+
+impl ServeArgs {
+    /// `--rate`, or real time.
+    pub fn rate_or_real_time(&self) -> f64 {
+        self.rate.unwrap_or(1.0)
     }
 }
 

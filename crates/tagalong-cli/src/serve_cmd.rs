@@ -232,8 +232,9 @@ impl Live {
 pub fn sim_serve(a: &SimArgs) -> Result<()> {
     let s = &a.serve;
     let addr = s.serve.clone().unwrap_or_else(|| DEFAULT_ADDR.into());
-    if !(s.rate.is_finite() && s.rate > 0.0 && s.rate <= 100.0) {
-        bail!("--rate {}: must be a number in (0, 100]", s.rate);
+    let rate = s.rate_or_real_time();
+    if !(rate.is_finite() && rate > 0.0 && rate <= 100.0) {
+        bail!("--rate {rate}: must be a number in (0, 100]");
     }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
@@ -256,7 +257,7 @@ pub fn sim_serve(a: &SimArgs) -> Result<()> {
         pacer: Pacer {
             paused: false,
             step: false,
-            rate: s.rate,
+            rate,
             anchor: (Instant::now(), 0.0),
         },
         last: None,

@@ -253,3 +253,36 @@ fn hostile_files_get_a_clear_answer_within_one_gib_of_memory() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every flag is used or refused: `sim`'s pace, token and predictor flags are refused where
+/// nothing would use them, and the message says which mode does.
+#[test]
+fn sim_refuses_the_flags_its_mode_would_ignore() {
+    let e = fails(&["sim", "--rate", "4", "--out", "unused"]);
+    assert!(
+        e.contains("--rate") && e.contains("--serve") && e.contains("--ros"),
+        "{e}"
+    );
+    let e = fails(&["sim", "--token", "T", "--out", "unused"]);
+    assert!(e.contains("--token") && e.contains("--serve"), "{e}");
+    let e = fails(&["sim", "--ros", "--token", "T", "--out", "unused"]);
+    assert!(
+        e.contains("--token") && e.contains("sim --ros` serves nothing"),
+        "{e}"
+    );
+    let e = fails(&["sim", "--ros", "--predictor", "cv", "--out", "unused"]);
+    assert!(
+        e.contains("--predictor cv") && e.contains("--config"),
+        "{e}"
+    );
+    // clap's own `requires`: the wire's record and domain need --ros.
+    for args in [
+        vec!["sim", "--ros-record", "x.mcap"],
+        vec!["sim", "--ros-domain", "3"],
+    ] {
+        let e = fails(&args);
+        assert!(e.contains("--ros"), "{args:?}: {e}");
+    }
+    // Nothing was written: the refusals come before any work.
+    assert!(!std::path::Path::new("unused").exists());
+}
