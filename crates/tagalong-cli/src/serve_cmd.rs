@@ -182,6 +182,11 @@ impl Live {
     /// steps), applying commands as they come.
     fn after_tick(&mut self, view: LoopView<'_>) -> LoopControl {
         let t = view.tick.stamp.secs();
+        if self.last.is_none() {
+            // Real time starts at the first tick, not while the world was being built (up to
+            // a second on a loaded machine, which the loop would then race to catch up).
+            self.pacer.reanchor(t);
+        }
         self.timeline.observe(view.tick);
         let mut snap = Snapshot::from_tick(view.tick, &SnapshotOptions::default());
         snap.camera = view
