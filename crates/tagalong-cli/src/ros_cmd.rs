@@ -104,6 +104,7 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         use_sim_time: a.use_sim_time,
         record: a.record.clone(),
         domain_id: domain_id(a.domain)?,
+        live_view: false,
     };
     eprintln!(
         "tagalong ros: domain {}, {} time{}",
@@ -118,7 +119,8 @@ pub fn ros(a: &RosArgs) -> Result<()> {
             None => ", waiting for /map".to_string(),
         }
     );
-    let summary = tagalong_ros::node::run(opts, &stop).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let summary = tagalong_ros::node::run(opts, None, &mut tagalong_ros::node::NoObserver, &stop)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     eprintln!(
         "tagalong ros: stopped after {} inputs ({} rejected), {} ticks",
         summary.inputs, summary.rejected, summary.ticks

@@ -8,6 +8,7 @@
 //! This crate sits on the runtime only: no simulator and no evaluation inside. The
 //! simulator's side of the wire is `tagalong-ros-sim`.
 
+pub mod camera;
 pub mod convert;
 pub mod mcap;
 pub mod msg;

@@ -476,6 +476,26 @@ pub static CAMERA_INFO: MsgDef = MsgDef {
 };
 ros_message!(CameraInfo, CAMERA_INFO);
 
+/// An uncompressed camera frame (`/camera/image_raw`): `height` rows of `step` bytes each.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Image {
+    pub header: Header,
+    pub height: u32,
+    pub width: u32,
+    /// `rgb8`, `bgr8`, `mono8`, … (sensor_msgs/image_encodings).
+    pub encoding: String,
+    pub is_bigendian: u8,
+    /// Bytes per row (at least `width` × bytes per pixel).
+    pub step: u32,
+    pub data: Vec<u8>,
+}
+pub static IMAGE: MsgDef = MsgDef {
+    name: "sensor_msgs/msg/Image",
+    fields: "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n",
+    deps: &[&HEADER],
+};
+ros_message!(Image, IMAGE);
+
 // ---- nav_msgs ----
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -734,6 +754,33 @@ pub static PERSON_DETECTIONS: MsgDef = MsgDef {
     deps: &[&HEADER, &PERSON_DETECTION],
 };
 ros_message!(PersonDetections, PERSON_DETECTIONS);
+
+/// One operator input the node applied (from its dashboard), recorded on
+/// `/tagalong/operator` so that a replay applies it at the same place among the inputs.
+/// `kind` says which fields count: `id` for the two track tags, (`x`, `y`) for a pixel
+/// (u, v) or a map point (map frame, m).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct OperatorInput {
+    pub header: Header,
+    pub kind: u8,
+    pub id: u64,
+    pub x: f64,
+    pub y: f64,
+}
+impl OperatorInput {
+    pub const TAG_PERSON: u8 = 0;
+    pub const TAG_IMAGE_TRACK: u8 = 1;
+    pub const TAG_PIXEL: u8 = 2;
+    pub const TAG_MAP: u8 = 3;
+    pub const STOP: u8 = 4;
+    pub const RESUME: u8 = 5;
+}
+pub static OPERATOR_INPUT: MsgDef = MsgDef {
+    name: "tagalong_msgs/msg/OperatorInput",
+    fields: "uint8 TAG_PERSON=0\nuint8 TAG_IMAGE_TRACK=1\nuint8 TAG_PIXEL=2\nuint8 TAG_MAP=3\nuint8 STOP=4\nuint8 RESUME=5\nstd_msgs/Header header\nuint8 kind\nuint64 id\nfloat64 x\nfloat64 y\n",
+    deps: &[&HEADER],
+};
+ros_message!(OperatorInput, OPERATOR_INPUT);
 
 /// Why bytes did not decode as a message.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

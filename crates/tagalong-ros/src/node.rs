@@ -6,18 +6,19 @@
 //! The loop is an adapter at the edge: it reads the wall clock (to tick without sim time,
 //! and to sleep between turns) and sockets; the stack never sees either.
 
+use crate::camera::CameraFrontEnd;
 use crate::convert;
 use crate::mcap::McapWriter;
 use crate::msg::*;
-use crate::node_core::{Inbound, NodeCore, Outbound, TickSchedule};
+use crate::node_core::{Inbound, InboundError, NodeCore, Outbound, TickSchedule};
 use crate::topics::{self, Qos, Reader, Wire, WireError, Writer};
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration as WallDuration, SystemTime, UNIX_EPOCH};
 use tagalong_core::{OccupancyGrid, Pose2, TopoMap};
-use tagalong_runtime::StackConfig;
+use tagalong_runtime::{Input, StackConfig};
 
 /// How to run the node.
 #[derive(Debug, Clone)]
@@ -33,6 +34,8 @@ pub struct NodeOptions {
     pub record: Option<PathBuf>,
     /// DDS domain (`ROS_DOMAIN_ID`).
     pub domain_id: u16,
+    /// Keep the newest camera frame and detections for a live view (the dashboard).
+    pub live_view: bool,
 }
 
 /// Why the node stopped with an error.
@@ -65,10 +68,11 @@ pub mod attachment {
     pub const START: &str = "tagalong/start_pose.json";
 }
 
-/// The recorder: every message in and out, as CDR, in the order the node handled them.
-pub struct Recorder {
+/// The recorder: every message in and out, as CDR, in the order the node handled them (to a
+/// file on the node; to memory in tests).
+pub struct Recorder<W: Write = BufWriter<File>> {
     path: PathBuf,
-    writer: McapWriter<BufWriter<File>>,
+    writer: McapWriter<W>,
 }
 
 impl Recorder {
@@ -78,8 +82,17 @@ impl Recorder {
             source,
         };
         let file = File::create(&path).map_err(err)?;
-        let writer = McapWriter::new(BufWriter::new(file), "tagalong").map_err(err)?;
-        Ok(Self { path, writer })
+        Recorder::to_writer(BufWriter::new(file), path)
+    }
+}
+
+impl<W: Write> Recorder<W> {
+    /// A recording into `out`; `name` names it in errors.
+    pub fn to_writer(out: W, name: PathBuf) -> Result<Self, NodeError> {
+        match McapWriter::new(out, "tagalong") {
+            Ok(writer) => Ok(Self { path: name, writer }),
+            Err(source) => Err(NodeError::Record { path: name, source }),
+        }
     }
 
     fn err(&self, source: std::io::Error) -> NodeError {
@@ -110,11 +123,11 @@ impl Recorder {
             .map_err(|e| self.err(e))
     }
 
-    pub fn finish(self) -> Result<(), NodeError> {
+    /// Close the recording (its summary and footer) and hand back the writer.
+    pub fn finish(self) -> Result<W, NodeError> {
         let path = self.path;
         self.writer
             .finish()
-            .map(|_| ())
             .map_err(|source| NodeError::Record { path, source })
     }
 }
@@ -129,6 +142,8 @@ pub fn inbound_topic(m: &Inbound) -> &'static str {
         Inbound::CameraInfo(_) => topics::CAMERA_INFO,
         Inbound::Detections(_) => topics::DETECTIONS,
         Inbound::PersonDetections(_) => topics::PERSON_DETECTIONS,
+        Inbound::Image(_) => topics::IMAGE,
+        Inbound::Operator(_) => topics::OPERATOR,
         Inbound::InitialPose(_) => topics::INITIAL_POSE,
         Inbound::ClickedPoint(_) => topics::CLICKED_POINT,
         Inbound::Tag(_) => topics::TAG,
@@ -138,10 +153,17 @@ pub fn inbound_topic(m: &Inbound) -> &'static str {
     }
 }
 
-/// Record an inbound message under its topic.
-pub fn record_inbound(rec: &mut Recorder, m: &Inbound, now: Time) -> Result<(), NodeError> {
+/// Record an inbound message under its topic. Raw camera frames are not recorded (tens of
+/// MB a second): the detections the node made of them are, where it applied them.
+pub fn record_inbound<W: Write>(
+    rec: &mut Recorder<W>,
+    m: &Inbound,
+    now: Time,
+) -> Result<(), NodeError> {
     let t = inbound_topic(m);
     match m {
+        Inbound::Image(_) => Ok(()),
+        Inbound::Operator(x) => rec.message(t, x, now),
         Inbound::Scan(x) => rec.message(t, x, now),
         Inbound::Points(x) => rec.message(t, x, now),
         Inbound::Odom(x) => rec.message(t, x, now),
@@ -167,6 +189,7 @@ pub fn decode_inbound(topic: &str, data: &[u8]) -> Option<Result<Inbound, CdrErr
         topics::CAMERA_INFO => from_cdr(data).map(Inbound::CameraInfo),
         topics::DETECTIONS => from_cdr(data).map(Inbound::Detections),
         topics::PERSON_DETECTIONS => from_cdr(data).map(Inbound::PersonDetections),
+        topics::OPERATOR => from_cdr(data).map(Inbound::Operator),
         topics::INITIAL_POSE => from_cdr(data).map(Inbound::InitialPose),
         topics::CLICKED_POINT => from_cdr(data).map(Inbound::ClickedPoint),
         topics::TAG => from_cdr(data).map(Inbound::Tag),
@@ -187,8 +210,12 @@ struct Readers {
     odom: Reader<Odometry>,
     imu: Reader<Imu>,
     camera_info: Reader<CameraInfo>,
-    detections: Reader<Detection2DArray>,
-    person_detections: Reader<PersonDetections>,
+    /// External detectors' topics (None with the in-process camera: it is the detector, and
+    /// it publishes `/tagalong/detections` itself).
+    detections: Option<Reader<Detection2DArray>>,
+    person_detections: Option<Reader<PersonDetections>>,
+    /// `/camera/image_raw`, with the in-process camera only.
+    image: Option<Reader<Image>>,
     initial_pose: Reader<PoseWithCovarianceStamped>,
     clicked: Reader<PointStamped>,
     tag: Reader<Int32>,
@@ -198,15 +225,25 @@ struct Readers {
 }
 
 impl Readers {
-    fn new(wire: &Wire, opts: &NodeOptions) -> Result<Self, WireError> {
+    fn new(wire: &Wire, opts: &NodeOptions, camera: bool) -> Result<Self, WireError> {
         Ok(Self {
             scan: wire.reader(topics::SCAN, Qos::SensorData)?,
             points: wire.reader(topics::POINTS, Qos::SensorData)?,
             odom: wire.reader(topics::ODOM, Qos::SensorData)?,
             imu: wire.reader(topics::IMU, Qos::SensorData)?,
             camera_info: wire.reader(topics::CAMERA_INFO, Qos::SensorData)?,
-            detections: wire.reader(topics::DETECTIONS, Qos::SensorData)?,
-            person_detections: wire.reader(topics::PERSON_DETECTIONS, Qos::SensorData)?,
+            detections: match camera {
+                false => Some(wire.reader(topics::DETECTIONS, Qos::SensorData)?),
+                true => None,
+            },
+            person_detections: match camera {
+                false => Some(wire.reader(topics::PERSON_DETECTIONS, Qos::SensorData)?),
+                true => None,
+            },
+            image: match camera {
+                true => Some(wire.reader(topics::IMAGE, Qos::SensorData)?),
+                false => None,
+            },
             initial_pose: wire.reader(topics::INITIAL_POSE, Qos::Default)?,
             clicked: wire.reader(topics::CLICKED_POINT, Qos::Default)?,
             tag: wire.reader(topics::TAG, Qos::Default)?,
@@ -255,13 +292,15 @@ impl Readers {
         v.extend(self.scan.take().into_iter().map(Inbound::Scan));
         v.extend(self.points.take().into_iter().map(Inbound::Points));
         v.extend(self.camera_info.take().into_iter().map(Inbound::CameraInfo));
-        v.extend(self.detections.take().into_iter().map(Inbound::Detections));
-        v.extend(
-            self.person_detections
-                .take()
-                .into_iter()
-                .map(Inbound::PersonDetections),
-        );
+        if let Some(r) = &mut self.detections {
+            v.extend(r.take().into_iter().map(Inbound::Detections));
+        }
+        if let Some(r) = &mut self.person_detections {
+            v.extend(r.take().into_iter().map(Inbound::PersonDetections));
+        }
+        if let Some(r) = &mut self.image {
+            v.extend(r.take().into_iter().map(Inbound::Image));
+        }
         v.extend(
             self.initial_pose
                 .take()
@@ -284,6 +323,7 @@ fn sensor_stamp(m: &Inbound) -> Option<Time> {
         Inbound::Imu(x) => Some(x.header.stamp),
         Inbound::Detections(x) => Some(x.header.stamp),
         Inbound::PersonDetections(x) => Some(x.header.stamp),
+        Inbound::Image(x) => Some(x.header.stamp),
         _ => None,
     }
 }
@@ -296,11 +336,17 @@ struct Writers {
     record: Writer<StringMsg>,
     tf: Writer<TfMessage>,
     map: Writer<OccupancyGridMsg>,
+    /// What the in-process camera detected (with the camera only).
+    person_detections: Option<Writer<PersonDetections>>,
 }
 
 impl Writers {
-    fn new(wire: &Wire) -> Result<Self, WireError> {
+    fn new(wire: &Wire, camera: bool) -> Result<Self, WireError> {
         Ok(Self {
+            person_detections: match camera {
+                true => Some(wire.writer(topics::PERSON_DETECTIONS, Qos::SensorData)?),
+                false => None,
+            },
             cmd_vel: wire.writer(topics::CMD_VEL, Qos::Default)?,
             target: wire.writer(topics::TARGET, Qos::Default)?,
             state: wire.writer(topics::STATE, Qos::Default)?,
@@ -322,55 +368,245 @@ fn wall_time() -> Time {
     }
 }
 
-/// Run the node until `stop` is set. Publishes a zero twist and closes the recording before
-/// returning.
-pub fn run(opts: NodeOptions, stop: &AtomicBool) -> Result<NodeSummary, NodeError> {
+/// A live operator beside the node (the CLI's dashboard): each turn it may apply inputs
+/// through an [`OperatorPort`], and after each tick it sees what the tick produced.
+pub trait NodeObserver {
+    /// Once per turn, after the wire's messages and the camera's detections, before the
+    /// tick (if one is due).
+    fn turn(&mut self, _port: &mut dyn OperatorPort) {}
+    /// After a tick, with the node's core (the stack, the newest camera frame and detections).
+    fn ticked(&mut self, _core: &NodeCore, _out: &Outbound) {}
+}
+
+/// No operator beside the node.
+pub struct NoObserver;
+impl NodeObserver for NoObserver {}
+
+/// How an operator's input reaches the stack: recorded on `/tagalong/operator` and applied
+/// in the order given, so a replay applies it at the same place among the other inputs.
+pub trait OperatorPort {
+    /// Apply one operator input (a tag in any form, stop, resume); Err says why it changed
+    /// nothing (a tag of nobody, a non-operator input).
+    fn apply(&mut self, input: &Input) -> Result<(), InboundError>;
+    fn core(&self) -> &NodeCore;
+}
+
+/// The node's turn-by-turn logic without sockets: the DDS loop ([`run`]) drives it with the
+/// wire's messages, and tests drive it directly (recording to memory).
+pub struct NodeLoop<W: Write = BufWriter<File>> {
+    pub core: NodeCore,
+    rec: Option<Recorder<W>>,
+    schedule: TickSchedule,
+    period_s: f64,
+    pub summary: NodeSummary,
+    /// The node's clock now (what inputs are recorded at).
+    now: Time,
+    /// A recording failure inside [`OperatorPort::apply`], reported by the next call that
+    /// returns a [`NodeError`].
+    record_error: Option<NodeError>,
+}
+
+impl<W: Write> NodeLoop<W> {
+    /// A loop over `core`, recording to `rec` (the configuration, lane map, start pose and
+    /// grid written first as attachments).
+    pub fn new(
+        opts: &NodeOptions,
+        core: NodeCore,
+        mut rec: Option<Recorder<W>>,
+    ) -> Result<Self, NodeError> {
+        if let Some(r) = &mut rec {
+            let cfg = serde_json::to_vec(&opts.config).unwrap_or_default();
+            r.attachment(attachment::CONFIG, &cfg)?;
+            r.attachment(
+                attachment::TOPO,
+                &serde_json::to_vec(&opts.topo).unwrap_or_default(),
+            )?;
+            r.attachment(
+                attachment::START,
+                &serde_json::to_vec(&opts.start).unwrap_or_default(),
+            )?;
+            if let Some(g) = &opts.grid {
+                r.attachment(attachment::GRID, &serde_json::to_vec(g).unwrap_or_default())?;
+            }
+        }
+        Ok(Self {
+            core,
+            rec,
+            schedule: TickSchedule::default(),
+            period_s: opts.config.robot.control_period_s,
+            summary: NodeSummary::default(),
+            now: Time::default(),
+            record_error: None,
+        })
+    }
+
+    fn check(&mut self) -> Result<(), NodeError> {
+        self.record_error.take().map_or(Ok(()), Err)
+    }
+
+    /// Record an output message.
+    pub fn record<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        m: &M,
+        now: Time,
+    ) -> Result<(), NodeError> {
+        match &mut self.rec {
+            Some(r) => r.message(topic, m, now),
+            None => Ok(()),
+        }
+    }
+
+    /// One message from the wire at the node's clock `now`: recorded, handed to the core.
+    /// The inner error says why it changed nothing.
+    pub fn inbound(
+        &mut self,
+        m: &Inbound,
+        now: Time,
+    ) -> Result<Result<(), InboundError>, NodeError> {
+        self.now = now;
+        self.summary.inputs += 1;
+        if let Some(r) = &mut self.rec {
+            record_inbound(r, m, now)?;
+        }
+        let r = self.core.on_message(m);
+        if r.is_err() {
+            self.summary.rejected += 1;
+        }
+        Ok(r)
+    }
+
+    /// The camera front end's finished frames: each recorded as a `/tagalong/detections`
+    /// input and applied, as if it had come from the wire. Returns the messages (to
+    /// publish) and the front end's failures (to say on `/tagalong/state`).
+    pub fn camera(&mut self, now: Time) -> Result<CameraTurn, NodeError> {
+        let mut turn = CameraTurn::default();
+        for r in self.core.take_camera_detections() {
+            match r {
+                Ok(msg) => {
+                    let m = Inbound::PersonDetections(msg);
+                    if let Err(e) = self.inbound(&m, now)? {
+                        turn.errors.push(e.to_string());
+                    }
+                    if let Inbound::PersonDetections(msg) = m {
+                        turn.published.push(msg);
+                    }
+                }
+                Err(e) => turn.errors.push(e.to_string()),
+            }
+        }
+        Ok(turn)
+    }
+
+    /// Tick if the clock says a control period has passed.
+    pub fn tick_if_due(&mut self, now: Time) -> Result<Option<Outbound>, NodeError> {
+        self.check()?;
+        self.now = now;
+        if !(self.core.has_map() && self.schedule.due(convert::stamp_of(now), self.period_s)) {
+            return Ok(None);
+        }
+        let Some(out) = self.core.tick(now) else {
+            return Ok(None);
+        };
+        self.summary.ticks += 1;
+        if let Some(r) = &mut self.rec {
+            // /cmd_vel first: the replay ticks where it finds one.
+            r.message(topics::CMD_VEL, &out.cmd_vel, now)?;
+            if let Some(t) = &out.target {
+                r.message(topics::TARGET, t, now)?;
+            }
+            r.message(topics::STATE, &out.state, now)?;
+            r.message(topics::MARKERS, &out.markers, now)?;
+            r.message(topics::TF, &out.tf, now)?;
+            r.message(topics::RECORD, &out.record, now)?;
+        }
+        Ok(Some(out))
+    }
+
+    /// The shutdown: the state line and a zero twist recorded; the recording closed.
+    pub fn finish(mut self, now: Time) -> Result<Option<W>, NodeError> {
+        self.check()?;
+        let state = StringMsg {
+            data: SHUTDOWN_STATE.to_string(),
+        };
+        self.record(topics::STATE, &state, now)?;
+        let zero = convert::twist_msg(tagalong_core::Twist::STOP);
+        self.record(topics::CMD_VEL, &zero, now)?;
+        self.rec.map(Recorder::finish).transpose()
+    }
+}
+
+impl<W: Write> OperatorPort for NodeLoop<W> {
+    fn apply(&mut self, input: &Input) -> Result<(), InboundError> {
+        let Some(msg) = convert::operator_msg(input, self.now) else {
+            return Err(InboundError::NotOperator);
+        };
+        match self.inbound(&Inbound::Operator(msg), self.now) {
+            Ok(r) => r,
+            Err(e) => {
+                self.record_error = Some(e);
+                Ok(())
+            }
+        }
+    }
+
+    fn core(&self) -> &NodeCore {
+        &self.core
+    }
+}
+
+/// What one turn's camera results were.
+#[derive(Debug, Default)]
+pub struct CameraTurn {
+    /// The detection messages applied (to publish on `/tagalong/detections`).
+    pub published: Vec<PersonDetections>,
+    /// Why frames gave nothing.
+    pub errors: Vec<String>,
+}
+
+/// Run the node until `stop` is set, with the in-process camera when `camera` is given and
+/// an operator beside it when `observer` is more than [`NoObserver`]. Publishes a zero
+/// twist and closes the recording before returning.
+pub fn run(
+    opts: NodeOptions,
+    camera: Option<Box<dyn CameraFrontEnd>>,
+    observer: &mut dyn NodeObserver,
+    stop: &AtomicBool,
+) -> Result<NodeSummary, NodeError> {
     let wire = Wire::new(opts.domain_id)?;
-    let mut readers = Readers::new(&wire, &opts)?;
-    let writers = Writers::new(&wire)?;
-    let mut rec = match &opts.record {
+    let with_camera = camera.is_some();
+    let mut readers = Readers::new(&wire, &opts, with_camera)?;
+    let writers = Writers::new(&wire, with_camera)?;
+    let rec = match &opts.record {
         Some(p) => Some(Recorder::create(p.clone())?),
         None => None,
     };
-    if let Some(r) = &mut rec {
-        let cfg = serde_json::to_vec(&opts.config).unwrap_or_default();
-        r.attachment(attachment::CONFIG, &cfg)?;
-        r.attachment(
-            attachment::TOPO,
-            &serde_json::to_vec(&opts.topo).unwrap_or_default(),
-        )?;
-        r.attachment(
-            attachment::START,
-            &serde_json::to_vec(&opts.start).unwrap_or_default(),
-        )?;
-        if let Some(g) = &opts.grid {
-            r.attachment(attachment::GRID, &serde_json::to_vec(g).unwrap_or_default())?;
-        }
-    }
-    let period = opts.config.robot.control_period_s;
     let mut core = NodeCore::new(
         opts.config.clone(),
         opts.grid.clone(),
         opts.topo.clone(),
         opts.start,
-    );
-    let mut schedule = TickSchedule::default();
-    let mut summary = NodeSummary::default();
+    )
+    .keep_live_view(opts.live_view);
+    if let Some(c) = camera {
+        core = core.with_camera(c);
+    }
+    let mut node = NodeLoop::new(&opts, core, rec)?;
     let mut sim_now: Option<Time> = None;
     if let Some(g) = &opts.grid {
         let m = convert::grid_msg(g, wall_time());
         writers.map.write(m.clone())?;
-        if let Some(r) = &mut rec {
-            // An output here (the replay takes the exact grid from the attachment).
-            r.message(topics::MAP, &m, Time::default())?;
-        }
+        // An output here (the replay takes the exact grid from the attachment).
+        node.record(topics::MAP, &m, Time::default())?;
     }
-    let publish_state = |w: &Writers, rec: &mut Option<Recorder>, text: String, now: Time| {
+    let clock = |sim_now: Option<Time>| match opts.use_sim_time {
+        true => sim_now.unwrap_or_default(),
+        false => wall_time(),
+    };
+    let publish_state = |w: &Writers, node: &mut NodeLoop, text: String, now: Time| {
         let m = StringMsg { data: text };
         let _ = w.state.write(m.clone());
-        if let Some(r) = rec {
-            let _ = r.message(topics::STATE, &m, now);
-        }
+        let _ = node.record(topics::STATE, &m, now);
     };
     while !stop.load(Ordering::Relaxed) {
         let batch = readers.take();
@@ -379,37 +615,39 @@ pub fn run(opts: NodeOptions, stop: &AtomicBool) -> Result<NodeSummary, NodeErro
             if let Inbound::Clock(c) = m {
                 sim_now = Some(c.clock);
             }
-            let now = if opts.use_sim_time {
-                sim_now.unwrap_or_default()
-            } else {
-                wall_time()
-            };
-            summary.inputs += 1;
-            if let Some(r) = &mut rec {
-                record_inbound(r, m, now)?;
-            }
-            if let Err(e) = core.on_message(m) {
-                summary.rejected += 1;
+            let now = clock(sim_now);
+            if let Err(e) = node.inbound(m, now)? {
                 let interactive = matches!(
                     m,
-                    Inbound::ClickedPoint(_) | Inbound::Tag(_) | Inbound::PixelClick(_)
+                    Inbound::ClickedPoint(_)
+                        | Inbound::Tag(_)
+                        | Inbound::PixelClick(_)
+                        | Inbound::Image(_)
                 );
-                if interactive || !core.has_map() {
-                    publish_state(&writers, &mut rec, e.to_string(), now);
+                if interactive || !node.core.has_map() {
+                    publish_state(&writers, &mut node, e.to_string(), now);
                 }
             }
         }
-        let now = if opts.use_sim_time {
-            sim_now
-        } else {
-            Some(wall_time())
+        let now = clock(sim_now);
+        let cam = node.camera(now)?;
+        if let Some(w) = &writers.person_detections {
+            for m in cam.published {
+                w.write(m)?;
+            }
+        }
+        for e in cam.errors {
+            publish_state(&writers, &mut node, e, now);
+        }
+        observer.turn(&mut node);
+        let due_now = match opts.use_sim_time {
+            true => sim_now,
+            false => Some(now),
         };
-        if let Some(now) = now {
-            if core.has_map() && schedule.due(convert::stamp_of(now), period) {
-                if let Some(out) = core.tick(now) {
-                    summary.ticks += 1;
-                    publish(&writers, &mut rec, &out, now)?;
-                }
+        if let Some(now) = due_now {
+            if let Some(out) = node.tick_if_due(now)? {
+                publish(&writers, &out)?;
+                observer.ticked(&node.core, &out);
             }
         }
         if idle {
@@ -417,31 +655,21 @@ pub fn run(opts: NodeOptions, stop: &AtomicBool) -> Result<NodeSummary, NodeErro
         }
     }
     // Stop: the base gets a zero twist, the recording is closed.
-    let now = if opts.use_sim_time {
-        sim_now.unwrap_or_default()
-    } else {
-        wall_time()
-    };
-    publish_state(&writers, &mut rec, SHUTDOWN_STATE.to_string(), now);
-    let zero = convert::twist_msg(tagalong_core::Twist::STOP);
-    writers.cmd_vel.write(zero)?;
-    if let Some(r) = &mut rec {
-        r.message(topics::CMD_VEL, &zero, now)?;
-    }
+    let now = clock(sim_now);
+    let _ = writers.state.write(StringMsg {
+        data: SHUTDOWN_STATE.to_string(),
+    });
+    writers
+        .cmd_vel
+        .write(convert::twist_msg(tagalong_core::Twist::STOP))?;
+    let summary = node.summary;
     // Give reliable readers a moment to take the last twist before the participant goes.
     std::thread::sleep(WallDuration::from_millis(200));
-    if let Some(r) = rec {
-        r.finish()?;
-    }
+    node.finish(now)?;
     Ok(summary)
 }
 
-fn publish(
-    w: &Writers,
-    rec: &mut Option<Recorder>,
-    out: &Outbound,
-    now: Time,
-) -> Result<(), NodeError> {
+fn publish(w: &Writers, out: &Outbound) -> Result<(), NodeError> {
     w.cmd_vel.write(out.cmd_vel)?;
     if let Some(t) = &out.target {
         w.target.write(t.clone())?;
@@ -450,16 +678,199 @@ fn publish(
     w.markers.write(out.markers.clone())?;
     w.tf.write(out.tf.clone())?;
     w.record.write(out.record.clone())?;
-    if let Some(r) = rec {
-        // /cmd_vel first: the replay ticks where it finds one.
-        r.message(topics::CMD_VEL, &out.cmd_vel, now)?;
-        if let Some(t) = &out.target {
-            r.message(topics::TARGET, t, now)?;
-        }
-        r.message(topics::STATE, &out.state, now)?;
-        r.message(topics::MARKERS, &out.markers, now)?;
-        r.message(topics::TF, &out.tf, now)?;
-        r.message(topics::RECORD, &out.record, now)?;
-    }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraImage;
+    use crate::mcap::read_mcap;
+    use tagalong_core::{Detection, DetectionFrame, LaserScan, PixelBox, Stamp, WheelOdometry};
+
+    /// A stand-in detector: one person, the box of the bright pixels, with a fixed
+    /// appearance; results come out one frame late (as from a worker thread).
+    #[derive(Default)]
+    struct BrightBoxes {
+        waiting: Vec<DetectionFrame>,
+    }
+
+    impl CameraFrontEnd for BrightBoxes {
+        fn submit(&mut self, img: CameraImage) {
+            let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0, 0);
+            for (i, p) in img.rgb.chunks_exact(3).enumerate() {
+                if p[0] > 128 {
+                    let (x, y) = (i as u32 % img.width, i as u32 / img.width);
+                    (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+                }
+            }
+            let detections = (x0 < x1)
+                .then(|| Detection {
+                    bbox: PixelBox::new(x0.into(), y0.into(), x1.into(), y1.into()),
+                    score: 0.9,
+                    class_id: 0,
+                    embedding: Some(vec![0.6, 0.8, 0.0, 0.0]),
+                })
+                .into_iter()
+                .collect();
+            self.waiting.push(DetectionFrame {
+                stamp: img.stamp,
+                image_width: img.width,
+                image_height: img.height,
+                detections,
+            });
+        }
+
+        fn poll(&mut self) -> Vec<Result<DetectionFrame, String>> {
+            let keep = self.waiting.split_off(self.waiting.len().saturating_sub(1));
+            std::mem::replace(&mut self.waiting, keep)
+                .into_iter()
+                .map(Ok)
+                .collect()
+        }
+    }
+
+    /// A 640×480 `rgb8` frame with a bright person-sized box at (300..340, 180..400).
+    fn frame(t: Stamp) -> Image {
+        let (w, h) = (640u32, 480u32);
+        let mut data = vec![20u8; (w * h * 3) as usize];
+        for y in 180..400 {
+            for x in 300..340 {
+                data[((y * w + x) * 3) as usize] = 250;
+            }
+        }
+        Image {
+            header: Header::new(convert::time_of(t), "camera"),
+            height: h,
+            width: w,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: w * 3,
+            data,
+        }
+    }
+
+    #[test]
+    fn camera_frames_become_recorded_detections_and_operator_inputs_replay_exactly() {
+        let world = tagalong_maps::builtin_world("paper").unwrap();
+        let opts = NodeOptions {
+            config: StackConfig::default(),
+            grid: Some(world.grid.clone()),
+            topo: world.topo.clone(),
+            start: Pose2::new(6.0, 5.0, 0.0),
+            use_sim_time: true,
+            record: None,
+            domain_id: 0,
+            live_view: true,
+        };
+        let core = NodeCore::new(
+            opts.config.clone(),
+            opts.grid.clone(),
+            opts.topo.clone(),
+            opts.start,
+        )
+        .keep_live_view(true)
+        .with_camera(Box::<BrightBoxes>::default());
+        let rec = Recorder::to_writer(Vec::new(), "memory".into()).unwrap();
+        let mut node = NodeLoop::new(&opts, core, Some(rec)).unwrap();
+        let (mut published, mut tagged, mut stopped) = (0, false, false);
+        for k in 1..=30 {
+            let t = Stamp(k as f64 * 0.1);
+            let now = convert::time_of(t);
+            let odom = convert::odometry_msg(&WheelOdometry {
+                stamp: t,
+                odom_from_base: Pose2::IDENTITY,
+                v: 0.0,
+                omega: 0.0,
+            });
+            let scan = convert::scan_msg(&LaserScan {
+                stamp: t,
+                angle_min: -1.5,
+                angle_increment: 0.01,
+                range_min: 0.1,
+                range_max: 20.0,
+                ranges: (0..300).map(|i| 2.0 + 0.01 * i as f32).collect(),
+            });
+            for m in [
+                Inbound::Odom(odom),
+                Inbound::Scan(scan),
+                Inbound::Image(frame(t)),
+            ] {
+                node.inbound(&m, now).unwrap().unwrap();
+            }
+            let cam = node.camera(now).unwrap();
+            assert!(cam.errors.is_empty(), "{:?}", cam.errors);
+            for d in &cam.published {
+                // Stamped with the image's capture stamp (one frame late here).
+                let captured = convert::time_of(Stamp((k - 1) as f64 * 0.1));
+                assert_eq!(d.header.stamp, captured);
+                assert_eq!(d.detections.len(), 1);
+                assert_eq!(d.detections[0].x_min, 300.0);
+            }
+            published += cam.published.len();
+            if k == 12 {
+                // rqt_image_view's click on the box, through the wire's path.
+                let click = Inbound::PixelClick(PointStamped {
+                    header: Header::new(now, "camera"),
+                    point: Point {
+                        x: 320.0,
+                        y: 300.0,
+                        z: 0.0,
+                    },
+                });
+                node.inbound(&click, now).unwrap().unwrap();
+                tagged = true;
+            }
+            if k == 15 {
+                node.apply(&Input::OperatorStop).unwrap();
+                let e = node
+                    .apply(&Input::TagAtPixel { u: 5.0, v: 5.0 })
+                    .unwrap_err();
+                assert!(e.to_string().contains("tag"), "{e}");
+                stopped = true;
+            }
+            if k == 25 {
+                node.apply(&Input::OperatorResume).unwrap();
+            }
+            if let Some(out) = node.tick_if_due(now).unwrap() {
+                let stack = node.core.stack().unwrap();
+                if k > 3 {
+                    assert!(
+                        !stack.perception().image_tracks().is_empty(),
+                        "tick {k}: the camera's detections reached the tracker"
+                    );
+                    assert!(node.core.latest_image().is_some());
+                    assert!(node.core.latest_detections().is_some());
+                }
+                if tagged && k > 12 {
+                    assert!(out.tick.target.image_track_id.is_some(), "tick {k}");
+                }
+                if stopped && (15..25).contains(&k) {
+                    assert_eq!(
+                        out.tick.safety,
+                        tagalong_planning::SafetyState::OperatorStop,
+                        "tick {k}"
+                    );
+                }
+            }
+        }
+        assert_eq!(published, 29);
+        assert_eq!(node.summary.ticks, 30);
+        let bytes = node.finish(convert::time_of(Stamp(3.05))).unwrap().unwrap();
+        let contents = read_mcap(bytes.as_slice()).unwrap();
+        let topics_seen = |t: &str| contents.messages.iter().filter(|m| m.topic == t).count();
+        assert_eq!(topics_seen(topics::PERSON_DETECTIONS), 29);
+        assert_eq!(topics_seen(topics::IMAGE), 0, "raw frames are not recorded");
+        // Stop, the refused pixel tag, resume: in the order applied.
+        assert_eq!(topics_seen(topics::OPERATOR), 3);
+        let r = crate::replay::replay(&contents).unwrap();
+        assert!(r.reproduced(), "{:?}", r.first_difference);
+        assert_eq!((r.ticks, r.identical), (30, 30));
+        let stops = r
+            .records
+            .iter()
+            .filter(|t| t.safety == tagalong_planning::SafetyState::OperatorStop)
+            .count();
+        assert_eq!(stops, 10, "the replay applied the recorded stop and resume");
+    }
 }

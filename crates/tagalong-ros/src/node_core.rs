@@ -4,9 +4,10 @@
 //! recorded inputs in their recorded order, ticking where the recording ticked, reproduces
 //! the node exactly (the stack is deterministic given its inputs and tick times).
 
+use crate::camera::{self, CameraFrontEnd, CameraImage, ImageError};
 use crate::convert::{self, ConvertError};
 use crate::msg::*;
-use tagalong_core::{OccupancyGrid, Pose2, Stamp, TopoMap};
+use tagalong_core::{DetectionFrame, OccupancyGrid, Pose2, Stamp, TopoMap};
 use tagalong_runtime::{InputError, Stack, StackConfig, TickRecord};
 
 /// One message taken from the wire.
@@ -19,6 +20,11 @@ pub enum Inbound {
     CameraInfo(CameraInfo),
     Detections(Detection2DArray),
     PersonDetections(PersonDetections),
+    /// A raw camera frame for the in-process detector and embedder (not recorded: the
+    /// detections it yields are, as [`Inbound::PersonDetections`]).
+    Image(Image),
+    /// An operator input from the node's dashboard (recorded on `/tagalong/operator`).
+    Operator(OperatorInput),
     InitialPose(PoseWithCovarianceStamped),
     ClickedPoint(PointStamped),
     Tag(Int32),
@@ -36,6 +42,10 @@ pub enum InboundError {
     Input(#[from] InputError),
     #[error("/detections before any /camera/camera_info: the image size is unknown")]
     NoCameraInfo,
+    #[error(transparent)]
+    Image(#[from] ImageError),
+    #[error("not an operator input (a tag, stop or resume)")]
+    NotOperator,
     #[error("no map yet (neither --map nor /map): {0} dropped")]
     NoMap(&'static str),
 }
@@ -64,6 +74,14 @@ pub struct NodeCore {
     /// Whether `/tagalong/detections` (with embeddings) arrived: `/detections` is then
     /// ignored, or each frame would count twice.
     with_embeddings: bool,
+    /// The in-process detector and embedder for `/camera/image_raw` (None in a replay).
+    camera: Option<Box<dyn CameraFrontEnd>>,
+    /// Keep the newest camera frame and detection frame (for a live view; off: no copy per
+    /// frame).
+    keep_image: bool,
+    latest_image: Option<CameraImage>,
+    /// The newest detection frame the stack took (for a live view).
+    latest_detections: Option<DetectionFrame>,
 }
 
 impl NodeCore {
@@ -76,6 +94,10 @@ impl NodeCore {
             stack: None,
             camera_size: None,
             with_embeddings: false,
+            camera: None,
+            keep_image: false,
+            latest_image: None,
+            latest_detections: None,
         };
         if let Some(g) = grid {
             core.start_stack(g);
@@ -90,6 +112,57 @@ impl NodeCore {
             self.topo.clone(),
             self.start,
         ));
+    }
+
+    /// With the in-process camera: `/camera/image_raw` frames go to `front_end`, and
+    /// [`NodeCore::take_camera_detections`] hands back what it made of them.
+    pub fn with_camera(mut self, front_end: Box<dyn CameraFrontEnd>) -> Self {
+        self.camera = Some(front_end);
+        self
+    }
+
+    /// Keep a copy of the newest camera frame ([`NodeCore::latest_image`]) and detection
+    /// frame ([`NodeCore::latest_detections`]) for a live view.
+    pub fn keep_live_view(mut self, keep: bool) -> Self {
+        self.keep_image = keep;
+        self
+    }
+
+    pub fn has_camera(&self) -> bool {
+        self.camera.is_some()
+    }
+
+    /// The newest `/camera/image_raw` frame (with [`NodeCore::keep_live_view`]).
+    pub fn latest_image(&self) -> Option<&CameraImage> {
+        self.latest_image.as_ref()
+    }
+
+    /// The newest detection frame the stack took, from any camera source (with
+    /// [`NodeCore::keep_live_view`]).
+    pub fn latest_detections(&self) -> Option<&DetectionFrame> {
+        self.latest_detections.as_ref()
+    }
+
+    /// The stack (None while there is no map).
+    pub fn stack(&self) -> Option<&Stack> {
+        self.stack.as_ref()
+    }
+
+    /// What the camera front end finished since the last call, as `/tagalong/detections`
+    /// messages stamped with their frames' capture stamps. The caller records each and hands
+    /// it back through [`NodeCore::on_message`], so the live node and a replay of its
+    /// recording take the very same inputs.
+    pub fn take_camera_detections(&mut self) -> Vec<Result<PersonDetections, ImageError>> {
+        let Some(cam) = self.camera.as_mut() else {
+            return Vec::new();
+        };
+        cam.poll()
+            .into_iter()
+            .map(|r| {
+                r.map(|f| convert::person_detections_msg(&f))
+                    .map_err(ImageError::FrontEnd)
+            })
+            .collect()
     }
 
     pub fn has_map(&self) -> bool {
@@ -129,13 +202,30 @@ impl NodeCore {
                 self.with_embeddings = true;
                 convert::person_detections_input(d)?
             }
+            Inbound::Image(msg) => {
+                let cam = self.camera.as_mut().ok_or(ImageError::NoFrontEnd)?;
+                let image = camera::image_of(msg)?;
+                if self.keep_image {
+                    self.latest_image = Some(image.clone());
+                }
+                cam.submit(image);
+                return Ok(());
+            }
+            Inbound::Operator(o) => convert::operator_input(o)?,
             Inbound::InitialPose(p) => convert::initial_pose_input(p),
             Inbound::ClickedPoint(p) => convert::clicked_point_input(p)?,
             Inbound::Tag(t) => convert::tag_input(t)?,
             Inbound::PixelClick(p) => convert::pixel_click_input(p)?,
         };
         let stack = self.stack.as_mut().ok_or(InboundError::NoMap(kind(m)))?;
+        let frame = match &input {
+            tagalong_runtime::Input::Detections(f) if self.keep_image => Some(f.clone()),
+            _ => None,
+        };
         stack.on_input(input)?;
+        if frame.is_some() {
+            self.latest_detections = frame;
+        }
         Ok(())
     }
 
@@ -173,6 +263,8 @@ fn kind(m: &Inbound) -> &'static str {
         Inbound::CameraInfo(_) => "camera info",
         Inbound::Detections(_) => "detections",
         Inbound::PersonDetections(_) => "person detections",
+        Inbound::Image(_) => "camera image",
+        Inbound::Operator(_) => "operator input",
         Inbound::InitialPose(_) => "initial pose",
         Inbound::ClickedPoint(_) => "clicked point",
         Inbound::Tag(_) => "tag",

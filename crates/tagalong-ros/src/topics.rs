@@ -20,6 +20,11 @@ pub const CAMERA_INFO: &str = "/camera/camera_info";
 pub const DETECTIONS: &str = "/detections";
 /// Detections with appearance embeddings (tagalong_msgs/PersonDetections).
 pub const PERSON_DETECTIONS: &str = "/tagalong/detections";
+/// Raw camera frames (sensor_msgs/Image), through the in-process detector and embedder.
+pub const IMAGE: &str = "/camera/image_raw";
+/// The operator inputs the node applied from its dashboard (tagalong_msgs/OperatorInput):
+/// recorded, so that a replay applies them where the node did; not read from the wire.
+pub const OPERATOR: &str = "/tagalong/operator";
 pub const INITIAL_POSE: &str = "/initialpose";
 pub const CLOCK: &str = "/clock";
 pub const CLICKED_POINT: &str = "/clicked_point";

@@ -68,11 +68,12 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
                 use_sim_time: true,
                 record: Some(rec.clone()),
                 domain_id: 42,
+                live_view: false,
             };
             let stop = Arc::new(AtomicBool::new(false));
             let node = {
                 let stop = Arc::clone(&stop);
-                std::thread::spawn(move || node::run(opts, &stop))
+                std::thread::spawn(move || node::run(opts, None, &mut node::NoObserver, &stop))
             };
 
             let wire = Wire::new(42).unwrap();
