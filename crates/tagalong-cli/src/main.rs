@@ -8,6 +8,7 @@ mod picture;
 mod predict_eval;
 mod progress;
 mod ros_args;
+mod ros_camera;
 mod ros_cmd;
 mod serve_args;
 mod serve_cmd;

@@ -40,6 +40,8 @@ pub struct RosArgs {
     /// DDS domain; default `ROS_DOMAIN_ID` or 0.
     #[arg(long)]
     pub domain: Option<u16>,
+    #[command(flatten)]
+    pub camera: crate::ros_camera::RosCameraArgs,
 }
 
 fn parse_pose(s: &str) -> std::result::Result<Pose2, String> {
@@ -95,6 +97,13 @@ pub fn ros(a: &RosArgs) -> Result<()> {
     if let Some(r) = &a.record {
         crate::checks::prepare_out_file("--record", r)?;
     }
+    // The networks load before the node goes on the wire (a missing model is refused here).
+    let camera: Option<Box<dyn tagalong_ros::camera::CameraFrontEnd>> = match a.camera.camera {
+        true => Some(Box::new(crate::ros_camera::WorkerFrontEnd::open(
+            &a.camera,
+        )?)),
+        false => None,
+    };
     let stop = stop_flag()?;
     let opts = NodeOptions {
         config,
@@ -107,7 +116,7 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         live_view: false,
     };
     eprintln!(
-        "tagalong ros: domain {}, {} time{}",
+        "tagalong ros: domain {}, {} time{}{}",
         opts.domain_id,
         if opts.use_sim_time {
             "sim (/clock)"
@@ -117,9 +126,14 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         match &opts.grid {
             Some(_) => ", map from file".to_string(),
             None => ", waiting for /map".to_string(),
+        },
+        if camera.is_some() {
+            ", camera: /camera/image_raw through the in-process detector and embedder"
+        } else {
+            ""
         }
     );
-    let summary = tagalong_ros::node::run(opts, None, &mut tagalong_ros::node::NoObserver, &stop)
+    let summary = tagalong_ros::node::run(opts, camera, &mut tagalong_ros::node::NoObserver, &stop)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     eprintln!(
         "tagalong ros: stopped after {} inputs ({} rejected), {} ticks",

@@ -42,7 +42,7 @@ impl VisionConfig {
 }
 
 /// Options shared by `detect` and `track`.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct ModelOptions {
     /// YOLOv8-format ONNX detector (default: the fetched one in the cache).
     #[arg(long)]
@@ -71,7 +71,7 @@ pub struct ModelOptions {
 }
 
 impl ModelOptions {
-    fn resolve(&self) -> anyhow::Result<VisionConfig> {
+    pub(crate) fn resolve(&self) -> anyhow::Result<VisionConfig> {
         if let Some(s) = self.score {
             crate::checks::finite_in("--score", f64::from(s), 0.0, 1.0, false)?;
         }
