@@ -11,7 +11,9 @@
 //! API (docs/dashboard.md): `GET /` the page, `GET /api/state`, `GET /api/map`,
 //! `POST /api/tag` (`{"track_id": N}`, `{"image_track_id": N}`, `{"pixel": [u, v]}`,
 //! `{"map": [x, y]}`), `POST /api/stop`, `POST /api/resume`, `POST /api/sim/{pause,play,step}`,
-//! `POST /api/sim/rate` (`{"rate": x}`), `GET /ws` (one JSON snapshot per message).
+//! `POST /api/sim/rate` (`{"rate": x}`), `GET /ws` (one JSON snapshot per message),
+//! `GET /api/camera/image` (the newest camera frame, encoded when asked, by the adapter's
+//! codec; 404 without frames).
 //! Loopback by default; with a token every request must carry it (`Authorization: Bearer T`
 //! or `?token=T`) or gets 401, and a non-loopback address without one is refused at start.
 
@@ -22,7 +24,10 @@ pub mod snapshot;
 pub mod ws;
 
 pub use command::{Command, Pending, Reply, TagRequest};
-pub use server::{Dashboard, DashboardConfig, DashboardError, StreamStats, DEFAULT_ADDR};
+pub use server::{
+    Dashboard, DashboardConfig, DashboardError, EncodedImage, ImageEncoder, RawFrame, StreamStats,
+    DEFAULT_ADDR,
+};
 pub use snapshot::{
     CameraView, Event, EventKind, Scene, SimView, Snapshot, SnapshotOptions, Timeline,
 };

@@ -14,7 +14,7 @@ use std::net::{Shutdown, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{mpsc, Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The default address: loopback only.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8787";
@@ -75,6 +75,9 @@ pub struct StreamStats {
     pub ws_bytes: u64,
     /// WebSocket clients connected now.
     pub ws_clients: u64,
+    /// Camera frames encoded for `GET /api/camera/image`, and the time spent encoding, ns.
+    pub image_encodes: u64,
+    pub image_encode_ns: u64,
 }
 
 #[derive(Default)]
@@ -82,6 +85,40 @@ struct Published {
     seq: u64,
     state: Option<Arc<str>>,
     scene: Option<Arc<str>>,
+}
+
+/// A camera frame for the page: 8-bit RGB rows, `width × height × 3` bytes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RawFrame {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
+}
+
+/// A frame encoded for a browser (JPEG, PNG, …).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EncodedImage {
+    pub content_type: &'static str,
+    pub bytes: Vec<u8>,
+}
+
+/// Encodes a frame; supplied by the adapter (this crate links no image codec).
+pub type ImageEncoder = dyn Fn(&RawFrame) -> Result<EncodedImage, String> + Send + Sync;
+
+/// At most one encode per this interval: requests in between get the last encoded frame
+/// (a page polling fast, or several pages, cannot make the server encode at their rate).
+const MIN_ENCODE_INTERVAL: Duration = Duration::from_millis(100);
+
+/// The newest camera frame and its encoding, made only when a page asks for it.
+#[derive(Default)]
+struct CameraImage {
+    encoder: Option<Arc<ImageEncoder>>,
+    /// The newest frame and its number.
+    frame: Option<(u64, Arc<RawFrame>)>,
+    /// The last encoding: of which frame, when it was made.
+    encoded: Option<(u64, Instant, Arc<EncodedImage>)>,
+    encodes: u64,
+    encode_ns: u64,
 }
 
 struct Shared {
@@ -94,6 +131,7 @@ struct Shared {
     ws_messages: AtomicU64,
     ws_bytes: AtomicU64,
     ws_clients: AtomicU64,
+    camera: Mutex<CameraImage>,
 }
 
 /// A running dashboard server. Dropping it stops accepting connections.
@@ -141,6 +179,7 @@ impl Dashboard {
             ws_messages: AtomicU64::new(0),
             ws_bytes: AtomicU64::new(0),
             ws_clients: AtomicU64::new(0),
+            camera: Mutex::new(CameraImage::default()),
         });
         let s = shared.clone();
         let accept = std::thread::Builder::new()
@@ -194,8 +233,29 @@ impl Dashboard {
         self.commands.recv_timeout(timeout).ok()
     }
 
+    /// The codec for `GET /api/camera/image` (without one, it answers 404).
+    pub fn set_image_encoder(&self, encoder: Arc<ImageEncoder>) {
+        self.shared.camera().encoder = Some(encoder);
+    }
+
+    /// The newest camera frame. Nothing is encoded here: `GET /api/camera/image` encodes it
+    /// when a page asks (at most once per frame and per 100 ms). Returns the URL to put in
+    /// the snapshot's `camera.image_url` (it changes with each frame, so the page reloads).
+    pub fn publish_frame(&self, frame: RawFrame) -> String {
+        let mut c = self.shared.camera();
+        let seq = c.frame.as_ref().map_or(0, |(s, _)| s + 1);
+        c.frame = Some((seq, Arc::new(frame)));
+        format!("/api/camera/image?frame={seq}")
+    }
+
     pub fn stats(&self) -> StreamStats {
+        let (image_encodes, image_encode_ns) = {
+            let c = self.shared.camera();
+            (c.encodes, c.encode_ns)
+        };
         StreamStats {
+            image_encodes,
+            image_encode_ns,
             published: self.shared.lock().seq,
             ws_messages: self.shared.ws_messages.load(Ordering::Relaxed),
             ws_bytes: self.shared.ws_bytes.load(Ordering::Relaxed),
@@ -217,10 +277,55 @@ impl Drop for Dashboard {
 }
 
 impl Shared {
+    fn camera(&self) -> std::sync::MutexGuard<'_, CameraImage> {
+        self.camera.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// `GET /api/camera/image`: the newest frame, encoded now unless the last encoding is of
+    /// it or younger than [`MIN_ENCODE_INTERVAL`]. The encoding runs on the asking
+    /// connection's thread, outside the lock.
+    fn camera_image(&self) -> Response {
+        let (encoder, seq, frame) = {
+            let c = self.camera();
+            let Some((seq, frame)) = c.frame.clone() else {
+                return Response::error(404, "no camera image yet (no frame has arrived, or this run has only simulated boxes)");
+            };
+            let Some(encoder) = c.encoder.clone() else {
+                return Response::error(404, "this dashboard's owner encodes no camera images");
+            };
+            if let Some((done, at, img)) = &c.encoded {
+                if *done == seq || at.elapsed() < MIN_ENCODE_INTERVAL {
+                    return image_response(img);
+                }
+            }
+            (encoder, seq, frame)
+        };
+        let t0 = Instant::now();
+        let encoded = encoder(&frame);
+        let took = t0.elapsed();
+        match encoded {
+            Ok(img) => {
+                let img = Arc::new(img);
+                let mut c = self.camera();
+                c.encodes += 1;
+                c.encode_ns += took.as_nanos() as u64;
+                if c.encoded.as_ref().is_none_or(|(done, _, _)| *done <= seq) {
+                    c.encoded = Some((seq, Instant::now(), img.clone()));
+                }
+                image_response(&img)
+            }
+            Err(why) => Response::error(500, &format!("encoding the camera frame: {why}")),
+        }
+    }
+
     fn lock(&self) -> std::sync::MutexGuard<'_, Published> {
         // A panicked holder leaves plain data behind: keep serving it.
         self.published.lock().unwrap_or_else(|e| e.into_inner())
     }
+}
+
+fn image_response(img: &EncodedImage) -> Response {
+    Response::new(200, img.content_type, img.bytes.clone()).with_header("Cache-Control", "no-store")
 }
 
 fn percent_encode(s: &str) -> String {
@@ -342,6 +447,7 @@ fn route(req: &Request, shared: &Shared) -> Response {
             Some(s) => Response::json(200, s.as_bytes()),
             None => Response::error(503, "no map yet"),
         },
+        "/api/camera/image" if get => shared.camera_image(),
         "/api/tag" if post => match TagRequest::parse(&req.body) {
             Ok(t) => command(shared, Command::Tag(t)),
             Err(why) => Response::error(400, &why),
@@ -365,8 +471,8 @@ fn route(req: &Request, shared: &Shared) -> Response {
                 Err(e) => Response::error(400, &format!("{e}; expected {{\"rate\": x}}")),
             }
         }
-        "/" | "/index.html" | "/api/state" | "/api/map" | "/api/tag" | "/api/stop"
-        | "/api/resume" | "/api/sim/pause" | "/api/sim/play" | "/api/sim/step"
+        "/" | "/index.html" | "/api/state" | "/api/map" | "/api/camera/image" | "/api/tag"
+        | "/api/stop" | "/api/resume" | "/api/sim/pause" | "/api/sim/play" | "/api/sim/step"
         | "/api/sim/rate" | "/ws" => Response::error(405, "method not allowed"),
         _ => Response::error(404, "not found"),
     }
