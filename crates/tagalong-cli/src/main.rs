@@ -10,6 +10,7 @@ mod progress;
 mod ros_args;
 mod ros_camera;
 mod ros_cmd;
+mod ros_serve;
 mod serve_args;
 mod serve_cmd;
 mod vision_cmd;

@@ -42,6 +42,16 @@ pub struct RosArgs {
     pub domain: Option<u16>,
     #[command(flatten)]
     pub camera: crate::ros_camera::RosCameraArgs,
+    /// Serve the operator's live dashboard on the node (default address 127.0.0.1:8787):
+    /// what the node sees and believes, the camera image with --camera, click-to-tag, stop
+    /// and resume. Its inputs are recorded (`/tagalong/operator`) and replayed.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = tagalong_dashboard::DEFAULT_ADDR)]
+    pub serve: Option<String>,
+    /// With --serve: every request to the dashboard must carry this token (`Authorization:
+    /// Bearer T`, or `?token=T` on the page). Default: the TAGALONG_TOKEN environment
+    /// variable; required for an address that is not loopback.
+    #[arg(long, requires = "serve")]
+    pub token: Option<String>,
 }
 
 fn parse_pose(s: &str) -> std::result::Result<Pose2, String> {
@@ -104,6 +114,19 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         )?)),
         false => None,
     };
+    // The dashboard binds before the node goes on the wire (a refused address stops here).
+    let mut dashboard = match &a.serve {
+        Some(addr) => {
+            let dash = tagalong_dashboard::Dashboard::start(&tagalong_dashboard::DashboardConfig {
+                addr: addr.clone(),
+                token: crate::serve_cmd::token_or_env(a.token.as_ref()),
+            })
+            .map_err(|e| anyhow::anyhow!("--serve: {e}"))?;
+            eprintln!("dashboard: {}", dash.url());
+            Some(crate::ros_serve::NodeDashboard::new(dash))
+        }
+        None => None,
+    };
     let stop = stop_flag()?;
     let opts = NodeOptions {
         config,
@@ -113,7 +136,7 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         use_sim_time: a.use_sim_time,
         record: a.record.clone(),
         domain_id: domain_id(a.domain)?,
-        live_view: false,
+        live_view: dashboard.is_some(),
     };
     eprintln!(
         "tagalong ros: domain {}, {} time{}{}",
@@ -133,7 +156,12 @@ pub fn ros(a: &RosArgs) -> Result<()> {
             ""
         }
     );
-    let summary = tagalong_ros::node::run(opts, camera, &mut tagalong_ros::node::NoObserver, &stop)
+    let mut no_observer = tagalong_ros::node::NoObserver;
+    let observer: &mut dyn tagalong_ros::node::NodeObserver = match dashboard {
+        Some(ref mut d) => d,
+        None => &mut no_observer,
+    };
+    let summary = tagalong_ros::node::run(opts, camera, observer, &stop)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     eprintln!(
         "tagalong ros: stopped after {} inputs ({} rejected), {} ticks",

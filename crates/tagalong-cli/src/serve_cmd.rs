@@ -18,7 +18,13 @@ use tagalong_runtime::{Input, InputError, Stack};
 
 /// The token: `--token`, else TAGALONG_TOKEN (an empty variable counts as none).
 fn token(a: &ServeArgs) -> Option<String> {
-    a.token.clone().or_else(|| {
+    token_or_env(a.token.as_ref())
+}
+
+/// `--token`, else TAGALONG_TOKEN (an empty variable counts as none); `tagalong ros --serve`
+/// follows the same rule.
+pub(crate) fn token_or_env(flag: Option<&String>) -> Option<String> {
+    flag.cloned().or_else(|| {
         std::env::var("TAGALONG_TOKEN")
             .ok()
             .filter(|t| !t.is_empty())

@@ -70,6 +70,7 @@ pub struct NodeCore {
     topo: TopoMap,
     start: Pose2,
     stack: Option<Stack>,
+    grid: Option<OccupancyGrid>,
     camera_size: Option<(u32, u32)>,
     /// Whether `/tagalong/detections` (with embeddings) arrived: `/detections` is then
     /// ignored, or each frame would count twice.
@@ -92,6 +93,7 @@ impl NodeCore {
             topo,
             start,
             stack: None,
+            grid: None,
             camera_size: None,
             with_embeddings: false,
             camera: None,
@@ -108,10 +110,20 @@ impl NodeCore {
     fn start_stack(&mut self, grid: OccupancyGrid) {
         self.stack = Some(Stack::new(
             self.cfg.clone(),
-            grid,
+            grid.clone(),
             self.topo.clone(),
             self.start,
         ));
+        self.grid = Some(grid);
+    }
+
+    /// The map the stack runs on (None while there is none).
+    pub fn grid(&self) -> Option<&OccupancyGrid> {
+        self.grid.as_ref()
+    }
+
+    pub fn topo(&self) -> &TopoMap {
+        &self.topo
     }
 
     /// With the in-process camera: `/camera/image_raw` frames go to `front_end`, and

@@ -1,0 +1,409 @@
+//! `tagalong ros --serve [ADDR]`: the operator's dashboard on the live node. The node's loop
+//! calls this observer each turn (the page's commands become operator inputs, recorded on
+//! `/tagalong/operator` and applied in that order, so a replay applies them at the same
+//! place) and after each tick (a snapshot for the page, with the real camera frame when the
+//! node has the in-process camera, served JPEG-encoded only when a page asks).
+
+use std::sync::Arc;
+use tagalong_core::Stamp;
+use tagalong_dashboard::snapshot::EventKind;
+use tagalong_dashboard::{
+    CameraView, Command, Dashboard, EncodedImage, RawFrame, Reply, Scene, Snapshot,
+    SnapshotOptions, TagRequest, Timeline,
+};
+use tagalong_ros::node::{NodeObserver, OperatorPort};
+use tagalong_ros::node_core::{InboundError, NodeCore, Outbound};
+use tagalong_runtime::{Input, InputError};
+
+/// JPEG quality of the camera frames the page shows (a 640×480 frame is ~40 KB).
+const JPEG_QUALITY: u8 = 80;
+
+/// A camera frame as JPEG (the dashboard's codec).
+pub fn jpeg(f: &RawFrame) -> Result<EncodedImage, String> {
+    let mut bytes = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, JPEG_QUALITY)
+        .encode(&f.rgb, f.width, f.height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| e.to_string())?;
+    Ok(EncodedImage {
+        content_type: "image/jpeg",
+        bytes,
+    })
+}
+
+/// The dashboard beside the node.
+pub struct NodeDashboard {
+    dash: Dashboard,
+    timeline: Timeline,
+    scene_set: bool,
+    last: Option<Snapshot>,
+    /// The stamp of the camera frame last handed to the dashboard, and its URL.
+    image: Option<(Stamp, String)>,
+    /// The node's clock at the last tick, s (commands are noted at it).
+    t: f64,
+}
+
+impl NodeDashboard {
+    pub fn new(dash: Dashboard) -> Self {
+        dash.set_image_encoder(Arc::new(jpeg));
+        Self {
+            dash,
+            timeline: Timeline::new(200),
+            scene_set: false,
+            last: None,
+            image: None,
+            t: 0.0,
+        }
+    }
+
+    fn apply(&mut self, c: Command, port: &mut dyn OperatorPort) -> Reply {
+        let t = self.t;
+        match c {
+            Command::Tag(req) => self.tag(req, port),
+            Command::Stop => match port.apply(&Input::OperatorStop) {
+                Ok(()) => {
+                    self.timeline.note(
+                        t,
+                        EventKind::Operator,
+                        "stop pressed: the supervisor sends zero",
+                    );
+                    Reply::ok("stopped: the safety supervisor sends zero until resumed")
+                }
+                Err(e) => Reply::refused(format!("not stopped: {e}")),
+            },
+            Command::Resume => match port.apply(&Input::OperatorResume) {
+                Ok(()) => {
+                    self.timeline.note(t, EventKind::Operator, "resume pressed");
+                    Reply::ok("resumed: the planner's command goes through the supervisor again")
+                }
+                Err(e) => Reply::refused(format!("not resumed: {e}")),
+            },
+            Command::Pause | Command::Play | Command::Step | Command::Rate(_) => Reply::refused(
+                "the live node runs on its clock: pause, step and speed are the simulator's",
+            ),
+        }
+    }
+
+    fn tag(&mut self, req: TagRequest, port: &mut dyn OperatorPort) -> Reply {
+        let t = self.t;
+        let target = |port: &dyn OperatorPort| {
+            port.core()
+                .stack()
+                .and_then(|s| s.perception().target_person_id())
+        };
+        let before = target(port);
+        let (input, what) = match req {
+            TagRequest::TrackId(id) => {
+                let people = self.last.as_ref().map_or(&[][..], |s| &s.people[..]);
+                if !people.iter().any(|p| p.id == id) {
+                    let ids: Vec<String> = people.iter().map(|p| p.id.to_string()).collect();
+                    let why = format!(
+                        "no tracked person with id {id} (tracked now: {})",
+                        if ids.is_empty() {
+                            "nobody".into()
+                        } else {
+                            ids.join(", ")
+                        }
+                    );
+                    self.timeline.note(t, EventKind::TagFailed, why.clone());
+                    return Reply::refused(why);
+                }
+                (Input::TagPerson(id), format!("person {id} on the map"))
+            }
+            TagRequest::ImageTrackId(id) => (Input::TagImageTrack(id), format!("image track {id}")),
+            TagRequest::Pixel([u, v]) => (
+                Input::TagAtPixel { u, v },
+                format!("pixel ({u:.0}, {v:.0})"),
+            ),
+            TagRequest::Map([x, y]) => (
+                Input::TagAtMap { x, y },
+                format!("map point ({x:.2}, {y:.2})"),
+            ),
+        };
+        match port.apply(&input) {
+            Ok(()) => {
+                let now = target(port);
+                let who = now.map_or("the target".to_string(), |id| format!("person {id}"));
+                let (kind, verb) = match before {
+                    Some(b) if now != Some(b) => (EventKind::Retagged, "re-tagged"),
+                    _ => (EventKind::Tagged, "tagged"),
+                };
+                let msg = format!("{verb} {who} (clicked {what})");
+                self.timeline.note(t, kind, msg.clone());
+                Reply {
+                    track_id: now,
+                    ..Reply::ok(msg)
+                }
+            }
+            Err(e) => {
+                let why = match e {
+                    InboundError::Input(InputError::Tag(e)) => {
+                        format!("tagged nobody: {e} (clicked {what})")
+                    }
+                    e => format!("tagged nobody: {e}"),
+                };
+                self.timeline.note(t, EventKind::TagFailed, why.clone());
+                Reply::refused(why)
+            }
+        }
+    }
+}
+
+impl NodeObserver for NodeDashboard {
+    fn turn(&mut self, port: &mut dyn OperatorPort) {
+        while let Some(p) = self.dash.try_command() {
+            let reply = self.apply(p.command, port);
+            p.answer(reply);
+        }
+    }
+
+    fn ticked(&mut self, core: &NodeCore, out: &Outbound) {
+        let Some(stack) = core.stack() else { return };
+        if !self.scene_set {
+            if let Some(grid) = core.grid() {
+                self.dash
+                    .set_scene(&Scene::new("tagalong ros", grid, core.topo()));
+                self.scene_set = true;
+            }
+        }
+        self.t = out.tick.stamp.secs();
+        self.timeline.observe(&out.tick);
+        let mut snap = Snapshot::from_tick(&out.tick, &SnapshotOptions::default());
+        snap.camera = core.latest_detections().map(|f| {
+            let mut view = CameraView::new(f, stack.perception().image_tracks());
+            if let Some(img) = core.latest_image() {
+                let fresh = self.image.as_ref().is_none_or(|(s, _)| *s != img.stamp);
+                if fresh {
+                    let url = self.dash.publish_frame(RawFrame {
+                        width: img.width,
+                        height: img.height,
+                        rgb: img.rgb.clone(),
+                    });
+                    self.image = Some((img.stamp, url));
+                }
+                view.image_url = self.image.as_ref().map(|(_, u)| u.clone());
+            }
+            view
+        });
+        snap.events = self.timeline.recent(60);
+        self.dash.publish(&snap);
+        self.last = Some(snap);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{Read, Write};
+    use std::net::{SocketAddr, TcpStream};
+    use std::time::{Duration, Instant};
+    use tagalong_core::{Detection, DetectionFrame, LaserScan, PixelBox, Pose2, WheelOdometry};
+    use tagalong_dashboard::DashboardConfig;
+    use tagalong_planning::SafetyState;
+    use tagalong_ros::camera::{CameraFrontEnd, CameraImage};
+    use tagalong_ros::convert;
+    use tagalong_ros::msg::{Header, Image};
+    use tagalong_ros::node::{NodeLoop, NodeOptions, Recorder};
+    use tagalong_ros::node_core::Inbound;
+    use tagalong_ros::topics;
+    use tagalong_runtime::StackConfig;
+
+    /// A stand-in detector: one person at a fixed box in every frame.
+    struct OnePerson(Vec<DetectionFrame>);
+
+    impl CameraFrontEnd for OnePerson {
+        fn submit(&mut self, img: CameraImage) {
+            self.0.push(DetectionFrame {
+                stamp: img.stamp,
+                image_width: img.width,
+                image_height: img.height,
+                detections: vec![Detection {
+                    bbox: PixelBox::new(300.0, 180.0, 340.0, 400.0),
+                    score: 0.9,
+                    class_id: 0,
+                    embedding: Some(vec![0.6, 0.8, 0.0]),
+                }],
+            });
+        }
+        fn poll(&mut self) -> Vec<Result<DetectionFrame, String>> {
+            self.0.drain(..).map(Ok).collect()
+        }
+    }
+
+    fn http(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
+        let mut s = TcpStream::connect(addr).expect("connect");
+        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+        write!(
+            s,
+            "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        )
+        .unwrap();
+        let mut out = Vec::new();
+        s.read_to_end(&mut out).unwrap();
+        let split = out.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+        let head = String::from_utf8_lossy(&out[..split]).into_owned();
+        let code = head.split_whitespace().nth(1).unwrap().parse().unwrap();
+        (code, out[split + 4..].to_vec())
+    }
+
+    /// `tagalong ros --serve` without DDS: the node's loop turns in this thread with the
+    /// dashboard as its observer, a client thread uses the API over loopback, and the
+    /// recording must replay exactly, the page's tag and stop included.
+    #[test]
+    fn the_node_dashboard_tags_and_stops_and_the_recording_replays_them() {
+        let world = tagalong_maps::builtin_world("paper").unwrap();
+        let opts = NodeOptions {
+            config: StackConfig::default(),
+            grid: Some(world.grid.clone()),
+            topo: world.topo.clone(),
+            start: Pose2::new(6.0, 5.0, 0.0),
+            use_sim_time: true,
+            record: None,
+            domain_id: 0,
+            live_view: true,
+        };
+        let core = NodeCore::new(
+            opts.config.clone(),
+            opts.grid.clone(),
+            opts.topo.clone(),
+            opts.start,
+        )
+        .keep_live_view(true)
+        .with_camera(Box::new(OnePerson(Vec::new())));
+        let rec = Recorder::to_writer(Vec::new(), "memory".into()).unwrap();
+        let mut node = NodeLoop::new(&opts, core, Some(rec)).unwrap();
+        let dash = Dashboard::start(&DashboardConfig {
+            addr: "127.0.0.1:0".into(),
+            token: None,
+        })
+        .unwrap();
+        let addr = dash.local_addr();
+        let mut observer = NodeDashboard::new(dash);
+        let client = std::thread::spawn(move || {
+            let t0 = Instant::now();
+            // Wait until the page would show a confirmed camera track.
+            loop {
+                assert!(t0.elapsed() < Duration::from_secs(60), "no camera track");
+                let (code, body) = http(addr, "GET", "/api/state", "");
+                if code == 200 {
+                    let s: serde_json::Value = serde_json::from_slice(&body).unwrap();
+                    let confirmed = s["camera"]["tracks"]
+                        .as_array()
+                        .is_some_and(|t| t.iter().any(|t| t["confirmed"] == true));
+                    if confirmed {
+                        break;
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let (code, body) = http(addr, "GET", "/api/camera/image?frame=0", "");
+            assert_eq!(code, 200);
+            let jpeg = image::load_from_memory(&body).expect("a decodable JPEG");
+            assert_eq!((jpeg.width(), jpeg.height()), (640, 480));
+            let nobody = http(addr, "POST", "/api/tag", r#"{"pixel": [5, 5]}"#);
+            assert_eq!(nobody.0, 422, "{}", String::from_utf8_lossy(&nobody.1));
+            let tag = http(addr, "POST", "/api/tag", r#"{"pixel": [320, 300]}"#);
+            assert_eq!(tag.0, 200, "{}", String::from_utf8_lossy(&tag.1));
+            std::thread::sleep(Duration::from_millis(300));
+            assert_eq!(http(addr, "POST", "/api/stop", "").0, 200);
+            std::thread::sleep(Duration::from_millis(300));
+            assert_eq!(http(addr, "POST", "/api/resume", "").0, 200);
+            let (code, _) = http(addr, "POST", "/api/sim/pause", "");
+            assert_eq!(code, 422, "the live node has no pause");
+            std::thread::sleep(Duration::from_millis(200));
+            let (_, body) = http(addr, "GET", "/api/state", "");
+            serde_json::from_slice::<serde_json::Value>(&body).unwrap()
+        });
+        // The node's turns: 10 Hz sim time, a turn every 10 ms of wall time.
+        let (w, h) = (640u32, 480u32);
+        let mut live = Vec::new();
+        let mut k = 0u32;
+        while !client.is_finished() || k % 10 != 0 {
+            k += 1;
+            assert!(k < 20_000, "the client never finished");
+            let t = Stamp(f64::from(k) * 0.01);
+            let now = convert::time_of(t);
+            if k % 10 == 0 {
+                let odom = convert::odometry_msg(&WheelOdometry {
+                    stamp: t,
+                    odom_from_base: Pose2::IDENTITY,
+                    v: 0.0,
+                    omega: 0.0,
+                });
+                let scan = convert::scan_msg(&LaserScan {
+                    stamp: t,
+                    angle_min: -1.5,
+                    angle_increment: 0.01,
+                    range_min: 0.1,
+                    range_max: 20.0,
+                    ranges: (0..300).map(|i| 2.0 + 0.01 * i as f32).collect(),
+                });
+                let image = Image {
+                    header: Header::new(now, "camera"),
+                    height: h,
+                    width: w,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: w,
+                    data: vec![((k / 10) % 200) as u8; (w * h) as usize],
+                };
+                for m in [
+                    Inbound::Odom(odom),
+                    Inbound::Scan(scan),
+                    Inbound::Image(image),
+                ] {
+                    node.inbound(&m, now).unwrap().unwrap();
+                }
+            }
+            node.camera(now).unwrap();
+            observer.turn(&mut node);
+            if let Some(out) = node.tick_if_due(now).unwrap() {
+                observer.ticked(&node.core, &out);
+                live.push(out.tick.safety);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let last = client.join().expect("the client's checks");
+        assert!(last["target"]["image_track_id"].is_u64(), "{last}");
+        let texts: Vec<&str> = last["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|e| e["text"].as_str())
+            .collect();
+        assert!(
+            texts.iter().any(|t| t.contains("stop pressed")),
+            "{texts:?}"
+        );
+        let stopped = live
+            .iter()
+            .filter(|s| **s == SafetyState::OperatorStop)
+            .count();
+        assert!(stopped > 0, "the stop reached the supervisor");
+        let bytes = node
+            .finish(convert::time_of(Stamp(f64::from(k) * 0.01 + 0.005)))
+            .unwrap()
+            .unwrap();
+        let contents = tagalong_ros::mcap::read_mcap(bytes.as_slice()).unwrap();
+        let operator = contents
+            .messages
+            .iter()
+            .filter(|m| m.topic == topics::OPERATOR)
+            .count();
+        // The refused tag, the tag, stop, resume (the pause never reached the stack).
+        assert_eq!(operator, 4);
+        let r = tagalong_ros::replay::replay(&contents).unwrap();
+        assert!(r.reproduced(), "{:?}", r.first_difference);
+        assert_eq!(r.ticks, live.len());
+        let replayed_stops = r
+            .records
+            .iter()
+            .filter(|t| t.safety == SafetyState::OperatorStop)
+            .count();
+        assert_eq!(
+            replayed_stops, stopped,
+            "the replay applied the page's stop"
+        );
+        assert!(r.records.iter().any(|t| t.target.image_track_id.is_some()));
+    }
+}
