@@ -406,4 +406,67 @@ mod tests {
         );
         assert!(r.records.iter().any(|t| t.target.image_track_id.is_some()));
     }
+
+    /// The image endpoint's cost on real frames (docs/benchmarks.md): JPEG encode time per
+    /// frame and size, and a GET's round trip with a fresh frame each time. A measurement,
+    /// not a contract: `cargo test -p tagalong-cli --bin tagalong camera_image_endpoint_cost
+    /// -- --ignored --nocapture` (needs vtest.avi in the model cache).
+    #[test]
+    #[ignore]
+    fn camera_image_endpoint_cost() {
+        let cache = tagalong_vision::ModelCache::from_env();
+        let path = cache.assets().join("vtest.avi");
+        if !path.exists() {
+            eprintln!("SKIPPED: {} missing", path.display());
+            return;
+        }
+        let mut video = tagalong_vision::frames::VideoFrames::open(&path).unwrap();
+        let frames: Vec<RawFrame> = (0..40)
+            .map(|_| {
+                let f = video.next_frame().unwrap().unwrap();
+                RawFrame {
+                    width: f.width(),
+                    height: f.height(),
+                    rgb: f.into_raw(),
+                }
+            })
+            .collect();
+        let mut encode_ms = Vec::new();
+        let mut bytes = 0usize;
+        for f in &frames {
+            let t0 = Instant::now();
+            bytes += jpeg(f).unwrap().bytes.len();
+            encode_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+        encode_ms.sort_by(f64::total_cmp);
+        let dash = Dashboard::start(&DashboardConfig {
+            addr: "127.0.0.1:0".into(),
+            token: None,
+        })
+        .unwrap();
+        dash.set_image_encoder(Arc::new(jpeg));
+        let mut get_ms = Vec::new();
+        for f in frames.iter().take(20) {
+            let url = dash.publish_frame(f.clone());
+            std::thread::sleep(Duration::from_millis(110));
+            let t0 = Instant::now();
+            assert_eq!(http(dash.local_addr(), "GET", &url, "").0, 200);
+            get_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+        get_ms.sort_by(f64::total_cmp);
+        let st = dash.stats();
+        println!(
+            "{}x{} frames: JPEG q{JPEG_QUALITY} encode p50 {:.2} ms, max {:.2} ms, mean size {:.1} KB; \
+             GET /api/camera/image (fresh frame) p50 {:.2} ms, max {:.2} ms; {} encodes, mean {:.2} ms",
+            frames[0].width,
+            frames[0].height,
+            encode_ms[encode_ms.len() / 2],
+            encode_ms[encode_ms.len() - 1],
+            bytes as f64 / frames.len() as f64 / 1024.0,
+            get_ms[get_ms.len() / 2],
+            get_ms[get_ms.len() - 1],
+            st.image_encodes,
+            st.image_encode_ns as f64 / st.image_encodes.max(1) as f64 / 1e6,
+        );
+    }
 }

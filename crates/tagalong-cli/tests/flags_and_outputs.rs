@@ -286,3 +286,39 @@ fn sim_refuses_the_flags_its_mode_would_ignore() {
     // Nothing was written: the refusals come before any work.
     assert!(!std::path::Path::new("unused").exists());
 }
+
+/// `tagalong ros`: the dashboard's and the camera's options need their mode, and a
+/// dashboard on a non-loopback address without a token is refused before the node goes on
+/// the wire (no DDS socket is opened: the refusal comes first).
+#[test]
+fn ros_refuses_options_without_their_mode_and_an_open_dashboard_without_a_token() {
+    for (args, needs) in [
+        (vec!["ros", "--world", "paper", "--token", "T"], "--serve"),
+        (
+            vec!["ros", "--world", "paper", "--camera-model", "m.onnx"],
+            "--camera",
+        ),
+        (
+            vec!["ros", "--world", "paper", "--camera-input-size", "416"],
+            "--camera",
+        ),
+        (
+            vec!["ros", "--world", "paper", "--camera-config", "v.toml"],
+            "--camera",
+        ),
+    ] {
+        let e = fails(&args);
+        assert!(e.contains(needs), "{args:?}: {e}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_tagalong"))
+        .args(["ros", "--world", "paper", "--serve", "0.0.0.0:0"])
+        .env_remove("TAGALONG_TOKEN")
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        e.contains("not a loopback address") && e.contains("--token"),
+        "{e}"
+    );
+}
