@@ -3,7 +3,8 @@
 # multicast) so that DDS discovery never leaves the machine:
 #   tagalong ros --use-sim-time --record  +  tagalong sim --ros --operator none  +  a Cyclone
 #   DDS peer (Python) that clicks the target on /clicked_point and watches /cmd_vel,
-#   /tagalong/target and /scan; then the simulator's metrics are checked, the recording is
+#   /tagalong/target and /scan; the node's dashboard (--serve, loopback in the namespace) shows
+#   the run and takes a stop; then the simulator's metrics are checked, the recording is
 #   decoded with mcap-ros2-support, and `tagalong replay` must reproduce its /cmd_vel exactly.
 #
 # Usage: scripts/ros/interop.sh [--bin PATH] [--out DIR] [--duration S] [--rate X]
@@ -58,11 +59,25 @@ PEER=$!; pids+=("$PEER")
 for _ in $(seq 600); do [ -f "$OUT/peer.ready" ] && break; sleep 0.1; done
 [ -f "$OUT/peer.ready" ] || { cat "$OUT/peer.log"; echo "interop.sh: the peer did not start" >&2; exit 1; }
 echo "== tagalong ros --use-sim-time (records $OUT/node.mcap) =="
-"$BIN" ros --use-sim-time --world paper --record "$OUT/node.mcap" >"$OUT/node.log" 2>&1 &
+"$BIN" ros --use-sim-time --world paper --record "$OUT/node.mcap" --serve 127.0.0.1:0 \
+  >"$OUT/node.log" 2>&1 &
 NODE=$!; pids+=("$NODE")
 echo "== tagalong sim --ros --operator none ($SCENARIO, ${DURATION} s at rate $RATE) =="
 "$BIN" sim --ros --operator none --scenario "$SCENARIO" --duration "$DURATION" --rate "$RATE" \
   --out "$OUT/sim" --ros-record "$OUT/sim.mcap" 2>&1 | tee "$OUT/sim.log"
+echo "== the node's dashboard (tagalong ros --serve) shows the run and takes a stop =="
+DASH="$(sed -n 's|^dashboard: \(http://[^/]*\)/.*|\1|p' "$OUT/node.log" | head -1)"
+[ -n "$DASH" ] || { cat "$OUT/node.log"; echo "interop.sh: the node printed no dashboard address" >&2; exit 1; }
+"$PEER_PY" - "$DASH" <<'PY'
+import json, sys, urllib.request
+base = sys.argv[1]
+s = json.load(urllib.request.urlopen(base + "/api/state", timeout=10))
+assert isinstance(s["people"], list) and s["target"]["state"] != "untagged", s["target"]
+req = urllib.request.Request(base + "/api/stop", data=b"", method="POST")
+assert json.load(urllib.request.urlopen(req, timeout=10))["ok"], "stop refused"
+print(f"  /api/state at t = {s['t']:.1f} s: target {s['target']['state']}, "
+      f"{len(s['people'])} people; /api/stop answered (recorded on /tagalong/operator)")
+PY
 kill -INT "$NODE"
 node_rc=0; wait "$NODE" || node_rc=$?
 peer_rc=0; wait "$PEER" || peer_rc=$?
@@ -75,7 +90,8 @@ cat "$OUT/peer.log"
 echo "== the simulator's metrics =="
 "$PEER_PY" "$ROOT/scripts/ros/check_run.py" "$OUT/sim"
 echo "== the recording decodes with mcap-ros2-support =="
-"$PEER_PY" "$ROOT/scripts/ros/check_mcap.py" "$OUT/node.mcap" /scan /odom /cmd_vel /tagalong/target
+"$PEER_PY" "$ROOT/scripts/ros/check_mcap.py" "$OUT/node.mcap" /scan /odom /cmd_vel /tagalong/target \
+  /tagalong/operator
 echo "== tagalong replay reproduces /cmd_vel =="
 "$BIN" replay "$OUT/node.mcap" --out "$OUT/replay"
 echo "== DDS interop test passed =="
