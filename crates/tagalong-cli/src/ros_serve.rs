@@ -318,12 +318,12 @@ mod tests {
         let (w, h) = (640u32, 480u32);
         let mut live = Vec::new();
         let mut k = 0u32;
-        while !client.is_finished() || k % 10 != 0 {
+        while !client.is_finished() || !k.is_multiple_of(10) {
             k += 1;
             assert!(k < 20_000, "the client never finished");
             let t = Stamp(f64::from(k) * 0.01);
             let now = convert::time_of(t);
-            if k % 10 == 0 {
+            if k.is_multiple_of(10) {
                 let odom = convert::odometry_msg(&WheelOdometry {
                     stamp: t,
                     odom_from_base: Pose2::IDENTITY,

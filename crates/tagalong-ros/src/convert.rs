@@ -697,6 +697,53 @@ pub fn markers_msg(r: &TickRecord) -> MarkerArray {
     MarkerArray { markers }
 }
 
+/// `/tagalong/operator`: a recorded operator input back as the stack's input.
+pub fn operator_input(m: &OperatorInput) -> Result<Input, ConvertError> {
+    const T: &str = "/tagalong/operator";
+    let point = || {
+        if m.x.is_finite() && m.y.is_finite() {
+            Ok((m.x, m.y))
+        } else {
+            Err(bad(T, "x", "not finite"))
+        }
+    };
+    Ok(match m.kind {
+        OperatorInput::TAG_PERSON => Input::TagPerson(m.id),
+        OperatorInput::TAG_IMAGE_TRACK => Input::TagImageTrack(m.id),
+        OperatorInput::TAG_PIXEL => {
+            let (u, v) = point()?;
+            Input::TagAtPixel { u, v }
+        }
+        OperatorInput::TAG_MAP => {
+            let (x, y) = point()?;
+            Input::TagAtMap { x, y }
+        }
+        OperatorInput::STOP => Input::OperatorStop,
+        OperatorInput::RESUME => Input::OperatorResume,
+        k => return Err(bad(T, "kind", format!("unknown kind {k}"))),
+    })
+}
+
+/// An operator's input as `/tagalong/operator` (None: not an operator input).
+pub fn operator_msg(input: &Input, now: Time) -> Option<OperatorInput> {
+    let m = |kind, id, x, y| OperatorInput {
+        header: Header::new(now, frames::MAP),
+        kind,
+        id,
+        x,
+        y,
+    };
+    Some(match *input {
+        Input::TagPerson(id) => m(OperatorInput::TAG_PERSON, id, 0.0, 0.0),
+        Input::TagImageTrack(id) => m(OperatorInput::TAG_IMAGE_TRACK, id, 0.0, 0.0),
+        Input::TagAtPixel { u, v } => m(OperatorInput::TAG_PIXEL, 0, u, v),
+        Input::TagAtMap { x, y } => m(OperatorInput::TAG_MAP, 0, x, y),
+        Input::OperatorStop => m(OperatorInput::STOP, 0, 0.0, 0.0),
+        Input::OperatorResume => m(OperatorInput::RESUME, 0, 0.0, 0.0),
+        _ => return None,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -924,51 +971,4 @@ mod tests {
         assert!(tag_input(&Int32 { data: -1 }).is_err());
         assert_eq!(tag_input(&Int32 { data: 4 }), Ok(Input::TagImageTrack(4)));
     }
-}
-
-/// `/tagalong/operator`: a recorded operator input back as the stack's input.
-pub fn operator_input(m: &OperatorInput) -> Result<Input, ConvertError> {
-    const T: &str = "/tagalong/operator";
-    let point = || {
-        if m.x.is_finite() && m.y.is_finite() {
-            Ok((m.x, m.y))
-        } else {
-            Err(bad(T, "x", "not finite"))
-        }
-    };
-    Ok(match m.kind {
-        OperatorInput::TAG_PERSON => Input::TagPerson(m.id),
-        OperatorInput::TAG_IMAGE_TRACK => Input::TagImageTrack(m.id),
-        OperatorInput::TAG_PIXEL => {
-            let (u, v) = point()?;
-            Input::TagAtPixel { u, v }
-        }
-        OperatorInput::TAG_MAP => {
-            let (x, y) = point()?;
-            Input::TagAtMap { x, y }
-        }
-        OperatorInput::STOP => Input::OperatorStop,
-        OperatorInput::RESUME => Input::OperatorResume,
-        k => return Err(bad(T, "kind", format!("unknown kind {k}"))),
-    })
-}
-
-/// An operator's input as `/tagalong/operator` (None: not an operator input).
-pub fn operator_msg(input: &Input, now: Time) -> Option<OperatorInput> {
-    let m = |kind, id, x, y| OperatorInput {
-        header: Header::new(now, frames::MAP),
-        kind,
-        id,
-        x,
-        y,
-    };
-    Some(match *input {
-        Input::TagPerson(id) => m(OperatorInput::TAG_PERSON, id, 0.0, 0.0),
-        Input::TagImageTrack(id) => m(OperatorInput::TAG_IMAGE_TRACK, id, 0.0, 0.0),
-        Input::TagAtPixel { u, v } => m(OperatorInput::TAG_PIXEL, 0, u, v),
-        Input::TagAtMap { x, y } => m(OperatorInput::TAG_MAP, 0, x, y),
-        Input::OperatorStop => m(OperatorInput::STOP, 0, 0.0, 0.0),
-        Input::OperatorResume => m(OperatorInput::RESUME, 0, 0.0, 0.0),
-        _ => return None,
-    })
 }
