@@ -179,3 +179,108 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
         },
     );
 }
+
+/// A stand-in detector for the node's camera seam: one person per frame, at once.
+struct OneBox(Vec<tagalong_core::DetectionFrame>);
+
+impl tagalong_ros::camera::CameraFrontEnd for OneBox {
+    fn submit(&mut self, img: tagalong_ros::camera::CameraImage) {
+        // The frame's first pixel says where the box is, so the test sees its pixels came through.
+        let x = f64::from(img.rgb[0]);
+        self.0.push(tagalong_core::DetectionFrame {
+            stamp: img.stamp,
+            image_width: img.width,
+            image_height: img.height,
+            detections: vec![tagalong_core::Detection {
+                bbox: tagalong_core::PixelBox::new(x, 100.0, x + 40.0, 300.0),
+                score: 0.9,
+                class_id: 0,
+                embedding: Some(vec![1.0, 0.0]),
+            }],
+        });
+    }
+    fn poll(&mut self) -> Vec<Result<tagalong_core::DetectionFrame, String>> {
+        self.0.drain(..).map(Ok).collect()
+    }
+}
+
+#[test]
+fn camera_images_over_dds_come_back_as_detections_with_their_stamps() {
+    in_network_namespace(
+        "camera_images_over_dds_come_back_as_detections_with_their_stamps",
+        || {
+            let world = tagalong_maps::builtin_world("paper").unwrap();
+            let opts = NodeOptions {
+                config: StackConfig::default(),
+                grid: Some(world.grid.clone()),
+                topo: world.topo.clone(),
+                start: Pose2::new(2.0, 2.0, 0.0),
+                use_sim_time: true,
+                record: None,
+                domain_id: 43,
+                live_view: false,
+            };
+            let stop = Arc::new(AtomicBool::new(false));
+            let node = {
+                let stop = Arc::clone(&stop);
+                std::thread::spawn(move || {
+                    let cam: Box<dyn tagalong_ros::camera::CameraFrontEnd> =
+                        Box::new(OneBox(Vec::new()));
+                    node::run(opts, Some(cam), &mut node::NoObserver, &stop)
+                })
+            };
+            let wire = Wire::new(43).unwrap();
+            let images = wire
+                .writer::<Image>(topics::IMAGE, Qos::SensorData)
+                .unwrap();
+            let mut dets = wire
+                .reader::<PersonDetections>(topics::PERSON_DETECTIONS, Qos::SensorData)
+                .unwrap();
+            // 640×480 rgb8 (921 600 bytes: many RTPS fragments) and 320×240 bgr8, until some
+            // of each come back (best effort: a frame may be lost, never garbled).
+            let t0 = Instant::now();
+            let mut seen = Vec::new();
+            let mut k = 0u32;
+            while !(seen.iter().any(|(w, _, _)| *w == 640)
+                && seen.iter().any(|(w, _, _)| *w == 320))
+            {
+                assert!(
+                    t0.elapsed() < Duration::from_secs(30),
+                    "no detections came back: {seen:?}"
+                );
+                k += 1;
+                let (w, h, enc) = if k % 2 == 0 {
+                    (640u32, 480u32, "rgb8")
+                } else {
+                    (320, 240, "bgr8")
+                };
+                let x = (k % 200) as u8;
+                let mut data = vec![0u8; (w * h * 3) as usize];
+                // The first pixel's red channel is x in both layouts.
+                data[if enc == "bgr8" { 2 } else { 0 }] = x;
+                images
+                    .write(Image {
+                        header: Header::new(Time { sec: 1, nanosec: k }, "camera"),
+                        height: h,
+                        width: w,
+                        encoding: enc.into(),
+                        is_bigendian: 0,
+                        step: w * 3,
+                        data,
+                    })
+                    .unwrap();
+                std::thread::sleep(Duration::from_millis(50));
+                for d in dets.take() {
+                    let box_x = d.detections.first().map_or(-1.0, |b| b.x_min);
+                    seen.push((d.image_width, d.header.stamp.nanosec, box_x));
+                }
+            }
+            for (w, nanosec, x) in &seen {
+                // Each came from the frame sent with that stamp, its pixels intact.
+                assert_eq!(*x, f64::from((nanosec % 200) as u8), "{w}: {seen:?}");
+            }
+            stop.store(true, Ordering::Relaxed);
+            node.join().unwrap().unwrap();
+        },
+    );
+}
