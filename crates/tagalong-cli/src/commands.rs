@@ -34,7 +34,8 @@ pub struct SimArgs {
     #[arg(long, default_value = "out/sim")]
     pub out: PathBuf,
     /// Keep every sampled planner candidate (rollout and critic scores) in trace.json, not
-    /// only the chosen one (about 400 rollouts per sample: tens of MB per minute).
+    /// only the chosen one (about 400 rollouts per sample: tens of MB per minute). Refused
+    /// with --ros (the node's records carry no samples).
     #[arg(long)]
     pub trace_candidates: bool,
     #[command(flatten)]
@@ -82,6 +83,12 @@ pub fn refuse_unused_sim_flags(a: &SimArgs) -> Result<()> {
             } else {
                 ""
             }
+        );
+    }
+    if ros && a.trace_candidates {
+        bail!(
+            "--trace-candidates with --ros: the node on the wire sends its tick records without \
+             the sampled candidates (/tagalong/record), so there are none to keep"
         );
     }
     if ros {

@@ -275,6 +275,11 @@ fn sim_refuses_the_flags_its_mode_would_ignore() {
         e.contains("--predictor cv") && e.contains("--config"),
         "{e}"
     );
+    let e = fails(&["sim", "--ros", "--trace-candidates", "--out", "unused"]);
+    assert!(
+        e.contains("--trace-candidates") && e.contains("/tagalong/record"),
+        "{e}"
+    );
     // clap's own `requires`: the wire's record and domain need --ros.
     for args in [
         vec!["sim", "--ros-record", "x.mcap"],
