@@ -479,7 +479,10 @@ impl<W: Write> NodeLoop<W> {
     /// The camera front end's finished frames: each recorded as a `/tagalong/detections`
     /// input and applied, as if it had come from the wire. Returns the messages (to
     /// publish) and the front end's failures (to say on `/tagalong/state`).
+    /// `now` is the node's clock this turn: operator inputs applied after it are recorded at
+    /// it.
     pub fn camera(&mut self, now: Time) -> Result<CameraTurn, NodeError> {
+        self.now = now;
         let mut turn = CameraTurn::default();
         for r in self.core.take_camera_detections() {
             match r {
@@ -544,8 +547,10 @@ impl<W: Write> OperatorPort for NodeLoop<W> {
         match self.inbound(&Inbound::Operator(msg), self.now) {
             Ok(r) => r,
             Err(e) => {
+                // Not applied: what the node does must be what its recording says.
+                let why = InboundError::NotRecorded(e.to_string());
                 self.record_error = Some(e);
-                Ok(())
+                Err(why)
             }
         }
     }

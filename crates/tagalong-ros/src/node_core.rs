@@ -46,6 +46,8 @@ pub enum InboundError {
     Image(#[from] ImageError),
     #[error("not an operator input (a tag, stop or resume)")]
     NotOperator,
+    #[error("not applied: recording it failed ({0})")]
+    NotRecorded(String),
     #[error("no map yet (neither --map nor /map): {0} dropped")]
     NoMap(&'static str),
 }
