@@ -8,7 +8,9 @@ mod picture;
 mod predict_eval;
 mod progress;
 mod ros_args;
+mod ros_camera;
 mod ros_cmd;
+mod ros_serve;
 mod serve_args;
 mod serve_cmd;
 mod vision_cmd;
@@ -65,6 +67,9 @@ enum ModelsAction {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
+    if let Some(Command::Sim(a)) = &cli.command {
+        commands::refuse_unused_sim_flags(a)?;
+    }
     match cli.command {
         None => commands::demo(),
         Some(Command::Sim(a)) if a.ros.ros => ros_cmd::sim_ros(&a),

@@ -40,6 +40,18 @@ pub struct RosArgs {
     /// DDS domain; default `ROS_DOMAIN_ID` or 0.
     #[arg(long)]
     pub domain: Option<u16>,
+    #[command(flatten)]
+    pub camera: crate::ros_camera::RosCameraArgs,
+    /// Serve the operator's live dashboard on the node (default address 127.0.0.1:8787):
+    /// what the node sees and believes, the camera image with --camera, click-to-tag, stop
+    /// and resume. Its inputs are recorded (`/tagalong/operator`) and replayed.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = tagalong_dashboard::DEFAULT_ADDR)]
+    pub serve: Option<String>,
+    /// With --serve: every request to the dashboard must carry this token (`Authorization:
+    /// Bearer T`, or `?token=T` on the page). Default: the TAGALONG_TOKEN environment
+    /// variable; required for an address that is not loopback.
+    #[arg(long, requires = "serve")]
+    pub token: Option<String>,
 }
 
 fn parse_pose(s: &str) -> std::result::Result<Pose2, String> {
@@ -95,6 +107,26 @@ pub fn ros(a: &RosArgs) -> Result<()> {
     if let Some(r) = &a.record {
         crate::checks::prepare_out_file("--record", r)?;
     }
+    // The networks load before the node goes on the wire (a missing model is refused here).
+    let camera: Option<Box<dyn tagalong_ros::camera::CameraFrontEnd>> = match a.camera.camera {
+        true => Some(Box::new(crate::ros_camera::WorkerFrontEnd::open(
+            &a.camera,
+        )?)),
+        false => None,
+    };
+    // The dashboard binds before the node goes on the wire (a refused address stops here).
+    let mut dashboard = match &a.serve {
+        Some(addr) => {
+            let dash = tagalong_dashboard::Dashboard::start(&tagalong_dashboard::DashboardConfig {
+                addr: addr.clone(),
+                token: crate::serve_cmd::token_or_env(a.token.as_ref()),
+            })
+            .map_err(|e| anyhow::anyhow!("--serve: {e}"))?;
+            eprintln!("dashboard: {}", dash.url());
+            Some(crate::ros_serve::NodeDashboard::new(dash))
+        }
+        None => None,
+    };
     let stop = stop_flag()?;
     let opts = NodeOptions {
         config,
@@ -104,9 +136,10 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         use_sim_time: a.use_sim_time,
         record: a.record.clone(),
         domain_id: domain_id(a.domain)?,
+        live_view: dashboard.is_some(),
     };
     eprintln!(
-        "tagalong ros: domain {}, {} time{}",
+        "tagalong ros: domain {}, {} time{}{}",
         opts.domain_id,
         if opts.use_sim_time {
             "sim (/clock)"
@@ -116,9 +149,20 @@ pub fn ros(a: &RosArgs) -> Result<()> {
         match &opts.grid {
             Some(_) => ", map from file".to_string(),
             None => ", waiting for /map".to_string(),
+        },
+        if camera.is_some() {
+            ", camera: /camera/image_raw through the in-process detector and embedder"
+        } else {
+            ""
         }
     );
-    let summary = tagalong_ros::node::run(opts, &stop).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut no_observer = tagalong_ros::node::NoObserver;
+    let observer: &mut dyn tagalong_ros::node::NodeObserver = match dashboard {
+        Some(ref mut d) => d,
+        None => &mut no_observer,
+    };
+    let summary = tagalong_ros::node::run(opts, camera, observer, &stop)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     eprintln!(
         "tagalong ros: stopped after {} inputs ({} rejected), {} ticks",
         summary.inputs, summary.rejected, summary.ticks
@@ -226,7 +270,7 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
     }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     // 0: as fast as the node answers (lockstep keeps the run the same).
-    let rate = crate::checks::finite_in("--rate", a.serve.rate, 0.0, 1000.0, false)?;
+    let rate = crate::checks::finite_in("--rate", a.serve.rate_or_real_time(), 0.0, 1000.0, false)?;
     let scenario = load_scenario(&a.scenario)?;
     let mut opts = run_options(a)?;
     opts.simulated_operator = a.serve.operator == OperatorArg::Sim;

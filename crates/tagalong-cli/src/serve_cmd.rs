@@ -18,7 +18,13 @@ use tagalong_runtime::{Input, InputError, Stack};
 
 /// The token: `--token`, else TAGALONG_TOKEN (an empty variable counts as none).
 fn token(a: &ServeArgs) -> Option<String> {
-    a.token.clone().or_else(|| {
+    token_or_env(a.token.as_ref())
+}
+
+/// `--token`, else TAGALONG_TOKEN (an empty variable counts as none); `tagalong ros --serve`
+/// follows the same rule.
+pub(crate) fn token_or_env(flag: Option<&String>) -> Option<String> {
+    flag.cloned().or_else(|| {
         std::env::var("TAGALONG_TOKEN")
             .ok()
             .filter(|t| !t.is_empty())
@@ -182,6 +188,11 @@ impl Live {
     /// steps), applying commands as they come.
     fn after_tick(&mut self, view: LoopView<'_>) -> LoopControl {
         let t = view.tick.stamp.secs();
+        if self.last.is_none() {
+            // Real time starts at the first tick, not while the world was being built (up to
+            // a second on a loaded machine, which the loop would then race to catch up).
+            self.pacer.reanchor(t);
+        }
         self.timeline.observe(view.tick);
         let mut snap = Snapshot::from_tick(view.tick, &SnapshotOptions::default());
         snap.camera = view
@@ -232,8 +243,9 @@ impl Live {
 pub fn sim_serve(a: &SimArgs) -> Result<()> {
     let s = &a.serve;
     let addr = s.serve.clone().unwrap_or_else(|| DEFAULT_ADDR.into());
-    if !(s.rate.is_finite() && s.rate > 0.0 && s.rate <= 100.0) {
-        bail!("--rate {}: must be a number in (0, 100]", s.rate);
+    let rate = s.rate_or_real_time();
+    if !(rate.is_finite() && rate > 0.0 && rate <= 100.0) {
+        bail!("--rate {rate}: must be a number in (0, 100]");
     }
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
@@ -256,7 +268,7 @@ pub fn sim_serve(a: &SimArgs) -> Result<()> {
         pacer: Pacer {
             paused: false,
             step: false,
-            rate: s.rate,
+            rate,
             anchor: (Instant::now(), 0.0),
         },
         last: None,

@@ -253,3 +253,77 @@ fn hostile_files_get_a_clear_answer_within_one_gib_of_memory() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Every flag is used or refused: `sim`'s pace, token and predictor flags are refused where
+/// nothing would use them, and the message says which mode does.
+#[test]
+fn sim_refuses_the_flags_its_mode_would_ignore() {
+    let e = fails(&["sim", "--rate", "4", "--out", "unused"]);
+    assert!(
+        e.contains("--rate") && e.contains("--serve") && e.contains("--ros"),
+        "{e}"
+    );
+    let e = fails(&["sim", "--token", "T", "--out", "unused"]);
+    assert!(e.contains("--token") && e.contains("--serve"), "{e}");
+    let e = fails(&["sim", "--ros", "--token", "T", "--out", "unused"]);
+    assert!(
+        e.contains("--token") && e.contains("sim --ros` serves nothing"),
+        "{e}"
+    );
+    let e = fails(&["sim", "--ros", "--predictor", "cv", "--out", "unused"]);
+    assert!(
+        e.contains("--predictor cv") && e.contains("--config"),
+        "{e}"
+    );
+    let e = fails(&["sim", "--ros", "--trace-candidates", "--out", "unused"]);
+    assert!(
+        e.contains("--trace-candidates") && e.contains("/tagalong/record"),
+        "{e}"
+    );
+    // clap's own `requires`: the wire's record and domain need --ros.
+    for args in [
+        vec!["sim", "--ros-record", "x.mcap"],
+        vec!["sim", "--ros-domain", "3"],
+    ] {
+        let e = fails(&args);
+        assert!(e.contains("--ros"), "{args:?}: {e}");
+    }
+    // Nothing was written: the refusals come before any work.
+    assert!(!std::path::Path::new("unused").exists());
+}
+
+/// `tagalong ros`: the dashboard's and the camera's options need their mode, and a
+/// dashboard on a non-loopback address without a token is refused before the node goes on
+/// the wire (no DDS socket is opened: the refusal comes first).
+#[test]
+fn ros_refuses_options_without_their_mode_and_an_open_dashboard_without_a_token() {
+    for (args, needs) in [
+        (vec!["ros", "--world", "paper", "--token", "T"], "--serve"),
+        (
+            vec!["ros", "--world", "paper", "--camera-model", "m.onnx"],
+            "--camera",
+        ),
+        (
+            vec!["ros", "--world", "paper", "--camera-input-size", "416"],
+            "--camera",
+        ),
+        (
+            vec!["ros", "--world", "paper", "--camera-config", "v.toml"],
+            "--camera",
+        ),
+    ] {
+        let e = fails(&args);
+        assert!(e.contains(needs), "{args:?}: {e}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_tagalong"))
+        .args(["ros", "--world", "paper", "--serve", "0.0.0.0:0"])
+        .env_remove("TAGALONG_TOKEN")
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        e.contains("not a loopback address") && e.contains("--token"),
+        "{e}"
+    );
+}
