@@ -111,10 +111,9 @@ mod tests {
     use std::time::{Duration, Instant};
     use tagalong_core::{Pose2, Stamp};
     use tagalong_ros::convert;
+    use tagalong_ros::fixture;
     use tagalong_ros::msg::{Header, Image, Point, PointStamped};
-    use tagalong_ros::node::{NodeLoop, NodeOptions, Recorder};
-    use tagalong_ros::node_core::{Inbound, NodeCore};
-    use tagalong_runtime::StackConfig;
+    use tagalong_ros::node_core::Inbound;
     use tagalong_vision::frames::VideoFrames;
 
     /// The cache when the models, ONNX Runtime and vtest.avi are there; else SKIPPED (a
@@ -165,25 +164,8 @@ mod tests {
         let front = WorkerFrontEnd::with_cache(Default::default(), Default::default(), &cache)
             .expect("the fetched networks");
         let world = tagalong_maps::builtin_world("paper").unwrap();
-        let opts = NodeOptions {
-            config: StackConfig::default(),
-            grid: Some(world.grid.clone()),
-            topo: world.topo.clone(),
-            start: Pose2::new(6.0, 5.0, 0.0),
-            use_sim_time: true,
-            record: None,
-            domain_id: 0,
-            live_view: false,
-        };
-        let core = NodeCore::new(
-            opts.config.clone(),
-            opts.grid.clone(),
-            opts.topo.clone(),
-            opts.start,
-        )
-        .with_camera(Box::new(front));
-        let rec = Recorder::to_writer(Vec::new(), "memory".into()).unwrap();
-        let mut node = NodeLoop::new(&opts, core, Some(rec)).unwrap();
+        let opts = fixture::sim_time_options(world.grid, world.topo, Pose2::new(6.0, 5.0, 0.0));
+        let mut node = fixture::recording_loop(&opts, Box::new(front));
         let mut video = VideoFrames::open(&cache.assets().join("vtest.avi")).unwrap();
         let mut people_per_frame = Vec::new();
         for k in 1..=6 {

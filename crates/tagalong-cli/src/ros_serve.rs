@@ -196,16 +196,16 @@ mod tests {
     use std::io::{Read, Write};
     use std::net::{SocketAddr, TcpStream};
     use std::time::{Duration, Instant};
-    use tagalong_core::{Detection, DetectionFrame, LaserScan, PixelBox, Pose2, WheelOdometry};
+    use tagalong_core::{Detection, DetectionFrame, PixelBox, Pose2};
     use tagalong_dashboard::DashboardConfig;
     use tagalong_planning::SafetyState;
     use tagalong_ros::camera::{CameraFrontEnd, CameraImage};
     use tagalong_ros::convert;
+    use tagalong_ros::fixture;
     use tagalong_ros::msg::{Header, Image};
-    use tagalong_ros::node::{NodeLoop, NodeOptions, Recorder};
+    use tagalong_ros::node::NodeOptions;
     use tagalong_ros::node_core::Inbound;
     use tagalong_ros::topics;
-    use tagalong_runtime::StackConfig;
 
     /// A stand-in detector: one person at a fixed box in every frame.
     struct OnePerson(Vec<DetectionFrame>);
@@ -253,25 +253,10 @@ mod tests {
     fn the_node_dashboard_tags_and_stops_and_the_recording_replays_them() {
         let world = tagalong_maps::builtin_world("paper").unwrap();
         let opts = NodeOptions {
-            config: StackConfig::default(),
-            grid: Some(world.grid.clone()),
-            topo: world.topo.clone(),
-            start: Pose2::new(6.0, 5.0, 0.0),
-            use_sim_time: true,
-            record: None,
-            domain_id: 0,
             live_view: true,
+            ..fixture::sim_time_options(world.grid, world.topo, Pose2::new(6.0, 5.0, 0.0))
         };
-        let core = NodeCore::new(
-            opts.config.clone(),
-            opts.grid.clone(),
-            opts.topo.clone(),
-            opts.start,
-        )
-        .keep_live_view(true)
-        .with_camera(Box::new(OnePerson(Vec::new())));
-        let rec = Recorder::to_writer(Vec::new(), "memory".into()).unwrap();
-        let mut node = NodeLoop::new(&opts, core, Some(rec)).unwrap();
+        let mut node = fixture::recording_loop(&opts, Box::new(OnePerson(Vec::new())));
         let dash = Dashboard::start(&DashboardConfig {
             addr: "127.0.0.1:0".into(),
             token: None,
@@ -324,20 +309,6 @@ mod tests {
             let t = Stamp(f64::from(k) * 0.01);
             let now = convert::time_of(t);
             if k.is_multiple_of(10) {
-                let odom = convert::odometry_msg(&WheelOdometry {
-                    stamp: t,
-                    odom_from_base: Pose2::IDENTITY,
-                    v: 0.0,
-                    omega: 0.0,
-                });
-                let scan = convert::scan_msg(&LaserScan {
-                    stamp: t,
-                    angle_min: -1.5,
-                    angle_increment: 0.01,
-                    range_min: 0.1,
-                    range_max: 20.0,
-                    ranges: (0..300).map(|i| 2.0 + 0.01 * i as f32).collect(),
-                });
                 let image = Image {
                     header: Header::new(now, "camera"),
                     height: h,
@@ -348,8 +319,8 @@ mod tests {
                     data: vec![((k / 10) % 200) as u8; (w * h) as usize],
                 };
                 for m in [
-                    Inbound::Odom(odom),
-                    Inbound::Scan(scan),
+                    Inbound::Odom(fixture::standing_odometry(t)),
+                    Inbound::Scan(fixture::slanted_wall_scan(t)),
                     Inbound::Image(image),
                 ] {
                     node.inbound(&m, now).unwrap().unwrap();

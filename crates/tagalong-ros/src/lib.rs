@@ -10,6 +10,9 @@
 
 pub mod camera;
 pub mod convert;
+/// Test fixture: the node fed by hand, recording to memory.
+#[doc(hidden)]
+pub mod fixture;
 pub mod mcap;
 pub mod msg;
 pub mod node;

@@ -38,6 +38,24 @@ pub struct NodeOptions {
     pub live_view: bool,
 }
 
+impl NodeOptions {
+    /// The core these options describe: on the map (or waiting for `/map`), keeping the
+    /// live view when asked, with `camera` as the in-process camera when given.
+    pub fn core(&self, camera: Option<Box<dyn CameraFrontEnd>>) -> NodeCore {
+        let core = NodeCore::new(
+            self.config.clone(),
+            self.grid.clone(),
+            self.topo.clone(),
+            self.start,
+        )
+        .keep_live_view(self.live_view);
+        match camera {
+            Some(c) => core.with_camera(c),
+            None => core,
+        }
+    }
+}
+
 /// Why the node stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
@@ -586,17 +604,7 @@ pub fn run(
         Some(p) => Some(Recorder::create(p.clone())?),
         None => None,
     };
-    let mut core = NodeCore::new(
-        opts.config.clone(),
-        opts.grid.clone(),
-        opts.topo.clone(),
-        opts.start,
-    )
-    .keep_live_view(opts.live_view);
-    if let Some(c) = camera {
-        core = core.with_camera(c);
-    }
-    let mut node = NodeLoop::new(&opts, core, rec)?;
+    let mut node = NodeLoop::new(&opts, opts.core(camera), rec)?;
     let mut sim_now: Option<Time> = None;
     if let Some(g) = &opts.grid {
         let m = convert::grid_msg(g, wall_time());
@@ -690,8 +698,9 @@ fn publish(w: &Writers, out: &Outbound) -> Result<(), NodeError> {
 mod tests {
     use super::*;
     use crate::camera::CameraImage;
+    use crate::fixture;
     use crate::mcap::read_mcap;
-    use tagalong_core::{Detection, DetectionFrame, LaserScan, PixelBox, Stamp, WheelOdometry};
+    use tagalong_core::{Detection, DetectionFrame, PixelBox, Stamp};
 
     /// A stand-in detector: one person, the box of the bright pixels, with a fixed
     /// appearance; results come out one frame late (as from a worker thread).
@@ -759,46 +768,17 @@ mod tests {
     fn camera_frames_become_recorded_detections_and_operator_inputs_replay_exactly() {
         let world = tagalong_maps::builtin_world("paper").unwrap();
         let opts = NodeOptions {
-            config: StackConfig::default(),
-            grid: Some(world.grid.clone()),
-            topo: world.topo.clone(),
-            start: Pose2::new(6.0, 5.0, 0.0),
-            use_sim_time: true,
-            record: None,
-            domain_id: 0,
             live_view: true,
+            ..fixture::sim_time_options(world.grid, world.topo, Pose2::new(6.0, 5.0, 0.0))
         };
-        let core = NodeCore::new(
-            opts.config.clone(),
-            opts.grid.clone(),
-            opts.topo.clone(),
-            opts.start,
-        )
-        .keep_live_view(true)
-        .with_camera(Box::<BrightBoxes>::default());
-        let rec = Recorder::to_writer(Vec::new(), "memory".into()).unwrap();
-        let mut node = NodeLoop::new(&opts, core, Some(rec)).unwrap();
+        let mut node = fixture::recording_loop(&opts, Box::<BrightBoxes>::default());
         let (mut published, mut tagged, mut stopped) = (0, false, false);
         for k in 1..=30 {
             let t = Stamp(k as f64 * 0.1);
             let now = convert::time_of(t);
-            let odom = convert::odometry_msg(&WheelOdometry {
-                stamp: t,
-                odom_from_base: Pose2::IDENTITY,
-                v: 0.0,
-                omega: 0.0,
-            });
-            let scan = convert::scan_msg(&LaserScan {
-                stamp: t,
-                angle_min: -1.5,
-                angle_increment: 0.01,
-                range_min: 0.1,
-                range_max: 20.0,
-                ranges: (0..300).map(|i| 2.0 + 0.01 * i as f32).collect(),
-            });
             for m in [
-                Inbound::Odom(odom),
-                Inbound::Scan(scan),
+                Inbound::Odom(fixture::standing_odometry(t)),
+                Inbound::Scan(fixture::slanted_wall_scan(t)),
                 Inbound::Image(frame(t)),
             ] {
                 node.inbound(&m, now).unwrap().unwrap();

@@ -147,10 +147,11 @@ pub fn replay(c: &McapContents) -> Result<ReplayReport, ReplayError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fixture;
     use crate::mcap::{read_mcap, McapWriter};
     use crate::msg::{to_cdr, RosMessage, Time};
     use crate::node_core::Inbound;
-    use tagalong_core::{LaserScan, Stamp, WheelOdometry};
+    use tagalong_core::Stamp;
 
     fn json<T: serde::Serialize>(v: &T) -> Vec<u8> {
         serde_json::to_vec(v).unwrap()
@@ -187,20 +188,8 @@ mod tests {
         for k in 1..=20 {
             let t = Stamp(k as f64 * 0.1);
             let now = convert::time_of(t);
-            let odom = convert::odometry_msg(&WheelOdometry {
-                stamp: t,
-                odom_from_base: Pose2::IDENTITY,
-                v: 0.0,
-                omega: 0.0,
-            });
-            let scan = convert::scan_msg(&LaserScan {
-                stamp: t,
-                angle_min: -1.5,
-                angle_increment: 0.01,
-                range_min: 0.1,
-                range_max: 20.0,
-                ranges: (0..300).map(|i| 2.0 + 0.01 * i as f32).collect(),
-            });
+            let odom = fixture::standing_odometry(t);
+            let scan = fixture::slanted_wall_scan(t);
             let _ = core.on_message(&Inbound::Odom(odom.clone()));
             put(&mut w, topics::ODOM, &odom, now);
             let _ = core.on_message(&Inbound::Scan(scan.clone()));

@@ -6,12 +6,13 @@ use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tagalong_core::{LaserScan, Pose2, Stamp, WheelOdometry};
+use tagalong_core::{LaserScan, Pose2, Stamp};
 use tagalong_ros::convert;
+use tagalong_ros::fixture;
 use tagalong_ros::msg::*;
 use tagalong_ros::node::{self, NodeOptions};
 use tagalong_ros::topics::{self, Qos, Wire};
-use tagalong_runtime::{StackConfig, TickRecord};
+use tagalong_runtime::TickRecord;
 
 /// Run `test` in a fresh network namespace (re-executing this test binary there).
 fn in_network_namespace(name: &str, test: impl FnOnce()) {
@@ -61,14 +62,9 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
             let rec = dir.join("node.mcap");
             let start = Pose2::new(2.0, 2.0, 0.0);
             let opts = NodeOptions {
-                config: StackConfig::default(),
-                grid: Some(world.grid.clone()),
-                topo: world.topo.clone(),
-                start,
-                use_sim_time: true,
                 record: Some(rec.clone()),
                 domain_id: 42,
-                live_view: false,
+                ..fixture::sim_time_options(world.grid, world.topo, start)
             };
             let stop = Arc::new(AtomicBool::new(false));
             let node = {
@@ -114,13 +110,7 @@ fn the_node_ticks_on_clock_publishes_cmd_vel_and_its_recording_replays_exactly()
             // 3 s of sim time at 10 Hz: odometry and a scan, then /clock; wait for each tick.
             for k in 1..=30 {
                 let t = Stamp(k as f64 * 0.1);
-                odom.write(convert::odometry_msg(&WheelOdometry {
-                    stamp: t,
-                    odom_from_base: Pose2::IDENTITY,
-                    v: 0.0,
-                    omega: 0.0,
-                }))
-                .unwrap();
+                odom.write(fixture::standing_odometry(t)).unwrap();
                 scan.write(convert::scan_msg(&LaserScan {
                     stamp: t,
                     angle_min: -1.5,
@@ -211,14 +201,8 @@ fn camera_images_over_dds_come_back_as_detections_with_their_stamps() {
         || {
             let world = tagalong_maps::builtin_world("paper").unwrap();
             let opts = NodeOptions {
-                config: StackConfig::default(),
-                grid: Some(world.grid.clone()),
-                topo: world.topo.clone(),
-                start: Pose2::new(2.0, 2.0, 0.0),
-                use_sim_time: true,
-                record: None,
                 domain_id: 43,
-                live_view: false,
+                ..fixture::sim_time_options(world.grid, world.topo, Pose2::new(2.0, 2.0, 0.0))
             };
             let stop = Arc::new(AtomicBool::new(false));
             let node = {
