@@ -4,6 +4,7 @@
 mod bench;
 mod checks;
 mod commands;
+mod page_commands;
 mod picture;
 mod predict_eval;
 mod progress;

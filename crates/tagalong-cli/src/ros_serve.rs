@@ -4,16 +4,16 @@
 //! place) and after each tick (a snapshot for the page, with the real camera frame when the
 //! node has the in-process camera, served JPEG-encoded only when a page asks).
 
+use crate::page_commands;
 use std::sync::Arc;
 use tagalong_core::Stamp;
-use tagalong_dashboard::snapshot::EventKind;
 use tagalong_dashboard::{
     CameraView, Command, Dashboard, EncodedImage, RawFrame, Reply, Scene, Snapshot,
     SnapshotOptions, TagRequest, Timeline,
 };
 use tagalong_ros::node::{NodeObserver, OperatorPort};
 use tagalong_ros::node_core::{InboundError, NodeCore, Outbound};
-use tagalong_runtime::{Input, InputError};
+use tagalong_runtime::Input;
 
 /// JPEG quality of the camera frames the page shows (a 640×480 frame is ~40 KB).
 const JPEG_QUALITY: u8 = 80;
@@ -60,21 +60,11 @@ impl NodeDashboard {
         match c {
             Command::Tag(req) => self.tag(req, port),
             Command::Stop => match port.apply(&Input::OperatorStop) {
-                Ok(()) => {
-                    self.timeline.note(
-                        t,
-                        EventKind::Operator,
-                        "stop pressed: the supervisor sends zero",
-                    );
-                    Reply::ok("stopped: the safety supervisor sends zero until resumed")
-                }
+                Ok(()) => page_commands::stopped(&mut self.timeline, t),
                 Err(e) => Reply::refused(format!("not stopped: {e}")),
             },
             Command::Resume => match port.apply(&Input::OperatorResume) {
-                Ok(()) => {
-                    self.timeline.note(t, EventKind::Operator, "resume pressed");
-                    Reply::ok("resumed: the planner's command goes through the supervisor again")
-                }
+                Ok(()) => page_commands::resumed(&mut self.timeline, t),
                 Err(e) => Reply::refused(format!("not resumed: {e}")),
             },
             Command::Pause | Command::Play | Command::Step | Command::Rate(_) => Reply::refused(
@@ -91,58 +81,23 @@ impl NodeDashboard {
                 .and_then(|s| s.perception().target_person_id())
         };
         let before = target(port);
-        let (input, what) = match req {
-            TagRequest::TrackId(id) => {
-                let people = self.last.as_ref().map_or(&[][..], |s| &s.people[..]);
-                if !people.iter().any(|p| p.id == id) {
-                    let ids: Vec<String> = people.iter().map(|p| p.id.to_string()).collect();
-                    let why = format!(
-                        "no tracked person with id {id} (tracked now: {})",
-                        if ids.is_empty() {
-                            "nobody".into()
-                        } else {
-                            ids.join(", ")
-                        }
-                    );
-                    self.timeline.note(t, EventKind::TagFailed, why.clone());
-                    return Reply::refused(why);
-                }
-                (Input::TagPerson(id), format!("person {id} on the map"))
-            }
-            TagRequest::ImageTrackId(id) => (Input::TagImageTrack(id), format!("image track {id}")),
-            TagRequest::Pixel([u, v]) => (
-                Input::TagAtPixel { u, v },
-                format!("pixel ({u:.0}, {v:.0})"),
-            ),
-            TagRequest::Map([x, y]) => (
-                Input::TagAtMap { x, y },
-                format!("map point ({x:.2}, {y:.2})"),
-            ),
+        let (input, what) = match page_commands::tag_input(req, self.last.as_ref()) {
+            Ok(x) => x,
+            Err(why) => return page_commands::tag_refused(&mut self.timeline, t, why),
         };
         match port.apply(&input) {
             Ok(()) => {
                 let now = target(port);
-                let who = now.map_or("the target".to_string(), |id| format!("person {id}"));
-                let (kind, verb) = match before {
-                    Some(b) if now != Some(b) => (EventKind::Retagged, "re-tagged"),
-                    _ => (EventKind::Tagged, "tagged"),
-                };
-                let msg = format!("{verb} {who} (clicked {what})");
-                self.timeline.note(t, kind, msg.clone());
-                Reply {
-                    track_id: now,
-                    ..Reply::ok(msg)
-                }
+                // Re-tagged: the tag moved off the person who carried it.
+                let retagged = matches!(before, Some(b) if now != Some(b));
+                page_commands::tagged(&mut self.timeline, t, retagged, now, &what)
             }
             Err(e) => {
                 let why = match e {
-                    InboundError::Input(InputError::Tag(e)) => {
-                        format!("tagged nobody: {e} (clicked {what})")
-                    }
+                    InboundError::Input(e) => page_commands::tag_failure(&e, &what),
                     e => format!("tagged nobody: {e}"),
                 };
-                self.timeline.note(t, EventKind::TagFailed, why.clone());
-                Reply::refused(why)
+                page_commands::tag_refused(&mut self.timeline, t, why)
             }
         }
     }

@@ -5,16 +5,17 @@
 //! the page keeps showing the last tick until the program is stopped (Ctrl-C).
 
 use crate::commands::{load_scenario, run_options, write_run, SimArgs};
+use crate::page_commands;
 use crate::serve_args::{OperatorArg, ServeArgs};
 use anyhow::{bail, Context, Result};
 use std::time::{Duration, Instant};
-use tagalong_dashboard::snapshot::{EventKind, SimView};
+use tagalong_dashboard::snapshot::SimView;
 use tagalong_dashboard::{
     CameraView, Command, Dashboard, DashboardConfig, Pending, Reply, Scene, Snapshot,
     SnapshotOptions, TagRequest, Timeline, DEFAULT_ADDR,
 };
 use tagalong_harness::{run_scenario_observed, LoopControl, LoopView};
-use tagalong_runtime::{Input, InputError, Stack};
+use tagalong_runtime::{Input, Stack};
 
 /// The token: `--token`, else TAGALONG_TOKEN (an empty variable counts as none).
 fn token(a: &ServeArgs) -> Option<String> {
@@ -89,17 +90,11 @@ impl Live {
             Command::Tag(req) => self.tag(req, stack, t),
             Command::Stop => {
                 let _ = stack.on_input(Input::OperatorStop);
-                self.timeline.note(
-                    t,
-                    EventKind::Operator,
-                    "stop pressed: the supervisor sends zero",
-                );
-                Reply::ok("stopped: the safety supervisor sends zero until resumed")
+                page_commands::stopped(&mut self.timeline, t)
             }
             Command::Resume => {
                 let _ = stack.on_input(Input::OperatorResume);
-                self.timeline.note(t, EventKind::Operator, "resume pressed");
-                Reply::ok("resumed: the planner's command goes through the supervisor again")
+                page_commands::resumed(&mut self.timeline, t)
             }
             Command::Pause => {
                 self.pacer.paused = true;
@@ -129,58 +124,27 @@ impl Live {
         let before = stack.perception().target_person_id();
         let was_tagged =
             stack.perception().target().state != tagalong_tracking::target::TargetState::Untagged;
-        let (input, what) = match req {
-            TagRequest::TrackId(id) => {
-                let people = self.last.as_ref().map_or(&[][..], |s| &s.people[..]);
-                if !people.iter().any(|p| p.id == id) {
-                    let ids: Vec<String> = people.iter().map(|p| p.id.to_string()).collect();
-                    let why = format!(
-                        "no tracked person with id {id} (tracked now: {})",
-                        if ids.is_empty() {
-                            "nobody".into()
-                        } else {
-                            ids.join(", ")
-                        }
-                    );
-                    self.timeline.note(t, EventKind::TagFailed, why.clone());
-                    return Reply::refused(why);
-                }
-                (Input::TagPerson(id), format!("person {id} on the map"))
-            }
-            TagRequest::ImageTrackId(id) => (Input::TagImageTrack(id), format!("image track {id}")),
-            TagRequest::Pixel([u, v]) => (
-                Input::TagAtPixel { u, v },
-                format!("pixel ({u:.0}, {v:.0})"),
-            ),
-            TagRequest::Map([x, y]) => (
-                Input::TagAtMap { x, y },
-                format!("map point ({x:.2}, {y:.2})"),
-            ),
+        let (input, what) = match page_commands::tag_input(req, self.last.as_ref()) {
+            Ok(x) => x,
+            Err(why) => return page_commands::tag_refused(&mut self.timeline, t, why),
         };
         match stack.on_input(input) {
             Ok(()) => {
                 let now = stack.perception().target_person_id();
-                let who = now.map_or("the target".to_string(), |id| format!("person {id}"));
-                let (kind, verb) = if was_tagged && now != before {
-                    (EventKind::Retagged, "re-tagged")
-                } else {
-                    (EventKind::Tagged, "tagged")
-                };
-                let msg = format!("{verb} {who} (clicked {what})");
-                self.timeline.note(t, kind, msg.clone());
-                Reply {
-                    track_id: now,
-                    ..Reply::ok(msg)
-                }
+                // Re-tagged: there was a tag (on a lost target too) and its carrier changed.
+                page_commands::tagged(
+                    &mut self.timeline,
+                    t,
+                    was_tagged && now != before,
+                    now,
+                    &what,
+                )
             }
-            Err(e) => {
-                let why = match e {
-                    InputError::Tag(e) => format!("tagged nobody: {e} (clicked {what})"),
-                    e => format!("tagged nobody: {e}"),
-                };
-                self.timeline.note(t, EventKind::TagFailed, why.clone());
-                Reply::refused(why)
-            }
+            Err(e) => page_commands::tag_refused(
+                &mut self.timeline,
+                t,
+                page_commands::tag_failure(&e, &what),
+            ),
         }
     }
 
