@@ -148,10 +148,9 @@ impl NodeObserver for NodeDashboard {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::io::{Read, Write};
-    use std::net::{SocketAddr, TcpStream};
     use std::time::{Duration, Instant};
     use tagalong_core::{Detection, DetectionFrame, PixelBox, Pose2};
+    use tagalong_dashboard::test_client::{exchange, request};
     use tagalong_dashboard::DashboardConfig;
     use tagalong_planning::SafetyState;
     use tagalong_ros::camera::{CameraFrontEnd, CameraImage};
@@ -184,23 +183,6 @@ mod tests {
         }
     }
 
-    fn http(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
-        let mut s = TcpStream::connect(addr).expect("connect");
-        s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-        write!(
-            s,
-            "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: {}\r\n\r\n{body}",
-            body.len()
-        )
-        .unwrap();
-        let mut out = Vec::new();
-        s.read_to_end(&mut out).unwrap();
-        let split = out.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
-        let head = String::from_utf8_lossy(&out[..split]).into_owned();
-        let code = head.split_whitespace().nth(1).unwrap().parse().unwrap();
-        (code, out[split + 4..].to_vec())
-    }
-
     /// `tagalong ros --serve` without DDS: the node's loop turns in this thread with the
     /// dashboard as its observer, a client thread uses the API over loopback, and the
     /// recording must replay exactly, the page's tag and stop included.
@@ -224,9 +206,9 @@ mod tests {
             // Wait until the page would show a confirmed camera track.
             loop {
                 assert!(t0.elapsed() < Duration::from_secs(60), "no camera track");
-                let (code, body) = http(addr, "GET", "/api/state", "");
+                let (code, body) = request(addr, "GET", "/api/state", &[], "");
                 if code == 200 {
-                    let s: serde_json::Value = serde_json::from_slice(&body).unwrap();
+                    let s: serde_json::Value = serde_json::from_str(&body).unwrap();
                     let confirmed = s["camera"]["tracks"]
                         .as_array()
                         .is_some_and(|t| t.iter().any(|t| t["confirmed"] == true));
@@ -236,23 +218,23 @@ mod tests {
                 }
                 std::thread::sleep(Duration::from_millis(20));
             }
-            let (code, body) = http(addr, "GET", "/api/camera/image?frame=0", "");
+            let (code, _, body) = exchange(addr, "GET", "/api/camera/image?frame=0", &[], "");
             assert_eq!(code, 200);
             let jpeg = image::load_from_memory(&body).expect("a decodable JPEG");
             assert_eq!((jpeg.width(), jpeg.height()), (640, 480));
-            let nobody = http(addr, "POST", "/api/tag", r#"{"pixel": [5, 5]}"#);
-            assert_eq!(nobody.0, 422, "{}", String::from_utf8_lossy(&nobody.1));
-            let tag = http(addr, "POST", "/api/tag", r#"{"pixel": [320, 300]}"#);
-            assert_eq!(tag.0, 200, "{}", String::from_utf8_lossy(&tag.1));
+            let nobody = request(addr, "POST", "/api/tag", &[], r#"{"pixel": [5, 5]}"#);
+            assert_eq!(nobody.0, 422, "{}", nobody.1);
+            let tag = request(addr, "POST", "/api/tag", &[], r#"{"pixel": [320, 300]}"#);
+            assert_eq!(tag.0, 200, "{}", tag.1);
             std::thread::sleep(Duration::from_millis(300));
-            assert_eq!(http(addr, "POST", "/api/stop", "").0, 200);
+            assert_eq!(request(addr, "POST", "/api/stop", &[], "").0, 200);
             std::thread::sleep(Duration::from_millis(300));
-            assert_eq!(http(addr, "POST", "/api/resume", "").0, 200);
-            let (code, _) = http(addr, "POST", "/api/sim/pause", "");
+            assert_eq!(request(addr, "POST", "/api/resume", &[], "").0, 200);
+            let (code, _) = request(addr, "POST", "/api/sim/pause", &[], "");
             assert_eq!(code, 422, "the live node has no pause");
             std::thread::sleep(Duration::from_millis(200));
-            let (_, body) = http(addr, "GET", "/api/state", "");
-            serde_json::from_slice::<serde_json::Value>(&body).unwrap()
+            let (_, body) = request(addr, "GET", "/api/state", &[], "");
+            serde_json::from_str::<serde_json::Value>(&body).unwrap()
         });
         // The node's turns: 10 Hz sim time, a turn every 10 ms of wall time.
         let (w, h) = (640u32, 480u32);
@@ -376,7 +358,7 @@ mod tests {
             let url = dash.publish_frame(f.clone());
             std::thread::sleep(Duration::from_millis(110));
             let t0 = Instant::now();
-            assert_eq!(http(dash.local_addr(), "GET", &url, "").0, 200);
+            assert_eq!(request(dash.local_addr(), "GET", &url, &[], "").0, 200);
             get_ms.push(t0.elapsed().as_secs_f64() * 1e3);
         }
         get_ms.sort_by(f64::total_cmp);

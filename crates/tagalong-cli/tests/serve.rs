@@ -2,39 +2,15 @@
 //! run paced at real time, a stop goes through the safety supervisor, and the flags are
 //! checked before anything starts (a non-loopback address without a token, a bad rate).
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
+use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+use tagalong_dashboard::test_client::request;
 
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("tagalong-serve-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
-}
-
-fn request(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).expect("connect");
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(
-        s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: {}\r\n\r\n{body}",
-        body.len()
-    )
-    .unwrap();
-    let mut out = String::new();
-    s.read_to_string(&mut out).expect("response");
-    let status = out
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    (
-        status,
-        out.split_once("\r\n\r\n")
-            .map_or("", |(_, b)| b)
-            .to_string(),
-    )
 }
 
 /// Kills the server when the test ends, however it ends.
@@ -79,7 +55,7 @@ fn sim_serve_streams_the_run_at_real_time_and_stops_through_the_supervisor() {
         .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
         .to_string();
     let state = |addr: &str| -> serde_json::Value {
-        let (code, body) = request(addr, "GET", "/api/state", "");
+        let (code, body) = request(addr, "GET", "/api/state", &[], "");
         if code != 200 {
             return serde_json::Value::Null;
         }
@@ -107,13 +83,13 @@ fn sim_serve_streams_the_run_at_real_time_and_stops_through_the_supervisor() {
         sim_dt <= wall_dt + 0.3 && sim_dt >= 0.5 * wall_dt,
         "{sim_dt:.2} s simulated in {wall_dt:.2} s"
     );
-    let (code, body) = request(&addr, "POST", "/api/stop", "");
+    let (code, body) = request(&addr, "POST", "/api/stop", &[], "");
     assert_eq!(code, 200, "{body}");
     std::thread::sleep(Duration::from_millis(400));
     let stopped = state(&addr);
     assert_eq!(stopped["safety"]["state"], "operator_stop");
     assert_eq!(stopped["command"], serde_json::json!([0.0, 0.0]));
-    let (code, body) = request(&addr, "POST", "/api/tag", r#"{"track_id": 999999}"#);
+    let (code, body) = request(&addr, "POST", "/api/tag", &[], r#"{"track_id": 999999}"#);
     assert_eq!(code, 422, "{body}");
     assert!(body.contains("no tracked person with id 999999"), "{body}");
     drop(server);

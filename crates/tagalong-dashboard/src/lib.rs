@@ -21,6 +21,9 @@ pub mod command;
 pub mod http;
 pub mod server;
 pub mod snapshot;
+/// Test client: one HTTP request over loopback and its whole answer.
+#[doc(hidden)]
+pub mod test_client;
 pub mod ws;
 
 pub use command::{Command, Pending, Reply, TagRequest};

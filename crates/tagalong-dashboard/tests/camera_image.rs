@@ -2,30 +2,20 @@
 //! newest frame as a decodable image once one is published, encoded once per frame however
 //! often it is asked for, and the token rule like every other route.
 
-use std::io::{Read, Write};
-use std::net::{SocketAddr, TcpStream};
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::Duration;
+use tagalong_dashboard::test_client::exchange;
 use tagalong_dashboard::{Dashboard, DashboardConfig, EncodedImage, RawFrame};
 
+/// `GET path` with the token as a bearer header when given: (status, head, body).
 fn get(addr: SocketAddr, path: &str, token: Option<&str>) -> (u16, String, Vec<u8>) {
-    let mut s = TcpStream::connect(addr).expect("connect");
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    let auth = token.map_or(String::new(), |t| format!("Authorization: Bearer {t}\r\n"));
-    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\n{auth}\r\n").unwrap();
-    let mut out = Vec::new();
-    s.read_to_end(&mut out).expect("response");
-    let split = out
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .expect("a head");
-    let head = String::from_utf8_lossy(&out[..split]).into_owned();
-    let status = head
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .expect("status");
-    (status, head, out[split + 4..].to_vec())
+    let bearer = token.map(|t| format!("Bearer {t}"));
+    let headers: Vec<(&str, &str)> = bearer
+        .iter()
+        .map(|b| ("Authorization", b.as_str()))
+        .collect();
+    exchange(addr, "GET", path, &headers, "")
 }
 
 fn png(f: &RawFrame) -> Result<EncodedImage, String> {

@@ -8,6 +8,7 @@ use std::net::{SocketAddr, TcpStream};
 use std::time::Duration;
 use tagalong_dashboard::command::{Command, Reply, TagRequest};
 use tagalong_dashboard::snapshot::{PersonView, PlanView, PoseView, SafetyView, TargetView};
+use tagalong_dashboard::test_client::request;
 use tagalong_dashboard::ws;
 use tagalong_dashboard::{Dashboard, DashboardConfig, DashboardError, Snapshot};
 
@@ -68,40 +69,6 @@ fn snapshot(t: f64, people: &[(u64, f64, f64)], target: Option<u64>) -> Snapshot
         events: Vec::new(),
         sim: None,
     }
-}
-
-/// One HTTP request; returns (status, body).
-fn request(
-    addr: SocketAddr,
-    method: &str,
-    path: &str,
-    headers: &[(&str, &str)],
-    body: &str,
-) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).expect("connect");
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    let mut req = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Length: {}\r\n",
-        body.len()
-    );
-    for (n, v) in headers {
-        req.push_str(&format!("{n}: {v}\r\n"));
-    }
-    req.push_str("\r\n");
-    req.push_str(body);
-    s.write_all(req.as_bytes()).unwrap();
-    let mut out = String::new();
-    s.read_to_string(&mut out).expect("response");
-    let status = out
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .expect("status");
-    let body = out
-        .split_once("\r\n\r\n")
-        .map_or("", |(_, b)| b)
-        .to_string();
-    (status, body)
 }
 
 fn json(s: &str) -> serde_json::Value {
