@@ -3,43 +3,24 @@
 //! operator's stop shows as the safety state and on the timeline, the camera view carries
 //! the frame's boxes and the image tracks.
 
-use tagalong_core::{
-    LaneSpec, NodeKind, Point2, Pose2, Stamp, TopoMap, TopoNode, WalkingSide, WheelOdometry,
-};
+use tagalong_core::{Pose2, Stamp, WheelOdometry};
 use tagalong_dashboard::snapshot::{CameraView, EventKind, Scene, SnapshotOptions, Timeline};
 use tagalong_dashboard::Snapshot;
+use tagalong_maps::fixture::corridor_topo;
 use tagalong_runtime::{Input, Stack, StackConfig};
 use tagalong_tracking::perception::synthetic::{self, World};
-
-fn topo() -> TopoMap {
-    let node = |name: &str, x: f64| TopoNode {
-        name: name.into(),
-        position: Point2::new(x, 0.0),
-        kind: NodeKind::End,
-    };
-    TopoMap::build(
-        WalkingSide::Left,
-        vec![node("W", 1.0), node("E", 28.0)],
-        vec![LaneSpec {
-            from: "W".into(),
-            to: "E".into(),
-            width: 3.0,
-        }],
-        None,
-    )
-    .expect("lanes")
-}
 
 #[test]
 fn snapshots_of_a_running_stack_name_the_target_among_the_people_and_the_timeline_follows() {
     let mut world = World::corridor(1, 3);
-    let scene = Scene::new("corridor", &world.grid, &topo());
+    let topo = corridor_topo();
+    let scene = Scene::new("corridor", &world.grid, &topo);
     assert_eq!(scene.cells.chars().count(), scene.width * scene.height);
     assert!(scene.cells.contains('#') && scene.cells.contains('.'));
     assert_eq!(scene.lanes.len(), 1);
 
     let start = Pose2::new(1.0, 0.0, 0.0);
-    let mut s = Stack::new(StackConfig::default(), world.grid.clone(), topo(), start);
+    let mut s = Stack::new(StackConfig::default(), world.grid.clone(), topo, start);
     let mut timeline = Timeline::default();
     let opts = SnapshotOptions::default();
     let mut snaps = Vec::new();
@@ -119,7 +100,8 @@ fn the_timeline_names_losses_and_reacquisitions_and_keeps_the_newest() {
     use tagalong_tracking::target::TargetState;
     let mut world = World::corridor(1, 3);
     let start = Pose2::new(1.0, 0.0, 0.0);
-    let mut s = Stack::new(StackConfig::default(), world.grid.clone(), topo(), start);
+    let topo = corridor_topo();
+    let mut s = Stack::new(StackConfig::default(), world.grid.clone(), topo, start);
     let (frame, _) = world.frame(0.1, start, &[]);
     let _ = s.on_input(Input::Detections(frame));
     let mut tick = s.tick(Stamp(0.1));

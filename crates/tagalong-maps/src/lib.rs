@@ -11,6 +11,9 @@
 
 pub mod error;
 pub mod file;
+/// Test fixture: the synthetic corridor's lane map.
+#[doc(hidden)]
+pub mod fixture;
 pub mod generator;
 pub mod grid_io;
 mod image;

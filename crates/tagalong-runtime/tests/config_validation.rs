@@ -4,10 +4,8 @@
 //! of hand-made messages without panicking.
 
 use std::time::{Duration, Instant};
-use tagalong_core::{
-    ImuSample, LaneSpec, NodeKind, Point2, Pose2, Stamp, TopoMap, TopoNode, WalkingSide,
-    WheelOdometry,
-};
+use tagalong_core::{ImuSample, Pose2, Stamp, TopoMap, WheelOdometry};
+use tagalong_maps::fixture::corridor_topo;
 use tagalong_runtime::{Input, Stack, StackConfig};
 use tagalong_tracking::perception::synthetic::World;
 
@@ -55,25 +53,6 @@ fn set(v: &mut toml::Value, path: &[String], x: toml::Value) {
         };
     }
     *cur = x;
-}
-
-fn corridor_topo() -> TopoMap {
-    let node = |name: &str, x: f64| TopoNode {
-        name: name.into(),
-        position: Point2::new(x, 0.0),
-        kind: NodeKind::End,
-    };
-    TopoMap::build(
-        WalkingSide::Left,
-        vec![node("W", 1.0), node("E", 28.0)],
-        vec![LaneSpec {
-            from: "W".into(),
-            to: "E".into(),
-            width: 3.0,
-        }],
-        None,
-    )
-    .expect("corridor lanes")
 }
 
 /// One simulated second of messages into a stack built from `cfg`; true when it finished.

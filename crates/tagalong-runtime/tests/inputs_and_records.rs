@@ -2,36 +2,18 @@
 //! in the next record; a failed tag returns its `TagError`; a new initial pose moves the
 //! belief; a record survives a JSON round trip unchanged (it can be recorded and replayed).
 
-use tagalong_core::{
-    ImuSample, LaneSpec, LaserScan, NodeKind, Point2, Pose2, Stamp, TopoMap, TopoNode, WalkingSide,
-    WheelOdometry,
-};
+use tagalong_core::{ImuSample, LaserScan, Point2, Pose2, Stamp, WheelOdometry};
 use tagalong_localization::OdomError;
+use tagalong_maps::fixture::corridor_topo;
 use tagalong_runtime::{Input, InputError, Stack, StackConfig, TickRecord};
 use tagalong_tracking::perception::synthetic::{self, World};
 use tagalong_tracking::tagging::TagError;
 
 fn stack(world: &World) -> Stack {
-    let node = |name: &str, x: f64| TopoNode {
-        name: name.into(),
-        position: Point2::new(x, 0.0),
-        kind: NodeKind::End,
-    };
-    let topo = TopoMap::build(
-        WalkingSide::Left,
-        vec![node("W", 1.0), node("E", 28.0)],
-        vec![LaneSpec {
-            from: "W".into(),
-            to: "E".into(),
-            width: 3.0,
-        }],
-        None,
-    )
-    .expect("lanes");
     Stack::new(
         StackConfig::default(),
         world.grid.clone(),
-        topo,
+        corridor_topo(),
         Pose2::new(1.0, 0.0, 0.0),
     )
 }
