@@ -9,6 +9,20 @@ use tagalong_runtime::{Input, InputError, Stack, StackConfig, TickRecord};
 use tagalong_tracking::perception::synthetic::{self, World};
 use tagalong_tracking::tagging::TagError;
 
+/// The synthetic corridor's messages at `t` (s) into `s`, from a robot standing at `start`:
+/// still wheel odometry, the camera's detections, the LiDAR scan.
+fn feed_standing(s: &mut Stack, world: &mut World, t: f64, start: Pose2) {
+    let _ = s.on_input(Input::Odometry(WheelOdometry {
+        stamp: Stamp(t),
+        odom_from_base: Pose2::default(),
+        v: 0.0,
+        omega: 0.0,
+    }));
+    let (frame, _) = world.frame(t, start, &[]);
+    let _ = s.on_input(Input::Detections(frame));
+    let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+}
+
 fn stack(world: &World) -> Stack {
     Stack::new(
         StackConfig::default(),
@@ -114,15 +128,7 @@ fn a_tick_record_round_trips_through_json_with_the_planners_samples() {
                 tagged = s.on_input(Input::TagAtPixel { u, v: v - 5.0 }).is_ok();
             }
         }
-        let _ = s.on_input(Input::Odometry(WheelOdometry {
-            stamp: Stamp(t),
-            odom_from_base: Pose2::default(),
-            v: 0.0,
-            omega: 0.0,
-        }));
-        let (frame, _) = world.frame(t, start, &[]);
-        let _ = s.on_input(Input::Detections(frame));
-        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        feed_standing(&mut s, &mut world, t, start);
         last = Some(s.tick(Stamp(t)));
     }
     assert!(tagged, "the walker was tagged");
@@ -225,15 +231,7 @@ fn drive(
             }
         }
         before(k, s);
-        let _ = s.on_input(Input::Odometry(WheelOdometry {
-            stamp: Stamp(t),
-            odom_from_base: Pose2::default(),
-            v: 0.0,
-            omega: 0.0,
-        }));
-        let (frame, _) = world.frame(t, start, &[]);
-        let _ = s.on_input(Input::Detections(frame));
-        let _ = s.on_input(Input::Scan(world.scan(t, start, &[])));
+        feed_standing(s, world, t, start);
         out.push(s.tick(Stamp(t)));
     }
     out
