@@ -456,15 +456,8 @@ pub struct TrackArgs {
     pub fps: Option<f64>,
     #[command(flatten)]
     pub models: crate::vision_cmd::ModelOptions,
-    /// Appearance embedder ONNX (default: the fetched MobileNetV2).
-    #[arg(long)]
-    pub embedder_model: Option<PathBuf>,
-    /// Stop after this many frames.
-    #[arg(long)]
-    pub max_frames: Option<usize>,
-    /// Do not write annotated frames.
-    #[arg(long)]
-    pub no_frames: bool,
+    #[command(flatten)]
+    pub tracking: crate::vision_cmd::ImageTrackOptions,
 }
 
 pub fn track(a: &TrackArgs) -> Result<()> {
@@ -477,9 +470,7 @@ pub fn track(a: &TrackArgs) -> Result<()> {
             images: images.clone(),
             out: a.out.clone(),
             fps: a.fps.unwrap_or(10.0),
-            embedder_model: a.embedder_model.clone(),
-            max_frames: a.max_frames,
-            no_frames: a.no_frames,
+            tracking: a.tracking.clone(),
         });
     }
     let Some(detections) = &a.detections else {

@@ -134,19 +134,10 @@ pub struct DetectArgs {
     pub out: PathBuf,
 }
 
-#[derive(Debug, Clone, clap::Args)]
-pub struct TrackImagesArgs {
-    #[command(flatten)]
-    pub models: ModelOptions,
-    /// Folder of frames (in name order), or a video file (decoded by `ffmpeg`).
-    #[arg(long)]
-    pub images: PathBuf,
-    /// Output folder: `tracks.txt` (MOTChallenge), `summary.json`, `frames/`.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Frame rate of an image folder, Hz (videos use their own).
-    #[arg(long, default_value_t = 10.0)]
-    pub fps: f64,
+/// What tracking a video or image folder does besides detecting (`track --images`'s
+/// flags): the embedder, how many frames, whether annotated frames are written.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ImageTrackOptions {
     /// Appearance embedder ONNX (default: the fetched MobileNetV2).
     #[arg(long)]
     pub embedder_model: Option<PathBuf>,
@@ -156,6 +147,19 @@ pub struct TrackImagesArgs {
     /// Do not write annotated frames.
     #[arg(long)]
     pub no_frames: bool,
+}
+
+/// `track --images` as [`run_track_images`] runs it.
+#[derive(Debug, Clone)]
+pub struct TrackImagesArgs {
+    pub models: ModelOptions,
+    /// Folder of frames (in name order), or a video file (decoded by `ffmpeg`).
+    pub images: PathBuf,
+    /// Output folder: `tracks.txt` (MOTChallenge), `summary.json`, `frames/`.
+    pub out: PathBuf,
+    /// Frame rate of an image folder, Hz (videos use their own).
+    pub fps: f64,
+    pub tracking: ImageTrackOptions,
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -331,7 +335,7 @@ struct TrackReport {
 pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
     let mut config = args.models.resolve()?;
     crate::checks::prepare_out_dir("--out", &args.out)?;
-    if let Some(m) = &args.embedder_model {
+    if let Some(m) = &args.tracking.embedder_model {
         config.embedder.model = Some(m.clone());
     }
     let cache = ModelCache::from_env();
@@ -348,9 +352,9 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
     if !(fps.is_finite() && fps > 0.0) {
         bail!("frame rate must be positive, got {fps}");
     }
-    let total = total.map(|n| args.max_frames.map_or(n, |m| n.min(m as u64)));
+    let total = total.map(|n| args.tracking.max_frames.map_or(n, |m| n.min(m as u64)));
     let frames_dir = args.out.join("frames");
-    if !args.no_frames {
+    if !args.tracking.no_frames {
         std::fs::create_dir_all(&frames_dir)
             .with_context(|| format!("--out: creating {}", frames_dir.display()))?;
     }
@@ -402,11 +406,11 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
             writeln!(mot, "{}", mot_line(frame, tr.id, &tr.last_box, score))?;
             *report.lengths.entry(tr.id).or_default() += 1;
             report.spans.entry(tr.id).or_insert((frame, frame)).1 = frame;
-            if !args.no_frames {
+            if !args.tracking.no_frames {
                 draw::annotate(&mut img, &tr.last_box, tr.id, draw::colour_for(tr.id));
             }
         }
-        if !args.no_frames {
+        if !args.tracking.no_frames {
             save_annotated(&img, &frames_dir.join(format!("{frame:06}.jpg")))?;
         }
         report.t_write += t3.elapsed().as_secs_f64();
@@ -418,7 +422,7 @@ pub fn run_track_images(args: &TrackImagesArgs) -> anyhow::Result<()> {
         bar.inc(1);
         Ok(())
     };
-    while args.max_frames.is_none_or(|m| frame < m) {
+    while args.tracking.max_frames.is_none_or(|m| frame < m) {
         let t_start = Instant::now();
         let Some(img) = source.next()? else { break };
         frame += 1;
