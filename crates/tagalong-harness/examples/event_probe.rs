@@ -183,16 +183,28 @@ fn probe(ev: &OcclusionEvent, trace: &[TraceSample], hfov: f64, c: &mut Counts) 
         EventOutcome::Reacquired { .. } => "ok".to_string(),
         _ => format!("{:?}", ev.failure),
     };
+    // The mode the predictor was in when the person reappeared, and how far behind the
+    // robot was when the event began (the pursuit gains or loses ground in between).
+    let mode = at
+        .tick
+        .prediction
+        .as_ref()
+        .map_or("-".to_string(), |p| format!("{:?}", p.mode));
+    let dist_start = trace
+        .get(start)
+        .map_or(f64::NAN, |s| s.robot.translation().distance(s.target));
     format!(
-        "t={:.1}-{:.1} held_at_start={} engaged={} covered={:?} mass1m={:.2} in_fov={} \
-         dist={:.1} state={:?} next={} outcome={}",
+        "t={:.1}-{:.1} held_at_start={} engaged={} mode={} covered={:?} mass1m={:.2} in_fov={} \
+         dist_start={:.1} dist={:.1} state={:?} next={} outcome={}",
         ev.start,
         end,
         ev.held_at_start,
         engaged,
+        mode,
         cov,
         mass1m,
         fov,
+        dist_start,
         ev.robot_distance_at_end_m.unwrap_or(f64::NAN),
         at.tick.target.state,
         next,

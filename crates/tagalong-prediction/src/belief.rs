@@ -26,6 +26,7 @@ use crate::cells::{retime, CellBelief};
 use crate::config::{BeliefFilter, PredictionConfig};
 use crate::index::LaneIndex;
 use crate::lanes::{map_candidates, Candidate};
+use crate::lookout::{self, View};
 use crate::predictor::{
     Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor, PursuitMode,
 };
@@ -52,6 +53,9 @@ pub struct BeliefPredictor {
     pursued: Option<usize>,
     /// The cell filter (`belief.filter = "cells"`); `None` with the branch rule.
     cells: Option<CellBelief>,
+    /// The branch the lookout pursuit chose, and when it last scored the plans.
+    lookout_branch: Option<usize>,
+    lookout_at: Option<Stamp>,
     now: Stamp,
     last_evidence: Stamp,
 }
@@ -72,6 +76,8 @@ impl BeliefPredictor {
             viewpoint: None,
             pursued: None,
             cells: None,
+            lookout_branch: None,
+            lookout_at: None,
             now: Stamp(f64::NEG_INFINITY),
             last_evidence: Stamp(f64::NEG_INFINITY),
         }
@@ -216,9 +222,13 @@ impl BeliefPredictor {
         map: &TopoMap,
         grid: &OccupancyGrid,
         robot: Point2,
-        range: f64,
+        view: &View,
         now: Stamp,
     ) -> PursuitGoal {
+        if self.cfg.lookout.enabled && self.cells.is_some() {
+            return self.lookout_goal(grid, robot, view, now);
+        }
+        let range = view.range;
         let vc = &self.cfg.viewpoint;
         let order = self.by_weight();
         let live: Vec<usize> = order
@@ -310,6 +320,58 @@ impl BeliefPredictor {
                 }
             }
         }
+    }
+
+    /// Step 3 with `lookout.enabled` (and the cell filter): pursue the branch whose plan sees
+    /// the most belief soonest ([`crate::lookout`]), re-scored every `lookout.replan_s`; the
+    /// heaviest branch (with the usual hysteresis) when no plan sees anything soon. The path
+    /// is timed by the `lead_quantile` speed of the branch's live cells.
+    fn lookout_goal(
+        &mut self,
+        grid: &OccupancyGrid,
+        robot: Point2,
+        view: &View,
+        now: Stamp,
+    ) -> PursuitGoal {
+        let Some(cells) = &self.cells else {
+            return PursuitGoal::Hold;
+        };
+        let lc = &self.cfg.lookout;
+        let due = self
+            .lookout_at
+            .is_none_or(|t| !(now.since(t) < lc.replan_s));
+        if due {
+            let scores = lookout::score_plans(cells, &self.hypotheses, now, robot, grid, view, lc);
+            self.lookout_branch = lookout::choose(&scores, self.lookout_branch, lc);
+            self.lookout_at = Some(now);
+        }
+        self.viewpoint = None;
+        let chosen = self.lookout_branch.filter(|&b| b < self.hypotheses.len());
+        let b = match chosen {
+            Some(b) => b,
+            None => {
+                let order = self.by_weight();
+                let Some(&top) = order.first() else {
+                    return PursuitGoal::Hold;
+                };
+                let ratio = self.cfg.viewpoint.switch_ratio.max(1.0);
+                match self.pursued {
+                    Some(p)
+                        if p < self.hypotheses.len()
+                            && self.hypotheses[p].weight * ratio >= self.hypotheses[top].weight =>
+                    {
+                        p
+                    }
+                    _ => top,
+                }
+            }
+        };
+        self.pursued = Some(b);
+        let mut h = self.hypotheses[b].clone();
+        if let (Some(v), Some(lost)) = (cells.speed_quantile(b, lc.lead_quantile), self.lost) {
+            retime(&mut h, lost.stamp, v);
+        }
+        PursuitGoal::Path { points: h.points }
     }
 
     /// Candidate viewpoints: the previous viewpoint, the nodes the live hypotheses pass, then points every `candidate_spacing_m` along their paths (thinned
@@ -447,6 +509,8 @@ impl Predictor for BeliefPredictor {
         self.search = None;
         self.viewpoint = None;
         self.pursued = None;
+        self.lookout_branch = None;
+        self.lookout_at = None;
         self.now = lost.stamp;
         self.last_evidence = lost.stamp;
         self.normalise();
@@ -480,10 +544,19 @@ impl Predictor for BeliefPredictor {
             search.step(robot, now, &self.cfg.search)
         } else {
             match (robot, Sight::from_observation(obs)) {
-                (Some(r), Some(sight)) => (
-                    self.choose_goal(map, grid, r, sight.range, now),
-                    PursuitMode::Pursuing,
-                ),
+                (Some(r), Some(sight)) => {
+                    let view = View {
+                        range: sight.range,
+                        half_fov: (0.5 * obs.camera.hfov()
+                            - self.cfg.belief.fov_margin_deg.to_radians())
+                        .max(0.01),
+                        min_range: self.cfg.belief.min_view_distance_m,
+                    };
+                    (
+                        self.choose_goal(map, grid, r, &view, now),
+                        PursuitMode::Pursuing,
+                    )
+                }
                 // No usable pose: keep to the likeliest path.
                 _ => match self.by_weight().first() {
                     Some(&top) => {

@@ -95,6 +95,22 @@ impl CellBelief {
         }
     }
 
+    /// Cumulative arc lengths along branch `i`'s points, m (empty for an unknown branch).
+    pub fn arcs(&self, i: usize) -> &[f64] {
+        self.arcs.get(i).map_or(&[], Vec::as_slice)
+    }
+
+    /// The arc length cell `c` has walked along its branch by `t`, m (not clamped to the
+    /// branch's length).
+    pub fn arc_walked(&self, c: &Cell, t: Stamp) -> f64 {
+        let dt = t.since(self.lost_stamp);
+        if dt.is_finite() {
+            c.speed * dt.max(0.0)
+        } else {
+            0.0
+        }
+    }
+
     /// Where cell `c` puts the person at `t`: `speed · (t − t_lost)` along its branch, held
     /// at the branch's end once walked off it.
     pub fn position(&self, hypotheses: &[Hypothesis], c: &Cell, t: Stamp) -> Option<Point2> {
@@ -170,6 +186,35 @@ impl CellBelief {
         } else {
             None
         }
+    }
+
+    /// The speed below which `q` of branch `i`'s mass walks (mass-weighted quantile over its
+    /// cells, `q` clamped to [0, 1]); `None` when the branch holds no mass.
+    pub fn speed_quantile(&self, i: usize, q: f64) -> Option<f64> {
+        let mut cells: Vec<(f64, f64)> = self
+            .cells
+            .iter()
+            .filter(|c| c.branch == i && c.mass > 0.0 && c.mass.is_finite())
+            .map(|c| (c.speed, c.mass))
+            .collect();
+        let total: f64 = cells.iter().map(|c| c.1).sum();
+        if cells.is_empty() || total <= 0.0 {
+            return None;
+        }
+        cells.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let want = if q.is_finite() {
+            q.clamp(0.0, 1.0)
+        } else {
+            0.5
+        } * total;
+        let mut acc = 0.0;
+        for &(v, m) in &cells {
+            acc += m;
+            if acc >= want - 1e-12 {
+                return Some(v);
+            }
+        }
+        cells.last().map(|c| c.0)
     }
 
     /// The re-acquisition prior at `now`: cells grouped greedily (heaviest first) within
@@ -248,7 +293,7 @@ impl CellBelief {
 }
 
 /// The point at arc length `s` along `h` (clamped to its ends).
-fn point_at_arc(h: &Hypothesis, arcs: &[f64], s: f64) -> Option<Point2> {
+pub(crate) fn point_at_arc(h: &Hypothesis, arcs: &[f64], s: f64) -> Option<Point2> {
     let first = h.points.first()?.position;
     let last = h.points.last()?.position;
     if !s.is_finite() || s <= 0.0 || arcs.len() != h.points.len() {
@@ -392,6 +437,25 @@ mod tests {
         assert!(spread > 2.0, "{late:?}");
         // Nothing where no cell is.
         assert!(late.nearest_sigmas(Point2::new(0.0, 4.0)).unwrap() > 3.0);
+    }
+
+    #[test]
+    fn speed_quantile_reads_the_mass_not_the_cell_count() {
+        let h = [straight(20.0)];
+        let cfg = BeliefConfig::default();
+        let mut b = CellBelief::new(&h, &[1.0], Stamp(0.0), 1.0, &cfg, 2.0);
+        let lo = b.speed_quantile(0, 0.1).unwrap();
+        let mid = b.speed_quantile(0, 0.5).unwrap();
+        let hi = b.speed_quantile(0, 0.9).unwrap();
+        assert!(lo < mid && mid < hi, "{lo} {mid} {hi}");
+        assert!((mid - 1.0).abs() < 1e-9);
+        // The slow half seen empty: the median moves up to the fast half.
+        b.cells
+            .iter_mut()
+            .filter(|c| c.speed < 1.0)
+            .for_each(|c| c.mass = 0.0);
+        assert!(b.speed_quantile(0, 0.5).unwrap() > 1.0);
+        assert_eq!(b.speed_quantile(1, 0.5), None);
     }
 
     #[test]

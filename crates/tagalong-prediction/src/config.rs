@@ -11,6 +11,8 @@ pub struct PredictionConfig {
     pub occlusion: OcclusionConfig,
     pub belief: BeliefConfig,
     pub viewpoint: ViewpointConfig,
+    /// Pursuit by where the person is likeliest seen soonest (belief with the cell filter).
+    pub lookout: LookoutConfig,
     pub search: SearchConfig,
     /// Spread of the re-acquisition prior.
     pub prior: PriorConfig,
@@ -255,6 +257,68 @@ impl Default for BeliefConfig {
             prior_min_mass: 0.03,
             prior_max_points: 24,
             lateral_sigma_m: 0.4,
+        }
+    }
+}
+
+/// Pursuit by where the person is likeliest seen soonest ([`crate::lookout`]; the belief
+/// predictor with `belief.filter = "cells"`): every live branch is a plan — the robot drives
+/// along it at `robot_speed_mps`, never past its mass's leading edge less `standoff_m`,
+/// facing along it — scored by the belief mass (of every branch's cells) that would come
+/// into the camera's view within `horizon_s`, each cell counted once at its first sight,
+/// discounted by `exp(−t / discount_s)`. The best plan is pursued; its path is timed by the
+/// `lead_quantile` speed of its live cells (the leading part of the mass, so the robot does
+/// not fall behind). Overrides `viewpoint.enabled`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LookoutConfig {
+    /// Pursue by the lookout score; off, the belief pursues its heaviest branch. Default false.
+    pub enabled: bool,
+    /// How far ahead plans are scored, s. Default 8.
+    pub horizon_s: f64,
+    /// Time between the scored instants, s. Default 1.
+    pub time_step_s: f64,
+    /// How fast seeing later loses value, s. Default 4.
+    pub discount_s: f64,
+    /// The robot's pursuit speed along a plan, m/s. Default 0.4 (`robot.limits.v_max`).
+    pub robot_speed_mps: f64,
+    /// A plan stops this far behind its mass's leading edge (the following standoff), m.
+    /// Default 1.2.
+    pub standoff_m: f64,
+    /// The heading along a plan looks at the path this far ahead, m. Default 2.
+    pub look_ahead_m: f64,
+    /// Only the heaviest this many branches are scored as plans. Default 12.
+    pub max_plans: usize,
+    /// Cells lighter than this share of the mass are not scored. Default 0.001.
+    pub min_cell_share: f64,
+    /// The pursued plan is kept until another scores this many times more. Default 1.25.
+    pub switch_ratio: f64,
+    /// Below this score (no plan sees anything soon) the heaviest branch is pursued.
+    /// Default 0.02.
+    pub min_score: f64,
+    /// Plans are re-scored at most this often, s. Default 0.5.
+    pub replan_s: f64,
+    /// The pursued path is timed by this quantile of its live cells' speeds (0.5 ≈ their
+    /// median; higher aims at the mass's leading edge). Default 0.75.
+    pub lead_quantile: f64,
+}
+
+impl Default for LookoutConfig {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            horizon_s: 8.0,
+            time_step_s: 1.0,
+            discount_s: 4.0,
+            robot_speed_mps: 0.4,
+            standoff_m: 1.2,
+            look_ahead_m: 2.0,
+            max_plans: 12,
+            min_cell_share: 1e-3,
+            switch_ratio: 1.25,
+            min_score: 0.02,
+            replan_s: 0.5,
+            lead_quantile: 0.75,
         }
     }
 }

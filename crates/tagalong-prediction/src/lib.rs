@@ -22,6 +22,7 @@ pub mod cells;
 pub mod config;
 pub mod index;
 pub mod lanes;
+pub mod lookout;
 pub mod map;
 pub mod predictor;
 pub mod quality;
@@ -32,7 +33,7 @@ pub mod visibility;
 pub use baseline::{CvPredictor, NonePredictor};
 pub use belief::BeliefPredictor;
 pub use config::{
-    BeliefConfig, BeliefFilter, LaneSearchConfig, NodeTurnPriors, OcclusionConfig,
+    BeliefConfig, BeliefFilter, LaneSearchConfig, LookoutConfig, NodeTurnPriors, OcclusionConfig,
     PredictionConfig, PriorConfig, SearchConfig, TurnPriors, ViewpointConfig,
 };
 pub use map::MapPredictor;

@@ -200,6 +200,16 @@ pub const RULES: &[(&str, Range)] = &[
     ),
     ("prediction.viewpoint.time_samples", above(0.0, 100.0)),
     ("prediction.viewpoint.robot_speed_mps", above(0.0, 10.0)),
+    // Lookout pursuit: at most 200 instants × 1024 plans × the cells.
+    ("prediction.lookout.horizon_s", between(0.0, 120.0)),
+    ("prediction.lookout.time_step_s", above(0.05, 10.0)),
+    ("prediction.lookout.discount_s", above(0.0, 1000.0)),
+    ("prediction.lookout.robot_speed_mps", between(0.0, 10.0)),
+    ("prediction.lookout.max_plans", above(0.0, 1024.0)),
+    ("prediction.lookout.min_cell_share", PROBABILITY),
+    ("prediction.lookout.switch_ratio", between(1.0, 100.0)),
+    ("prediction.lookout.min_score", PROBABILITY),
+    ("prediction.lookout.lead_quantile", PROBABILITY),
     ("prediction.search.max_junctions", between(0.0, 100.0)),
     ("prediction.prior.min_relative_weight", PROBABILITY),
 ];
