@@ -17,7 +17,10 @@
 //! 3. Goal: the likeliest branch as a timed path, kept until another branch outweighs it by
 //!    `viewpoint.switch_ratio`; optionally (`viewpoint.enabled`) the viewpoint that brings the
 //!    most belief into view soon, minus travel time (off by default: in closed loop it left
-//!    the robot watching from a corner while the target walked out of the branches' horizon).
+//!    the robot watching from a corner while the target walked out of the branches' horizon);
+//!    or (`lookout.enabled`, cell filter) the branch whose follow plan brings the most belief
+//!    into the camera's view soonest ([`crate::lookout`]; off by default: it lost on the
+//!    tuning seeds, docs/prediction.md).
 //! 4. Spent (the hypotheses hold less than `spent_floor`, or `pursue_timeout_s` passed): the
 //!    explicit search of [`crate::search`].
 
