@@ -342,7 +342,7 @@ impl BeliefPredictor {
         let lc = &self.cfg.lookout;
         let due = self
             .lookout_at
-            .is_none_or(|t| !(now.since(t) < lc.replan_s));
+            .is_none_or(|t| now.since(t).is_nan() || now.since(t) >= lc.replan_s);
         if due {
             let scores = lookout::score_plans(cells, &self.hypotheses, now, robot, grid, view, lc);
             self.lookout_branch = lookout::choose(&scores, self.lookout_branch, lc);
