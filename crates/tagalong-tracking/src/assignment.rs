@@ -1,10 +1,13 @@
 //! Optimal gated assignment (the linear assignment problem), shared by DeepSORT's matching
 //! stages and the cluster ↔ EKF association. Never greedy.
 //!
-//! The cost matrix is augmented with one "leave unmatched" column per row that costs exactly
-//! the gate, so a pair is matched only when that lowers the total cost, and pairs above the
-//! gate are never matched. Solved with the Kuhn–Munkres algorithm from `pathfinding` on integer
-//! costs (f64 × 1e6).
+//! Every row may also stay unmatched at a cost of exactly the gate, so a pair is matched only
+//! when that lowers the total cost, and pairs above the gate are never matched. Costs are
+//! solved as integers (f64 × 1e6) by our Jonker–Volgenant shortest augmenting path
+//! ([`assign_gated`]), whose "unmatched" columns are implicit; `pathfinding`'s Kuhn–Munkres on
+//! the explicitly augmented matrix is kept as the reference ([`assign_gated_kuhn_munkres`]):
+//! the tests check that both reach the same total on random, tied, gated and rectangular
+//! matrices.
 
 use pathfinding::prelude::{kuhn_munkres_min, Matrix};
 
@@ -50,18 +53,27 @@ impl CostMatrix {
     }
 }
 
-/// The gated problem reduced to the rows and columns that have an allowed entry, as an
-/// integer `n × (k + n)` matrix (row-major): `k` real columns then one "unmatched" column per
-/// row costing the gate. `None` when no row has an allowed entry.
+/// The gated problem reduced to the rows and columns that have an allowed entry, in the
+/// solvers' integer units: `n × k` (row-major), [`FORBIDDEN`] where a pair is not allowed.
+/// `None` when no row has an allowed entry.
 struct Reduced {
     rows: Vec<usize>,
     cols: Vec<usize>,
-    /// row-major, `rows.len() × (cols.len() + rows.len())`
-    weights: Vec<i64>,
+    /// row-major, `rows.len() × cols.len()`; every allowed entry lies in `0..=gate`
+    costs: Vec<i64>,
+    /// the cost of leaving a row unmatched
+    gate: i64,
 }
+
+/// Marks a pair that may not be matched in [`Reduced::costs`] (allowed costs are `>= 0`).
+const FORBIDDEN: i64 = -1;
 
 fn allowed(v: f64, gate: f64) -> bool {
     v.is_finite() && v <= gate
+}
+
+fn to_int(v: f64) -> i64 {
+    (v.max(0.0) * COST_SCALE).round() as i64
 }
 
 fn reduce(m: &CostMatrix, gate: f64) -> Option<Reduced> {
@@ -78,34 +90,27 @@ fn reduce(m: &CostMatrix, gate: f64) -> Option<Reduced> {
     let cols: Vec<usize> = (0..m.cols)
         .filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c), gate)))
         .collect();
-    let n = rows.len();
     let k = cols.len();
-    let to_int = |v: f64| (v.max(0.0) * COST_SCALE).round() as i64;
-    let gate_i = to_int(gate);
-    // Forbidden entries cost more than every row going unmatched together, so no solver picks
-    // one (the dummy columns always offer a feasible, cheaper completion).
-    let forbidden = gate_i.saturating_mul(n as i64 + 1).saturating_add(1);
-    let width = k + n;
-    let mut weights = vec![forbidden; n * width];
+    let mut costs = vec![FORBIDDEN; rows.len() * k];
     for (i, &r) in rows.iter().enumerate() {
-        let row = &mut weights[i * width..(i + 1) * width];
+        let row = &mut costs[i * k..(i + 1) * k];
         for (j, &c) in cols.iter().enumerate() {
             let v = m.get(r, c);
             if allowed(v, gate) {
                 row[j] = to_int(v);
             }
         }
-        row[k + i] = gate_i;
     }
     Some(Reduced {
         rows,
         cols,
-        weights,
+        costs,
+        gate: to_int(gate),
     })
 }
 
-/// The real `(row, col)` pairs of a reduced assignment (`assignment[i]` = column of row `i`),
-/// sorted by row.
+/// The real `(row, col)` pairs of a reduced assignment (`assignment[i]` = column of row `i`,
+/// `k` or more: unmatched), sorted by row.
 fn pairs_of(m: &CostMatrix, gate: f64, red: &Reduced, assignment: &[usize]) -> Vec<(usize, usize)> {
     let k = red.cols.len();
     let mut pairs: Vec<(usize, usize)> = assignment
@@ -120,25 +125,39 @@ fn pairs_of(m: &CostMatrix, gate: f64, red: &Reduced, assignment: &[usize]) -> V
 }
 
 /// Minimum-cost assignment of rows to columns where only entries `<= gate` may be paired.
-/// Returns `(row, col)` pairs sorted by row. An empty or fully gated matrix gives no pairs.
-/// Jonker–Volgenant shortest augmenting path; see the module docs.
+/// Returns `(row, col)` pairs sorted by row. An empty or fully gated matrix gives no pairs;
+/// so does a NaN, infinite or negative gate. NaN and infinite entries are never paired.
+/// Jonker–Volgenant shortest augmenting path ([`shortest_augmenting_path`]).
 pub fn assign_gated(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
     let Some(red) = reduce(m, gate) else {
         return Vec::new();
     };
-    let n = red.rows.len();
-    let assignment = shortest_augmenting_path(&red.weights, n, red.cols.len() + n);
+    let assignment = shortest_augmenting_path(&red.costs, red.rows.len(), red.cols.len(), red.gate);
     pairs_of(m, gate, &red, &assignment)
 }
 
 /// [`assign_gated`] solved with `pathfinding`'s Kuhn–Munkres: the reference implementation.
+/// The reduced matrix is augmented with one "leave unmatched" column per row costing the
+/// gate; forbidden entries cost more than every row going unmatched together, so the solver
+/// never picks one.
 pub fn assign_gated_kuhn_munkres(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
     let Some(red) = reduce(m, gate) else {
         return Vec::new();
     };
-    let n = red.rows.len();
-    let w = Matrix::from_vec(n, red.cols.len() + n, red.weights.clone())
-        .expect("reduced matrix has n × (k + n) entries");
+    let (n, k) = (red.rows.len(), red.cols.len());
+    let forbidden = red.gate.saturating_mul(n as i64 + 1).saturating_add(1);
+    let width = k + n;
+    let mut w = vec![forbidden; n * width];
+    for i in 0..n {
+        for j in 0..k {
+            let c = red.costs[i * k + j];
+            if c != FORBIDDEN {
+                w[i * width + j] = c;
+            }
+        }
+        w[i * width + k + i] = red.gate;
+    }
+    let w = Matrix::from_vec(n, width, w).expect("augmented matrix has n × (k + n) entries");
     let (_, assignment) = kuhn_munkres_min(&w);
     pairs_of(m, gate, &red, &assignment)
 }
@@ -148,79 +167,122 @@ trait Potential:
     Copy + Ord + From<i64> + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self>
 {
     const ZERO: Self;
+    /// "Not reached": only ever compared, never added to.
+    const UNREACHED: Self;
 }
 impl Potential for i64 {
     const ZERO: Self = 0;
+    const UNREACHED: Self = i64::MAX;
 }
 impl Potential for i128 {
     const ZERO: Self = 0;
+    const UNREACHED: Self = i128::MAX;
 }
 
-/// Minimum-cost assignment of every row of the `n × width` integer matrix `w` (row-major,
-/// `n <= width`) to a distinct column; returns the column of each row. Potentials in i64
-/// when every path length provably fits, else in i128: the same answer either way.
-fn shortest_augmenting_path(w: &[i64], n: usize, width: usize) -> Vec<usize> {
+/// Column of a row that ends unmatched.
+const UNMATCHED: usize = usize::MAX;
+
+/// Minimum-cost gated assignment of the `n × k` integer matrix `costs` (row-major, entries
+/// in `0..=gate` or [`FORBIDDEN`]): every row is matched to a distinct allowed column or left
+/// unmatched at cost `gate`. Returns the column of each row, [`UNMATCHED`] for none.
+/// Potentials in i64 when every path length provably fits, else in i128: the same answer
+/// either way.
+fn shortest_augmenting_path(costs: &[i64], n: usize, k: usize, gate: i64) -> Vec<usize> {
     // Potentials and path lengths are sums of at most 2n + 1 entries (an alternating path),
-    // and an intermediate sums four of them: 8n + 16 entries' worth is a safe bound.
-    let max = w.iter().map(|x| x.unsigned_abs()).max().unwrap_or(0);
-    let fits = (max as u128) * (8 * n as u128 + 16) < i64::MAX as u128;
+    // each at most the gate, and an intermediate sums four of them: 8n + 16 gates' worth
+    // is a safe bound.
+    let fits = (gate.unsigned_abs() as u128) * (8 * n as u128 + 16) < i64::MAX as u128;
     if fits {
-        solve::<i64>(w, n, width)
+        solve::<i64>(costs, n, k, gate)
     } else {
-        solve::<i128>(w, n, width)
+        solve::<i128>(costs, n, k, gate)
     }
 }
 
-/// Jonker–Volgenant augmentation: rows enter one at a time; for each, a Dijkstra search over
-/// the reduced costs `w[i][j] - u[i] - v[j]` (all `>= 0` by the dual invariants) finds the
-/// cheapest alternating path to a free column, the duals are updated by the search's
-/// distances, and the path is flipped. O(n² · width).
-fn solve<T: Potential>(w: &[i64], n: usize, width: usize) -> Vec<usize> {
-    debug_assert!(n <= width && w.len() == n * width);
+/// Where an augmenting path ends.
+#[derive(Clone, Copy)]
+enum Sink {
+    /// a free real column
+    Column(usize),
+    /// the row's own "unmatched" column: the row gives up its column (or, for the entering
+    /// row, stays unmatched)
+    Unmatched(usize),
+}
+
+/// Jonker–Volgenant shortest augmenting path for the gated problem: rows enter one at a
+/// time; for each, a Dijkstra search over the reduced costs `c[i][j] - u[i] - v[j]` (all
+/// `>= 0` by the dual invariants) finds the cheapest alternating path to a free column, the
+/// duals are updated by the search's distances, and the path is flipped. O(n² · k).
+///
+/// Each row's "unmatched" column (cost `gate`, allowed for that row alone) is implicit: it
+/// stays free, with potential 0, until its row takes it, so reaching row `i` at distance `D`
+/// offers the sink `D + gate - u[i]`, one scalar per search instead of `n` more columns. A
+/// row that ends unmatched holds no real column, so no alternating path reaches it again.
+fn solve<T: Potential>(costs: &[i64], n: usize, k: usize, gate: i64) -> Vec<usize> {
+    debug_assert!(costs.len() == n * k);
     const NONE: usize = usize::MAX;
+    let gate = T::from(gate);
     let mut u = vec![T::ZERO; n];
-    let mut v = vec![T::ZERO; width];
+    let mut v = vec![T::ZERO; k];
     // col_row[j]: the row holding column j; row_col[i]: the column of row i.
-    let mut col_row = vec![NONE; width];
-    let mut row_col = vec![NONE; n];
-    let mut dist = vec![T::ZERO; width];
-    let mut pred = vec![0usize; width];
+    let mut col_row = vec![NONE; k];
+    let mut row_col = vec![UNMATCHED; n];
+    let mut dist = vec![T::UNREACHED; k];
+    let mut pred = vec![0usize; k];
     // Columns not yet finalised in this search.
-    let mut todo: Vec<usize> = Vec::with_capacity(width);
+    let mut todo: Vec<usize> = Vec::with_capacity(k);
     // Finalised columns of this search (for the dual update).
-    let mut settled: Vec<usize> = Vec::with_capacity(width);
+    let mut settled: Vec<usize> = Vec::with_capacity(k);
     for start in 0..n {
         todo.clear();
-        todo.extend(0..width);
+        todo.extend(0..k);
         settled.clear();
-        let row = &w[start * width..(start + 1) * width];
+        // The cheapest "leave unmatched" sink so far: the entering row's own.
+        let mut unmatched = (gate - u[start], start);
+        let row = &costs[start * k..(start + 1) * k];
         // Cheapest unfinalised column so far (lowest position on ties: deterministic).
         let mut best = 0usize;
-        for j in 0..width {
-            dist[j] = T::from(row[j]) - u[start] - v[j];
+        for j in 0..k {
             pred[j] = start;
+            dist[j] = if row[j] == FORBIDDEN {
+                T::UNREACHED
+            } else {
+                T::from(row[j]) - u[start] - v[j]
+            };
             if dist[j] < dist[best] {
                 best = j;
             }
         }
         let (sink, shortest) = loop {
-            let j = todo.swap_remove(best);
+            // A real column only when strictly shorter: ties go to the unmatched sink.
+            let next = todo.get(best).copied().filter(|&j| dist[j] < unmatched.0);
+            let Some(j) = next else {
+                break (Sink::Unmatched(unmatched.1), unmatched.0);
+            };
+            todo.swap_remove(best);
             let shortest = dist[j];
             if col_row[j] == NONE {
-                break (j, shortest);
+                break (Sink::Column(j), shortest);
             }
             settled.push(j);
             let i = col_row[j];
-            let wi = &w[i * width..(i + 1) * width];
-            let base = shortest - T::from(wi[j]) + u[i] + v[j];
+            let wi = &costs[i * k..(i + 1) * k];
+            // `shortest` less the reduced cost of i's own (matched) edge, 0 by the invariants.
+            let base = shortest - (T::from(wi[j]) - u[i] - v[j]);
             let ui = u[i];
+            let leave = base + gate - ui;
+            if leave < unmatched.0 {
+                unmatched = (leave, i);
+            }
             best = 0;
             for t in 0..todo.len() {
                 let c = todo[t];
-                let d = base + T::from(wi[c]) - ui - v[c];
-                if d < dist[c] {
-                    dist[c] = d;
-                    pred[c] = i;
+                if wi[c] != FORBIDDEN {
+                    let d = base + T::from(wi[c]) - ui - v[c];
+                    if d < dist[c] {
+                        dist[c] = d;
+                        pred[c] = i;
+                    }
                 }
                 if dist[c] < dist[todo[best]] {
                     best = t;
@@ -237,7 +299,11 @@ fn solve<T: Potential>(w: &[i64], n: usize, width: usize) -> Vec<usize> {
         }
         u[start] = u[start] + shortest;
         // Flip the augmenting path back to the starting row.
-        let mut j = sink;
+        let mut j = match sink {
+            Sink::Column(j) => j,
+            Sink::Unmatched(r) if r == start => continue,
+            Sink::Unmatched(r) => std::mem::replace(&mut row_col[r], UNMATCHED),
+        };
         loop {
             let i = pred[j];
             col_row[j] = i;
@@ -388,11 +454,10 @@ mod tests {
         for seed in 0..100u64 {
             let m = random_matrix(3 + (seed % 20) as usize, 3 + (seed % 17) as usize, 50, seed);
             let Some(red) = reduce(&m, 1.2) else { continue };
-            let n = red.rows.len();
-            let width = red.cols.len() + n;
+            let (n, k) = (red.rows.len(), red.cols.len());
             assert_eq!(
-                solve::<i64>(&red.weights, n, width),
-                solve::<i128>(&red.weights, n, width),
+                solve::<i64>(&red.costs, n, k, red.gate),
+                solve::<i128>(&red.costs, n, k, red.gate),
                 "seed {seed}"
             );
         }
@@ -402,7 +467,52 @@ mod tests {
         assert_eq!(total(&m, 1e11, &pairs), brute_force(&m, 1e11).0);
     }
 
+    /// Whether `pairs` is a gated matching of `m`: rows and columns used once, every pair
+    /// finite and within the gate.
+    fn is_gated_matching(m: &CostMatrix, gate: f64, pairs: &[(usize, usize)]) -> bool {
+        let mut used_r = vec![false; m.rows];
+        let mut used_c = vec![false; m.cols];
+        pairs.iter().all(|&(r, c)| {
+            let fresh = r < m.rows && c < m.cols && !used_r[r] && !used_c[c];
+            if fresh {
+                used_r[r] = true;
+                used_c[c] = true;
+            }
+            fresh && allowed(m.get(r, c), gate)
+        })
+    }
+
     proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// Same total as Kuhn–Munkres on random rectangular matrices with NaN, ±∞, negative
+        /// and gated entries, and NaN / ∞ / negative gates; `levels` small gives many ties
+        /// (all entries equal for 1). Same pairs where the optimum is unique: the tests above.
+        #[test]
+        fn jonker_volgenant_matches_kuhn_munkres(
+            rows in 0usize..40,
+            cols in 0usize..40,
+            levels in prop_oneof![Just(1u64), 2u64..6, Just(1u64 << 40)],
+            gate in prop_oneof![Just(0.0), 0.0f64..2.5, Just(f64::NAN), Just(f64::INFINITY), Just(-1.0)],
+            seed in any::<u64>(),
+        ) {
+            let mut m = random_matrix(rows, cols, levels, seed);
+            if rows > 0 && cols > 0 {
+                // A negative and a −∞ entry: the first counts as 0, the second is gated.
+                m.set(seed as usize % rows, (seed >> 8) as usize % cols, -0.5);
+                m.set((seed >> 16) as usize % rows, (seed >> 24) as usize % cols, f64::NEG_INFINITY);
+            }
+            let jv = assign_gated(&m, gate);
+            let km = assign_gated_kuhn_munkres(&m, gate);
+            prop_assert!(is_gated_matching(&m, gate, &jv), "{jv:?}");
+            prop_assert!(is_gated_matching(&m, gate, &km), "{km:?}");
+            if !(gate.is_finite() && gate >= 0.0) {
+                prop_assert!(jv.is_empty() && km.is_empty());
+            } else {
+                prop_assert_eq!(total(&m, gate, &jv), total(&m, gate, &km));
+            }
+        }
+
         #[test]
         fn assignment_is_a_gated_matching(rows in 0usize..7, cols in 0usize..7, seed in any::<u64>()) {
             let mut s = seed;
