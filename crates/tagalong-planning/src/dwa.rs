@@ -107,6 +107,9 @@ pub struct Dwa {
     spare: Vec<Candidate>,
     nav: NavField,
     people_buf: Vec<(Point2, f64)>,
+    /// Per angular-velocity sample, the heading and its sine and cosine at every rollout
+    /// step ([`ArcHeadings`]): shared by all linear-velocity samples of that ω.
+    headings: Vec<ArcHeadings>,
 }
 
 impl std::fmt::Debug for Dwa {
@@ -145,6 +148,7 @@ impl Dwa {
             spare: Vec::new(),
             nav: NavField::default(),
             people_buf: Vec::new(),
+            headings: Vec::new(),
         }
     }
 
@@ -262,10 +266,15 @@ impl Dwa {
         // 4.–5. Roll out and score, reusing the candidates' buffers.
         let n = self.v_buf.len() * self.w_buf.len();
         out.candidates.truncate(n);
+        self.headings
+            .resize_with(self.w_buf.len(), ArcHeadings::default);
+        for (h, &w) in self.headings.iter_mut().zip(&self.w_buf) {
+            h.fill(start, w, dt, steps);
+        }
         let mut idx = 0;
         let mut best: Option<(usize, f64)> = None;
         for &v in &self.v_buf {
-            for &w in &self.w_buf {
+            for (&w, headings) in self.w_buf.iter().zip(&self.headings) {
                 if idx == out.candidates.len() {
                     out.candidates.push(Candidate {
                         twist: Twist::STOP,
@@ -276,7 +285,7 @@ impl Dwa {
                 }
                 let cand = &mut out.candidates[idx];
                 cand.twist = Twist::new(v, w);
-                roll_out(start, cand.twist, dt, steps, &mut cand.trajectory);
+                headings.roll_out(start, v, &mut cand.trajectory);
                 cand.verdict = score(
                     &self.critics,
                     &cycle,
@@ -355,6 +364,61 @@ pub fn roll_out(start: Pose2, twist: Twist, dt: f64, steps: usize, out: &mut Vec
     }
 }
 
+/// The headings of one angular velocity's rollouts: `θ_k = θ0 + ω k dt` for `k = 1..=steps`
+/// with `sin θ_k`, `cos θ_k`, computed once per ω sample instead of once per (v, ω)
+/// candidate. [`ArcHeadings::roll_out`] then evaluates exactly the expressions of
+/// [`roll_out`], so its poses equal [`roll_out`]'s bit for bit (test
+/// `shared_headings_roll_out_bit_for_bit`).
+#[derive(Debug, Clone, Default)]
+struct ArcHeadings {
+    w: f64,
+    dt: f64,
+    /// `(θ_k, sin θ_k, cos θ_k)`, `k = 1..=steps`; the sine and cosine only when `|ω| ≥ 1e-9`
+    /// (the straight-line branch of [`roll_out`] does not use them).
+    steps: Vec<(f64, f64, f64)>,
+    /// `sin θ0`, `cos θ0`
+    s0: f64,
+    c0: f64,
+}
+
+impl ArcHeadings {
+    fn fill(&mut self, start: Pose2, w: f64, dt: f64, steps: usize) {
+        self.w = w;
+        self.dt = dt;
+        (self.s0, self.c0) = start.theta.sin_cos();
+        self.steps.clear();
+        let straight = w.abs() < 1e-9;
+        self.steps.extend((1..=steps).map(|k| {
+            let t = k as f64 * dt;
+            let th = start.theta + w * t;
+            let (s1, c1) = if straight { (0.0, 0.0) } else { th.sin_cos() };
+            (th, s1, c1)
+        }));
+    }
+
+    /// [`roll_out`] of `(v, self.w)` from `start` (the pose these headings were filled for).
+    fn roll_out(&self, start: Pose2, v: f64, out: &mut Vec<Pose2>) {
+        out.clear();
+        out.push(start);
+        let (w, s0, c0) = (self.w, self.s0, self.c0);
+        let straight = w.abs() < 1e-9;
+        for (k, &(th, s1, c1)) in self.steps.iter().enumerate() {
+            let t = (k + 1) as f64 * self.dt;
+            let (dx, dy) = if straight {
+                (v * t * c0, v * t * s0)
+            } else {
+                let r = v / w;
+                (r * (s1 - s0), -r * (c1 - c0))
+            };
+            out.push(Pose2::new(
+                start.x + dx,
+                start.y + dy,
+                tagalong_core::wrap_angle(th),
+            ));
+        }
+    }
+}
+
 /// Run every critic on one rollout; the first rejection ends scoring.
 fn score(
     critics: &[Box<dyn Critic + Send>],
@@ -414,6 +478,32 @@ mod tests {
         assert!(out.windows(2).all(|w| w[0] < w[1]));
         sample_axis(0.1, 0.3, 20, 0.2, &mut out);
         assert!(out.contains(&0.1), "slowest reachable speed is a candidate");
+    }
+
+    #[test]
+    fn shared_headings_roll_out_bit_for_bit() {
+        let mut h = ArcHeadings::default();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let starts = [
+            Pose2::IDENTITY,
+            Pose2::new(3.2, -1.7, 2.9),
+            Pose2::new(-0.4, 8.1, -3.1),
+        ];
+        for start in starts {
+            for w in [0.0, 1e-10, -3e-10, 0.37, -1.21, 2.5, 1e-9] {
+                h.fill(start, w, 0.1, 17);
+                for v in [0.0, 0.05, -0.1, 0.4, 0.55] {
+                    roll_out(start, Twist::new(v, w), 0.1, 17, &mut a);
+                    h.roll_out(start, v, &mut b);
+                    let bits = |p: &[Pose2]| -> Vec<[u64; 3]> {
+                        p.iter()
+                            .map(|q| [q.x.to_bits(), q.y.to_bits(), q.theta.to_bits()])
+                            .collect()
+                    };
+                    assert_eq!(bits(&a), bits(&b), "{start:?} v {v} w {w}");
+                }
+            }
+        }
     }
 
     #[test]

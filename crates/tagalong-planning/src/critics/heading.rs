@@ -6,7 +6,7 @@ use crate::follow::bearing;
 use crate::goal::GoalView;
 use crate::plan::PlannerInput;
 use serde::{Deserialize, Serialize};
-use tagalong_core::wrap_angle;
+use tagalong_core::{wrap_angle, Point2, Pose2};
 
 /// Heading toward the goal. Raw cost ∈ [0, 2]: |bearing of the goal from the rollout's end
 /// pose| / π, plus for `Follow` the fraction of rollout poses from which the predicted target
@@ -68,7 +68,7 @@ impl Critic for GoalHeading {
                 .filter(|(k, pose)| {
                     c.goal
                         .target_at(r.time(*k))
-                        .is_some_and(|q| bearing(**pose, q).abs() > c.fov_half_angle_rad)
+                        .is_some_and(|q| out_of_view(**pose, q, c.fov_half_angle_rad))
                 })
                 .count();
             raw += out as f64 / (r.poses.len().max(2) - 1) as f64;
@@ -77,11 +77,147 @@ impl Critic for GoalHeading {
     }
 }
 
+/// `bearing(pose, q).abs() > fov`, exactly, mostly without `atan2`: an approximate bearing
+/// (within [`ATAN_ERR`] of the exact one) decides wherever it is more than [`DECIDE_MARGIN`]
+/// from `fov`, the exact bearing elsewhere. (`|wrap(·)|` is 1-Lipschitz on the circle, so the
+/// approximate and the exact `|bearing|` differ by at most `ATAN_ERR` plus rounding.)
+#[inline]
+fn out_of_view(pose: Pose2, q: Point2, fov: f64) -> bool {
+    let d = q - pose.translation();
+    if let Some(a) = atan2_approx(d.y, d.x) {
+        let b = wrap_angle(a - pose.theta).abs();
+        if b > fov + DECIDE_MARGIN {
+            return true;
+        }
+        if b < fov - DECIDE_MARGIN {
+            return false;
+        }
+    }
+    bearing(pose, q).abs() > fov
+}
+
+/// Bound on `|atan2_approx(y, x) − y.atan2(x)|`, rad: the series' remainder
+/// `tan(π/8)²³ / 23 < 1e-10`, plus rounding.
+const ATAN_ERR: f64 = 1e-9;
+/// How far from the field-of-view edge the approximate bearing decides, rad.
+const DECIDE_MARGIN: f64 = 100.0 * ATAN_ERR;
+
+/// `y.atan2(x)` within [`ATAN_ERR`] (up to the sign of a bearing of ±π), `None` for
+/// non-finite input or the origin (the exact path handles those): the first-octant argument
+/// is reduced to |w| ≤ tan(π/8) by `atan z = π/4 + atan((z − 1)/(z + 1))` and summed as the
+/// Taylor series to `w²¹`.
+#[inline]
+fn atan2_approx(y: f64, x: f64) -> Option<f64> {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    if !(ax.is_finite() && ay.is_finite()) || (ax == 0.0 && ay == 0.0) {
+        return None;
+    }
+    let (num, den, swapped) = if ay <= ax {
+        (ay, ax, false)
+    } else {
+        (ax, ay, true)
+    };
+    let z = num / den;
+    let (base, w) = if z > 0.414_213_562_373_095_03 {
+        (FRAC_PI_4, (z - 1.0) / (z + 1.0))
+    } else {
+        (0.0, z)
+    };
+    let w2 = w * w;
+    // Σ (−1)ⁿ w²ⁿ⁺¹ / (2n + 1), n = 0..=10, by Horner in w².
+    let mut sum = 1.0 / 21.0;
+    for n in (0..10).rev() {
+        let term = 1.0 / (2 * n + 1) as f64;
+        sum = if n % 2 == 0 { term } else { -term } + w2 * sum;
+    }
+    let mut t = base + w * sum;
+    if swapped {
+        t = FRAC_PI_2 - t;
+    }
+    if x < 0.0 {
+        t = PI - t;
+    }
+    Some(if y < 0.0 { -t } else { t })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::critics::testing::{cost, cycle, input, score};
-    use tagalong_core::{Point2, Pose2, PursuitGoal, Twist};
+    use tagalong_core::{PursuitGoal, Twist};
+
+    #[test]
+    fn approximate_atan2_is_within_its_bound() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            let scale = 10f64.powi((i % 9) - 4);
+            let (y, x) = (scale * (2.0 * next() - 1.0), scale * (2.0 * next() - 1.0));
+            let a = atan2_approx(y, x).unwrap();
+            // ±π are the same bearing.
+            let e = wrap_angle(a - y.atan2(x)).abs();
+            worst = worst.max(e);
+        }
+        for (y, x) in [
+            (0.0, 1.0),
+            (1.0, 0.0),
+            (0.0, -1.0),
+            (-1.0, 0.0),
+            (1.0, 1.0),
+            (-0.0, -2.0),
+        ] {
+            let e = wrap_angle(atan2_approx(y, x).unwrap() - f64::atan2(y, x)).abs();
+            worst = worst.max(e);
+        }
+        assert!(worst < 0.1 * ATAN_ERR, "{worst:e}");
+        assert_eq!(atan2_approx(0.0, 0.0), None);
+        assert_eq!(atan2_approx(f64::NAN, 1.0), None);
+        assert_eq!(atan2_approx(1.0, f64::INFINITY), None);
+    }
+
+    #[test]
+    fn the_view_test_equals_the_exact_bearing_test() {
+        let mut s = 0x1234_5678_9abc_def1u64;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for i in 0..200_000 {
+            let pose = Pose2::new(
+                8.0 * next() - 4.0,
+                8.0 * next() - 4.0,
+                wrap_angle(7.0 * next() - 3.5),
+            );
+            let fov = [0.05, 0.4, 0.6, 1.2, 3.0][i % 5];
+            // Targets anywhere, and targets right on the field-of-view edge.
+            let q = if i % 2 == 0 {
+                Point2::new(8.0 * next() - 4.0, 8.0 * next() - 4.0)
+            } else {
+                let side = if next() < 0.5 { -1.0 } else { 1.0 };
+                let a = pose.theta + side * fov + 1e-12 * (next() - 0.5);
+                pose.translation() + Point2::from_angle(a) * (0.1 + 3.0 * next())
+            };
+            assert_eq!(
+                out_of_view(pose, q, fov),
+                bearing(pose, q).abs() > fov,
+                "{pose:?} {q:?} {fov}"
+            );
+        }
+        let p = Pose2::new(1.0, 2.0, 0.3);
+        assert_eq!(
+            out_of_view(p, p.translation(), 0.2),
+            bearing(p, p.translation()).abs() > 0.2
+        );
+    }
 
     fn scored(start: Pose2, goal: GoalView, twist: Twist) -> f64 {
         let hold = PursuitGoal::Hold;

@@ -52,6 +52,12 @@ pub struct PeopleClearance {
     cfg: PeopleClearanceConfig,
     contact: f64,
     people: Vec<MovingPerson>,
+    /// Per rollout step `k` and kept person `i` (at `k * people.len() + i`): the person's
+    /// predicted position at `k * dt` and the standing robot's clearance from it, the same
+    /// for every rollout of the cycle (the same expressions `score` would evaluate).
+    table: Vec<(Point2, f64)>,
+    /// The cycle the table was built for: its start and rollout step.
+    table_for: (tagalong_core::Pose2, f64),
 }
 
 impl PeopleClearance {
@@ -93,19 +99,42 @@ impl Critic for PeopleClearance {
                 velocity,
             });
         }
+        self.table.clear();
+        self.table_for = (cycle.start, cycle.dt);
+        let steps = if cycle.dt > 0.0 && (cycle.horizon_s / cycle.dt).is_finite() {
+            ((cycle.horizon_s / cycle.dt).round().max(0.0) as usize).min(10_000)
+        } else {
+            0
+        };
+        for k in 0..=steps {
+            let t = k as f64 * cycle.dt;
+            for p in &self.people {
+                let at = p.position + p.velocity * t;
+                let standing = here.distance(at) - self.contact;
+                self.table.push((at, standing));
+            }
+        }
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let space = self.cfg.personal_space_m.max(0.0);
         let padding = self.cfg.padding_m.max(0.0);
         let mut min_clear = f64::INFINITY;
+        let n = self.people.len();
+        let tabled = self.table_for.0 == r.cycle.start
+            && self.table_for.1.to_bits() == r.dt.to_bits()
+            && r.poses.len() * n <= self.table.len();
         for (k, pose) in r.poses.iter().enumerate() {
             let t = r.time(k);
-            for p in &self.people {
-                let at = p.position + p.velocity * t;
+            for (i, p) in self.people.iter().enumerate() {
+                let (at, standing) = if tabled {
+                    self.table[k * n + i]
+                } else {
+                    let at = p.position + p.velocity * t;
+                    (at, r.cycle.start.translation().distance(at) - self.contact)
+                };
                 let clear = pose.translation().distance(at) - self.contact;
                 // A person walking into a robot that stays put is not the rollout's fault:
                 // only contact that is worse than standing still rejects.
-                let standing = r.cycle.start.translation().distance(at) - self.contact;
                 if clear <= padding && clear < standing - 1e-9 {
                     return CriticResult::Reject(RejectReason::PersonContact {
                         person_id: p.id,

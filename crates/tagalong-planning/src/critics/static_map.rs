@@ -103,6 +103,13 @@ impl LocalField {
     /// how far `p` lies from its own cell's centre and half an occupied cell's diagonal
     /// (`|p − o| ≥ |c − o_c| − |p − c| − res/√2`). `None` off the copied window.
     fn distance_bound(&self, p: Point2) -> Option<f64> {
+        self.bound_unless_far(p, f64::INFINITY).map(Bound::value)
+    }
+
+    /// [`Self::distance_bound`], or when that is certainly `>= far_above` (by a cheaper bound
+    /// on it, without the centre offset's `hypot`) only that cheaper bound.
+    #[inline]
+    fn bound_unless_far(&self, p: Point2, far_above: f64) -> Option<Bound> {
         if !self.valid {
             return None;
         }
@@ -110,8 +117,9 @@ impl LocalField {
         // Pose2::transform_point, term for term.
         let q = Point2::new(t.x + c * p.x - s * p.y, t.y + s * p.x + c * p.y);
         let (gx, gy) = (q.x / self.resolution, q.y / self.resolution);
-        let fx = gx.floor() - self.ix0 as f64;
-        let fy = gy.floor() - self.iy0 as f64;
+        let (floor_x, floor_y) = (floor(gx), floor(gy));
+        let fx = floor_x - self.ix0 as f64;
+        let fy = floor_y - self.iy0 as f64;
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
             return None;
         }
@@ -119,9 +127,49 @@ impl LocalField {
         if ix >= self.w || iy >= self.h {
             return None;
         }
-        let centre_offset = self.resolution * (gx - gx.floor() - 0.5).hypot(gy - gy.floor() - 0.5);
         let d = f64::from(self.distances[iy * self.w + ix]);
-        Some(d - centre_offset - std::f64::consts::FRAC_1_SQRT_2 * self.resolution)
+        let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.resolution;
+        if d - 1.5 * self.resolution >= far_above {
+            // The exact bound below is at least d − 2 half diagonals (the centre offset is
+            // at most one): certainly at or above `far_above`.
+            return Some(Bound::Far(d - 1.5 * self.resolution));
+        }
+        let centre_offset = self.resolution * (gx - floor_x - 0.5).hypot(gy - floor_y - 0.5);
+        Some(Bound::Exact(d - centre_offset - half_diagonal))
+    }
+}
+
+/// [`LocalField::bound_unless_far`]'s answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Bound {
+    /// exactly [`LocalField::distance_bound`]
+    Exact(f64),
+    /// a value `>= far_above` and `<=` the exact bound
+    Far(f64),
+}
+
+impl Bound {
+    fn value(self) -> f64 {
+        match self {
+            Bound::Exact(v) | Bound::Far(v) => v,
+        }
+    }
+}
+
+/// `x.floor()`, bit for bit (−0.0 included), without the libm call for |x| < 2⁵²
+/// (`floor` is not inlined without SSE4.1).
+#[inline]
+fn floor(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = x as i64 as f64;
+        let f = if t > x { t - 1.0 } else { t };
+        if f == 0.0 {
+            0.0f64.copysign(x)
+        } else {
+            f
+        }
+    } else {
+        x.floor()
     }
 }
 
@@ -155,8 +203,16 @@ impl Critic for StaticMapClearance {
             return CriticResult::Cost(0.0);
         }
         let margin = self.cfg.margin_m.max(0.0);
+        // A pose whose clearance is certainly at or above `far` (> 0, ≥ the padding and the
+        // margin) changes nothing in `score_clearance` whatever its exact value: it cannot
+        // reject, cannot lower the floor below the padding, and adds 0 to the cost (which
+        // only counts clearances below the margin). So it gets a cheaper lower bound instead.
+        let far = margin.max(self.cfg.padding_m).max(0.0) + 1e-6;
         score_clearance(r, margin, self.cfg.padding_m, |pose| {
-            Some(self.local.distance_bound(pose.translation())? - self.footprint)
+            let b = self
+                .local
+                .bound_unless_far(pose.translation(), far + self.footprint)?;
+            Some(b.value() - self.footprint)
         })
     }
 }
@@ -198,6 +254,63 @@ mod tests {
         let input = input(start, &goal, &[], field, &[]);
         let mut critic = StaticMapClearance::new(StaticMapClearanceConfig::default());
         score(&mut critic, &input, &cycle(start, AHEAD), twist)
+    }
+
+    #[test]
+    fn fast_floor_is_floor_bit_for_bit() {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1e-300,
+            1e-300,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..100_000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = f64::from_bits(s);
+            v.push(x);
+            v.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
+        }
+        for x in v {
+            assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "{x:e}");
+        }
+    }
+
+    #[test]
+    fn the_far_shortcut_is_a_lower_bound_at_or_above_its_threshold() {
+        let f = field(1.0);
+        let mut local = LocalField::default();
+        local.copy_window(&f, Point2::ZERO, 2.4);
+        let mut shortcuts = 0;
+        for i in 0..4000 {
+            let p = Point2::new(-2.3 + 0.00113 * f64::from(i), 0.0037 * f64::from(i % 101));
+            let exact = local.distance_bound(p);
+            for far in [0.0, 0.3, 0.77, 1.5] {
+                match local.bound_unless_far(p, far) {
+                    Some(Bound::Exact(v)) => assert_eq!(Some(v), exact),
+                    Some(Bound::Far(v)) => {
+                        shortcuts += 1;
+                        assert!(v >= far && exact.unwrap() >= v, "{p:?} {far} {v} {exact:?}");
+                    }
+                    None => assert_eq!(exact, None),
+                }
+            }
+        }
+        assert!(shortcuts > 1000, "{shortcuts}");
     }
 
     #[test]
