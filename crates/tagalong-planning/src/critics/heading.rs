@@ -126,10 +126,22 @@ fn atan2_approx(y: f64, x: f64) -> Option<f64> {
     };
     let w2 = w * w;
     // Σ (−1)ⁿ w²ⁿ⁺¹ / (2n + 1), n = 0..=10, by Horner in w².
-    let mut sum = 1.0 / 21.0;
-    for n in (0..10).rev() {
-        let term = 1.0 / (2 * n + 1) as f64;
-        sum = if n % 2 == 0 { term } else { -term } + w2 * sum;
+    const C: [f64; 11] = [
+        1.0,
+        -1.0 / 3.0,
+        1.0 / 5.0,
+        -1.0 / 7.0,
+        1.0 / 9.0,
+        -1.0 / 11.0,
+        1.0 / 13.0,
+        -1.0 / 15.0,
+        1.0 / 17.0,
+        -1.0 / 19.0,
+        1.0 / 21.0,
+    ];
+    let mut sum = C[10];
+    for &c in C[..10].iter().rev() {
+        sum = c + w2 * sum;
     }
     let mut t = base + w * sum;
     if swapped {

@@ -117,17 +117,21 @@ impl LocalField {
         // Pose2::transform_point, term for term.
         let q = Point2::new(t.x + c * p.x - s * p.y, t.y + s * p.x + c * p.y);
         let (gx, gy) = (q.x / self.resolution, q.y / self.resolution);
-        let (floor_x, floor_y) = (floor(gx), floor(gy));
-        let fx = floor_x - self.ix0 as f64;
-        let fy = floor_y - self.iy0 as f64;
-        if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
+        // The cell in integers: `floor` exactly, as an i64 (|g| < 2⁵²; NaN fails the test),
+        // so the same cell as `g.floor() - i0` in f64 then `as usize` would give.
+        const EXACT: f64 = 4_503_599_627_370_496.0;
+        if !(gx.abs() < EXACT && gy.abs() < EXACT) {
             return None;
         }
-        let (ix, iy) = (fx as usize, fy as usize);
-        if ix >= self.w || iy >= self.h {
+        let (cx, cy) = (floor_i64(gx), floor_i64(gy));
+        let (ix, iy) = (cx - self.ix0 as i64, cy - self.iy0 as i64);
+        if ix < 0 || iy < 0 || ix >= self.w as i64 || iy >= self.h as i64 {
             return None;
         }
-        let d = f64::from(self.distances[iy * self.w + ix]);
+        // `g - g.floor()`: the same value (a ±0 difference only where g = −0, which the
+        // `- 0.5` below erases).
+        let (floor_x, floor_y) = (cx as f64, cy as f64);
+        let d = f64::from(self.distances[iy as usize * self.w + ix as usize]);
         let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.resolution;
         if d - 1.5 * self.resolution >= far_above {
             // The exact bound below is at least d − 2 half diagonals (the centre offset is
@@ -156,20 +160,15 @@ impl Bound {
     }
 }
 
-/// `x.floor()`, bit for bit (−0.0 included), without the libm call for |x| < 2⁵²
-/// (`floor` is not inlined without SSE4.1).
+/// `x.floor()` as an integer for finite |x| < 2⁵², without the libm call (`floor` is not
+/// inlined without SSE4.1).
 #[inline]
-fn floor(x: f64) -> f64 {
-    if x.abs() < 4_503_599_627_370_496.0 {
-        let t = x as i64 as f64;
-        let f = if t > x { t - 1.0 } else { t };
-        if f == 0.0 {
-            0.0f64.copysign(x)
-        } else {
-            f
-        }
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if t as f64 > x {
+        t - 1
     } else {
-        x.floor()
+        t
     }
 }
 
@@ -257,7 +256,7 @@ mod tests {
     }
 
     #[test]
-    fn fast_floor_is_floor_bit_for_bit() {
+    fn integer_floor_is_floor() {
         let mut v = vec![
             0.0,
             -0.0,
@@ -286,7 +285,9 @@ mod tests {
             v.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
         }
         for x in v {
-            assert_eq!(floor(x).to_bits(), x.floor().to_bits(), "{x:e}");
+            if x.abs() < 4_503_599_627_370_496.0 {
+                assert_eq!(floor_i64(x) as f64, x.floor(), "{x:e}");
+            }
         }
     }
 
