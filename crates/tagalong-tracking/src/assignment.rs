@@ -54,8 +54,8 @@ impl CostMatrix {
 }
 
 /// The gated problem reduced to the rows and columns that have an allowed entry, in the
-/// solvers' integer units: `n × k` (row-major), [`FORBIDDEN`] where a pair is not allowed.
-/// `None` when no row has an allowed entry.
+/// solvers' integer units: `n × k` (row-major), [`forbidden_cost`] where a pair is not
+/// allowed. `None` when no row has an allowed entry.
 struct Reduced {
     rows: Vec<usize>,
     cols: Vec<usize>,
@@ -65,8 +65,13 @@ struct Reduced {
     gate: i64,
 }
 
-/// Marks a pair that may not be matched in [`Reduced::costs`] (allowed costs are `>= 0`).
-const FORBIDDEN: i64 = -1;
+/// The cost standing for a pair that may not be matched: `2 · gate + 2`. Every path through
+/// one is longer than leaving the entering row unmatched (reduced costs are `>= 0`, row
+/// potentials `<= gate`, column potentials `<= 0`), so the solver never takes one, and
+/// the inner loop needs no branch to skip them.
+fn forbidden_cost(gate: i64) -> i64 {
+    gate.saturating_mul(2).saturating_add(2)
+}
 
 fn allowed(v: f64, gate: f64) -> bool {
     v.is_finite() && v <= gate
@@ -91,7 +96,8 @@ fn reduce(m: &CostMatrix, gate: f64) -> Option<Reduced> {
         .filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c), gate)))
         .collect();
     let k = cols.len();
-    let mut costs = vec![FORBIDDEN; rows.len() * k];
+    let gate_i = to_int(gate);
+    let mut costs = vec![forbidden_cost(gate_i); rows.len() * k];
     for (i, &r) in rows.iter().enumerate() {
         let row = &mut costs[i * k..(i + 1) * k];
         for (j, &c) in cols.iter().enumerate() {
@@ -105,7 +111,7 @@ fn reduce(m: &CostMatrix, gate: f64) -> Option<Reduced> {
         rows,
         cols,
         costs,
-        gate: to_int(gate),
+        gate: gate_i,
     })
 }
 
@@ -151,7 +157,7 @@ pub fn assign_gated_kuhn_munkres(m: &CostMatrix, gate: f64) -> Vec<(usize, usize
     for i in 0..n {
         for j in 0..k {
             let c = red.costs[i * k + j];
-            if c != FORBIDDEN {
+            if c != forbidden_cost(red.gate) {
                 w[i * width + j] = c;
             }
         }
@@ -167,36 +173,123 @@ trait Potential:
     Copy + Ord + From<i64> + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self>
 {
     const ZERO: Self;
-    /// "Not reached": only ever compared, never added to.
-    const UNREACHED: Self;
 }
 impl Potential for i64 {
     const ZERO: Self = 0;
-    const UNREACHED: Self = i64::MAX;
 }
 impl Potential for i128 {
     const ZERO: Self = 0;
-    const UNREACHED: Self = i128::MAX;
 }
 
 /// Column of a row that ends unmatched.
 const UNMATCHED: usize = usize::MAX;
 
 /// Minimum-cost gated assignment of the `n × k` integer matrix `costs` (row-major, entries
-/// in `0..=gate` or [`FORBIDDEN`]): every row is matched to a distinct allowed column or left
-/// unmatched at cost `gate`. Returns the column of each row, [`UNMATCHED`] for none.
+/// in `0..=gate` or [`forbidden_cost`]): every row is matched to a distinct allowed column or
+/// left unmatched at cost `gate`. Returns the column of each row, [`UNMATCHED`] for none.
 /// Potentials in i64 when every path length provably fits, else in i128: the same answer
 /// either way.
 fn shortest_augmenting_path(costs: &[i64], n: usize, k: usize, gate: i64) -> Vec<usize> {
-    // Potentials and path lengths are sums of at most 2n + 1 entries (an alternating path),
-    // each at most the gate, and an intermediate sums four of them: 8n + 16 gates' worth
-    // is a safe bound.
-    let fits = (gate.unsigned_abs() as u128) * (8 * n as u128 + 16) < i64::MAX as u128;
+    // The row reduction lowers column potentials at most 2n times by at most the gate each;
+    // after it, potentials and path lengths are sums of at most 2n + 1 entries (an
+    // alternating path) each at most the forbidden cost, and an intermediate sums four of
+    // them: 32n + 64 such entries' worth is a safe bound.
+    let max = forbidden_cost(gate).unsigned_abs() as u128;
+    let fits = max * (32 * n as u128 + 64) < i64::MAX as u128;
     if fits {
         solve::<i64>(costs, n, k, gate)
     } else {
         solve::<i128>(costs, n, k, gate)
     }
+}
+
+/// Jonker–Volgenant's augmenting row reduction, two passes over the free rows, adapted to
+/// the gated problem (each row's own "unmatched" column costs the gate, potential 0, and is
+/// never contested). A free row takes its cheapest column (reduced by the column
+/// potentials `v`); where the second cheapest is dearer, that column's potential drops by
+/// the difference, so the row's potential can be the second-cheapest value and every
+/// reduced cost of the row stays `>= 0`; the row that held the column becomes free and is
+/// reduced next. Column potentials only fall, columns once taken stay taken, and a matched
+/// row's potential never exceeds the gate: exactly the invariants the shortest augmenting
+/// paths rely on. Returns the rows left free, in order, for them. Each pass reduces at most
+/// as many rows as were free at its start (the bound of the original).
+#[allow(clippy::too_many_arguments)]
+fn augmenting_row_reduction<T: Potential>(
+    costs: &[i64],
+    n: usize,
+    k: usize,
+    gate: T,
+    u: &mut [T],
+    v: &mut [T],
+    col_row: &mut [usize],
+    row_col: &mut [usize],
+) -> Vec<usize> {
+    const NONE: usize = usize::MAX;
+    let mut free: Vec<usize> = (0..n).collect();
+    for _pass in 0..2 {
+        let budget = free.len();
+        let mut next = Vec::with_capacity(free.len());
+        let mut queue = free.iter().copied();
+        let mut carried: Option<usize> = None;
+        let mut done = 0usize;
+        loop {
+            let Some(i) = carried.take().or_else(|| queue.next()) else {
+                break;
+            };
+            if done == budget {
+                next.push(i);
+                continue;
+            }
+            done += 1;
+            // Cheapest and second-cheapest reduced entries of row i, its own "unmatched"
+            // column (index k) included; lowest index first on ties.
+            let row = &costs[i * k..(i + 1) * k];
+            let (mut u1, mut j1) = (gate, k);
+            let mut u2: Option<(T, usize)> = None;
+            for j in 0..k {
+                let h = T::from(row[j]) - v[j];
+                if h < u1 || (h == u1 && j < j1) {
+                    u2 = Some((u1, j1));
+                    (u1, j1) = (h, j);
+                } else if u2.is_none_or(|(b, _)| h < b) {
+                    u2 = Some((h, j));
+                }
+            }
+            let (u2, j2) = u2.unwrap_or((u1, k));
+            if j1 == k {
+                // Leaving the row unmatched is (among) the cheapest: final.
+                u[i] = gate;
+                row_col[i] = UNMATCHED;
+                continue;
+            }
+            let mut take = j1;
+            if u1 < u2 {
+                v[j1] = v[j1] - (u2 - u1);
+            } else if col_row[j1] != NONE {
+                // A tie with a taken column: take the second instead (no potential moves).
+                take = j2;
+                if take == k {
+                    u[i] = gate;
+                    row_col[i] = UNMATCHED;
+                    continue;
+                }
+            }
+            u[i] = u2;
+            let evicted = col_row[take];
+            col_row[take] = i;
+            row_col[i] = take;
+            if evicted != NONE {
+                row_col[evicted] = UNMATCHED;
+                if u1 < u2 {
+                    carried = Some(evicted);
+                } else {
+                    next.push(evicted);
+                }
+            }
+        }
+        free = next;
+    }
+    free
 }
 
 /// Where an augmenting path ends.
@@ -227,13 +320,26 @@ fn solve<T: Potential>(costs: &[i64], n: usize, k: usize, gate: i64) -> Vec<usiz
     // col_row[j]: the row holding column j; row_col[i]: the column of row i.
     let mut col_row = vec![NONE; k];
     let mut row_col = vec![UNMATCHED; n];
-    let mut dist = vec![T::UNREACHED; k];
+    let mut dist = vec![T::ZERO; k];
     let mut pred = vec![0usize; k];
     // Columns not yet finalised in this search.
     let mut todo: Vec<usize> = Vec::with_capacity(k);
     // Finalised columns of this search (for the dual update).
     let mut settled: Vec<usize> = Vec::with_capacity(k);
-    for start in 0..n {
+    let free = augmenting_row_reduction(
+        costs,
+        n,
+        k,
+        gate,
+        &mut u,
+        &mut v,
+        &mut col_row,
+        &mut row_col,
+    );
+    for start in free {
+        // A free row's potential constrains nothing: start it at 0, so that every distance
+        // of the search is >= 0 (costs >= 0, column potentials <= 0).
+        u[start] = T::ZERO;
         todo.clear();
         todo.extend(0..k);
         settled.clear();
@@ -244,11 +350,7 @@ fn solve<T: Potential>(costs: &[i64], n: usize, k: usize, gate: i64) -> Vec<usiz
         let mut best = 0usize;
         for j in 0..k {
             pred[j] = start;
-            dist[j] = if row[j] == FORBIDDEN {
-                T::UNREACHED
-            } else {
-                T::from(row[j]) - u[start] - v[j]
-            };
+            dist[j] = T::from(row[j]) - u[start] - v[j];
             if dist[j] < dist[best] {
                 best = j;
             }
@@ -277,12 +379,10 @@ fn solve<T: Potential>(costs: &[i64], n: usize, k: usize, gate: i64) -> Vec<usiz
             best = 0;
             for t in 0..todo.len() {
                 let c = todo[t];
-                if wi[c] != FORBIDDEN {
-                    let d = base + T::from(wi[c]) - ui - v[c];
-                    if d < dist[c] {
-                        dist[c] = d;
-                        pred[c] = i;
-                    }
+                let d = base + T::from(wi[c]) - ui - v[c];
+                if d < dist[c] {
+                    dist[c] = d;
+                    pred[c] = i;
                 }
                 if dist[c] < dist[todo[best]] {
                     best = t;
