@@ -113,7 +113,19 @@ impl PointBuckets {
     /// O(1) estimate of the nearest distance at `p`, within [`FIELD_ERR`] of the exact value
     /// (`None` outside the field). Infinite when no point was kept.
     pub(crate) fn estimate(&self, p: Point2) -> Option<f64> {
-        self.field.as_ref()?.distance_at(p)
+        let f = self.field.as_ref()?;
+        if f.origin.theta != 0.0 || f.distances.len() != f.width * f.height {
+            return f.distance_at(p);
+        }
+        // `DistanceField::distance_at` for an unrotated field, step for step, with its
+        // checks folded into one: a finite, non-negative cell coordinate below the size
+        // (NaN fails every comparison; `x as usize < w` ⟺ `x < w` for x ≥ 0).
+        let fx = (p.x - f.origin.x) / f.resolution;
+        let fy = (p.y - f.origin.y) / f.resolution;
+        if !(fx >= 0.0 && fy >= 0.0 && fx < f.width as f64 && fy < f.height as f64) {
+            return None;
+        }
+        Some(f.distances[fy as usize * f.width + fx as usize] as f64)
     }
 
     fn bucket_of(&self, p: Point2) -> Option<usize> {
@@ -195,6 +207,39 @@ mod tests {
             if brute < 0.75 {
                 assert!((est - brute).abs() <= FIELD_ERR + 1e-9, "{est} vs {brute}");
             }
+        }
+    }
+
+    #[test]
+    fn the_estimate_is_the_fields_own_lookup_bit_for_bit() {
+        let pts: Vec<Point2> = (0..300)
+            .map(|i| {
+                let a = i as f64 * 0.61;
+                Point2::new(1.7 * a.cos() - 0.2, 1.1 * (0.7 * a).sin() + 0.3)
+            })
+            .collect();
+        let mut b = PointBuckets::default();
+        b.rebuild(&pts, Point2::new(-0.3, 0.2), 2.4, 0.15);
+        let field = b.field.clone().expect("a small disc gets a field");
+        let mut queries = vec![
+            Point2::new(f64::NAN, 0.0),
+            Point2::new(0.0, f64::INFINITY),
+            Point2::new(f64::NEG_INFINITY, 0.0),
+            Point2::new(1e300, -1e300),
+            field.origin.translation(),
+            Point2::new(field.origin.x - 1e-12, field.origin.y),
+            Point2::new(
+                field.origin.x + field.width as f64 * field.resolution,
+                field.origin.y,
+            ),
+        ];
+        for i in 0..20_000 {
+            let t = i as f64 * 0.000_321;
+            queries.push(Point2::new(-3.0 + (t * 7.3) % 6.0, -3.0 + (t * 3.1) % 6.0));
+        }
+        for q in queries {
+            let want = field.distance_at(q).map(f64::to_bits);
+            assert_eq!(b.estimate(q).map(f64::to_bits), want, "{q:?}");
         }
     }
 }
