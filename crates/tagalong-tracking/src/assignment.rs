@@ -232,10 +232,7 @@ fn augmenting_row_reduction<T: Potential>(
         let mut queue = free.iter().copied();
         let mut carried: Option<usize> = None;
         let mut done = 0usize;
-        loop {
-            let Some(i) = carried.take().or_else(|| queue.next()) else {
-                break;
-            };
+        while let Some(i) = carried.take().or_else(|| queue.next()) {
             if done == budget {
                 next.push(i);
                 continue;

@@ -102,12 +102,14 @@ impl LocalField {
     /// its centre), m: the field holds centre-to-centre distances, so the bound takes off
     /// how far `p` lies from its own cell's centre and half an occupied cell's diagonal
     /// (`|p − o| ≥ |c − o_c| − |p − c| − res/√2`). `None` off the copied window.
+    #[cfg(test)]
     fn distance_bound(&self, p: Point2) -> Option<f64> {
         self.bound_unless_far(p, f64::INFINITY).map(Bound::value)
     }
 
-    /// [`Self::distance_bound`], or when that is certainly `>= far_above` (by a cheaper bound
-    /// on it, without the centre offset's `hypot`) only that cheaper bound.
+    /// The lower bound above (`distance_bound`, kept for the tests), or when that is
+    /// certainly `>= far_above` (by a cheaper bound on it, without the centre offset's
+    /// `hypot`) only that cheaper bound.
     #[inline]
     fn bound_unless_far(&self, p: Point2, far_above: f64) -> Option<Bound> {
         if !self.valid {
@@ -146,7 +148,7 @@ impl LocalField {
 /// [`LocalField::bound_unless_far`]'s answer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Bound {
-    /// exactly [`LocalField::distance_bound`]
+    /// exactly the `distance_bound` (tests)
     Exact(f64),
     /// a value `>= far_above` and `<=` the exact bound
     Far(f64),
