@@ -291,6 +291,7 @@ impl Dwa {
                     &cycle,
                     cand.twist,
                     &cand.trajectory,
+                    &headings.trig,
                     dt,
                     &mut cand.scores,
                 );
@@ -373,12 +374,14 @@ pub fn roll_out(start: Pose2, twist: Twist, dt: f64, steps: usize, out: &mut Vec
 struct ArcHeadings {
     w: f64,
     dt: f64,
-    /// `(θ_k, sin θ_k, cos θ_k)`, `k = 1..=steps`; the sine and cosine only when `|ω| ≥ 1e-9`
-    /// (the straight-line branch of [`roll_out`] does not use them).
+    /// `(θ_k, sin θ_k, cos θ_k)`, `k = 1..=steps` (the straight-line branch of [`roll_out`]
+    /// does not use the sine and cosine, the critics do).
     steps: Vec<(f64, f64, f64)>,
     /// `sin θ0`, `cos θ0`
     s0: f64,
     c0: f64,
+    /// `(sin θ_k, cos θ_k)`, `k = 0..=steps`: [`Rollout::headings`].
+    trig: Vec<(f64, f64)>,
 }
 
 impl ArcHeadings {
@@ -387,13 +390,16 @@ impl ArcHeadings {
         self.dt = dt;
         (self.s0, self.c0) = start.theta.sin_cos();
         self.steps.clear();
-        let straight = w.abs() < 1e-9;
         self.steps.extend((1..=steps).map(|k| {
             let t = k as f64 * dt;
             let th = start.theta + w * t;
-            let (s1, c1) = if straight { (0.0, 0.0) } else { th.sin_cos() };
+            let (s1, c1) = th.sin_cos();
             (th, s1, c1)
         }));
+        self.trig.clear();
+        self.trig.push((self.s0, self.c0));
+        self.trig
+            .extend(self.steps.iter().map(|&(_, s1, c1)| (s1, c1)));
     }
 
     /// [`roll_out`] of `(v, self.w)` from `start` (the pose these headings were filled for).
@@ -425,6 +431,7 @@ fn score(
     cycle: &CycleInfo<'_>,
     twist: Twist,
     poses: &[Pose2],
+    headings: &[(f64, f64)],
     dt: f64,
     scores: &mut Vec<CriticScore>,
 ) -> Verdict {
@@ -432,6 +439,7 @@ fn score(
     let rollout = Rollout {
         twist,
         poses,
+        headings,
         dt,
         cycle,
     };

@@ -60,15 +60,17 @@ impl Critic for GoalHeading {
             }
         }
         if matches!(c.goal, GoalView::Follow { .. }) {
+            let cos_fov = c.fov_half_angle_rad.cos();
             let out = r
                 .poses
                 .iter()
                 .enumerate()
                 .skip(1)
                 .filter(|(k, pose)| {
-                    c.goal
-                        .target_at(r.time(*k))
-                        .is_some_and(|q| out_of_view(**pose, q, c.fov_half_angle_rad))
+                    c.goal.target_at(r.time(*k)).is_some_and(|q| {
+                        let trig = r.headings.get(*k).copied();
+                        out_of_view(**pose, q, c.fov_half_angle_rad, cos_fov, trig)
+                    })
                 })
                 .count();
             raw += out as f64 / (r.poses.len().max(2) - 1) as f64;
@@ -81,9 +83,27 @@ impl Critic for GoalHeading {
 /// (within [`ATAN_ERR`] of the exact one) decides wherever it is more than [`DECIDE_MARGIN`]
 /// from `fov`, the exact bearing elsewhere. (`|wrap(·)|` is 1-Lipschitz on the circle, so the
 /// approximate and the exact `|bearing|` differ by at most `ATAN_ERR` plus rounding.)
+///
+/// With the heading's sine and cosine (`trig`, within 1e-12 of the exact ones) and
+/// `cos_fov = fov.cos()`, a cone test decides first, without any arctangent:
+/// `|bearing| > fov ⟺ d·h < |d| cos fov` for `fov ∈ [0, π]`, trusted only more than
+/// 1e-9 |d| from equality (rounding is ~1e-15 |d|, and `|Δcos| ≤ |Δangle|`, so that is
+/// more than 1e-9 rad from the edge).
 #[inline]
-fn out_of_view(pose: Pose2, q: Point2, fov: f64) -> bool {
+fn out_of_view(pose: Pose2, q: Point2, fov: f64, cos_fov: f64, trig: Option<(f64, f64)>) -> bool {
     let d = q - pose.translation();
+    if let Some((s, c)) = trig {
+        let n = d.norm();
+        if (0.0..=std::f64::consts::PI).contains(&fov) && n > 1e-6 && n < 1e6 {
+            let gap = d.x * c + d.y * s - n * cos_fov;
+            if gap > 1e-9 * n {
+                return false;
+            }
+            if gap < -1e-9 * n {
+                return true;
+            }
+        }
+    }
     if let Some(a) = atan2_approx(d.y, d.x) {
         let b = wrap_angle(a - pose.theta).abs();
         if b > fov + DECIDE_MARGIN {
@@ -218,16 +238,31 @@ mod tests {
                 let a = pose.theta + side * fov + 1e-12 * (next() - 0.5);
                 pose.translation() + Point2::from_angle(a) * (0.1 + 3.0 * next())
             };
+            let exact = bearing(pose, q).abs() > fov;
             assert_eq!(
-                out_of_view(pose, q, fov),
-                bearing(pose, q).abs() > fov,
+                out_of_view(pose, q, fov, fov.cos(), None),
+                exact,
+                "{pose:?} {q:?} {fov}"
+            );
+            // The heading's trig as the rollout gives it: of the unwrapped angle.
+            let turns = [0.0, std::f64::consts::TAU, -std::f64::consts::TAU][i % 3];
+            let trig = Some((pose.theta + turns).sin_cos());
+            assert_eq!(
+                out_of_view(pose, q, fov, fov.cos(), trig),
+                exact,
                 "{pose:?} {q:?} {fov}"
             );
         }
         let p = Pose2::new(1.0, 2.0, 0.3);
+        let at = p.translation();
         assert_eq!(
-            out_of_view(p, p.translation(), 0.2),
-            bearing(p, p.translation()).abs() > 0.2
+            out_of_view(p, at, 0.2, 0.2f64.cos(), None),
+            bearing(p, at).abs() > 0.2
+        );
+        let trig = Some(p.theta.sin_cos());
+        assert_eq!(
+            out_of_view(p, at, 0.2, 0.2f64.cos(), trig),
+            bearing(p, at).abs() > 0.2
         );
     }
 

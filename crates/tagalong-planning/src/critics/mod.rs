@@ -40,6 +40,10 @@ use tagalong_core::{Point2, Pose2, Twist, VelocityLimits};
 pub struct Rollout<'a> {
     pub twist: Twist,
     pub poses: &'a [Pose2],
+    /// `(sin, cos)` of each pose's heading (`headings[k]` for `poses[k]`), each within 1e-12
+    /// of `poses[k].theta.sin_cos()`, or empty when not known. Critics use them only to
+    /// decide what the exact computation would decide with a wide margin.
+    pub headings: &'a [(f64, f64)],
     /// s
     pub dt: f64,
     /// The cycle this rollout belongs to.
@@ -266,9 +270,11 @@ pub(crate) mod testing {
     ) -> CriticResult {
         critic.prepare(input, cycle);
         let poses = arc(cycle.start, twist);
+        let headings: Vec<(f64, f64)> = poses.iter().map(|p| p.theta.sin_cos()).collect();
         critic.score(&Rollout {
             twist,
             poses: &poses,
+            headings: &headings,
             dt: DT,
             cycle,
         })
