@@ -3,7 +3,9 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use tagalong_core::{Detection, Pose2, Stamp};
-use tagalong_tracking::assignment::{assign_gated, assign_gated_kuhn_munkres, CostMatrix};
+use tagalong_tracking::assignment::{
+    assign_gated, assign_gated_kuhn_munkres, assign_gated_lapjv, CostMatrix,
+};
 use tagalong_tracking::deepsort::synthetic::{appearances, observe, SplitMix};
 use tagalong_tracking::deepsort::{DeepSort, DeepSortConfig};
 use tagalong_tracking::perception::synthetic::World;
@@ -96,6 +98,9 @@ fn association(c: &mut Criterion) {
     let mut s = SplitMix(1);
     let m = CostMatrix::from_fn(100, 100, |_, _| s.uniform());
     c.bench_function("assign_gated_100x100", |b| b.iter(|| assign_gated(&m, 0.5)));
+    c.bench_function("assign_gated_lapjv_100x100", |b| {
+        b.iter(|| assign_gated_lapjv(&m, 0.5))
+    });
     c.bench_function("assign_gated_kuhn_munkres_100x100", |b| {
         b.iter(|| assign_gated_kuhn_munkres(&m, 0.5))
     });

@@ -133,8 +133,22 @@ fn pairs_of(m: &CostMatrix, gate: f64, red: &Reduced, assignment: &[usize]) -> V
 /// Minimum-cost assignment of rows to columns where only entries `<= gate` may be paired.
 /// Returns `(row, col)` pairs sorted by row. An empty or fully gated matrix gives no pairs;
 /// so does a NaN, infinite or negative gate. NaN and infinite entries are never paired.
-/// Jonker–Volgenant shortest augmenting path ([`shortest_augmenting_path`]).
+/// The trackers' solver: shortest augmenting paths on the explicitly augmented matrix (the
+/// first round's, unchanged, so the stack's results stay bit for bit; see the note above
+/// `DenseReduced`).
 pub fn assign_gated(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
+    let Some(red) = reduce_dense(m, gate) else {
+        return Vec::new();
+    };
+    let n = red.rows.len();
+    let assignment = dense_shortest_augmenting_path(&red.weights, n, red.cols.len() + n);
+    dense_pairs(m, gate, &red, &assignment)
+}
+
+/// [`assign_gated`] by Jonker–Volgenant with augmenting row reduction and implicit
+/// "unmatched" columns ([`shortest_augmenting_path`]): the same total cost, 0.4× the
+/// instructions at 100 × 100; where several assignments are optimal it may pick another.
+pub fn assign_gated_lapjv(m: &CostMatrix, gate: f64) -> Vec<(usize, usize)> {
     let Some(red) = reduce(m, gate) else {
         return Vec::new();
     };
@@ -166,6 +180,174 @@ pub fn assign_gated_kuhn_munkres(m: &CostMatrix, gate: f64) -> Vec<(usize, usize
     let w = Matrix::from_vec(n, width, w).expect("augmented matrix has n × (k + n) entries");
     let (_, assignment) = kuhn_munkres_min(&w);
     pairs_of(m, gate, &red, &assignment)
+}
+
+// The trackers' solver: the first-round shortest augmenting path on the explicitly augmented
+// `n × (k + n)` matrix, kept unchanged because among several optimal assignments (exact
+// ties) it picks its own, and the stack's results depend on which (`assign_gated_lapjv`,
+// equally optimal, picks differently in 2 of 88 runs of `bench --suite paper --seeds 2`).
+
+/// The gated problem as the first-round solver takes it: the reduced rows and columns and
+/// the `n × (k + n)` matrix with one "unmatched" column per row costing the gate.
+struct DenseReduced {
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    /// row-major, `rows.len() × (cols.len() + rows.len())`
+    weights: Vec<i64>,
+}
+
+fn reduce_dense(m: &CostMatrix, gate: f64) -> Option<DenseReduced> {
+    if m.rows == 0 || m.cols == 0 || !gate.is_finite() || gate < 0.0 {
+        return None;
+    }
+    // Drop rows and columns with no allowed entry: smaller problem, same answer.
+    let rows: Vec<usize> = (0..m.rows)
+        .filter(|&r| (0..m.cols).any(|c| allowed(m.get(r, c), gate)))
+        .collect();
+    if rows.is_empty() {
+        return None;
+    }
+    let cols: Vec<usize> = (0..m.cols)
+        .filter(|&c| (0..m.rows).any(|r| allowed(m.get(r, c), gate)))
+        .collect();
+    let n = rows.len();
+    let k = cols.len();
+    let gate_i = to_int(gate);
+    // Forbidden entries cost more than every row going unmatched together, so no solver picks
+    // one (the dummy columns always offer a feasible, cheaper completion).
+    let forbidden = gate_i.saturating_mul(n as i64 + 1).saturating_add(1);
+    let width = k + n;
+    let mut weights = vec![forbidden; n * width];
+    for (i, &r) in rows.iter().enumerate() {
+        let row = &mut weights[i * width..(i + 1) * width];
+        for (j, &c) in cols.iter().enumerate() {
+            let v = m.get(r, c);
+            if allowed(v, gate) {
+                row[j] = to_int(v);
+            }
+        }
+        row[k + i] = gate_i;
+    }
+    Some(DenseReduced {
+        rows,
+        cols,
+        weights,
+    })
+}
+
+/// The real `(row, col)` pairs of a dense assignment, sorted by row.
+fn dense_pairs(
+    m: &CostMatrix,
+    gate: f64,
+    red: &DenseReduced,
+    assignment: &[usize],
+) -> Vec<(usize, usize)> {
+    let k = red.cols.len();
+    let mut pairs: Vec<(usize, usize)> = assignment
+        .iter()
+        .enumerate()
+        .filter(|&(_, &j)| j < k)
+        .filter(|&(i, &j)| allowed(m.get(red.rows[i], red.cols[j]), gate))
+        .map(|(i, &j)| (red.rows[i], red.cols[j]))
+        .collect();
+    pairs.sort_unstable();
+    pairs
+}
+
+/// Minimum-cost assignment of every row of the `n × width` integer matrix `w` (row-major,
+/// `n <= width`) to a distinct column; returns the column of each row. Potentials in i64
+/// when every path length provably fits, else in i128: the same answer either way.
+fn dense_shortest_augmenting_path(w: &[i64], n: usize, width: usize) -> Vec<usize> {
+    // Potentials and path lengths are sums of at most 2n + 1 entries (an alternating path),
+    // and an intermediate sums four of them: 8n + 16 entries' worth is a safe bound.
+    let max = w.iter().map(|x| x.unsigned_abs()).max().unwrap_or(0);
+    let fits = (max as u128) * (8 * n as u128 + 16) < i64::MAX as u128;
+    if fits {
+        solve_dense::<i64>(w, n, width)
+    } else {
+        solve_dense::<i128>(w, n, width)
+    }
+}
+
+/// Jonker–Volgenant augmentation: rows enter one at a time; for each, a Dijkstra search over
+/// the reduced costs `w[i][j] - u[i] - v[j]` (all `>= 0` by the dual invariants) finds the
+/// cheapest alternating path to a free column, the duals are updated by the search's
+/// distances, and the path is flipped. O(n² · width).
+fn solve_dense<T: Potential>(w: &[i64], n: usize, width: usize) -> Vec<usize> {
+    debug_assert!(n <= width && w.len() == n * width);
+    const NONE: usize = usize::MAX;
+    let mut u = vec![T::ZERO; n];
+    let mut v = vec![T::ZERO; width];
+    // col_row[j]: the row holding column j; row_col[i]: the column of row i.
+    let mut col_row = vec![NONE; width];
+    let mut row_col = vec![NONE; n];
+    let mut dist = vec![T::ZERO; width];
+    let mut pred = vec![0usize; width];
+    // Columns not yet finalised in this search.
+    let mut todo: Vec<usize> = Vec::with_capacity(width);
+    // Finalised columns of this search (for the dual update).
+    let mut settled: Vec<usize> = Vec::with_capacity(width);
+    for start in 0..n {
+        todo.clear();
+        todo.extend(0..width);
+        settled.clear();
+        let row = &w[start * width..(start + 1) * width];
+        // Cheapest unfinalised column so far (lowest position on ties: deterministic).
+        let mut best = 0usize;
+        for j in 0..width {
+            dist[j] = T::from(row[j]) - u[start] - v[j];
+            pred[j] = start;
+            if dist[j] < dist[best] {
+                best = j;
+            }
+        }
+        let (sink, shortest) = loop {
+            let j = todo.swap_remove(best);
+            let shortest = dist[j];
+            if col_row[j] == NONE {
+                break (j, shortest);
+            }
+            settled.push(j);
+            let i = col_row[j];
+            let wi = &w[i * width..(i + 1) * width];
+            let base = shortest - T::from(wi[j]) + u[i] + v[j];
+            let ui = u[i];
+            best = 0;
+            for t in 0..todo.len() {
+                let c = todo[t];
+                let d = base + T::from(wi[c]) - ui - v[c];
+                if d < dist[c] {
+                    dist[c] = d;
+                    pred[c] = i;
+                }
+                if dist[c] < dist[todo[best]] {
+                    best = t;
+                }
+            }
+        };
+        // Dual update: settled columns (and the rows on them) move by how much shorter than
+        // the sink's distance they were.
+        for &j in &settled {
+            let delta = shortest - dist[j];
+            v[j] = v[j] - delta;
+            let r = col_row[j];
+            u[r] = u[r] + delta;
+        }
+        u[start] = u[start] + shortest;
+        // Flip the augmenting path back to the starting row.
+        let mut j = sink;
+        loop {
+            let i = pred[j];
+            col_row[j] = i;
+            let prev = row_col[i];
+            row_col[i] = j;
+            if i == start {
+                break;
+            }
+            j = prev;
+        }
+    }
+    row_col
 }
 
 /// Signed integers wide enough for the solver's potentials.
@@ -518,11 +700,14 @@ mod tests {
             let m = random_matrix(rows, cols, levels, seed);
             let (best, count) = brute_force(&m, 1.0);
             let jv = assign_gated(&m, 1.0);
+            let lapjv = assign_gated_lapjv(&m, 1.0);
             let km = assign_gated_kuhn_munkres(&m, 1.0);
             assert_eq!(total(&m, 1.0, &jv), best, "seed {seed}");
+            assert_eq!(total(&m, 1.0, &lapjv), best, "seed {seed}");
             assert_eq!(total(&m, 1.0, &km), best, "seed {seed}");
             if count == 1 {
                 assert_eq!(jv, km, "seed {seed}: unique optimum");
+                assert_eq!(lapjv, km, "seed {seed}: unique optimum");
             }
         }
     }
@@ -537,10 +722,13 @@ mod tests {
             for (levels, same_pairs) in [(4, false), (1 << 40, true)] {
                 let m = random_matrix(rows, cols, levels, seed);
                 let jv = assign_gated(&m, 0.8);
+                let lapjv = assign_gated_lapjv(&m, 0.8);
                 let km = assign_gated_kuhn_munkres(&m, 0.8);
                 assert_eq!(total(&m, 0.8, &jv), total(&m, 0.8, &km), "seed {seed}");
+                assert_eq!(total(&m, 0.8, &lapjv), total(&m, 0.8, &km), "seed {seed}");
                 if same_pairs {
                     assert_eq!(jv, km, "seed {seed}");
+                    assert_eq!(lapjv, km, "seed {seed}");
                 }
             }
         }
@@ -560,8 +748,9 @@ mod tests {
         }
         // A gate so large that the potentials need i128: still the optimum.
         let m = random_matrix(6, 6, 1000, 7);
-        let pairs = assign_gated(&m, 1e11);
-        assert_eq!(total(&m, 1e11, &pairs), brute_force(&m, 1e11).0);
+        let best = brute_force(&m, 1e11).0;
+        assert_eq!(total(&m, 1e11, &assign_gated(&m, 1e11)), best);
+        assert_eq!(total(&m, 1e11, &assign_gated_lapjv(&m, 1e11)), best);
     }
 
     /// Whether `pairs` is a gated matching of `m`: rows and columns used once, every pair
@@ -600,13 +789,16 @@ mod tests {
                 m.set((seed >> 16) as usize % rows, (seed >> 24) as usize % cols, f64::NEG_INFINITY);
             }
             let jv = assign_gated(&m, gate);
+            let lapjv = assign_gated_lapjv(&m, gate);
             let km = assign_gated_kuhn_munkres(&m, gate);
             prop_assert!(is_gated_matching(&m, gate, &jv), "{jv:?}");
+            prop_assert!(is_gated_matching(&m, gate, &lapjv), "{lapjv:?}");
             prop_assert!(is_gated_matching(&m, gate, &km), "{km:?}");
             if !(gate.is_finite() && gate >= 0.0) {
-                prop_assert!(jv.is_empty() && km.is_empty());
+                prop_assert!(jv.is_empty() && lapjv.is_empty() && km.is_empty());
             } else {
                 prop_assert_eq!(total(&m, gate, &jv), total(&m, gate, &km));
+                prop_assert_eq!(total(&m, gate, &lapjv), total(&m, gate, &km));
             }
         }
 
