@@ -185,7 +185,7 @@ pub fn assign_gated_kuhn_munkres(m: &CostMatrix, gate: f64) -> Vec<(usize, usize
 // The trackers' solver: the first-round shortest augmenting path on the explicitly augmented
 // `n × (k + n)` matrix, kept unchanged because among several optimal assignments (exact
 // ties) it picks its own, and the stack's results depend on which (`assign_gated_lapjv`,
-// equally optimal, picks differently in 2 of 88 runs of `bench --suite paper --seeds 2`).
+// equally optimal, picks differently in 2 of 40 runs of `bench --suite paper --seeds 2`).
 
 /// The gated problem as the first-round solver takes it: the reduced rows and columns and
 /// the `n × (k + n)` matrix with one "unmatched" column per row costing the gate.
