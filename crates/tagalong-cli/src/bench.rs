@@ -633,8 +633,11 @@ fn write_report(
         md,
         "\n## Perception and localisation per scenario (mean over runs)\n"
     );
-    let _ = writeln!(md, "| scenario | runs | ATE position | ATE heading | along-track mean (signed) | along-track RMSE | cross-track RMSE | target RMSE while visible | MOTA | MOTP | IDF1 | tracker ID switches (MOT) |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| scenario | runs | ATE position | ATE heading | along-track mean (signed) | along-track RMSE | cross-track RMSE | target RMSE while visible | MOTA | FN / FP / IDSW per GT | MOTP | IDF1 | tracker ID switches (MOT) | ghosts / min |");
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for c in &cats {
         let rs: Vec<&RunMetrics> = runs
             .iter()
@@ -646,7 +649,7 @@ fn write_report(
         };
         let _ = writeln!(
             md,
-            "| {c} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {c} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             rs.len(),
             opt3(f(&|m| Some(m.localization.ate_rmse_m)), " m"),
             opt(f(&|m| Some(m.localization.ate_rmse_deg)), "°"),
@@ -655,15 +658,34 @@ fn write_report(
             opt3(f(&|m| Some(m.localization.track.cross_rmse_m)), " m"),
             opt(f(&|m| m.tracking.target_rmse_visible_m), " m"),
             opt(f(&|m| m.tracking.mota), ""),
+            mot_parts(&rs),
             opt(f(&|m| m.tracking.motp_m), " m"),
             opt(f(&|m| m.tracking.idf1), ""),
             rs.iter().map(|m| m.tracking.mot_id_switches).sum::<usize>(),
+            opt(f(&|m| Some(m.tracking.ghosts_per_min)), ""),
         );
     }
     let _ = writeln!(md, "\n## Plots\n\n![re-acquisition](reacquisition_rate.svg)\n![time to re-acquire](time_to_reacquire_cdf.svg)\n![occlusion durations](occlusion_durations.svg)\n\nEvent trajectories: `events/*.svg`.");
     write(out, "report.md", md.clone())?;
     print!("{md}");
     Ok(())
+}
+
+/// MOTA's parts pooled over runs, each as a fraction of the ground-truth instances:
+/// "FN / FP / IDSW" (so that 1 − their sum is the pooled MOTA).
+fn mot_parts(rs: &[&RunMetrics]) -> String {
+    let sum = |g: &dyn Fn(&RunMetrics) -> usize| rs.iter().map(|m| g(m)).sum::<usize>();
+    let gt = sum(&|m| m.tracking.mot_ground_truth);
+    if gt == 0 {
+        return "–".to_string();
+    }
+    let frac = |n: usize| n as f64 / gt as f64;
+    format!(
+        "{:.3} / {:.3} / {:.3}",
+        frac(sum(&|m| m.tracking.mot_false_negatives)),
+        frac(sum(&|m| m.tracking.mot_false_positives)),
+        frac(sum(&|m| m.tracking.mot_id_switches)),
+    )
 }
 
 /// The non-default flags of this run, for the report's "reproduce" line.

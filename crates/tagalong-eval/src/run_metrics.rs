@@ -108,6 +108,14 @@ pub struct TrackingMetrics {
     pub motp_m: Option<f64>,
     pub idf1: Option<f64>,
     pub mot_id_switches: usize,
+    /// MOTA's parts: ground-truth instances (everyone within LiDAR sight, sampled at 5 Hz),
+    /// misses and false positives (MOTA = 1 − (FN + FP + IDSW) / GT).
+    #[serde(default)]
+    pub mot_ground_truth: usize,
+    #[serde(default)]
+    pub mot_false_negatives: usize,
+    #[serde(default)]
+    pub mot_false_positives: usize,
     /// Ghost person tracks (measured > 1 m from every true person for ≥ 1 s,
     /// [`crate::ghosts`]), per minute and in all.
     #[serde(default)]
@@ -258,6 +266,9 @@ impl RunAccumulator {
                 motp_m: mot.motp.is_finite().then_some(mot.motp),
                 idf1: mot.idf1.is_finite().then_some(mot.idf1),
                 mot_id_switches: mot.id_switches,
+                mot_ground_truth: mot.num_gt,
+                mot_false_negatives: mot.false_negatives,
+                mot_false_positives: mot.false_positives,
                 ghosts_per_min: ghosts.per_minute,
                 ghost_tracks: ghosts.ghost_tracks,
             },

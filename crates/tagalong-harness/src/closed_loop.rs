@@ -463,7 +463,15 @@ pub fn run_scenario_with<B: Brain>(
                 .filter(|&i| lidar_beams_on(&lidar_cfg, &world.grid, &robot, &truth.people, i) >= 3)
                 .map(|i| (truth.people[i].id as u64, truth.people[i].position))
                 .collect();
-            let hyp: Vec<(u64, Point2)> = out.people.iter().map(|p| (p.id, p.position)).collect();
+            // The tracker's claims of who stands where now: the people it sees, not the
+            // coasting memories of people it no longer sees (the ground truth is the people
+            // within LiDAR sight; `fusion.seen_max_coast_s`).
+            let hyp: Vec<(u64, Point2)> = out
+                .people
+                .iter()
+                .filter(|p| out.seen_people.contains(&p.id))
+                .map(|p| (p.id, p.position))
+                .collect();
             acc.mot_frame(tagalong_eval::mot::MotFrame { gt, hyp });
             acc.ghost_frame(tagalong_eval::ghosts::GhostFrame {
                 t: now.secs(),

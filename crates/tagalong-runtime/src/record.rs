@@ -31,6 +31,10 @@ pub struct TickRecord {
     pub goal: PursuitGoal,
     /// Everyone tracked (map frame).
     pub people: Vec<TrackedPerson>,
+    /// Ids of the `people` the LiDAR sees now (`fusion.seen_max_coast_s`); the rest coast on
+    /// their EKF prediction (a memory the planner keeps, not a detection).
+    #[serde(default)]
+    pub seen_people: Vec<u64>,
     /// The predictor's hypotheses (with weights) while the target is lost.
     pub prediction: Option<PredictionRecord>,
     /// The planner's decision, its chosen and sampled trajectories with critic scores.

@@ -363,6 +363,7 @@ impl Stack {
                 .filter(|_| self.pursuing_loss)
                 .map(PredictionRecord::from_prediction),
             people,
+            seen_people: self.perception.seen_people_ids(),
             plan: plan_record,
             rejected_inputs: std::mem::take(&mut self.rejected),
         }

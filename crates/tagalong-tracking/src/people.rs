@@ -42,6 +42,14 @@ pub struct FusionConfig {
     /// Births and deaths of tracks (tentative until a person is evidenced), see
     /// [`crate::lifecycle`].
     pub lifecycle: TrackLifecycleConfig,
+    /// A confirmed track counts as *seen* — the tracker's claim that a person stands there
+    /// now, what it reports to a multi-object tracking evaluation — while its latest LiDAR
+    /// update is at most this old, s. Older tracks coast (the paper's EKF prediction) and stay
+    /// in the planner's people list until the paper's 5 s prune: a memory of someone, not a
+    /// detection (as SORT-style trackers report only recently updated tracks). At or above the
+    /// prune time every confirmed track is seen (the earlier behaviour). Default 0.5 (five
+    /// scans at 10 Hz: a dropped beam or a missed scan does not hide a person).
+    pub seen_max_coast_s: f64,
 }
 
 impl Default for FusionConfig {
@@ -56,6 +64,7 @@ impl Default for FusionConfig {
             track_outside_camera: true,
             truncation_margin_px: 2.0,
             lifecycle: TrackLifecycleConfig::default(),
+            seen_max_coast_s: 0.5,
         }
     }
 }
@@ -529,6 +538,22 @@ impl PeopleTracker {
             .collect()
     }
 
+    /// Ids of the confirmed tracks seen at `now` (LiDAR-updated within
+    /// [`FusionConfig::seen_max_coast_s`]), in id order; the rest of [`Self::people`] coasts.
+    pub fn seen_ids(&self, now: Stamp) -> Vec<u64> {
+        let window = self.config.seen_max_coast_s;
+        self.tracks
+            .iter()
+            .filter(|t| t.confirmed)
+            .filter(|t| {
+                // NaN or negative windows see nothing; an infinite one sees every track.
+                window >= self.ekf.params.prune_after
+                    || t.last_lidar.is_some_and(|l| now.since(l) <= window)
+            })
+            .map(|t| t.id)
+            .collect()
+    }
+
     /// The paper's per-person EKF every track runs (read-only).
     pub fn ekf(&self) -> &PersonEkf {
         &self.ekf
@@ -745,6 +770,33 @@ mod tests {
         assert!(pt.track(tb).unwrap().belief.position().distance(b2) < 0.2);
         assert_eq!(pt.bound_to(1).map(|t| t.id), Some(ta), "ids kept");
         assert_eq!(pt.bound_to(2).map(|t| t.id), Some(tb));
+    }
+
+    #[test]
+    fn a_coasting_track_is_kept_for_the_planner_but_not_reported_as_seen() {
+        // A confirmed person (4 hits), last seen at t = 0, then hidden.
+        let mut pt = tracker();
+        let in_view = |_: Point2| false;
+        for k in -3..=0 {
+            let t = Stamp(k as f64 * 0.1);
+            pt.update(t, &[cluster(Point2::new(2.0, 1.0))], &[], &in_view);
+        }
+        let id = pt.tracks()[0].id;
+        assert_eq!(pt.seen_ids(Stamp(0.0)), vec![id]);
+        // 0.4 s of missed scans: still seen (a dropped scan does not hide a person).
+        for k in 1..=4 {
+            pt.update(Stamp(k as f64 * 0.1), &[], &[], &in_view);
+        }
+        assert_eq!(pt.seen_ids(Stamp(0.4)), vec![id]);
+        // 2 s: coasting — still a person for the planner, no longer seen.
+        pt.predict_to(Stamp(2.0));
+        assert_eq!(pt.people().len(), 1);
+        assert!(pt.seen_ids(Stamp(2.0)).is_empty());
+        // A window at or above the prune time reports every confirmed track (the old output).
+        pt.config.seen_max_coast_s = 5.0;
+        assert_eq!(pt.seen_ids(Stamp(2.0)), vec![id]);
+        pt.config.seen_max_coast_s = f64::NAN;
+        assert!(pt.seen_ids(Stamp(0.0)).is_empty(), "NaN sees nothing");
     }
 
     #[test]

@@ -391,6 +391,14 @@ impl Perception {
         self.people.people()
     }
 
+    /// Ids of the people in [`Self::people`] the LiDAR sees now (updated within
+    /// `fusion.seen_max_coast_s`); the others coast on the paper's EKF until pruned.
+    pub fn seen_people_ids(&self) -> Vec<u64> {
+        self.now
+            .map(|now| self.people.seen_ids(now))
+            .unwrap_or_default()
+    }
+
     /// The LiDAR person tracks with their bookkeeping (birth, bindings), for diagnosis.
     pub fn person_tracks(&self) -> &[crate::people::PersonTrack] {
         self.people.tracks()

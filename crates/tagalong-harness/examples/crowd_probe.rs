@@ -1,0 +1,381 @@
+//! Decompose the LiDAR people tracker's CLEAR-MOT errors and the target's error while
+//! visible, with the truth-following driver (the robot's path the same for every version).
+//!
+//! `cargo run --release -p tagalong-harness --example crowd_probe -- SCENARIOS SEEDS [CONFIG.toml] [--seed-offset N] [--series]`
+//! (SCENARIOS comma-separated, SEEDS a count; predictor `belief`). Per scenario:
+//! - MOTA's parts as fractions of the ground-truth count (everyone with ≥ 3 beams on them,
+//!   sampled at 5 Hz, as the bench does): FN, FP, ID switches;
+//! - every FN classified by what the tracker had near that person: a tentative track
+//!   (≤ 0.5 m), a confirmed track 0.5–1 m away (offset), another visible person within 0.6 m
+//!   (two bodies in one cluster), else nothing, inside or outside the camera's view;
+//! - every FP: on a person the LiDAR does not see (< 3 beams: a coasting track on an occluded
+//!   person), beside a person already matched (a duplicate), 0.5–1 m from a person (offset),
+//!   or a ghost (> 1 m from anyone);
+//! - the target estimate while the target is visible and tracked: RMS distance to the true
+//!   target, and the share of samples where it lies within 0.5 m of another person, nearer to
+//!   them than to the target, plus the RMS over the samples on the target.
+//!
+//! With `--series`, one line per visible sample with the target error above 0.3 m.
+
+use std::collections::BTreeMap;
+use tagalong_core::Point2;
+use tagalong_eval::mot::{self, MotFrame};
+use tagalong_eval::run_metrics::Driver;
+use tagalong_harness::closed_loop::{LoopControl, LoopView};
+use tagalong_harness::{run_scenario_observed, RunOptions};
+use tagalong_prediction::PredictorKind;
+use tagalong_runtime::StackConfig;
+use tagalong_sim::{lidar_beams_on, Scenario, Simulator};
+use tagalong_tracking::target::TargetState;
+
+#[derive(Default)]
+struct Tally {
+    runs: Vec<mot::MotSummary>,
+    /// The same with only the hypotheses measured within 0.5 s.
+    runs_seen: Vec<mot::MotSummary>,
+    fn_class: BTreeMap<&'static str, usize>,
+    fp_class: BTreeMap<&'static str, usize>,
+    /// FP and TP hypotheses by the age of their last LiDAR update.
+    fp_age: BTreeMap<&'static str, usize>,
+    tp_age: BTreeMap<&'static str, usize>,
+    /// ID switches (of the per-frame matching below) by what became of the previous track
+    /// and where the new one came from.
+    sw_class: BTreeMap<String, usize>,
+    gt: usize,
+    tgt_n: usize,
+    tgt_sq: f64,
+    tgt_on_other: usize,
+    tgt_on_target_sq: f64,
+    tgt_on_target_n: usize,
+    tgt_far: usize,
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let scenarios: Vec<String> = args
+        .get(1)
+        .map_or("paper-11", String::as_str)
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2);
+    let config = args.get(3).filter(|a| !a.starts_with("--")).cloned();
+    let offset: u64 = args
+        .iter()
+        .position(|a| a == "--seed-offset")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    let series = args.iter().any(|a| a == "--series");
+    let base: StackConfig = match &config {
+        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
+            .expect("stack configuration"),
+        None => StackConfig::default(),
+    };
+    println!("| scenario | MOTA | FN | FP | IDSW | IDF1 | FN: tentative / offset / merged / none in view / none outside | FP: occluded person / duplicate / offset / ghost | target RMSE visible | on another person | RMSE on target | > 0.5 m, on nobody |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for name in &scenarios {
+        let mut tally = Tally::default();
+        for seed in offset + 1..=offset + seeds {
+            run(name, seed, &base, &mut tally, series);
+        }
+        let g = tally.gt.max(1) as f64;
+        let (fnn, fp, idsw): (usize, usize, usize) = tally.runs.iter().fold((0, 0, 0), |a, m| {
+            (
+                a.0 + m.false_negatives,
+                a.1 + m.false_positives,
+                a.2 + m.id_switches,
+            )
+        });
+        let mota = 1.0 - (fnn + fp + idsw) as f64 / g;
+        let idf1 = tally.runs.iter().map(|m| m.idf1).sum::<f64>() / tally.runs.len() as f64;
+        let c = |m: &BTreeMap<&str, usize>, k: &str| *m.get(k).unwrap_or(&0) as f64 / g;
+        let tn = tally.tgt_n.max(1) as f64;
+        println!(
+            "| {name} | {mota:.2} | {:.3} | {:.3} | {:.3} | {idf1:.2} | {:.3} / {:.3} / {:.3} / {:.3} / {:.3} | {:.3} / {:.3} / {:.3} / {:.3} | {:.2} m | {:.1} % | {:.2} m | {:.1} % |",
+            fnn as f64 / g,
+            fp as f64 / g,
+            idsw as f64 / g,
+            c(&tally.fn_class, "tentative"),
+            c(&tally.fn_class, "offset"),
+            c(&tally.fn_class, "merged"),
+            c(&tally.fn_class, "none-in-view"),
+            c(&tally.fn_class, "none-outside"),
+            c(&tally.fp_class, "occluded"),
+            c(&tally.fp_class, "duplicate"),
+            c(&tally.fp_class, "offset"),
+            c(&tally.fp_class, "ghost"),
+            (tally.tgt_sq / tn).sqrt(),
+            100.0 * tally.tgt_on_other as f64 / tn,
+            (tally.tgt_on_target_sq / tally.tgt_on_target_n.max(1) as f64).sqrt(),
+            100.0 * tally.tgt_far as f64 / tn,
+        );
+        let ages = |m: &BTreeMap<&str, usize>| {
+            m.iter()
+                .map(|(k, n)| format!("{k}: {:.3}", *n as f64 / g))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let (sf, sp, si) = tally.runs_seen.iter().fold((0, 0, 0), |a, m| {
+            (
+                a.0 + m.false_negatives,
+                a.1 + m.false_positives,
+                a.2 + m.id_switches,
+            )
+        });
+        let sidf1 =
+            tally.runs_seen.iter().map(|m| m.idf1).sum::<f64>() / tally.runs_seen.len() as f64;
+        println!(
+            "  {name} seen ≤ 0.5 s only: MOTA {:.2} FN {:.3} FP {:.3} IDSW {:.3} IDF1 {sidf1:.2}",
+            1.0 - (sf + sp + si) as f64 / g,
+            sf as f64 / g,
+            sp as f64 / g,
+            si as f64 / g
+        );
+        for (k, n) in &tally.sw_class {
+            println!("  {name} switch {k}: {n}");
+        }
+        println!("  {name} FP by LiDAR age (per GT): {}", ages(&tally.fp_age));
+        println!("  {name} TP by LiDAR age (per GT): {}", ages(&tally.tp_age));
+    }
+}
+
+fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: bool) {
+    let scenario = Scenario::builtin(name).expect("built-in scenario");
+    let world = scenario.resolve_world().expect("world");
+    let lidar = Simulator::new(&scenario, world.clone(), seed)
+        .expect("sim")
+        .sensors_config()
+        .lidar
+        .clone();
+    let mut opts = RunOptions::new(seed, PredictorKind::Belief);
+    opts.driver = Driver::Truth;
+    opts.stack = StackConfig {
+        predictor: PredictorKind::Belief,
+        ..base.clone()
+    };
+    let cam = base.perception.camera;
+    let mut next_mot = 0.0;
+    let mut frames: Vec<MotFrame<Point2>> = Vec::new();
+    let mut frames_seen: Vec<MotFrame<Point2>> = Vec::new();
+    // Per true person: last matched track id and the time of that match.
+    let mut last_hyp: BTreeMap<u64, (u64, f64)> = BTreeMap::new();
+    let mut observer = |v: LoopView<'_>| {
+        let truth = v.truth;
+        let now = truth.stamp.secs();
+        // The target while visible and tracked (as the bench's `target_rmse_visible_m`).
+        let tracked = matches!(
+            v.tick.target.state,
+            TargetState::Tracking | TargetState::LidarOnly | TargetState::Reacquired
+        );
+        if tracked && truth.target_view.observable {
+            if let (Some(e), Some(tp)) = (&v.tick.target.estimate, truth.target()) {
+                let d = e.position.distance(tp.position);
+                let other = truth
+                    .people
+                    .iter()
+                    .filter(|p| p.id != truth.target_id)
+                    .map(|p| p.position.distance(e.position))
+                    .fold(f64::INFINITY, f64::min);
+                tally.tgt_n += 1;
+                tally.tgt_sq += d * d;
+                if other < d && other <= 0.5 {
+                    tally.tgt_on_other += 1;
+                } else if d <= 0.5 {
+                    tally.tgt_on_target_sq += d * d;
+                    tally.tgt_on_target_n += 1;
+                } else {
+                    tally.tgt_far += 1;
+                }
+                if series && d > 0.3 {
+                    println!(
+                        "  {name} s{seed} t={now:.1} state={:?} d_target={d:.2} d_other={other:.2} pid={:?}",
+                        v.tick.target.state,
+                        v.stack.perception().target_person_id()
+                    );
+                }
+            }
+        }
+        if now + 1e-9 < next_mot {
+            return LoopControl::Continue;
+        }
+        next_mot += 0.2;
+        let robot = truth.robot;
+        let beams: Vec<usize> = (0..truth.people.len())
+            .map(|i| lidar_beams_on(&lidar, &world.grid, &robot, &truth.people, i))
+            .collect();
+        let gt: Vec<(u64, Point2)> = (0..truth.people.len())
+            .filter(|&i| beams[i] >= 3)
+            .map(|i| (truth.people[i].id as u64, truth.people[i].position))
+            .collect();
+        let hyp: Vec<(u64, Point2)> = v.tick.people.iter().map(|p| (p.id, p.position)).collect();
+        // A per-frame matching (≤ 0.5 m) for the classes; the counts come from
+        // `mot::evaluate` over the whole run.
+        let matched = frame_matching(&gt, &hyp, &last_hyp);
+        let tracks = v.stack.perception().person_tracks();
+        for &(gi, hi) in &matched {
+            let (gid, hid) = (gt[gi].0, hyp[hi].0);
+            if let Some(&(old, t_old)) = last_hyp.get(&gid) {
+                if old != hid {
+                    let gap = now - t_old;
+                    let old_state = match tracks.iter().find(|t| t.id == old) {
+                        None => "old pruned",
+                        Some(t) if t.last_lidar.is_some_and(|l| truth.stamp.since(l) <= 0.15) => {
+                            "old measured"
+                        }
+                        Some(_) => "old coasting",
+                    };
+                    let new_age = tracks
+                        .iter()
+                        .find(|t| t.id == hid)
+                        .map_or(f64::NAN, |t| truth.stamp.since(t.born));
+                    let new_from = if new_age <= gap + 0.5 {
+                        "new born in gap"
+                    } else if last_hyp.values().any(|&(h, _)| h == hid) {
+                        "new was another's"
+                    } else {
+                        "new older"
+                    };
+                    let gap_class = if gap <= 0.25 {
+                        "gap 0"
+                    } else if gap <= 2.0 {
+                        "gap ≤2s"
+                    } else {
+                        "gap >2s"
+                    };
+                    *tally
+                        .sw_class
+                        .entry(format!("{old_state} | {new_from} | {gap_class}"))
+                        .or_default() += 1;
+                }
+            }
+            last_hyp.insert(gid, (hid, now));
+        }
+        let tentative: Vec<Point2> = v
+            .stack
+            .perception()
+            .person_tracks()
+            .iter()
+            .filter(|t| !t.confirmed)
+            .map(|t| t.belief.position())
+            .collect();
+        let map_from_cam = robot.map_from_base * cam.base_from_camera_planar();
+        let cam_from_map = map_from_cam.inverse();
+        let in_view = |p: Point2| {
+            let q = cam_from_map * p;
+            q.x > 0.0 && q.angle().abs() <= 0.5 * cam.hfov() && q.norm() <= 15.0
+        };
+        for (gi, (gid, g)) in gt.iter().enumerate() {
+            if matched.iter().any(|&(a, _)| a == gi) {
+                continue;
+            }
+            let near = |pts: &[Point2], r: f64| pts.iter().any(|p| p.distance(*g) <= r);
+            let hyp_points: Vec<Point2> = hyp.iter().map(|h| h.1).collect();
+            let class = if near(&tentative, 0.5) {
+                "tentative"
+            } else if near(&hyp_points, 1.0) {
+                "offset"
+            } else if gt
+                .iter()
+                .any(|(oid, o)| oid != gid && o.distance(*g) <= 0.6)
+            {
+                "merged"
+            } else if in_view(*g) {
+                "none-in-view"
+            } else {
+                "none-outside"
+            };
+            *tally.fn_class.entry(class).or_default() += 1;
+        }
+        let age_of = |id: u64| {
+            let tr = v
+                .stack
+                .perception()
+                .person_tracks()
+                .iter()
+                .find(|t| t.id == id);
+            let age = tr
+                .and_then(|t| t.last_lidar)
+                .map_or(f64::INFINITY, |l| truth.stamp.since(l));
+            match age {
+                a if a <= 0.15 => "a<=0.15s",
+                a if a <= 0.5 => "b<=0.5s",
+                a if a <= 1.0 => "c<=1s",
+                a if a <= 2.0 => "d<=2s",
+                _ => "e>2s",
+            }
+        };
+        for (hi, (hid, h)) in hyp.iter().enumerate() {
+            if matched.iter().any(|&(_, b)| b == hi) {
+                *tally.tp_age.entry(age_of(*hid)).or_default() += 1;
+                continue;
+            }
+            *tally.fp_age.entry(age_of(*hid)).or_default() += 1;
+            let nearest = (0..truth.people.len())
+                .map(|i| (i, truth.people[i].position.distance(*h)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let class = match nearest {
+                Some((i, d)) if d <= 0.5 && beams[i] < 3 => "occluded",
+                Some((_, d)) if d <= 0.5 => "duplicate",
+                Some((_, d)) if d <= 1.0 => "offset",
+                _ => "ghost",
+            };
+            *tally.fp_class.entry(class).or_default() += 1;
+        }
+        tally.gt += gt.len();
+        let seen: Vec<(u64, Point2)> = hyp
+            .iter()
+            .copied()
+            .filter(|(id, _)| {
+                v.stack
+                    .perception()
+                    .person_tracks()
+                    .iter()
+                    .find(|t| t.id == *id)
+                    .and_then(|t| t.last_lidar)
+                    .is_some_and(|l| truth.stamp.since(l) <= 0.5)
+            })
+            .collect();
+        frames_seen.push(MotFrame {
+            gt: gt.clone(),
+            hyp: seen,
+        });
+        frames.push(MotFrame { gt, hyp });
+        LoopControl::Continue
+    };
+    run_scenario_observed(&scenario, &opts, &mut |_| {}, &mut observer).expect("run");
+    tally.runs.push(mot::evaluate(&frames, mot::euclidean, 0.5));
+    tally
+        .runs_seen
+        .push(mot::evaluate(&frames_seen, mot::euclidean, 0.5));
+}
+
+/// One frame's matching within 0.5 m (for classification only): last correspondences that
+/// still hold first (as CLEAR-MOT keeps them), then greedy nearest.
+fn frame_matching(
+    gt: &[(u64, Point2)],
+    hyp: &[(u64, Point2)],
+    last: &BTreeMap<u64, (u64, f64)>,
+) -> Vec<(usize, usize)> {
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, g) in gt.iter().enumerate() {
+        for (j, h) in hyp.iter().enumerate() {
+            let d = g.1.distance(h.1);
+            if d <= 0.5 {
+                let kept = last.get(&g.0).is_some_and(|&(hid, _)| hid == h.0);
+                pairs.push((if kept { -1.0 } else { d }, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (mut gu, mut hu) = (vec![false; gt.len()], vec![false; hyp.len()]);
+    let mut out = Vec::new();
+    for (_, i, j) in pairs {
+        if !gu[i] && !hu[j] {
+            gu[i] = true;
+            hu[j] = true;
+            out.push((i, j));
+        }
+    }
+    out
+}
