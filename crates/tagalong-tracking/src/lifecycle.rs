@@ -58,6 +58,14 @@ pub struct TrackLifecycleConfig {
     pub confirmed_first: bool,
     pub recovery_speed: f64,
     pub recovery_max_distance: f64,
+    /// Run the recovery before the tentative tracks are associated (a hypothesis born on a
+    /// person's return must not keep the cluster their coasting track could take). Default
+    /// false (the session-4 order: confirmed, tentative, recovery).
+    pub recovery_first: bool,
+    /// In the recovery, another image id on the cluster refuses it only while the track's own
+    /// image track has a seed in this scan (the camera sees its person elsewhere); false:
+    /// any other id refuses (the session-4 rule). Default false.
+    pub recovery_id_conflict_needs_own_seed: bool,
 }
 
 impl Default for TrackLifecycleConfig {
@@ -73,6 +81,8 @@ impl Default for TrackLifecycleConfig {
             confirmed_first: true,
             recovery_speed: 1.5,
             recovery_max_distance: 2.0,
+            recovery_first: false,
+            recovery_id_conflict_needs_own_seed: false,
         }
     }
 }

@@ -368,6 +368,71 @@ impl PeopleTracker {
                 .into_iter()
                 .map(|(r, c)| (first_rows[r], c)),
         );
+        // Observation-centric recovery (after OC-SORT): a confirmed track that has coasted
+        // past its gate takes an evidenced cluster still left near where it was last seen,
+        // within the distance a person walks in the gap — the person came back out of an
+        // occlusion, and is not a new person. With `recovery_first` it runs before the
+        // tentative tracks take what the confirmed ones left (a hypothesis born on the
+        // person's return would otherwise keep the cluster and start a second identity).
+        let seeded_now: Vec<u64> = cluster_seed.iter().flatten().copied().collect();
+        let recover = |pairs: &mut Vec<(usize, usize)>| {
+            if !(gated && lc.recovery_max_distance > 0.0) {
+                return;
+            }
+            let mut used = vec![false; people.len()];
+            let mut matched = vec![false; self.tracks.len()];
+            for &(t, c) in pairs.iter() {
+                used[c] = true;
+                matched[t] = true;
+            }
+            let rows: Vec<usize> = (0..self.tracks.len())
+                .filter(|&t| {
+                    let tr = &self.tracks[t];
+                    !matched[t]
+                        && tr.confirmed
+                        && tr.last_z.is_some()
+                        && tr
+                            .last_lidar
+                            .is_some_and(|l| stamp.since(l) >= lc.recovery_min_gap)
+                })
+                .collect();
+            let cols: Vec<usize> = (0..people.len())
+                .filter(|&c| !used[c] && evidence[c])
+                .collect();
+            if rows.is_empty() || cols.is_empty() {
+                return;
+            }
+            let m3 = CostMatrix::from_fn(rows.len(), cols.len(), |r, c| {
+                let tr = &self.tracks[rows[r]];
+                let (ci, z) = (cols[c], people[cols[c]].centre);
+                if let (Some(a), Some(b)) = (tr.image_track_id, cluster_seed[ci]) {
+                    // Another image id on the cluster refuses it — unless the camera does not
+                    // see the track's own image track now (`recovery_id_conflict_needs_own_seed`): after
+                    // an occlusion the image tracker often starts a new id for the same person.
+                    let own_seen =
+                        !lc.recovery_id_conflict_needs_own_seed || seeded_now.contains(&a);
+                    if a != b && own_seen {
+                        return f64::INFINITY;
+                    }
+                }
+                let gap = tr.last_lidar.map_or(0.0, |l| stamp.since(l));
+                let reach = (lc.recovery_speed * gap).min(lc.recovery_max_distance);
+                let d = tr.last_z.map_or(f64::INFINITY, |p| p.distance(z));
+                if d <= reach {
+                    d
+                } else {
+                    f64::INFINITY
+                }
+            });
+            pairs.extend(
+                assign_gated(&m3, lc.recovery_max_distance)
+                    .into_iter()
+                    .map(|(r, c)| (rows[r], cols[c])),
+            );
+        };
+        if lc.recovery_first {
+            recover(&mut pairs);
+        }
         let mut cluster_used = vec![false; people.len()];
         for &(_, c) in &pairs {
             cluster_used[c] = true;
@@ -383,60 +448,8 @@ impl PeopleTracker {
                     .map(|(r, c)| (second_rows[r], cols[c])),
             );
         }
-        // Observation-centric recovery (after OC-SORT): a confirmed track that has coasted
-        // past its gate takes an evidenced cluster still left near where it was last seen,
-        // within the distance a person walks in the gap — the person came back out of an
-        // occlusion, and is not a new person.
-        if gated && lc.recovery_max_distance > 0.0 {
-            for &(t, c) in &pairs {
-                cluster_used[c] = true;
-                let _ = t;
-            }
-            let matched: Vec<bool> = {
-                let mut m = vec![false; self.tracks.len()];
-                for &(t, _) in &pairs {
-                    m[t] = true;
-                }
-                m
-            };
-            let rows: Vec<usize> = (0..self.tracks.len())
-                .filter(|&t| {
-                    let tr = &self.tracks[t];
-                    !matched[t]
-                        && tr.confirmed
-                        && tr.last_z.is_some()
-                        && tr
-                            .last_lidar
-                            .is_some_and(|l| stamp.since(l) >= lc.recovery_min_gap)
-                })
-                .collect();
-            let cols: Vec<usize> = (0..people.len())
-                .filter(|&c| !cluster_used[c] && evidence[c])
-                .collect();
-            if !rows.is_empty() && !cols.is_empty() {
-                let m3 = CostMatrix::from_fn(rows.len(), cols.len(), |r, c| {
-                    let tr = &self.tracks[rows[r]];
-                    let (ci, z) = (cols[c], people[cols[c]].centre);
-                    if let (Some(a), Some(b)) = (tr.image_track_id, cluster_seed[ci]) {
-                        if a != b {
-                            return f64::INFINITY;
-                        }
-                    }
-                    let gap = tr.last_lidar.map_or(0.0, |l| stamp.since(l));
-                    let reach = (lc.recovery_speed * gap).min(lc.recovery_max_distance);
-                    let d = tr.last_z.map_or(f64::INFINITY, |p| p.distance(z));
-                    if d <= reach {
-                        d
-                    } else {
-                        f64::INFINITY
-                    }
-                });
-                pairs.extend(
-                    assign_gated(&m3, lc.recovery_max_distance)
-                        .into_iter()
-                        .map(|(r, c)| (rows[r], cols[c])),
-                );
-            }
+        if !lc.recovery_first {
+            recover(&mut pairs);
         }
         for t in &mut self.tracks {
             t.measured = false;
@@ -770,6 +783,56 @@ mod tests {
         assert!(pt.track(tb).unwrap().belief.position().distance(b2) < 0.2);
         assert_eq!(pt.bound_to(1).map(|t| t.id), Some(ta), "ids kept");
         assert_eq!(pt.bound_to(2).map(|t| t.id), Some(tb));
+    }
+
+    #[test]
+    fn a_person_back_under_a_new_image_id_is_recovered_only_with_the_switch() {
+        // A confirmed person bound to image track 1, standing at the origin, hidden for 1 s,
+        // back 1.4 m away (beyond the 1 m gate, within the 1.5 m/s recovery reach) under a
+        // new image id 2 while image track 1 has no seed.
+        let run = |switch: bool| {
+            let mut pt = tracker();
+            pt.config.lifecycle.recovery_id_conflict_needs_own_seed = switch;
+            let in_view = |_: Point2| true;
+            let seed = |id: u64, p: Point2, t: f64| Seed {
+                image_track_id: id,
+                position: p,
+                stamp: Stamp(t),
+            };
+            for k in 0..5 {
+                let t = k as f64 * 0.1;
+                pt.update(
+                    Stamp(t),
+                    &[cluster(Point2::ZERO)],
+                    &[seed(1, Point2::ZERO, t)],
+                    &in_view,
+                );
+            }
+            let id = pt.bound_to(1).expect("bound").id;
+            for k in 5..14 {
+                pt.update(Stamp(k as f64 * 0.1), &[], &[], &in_view);
+            }
+            let back = Point2::new(1.4, 0.0);
+            pt.update(
+                Stamp(1.4),
+                &[cluster(back)],
+                &[seed(2, back, 1.4)],
+                &in_view,
+            );
+            (id, pt)
+        };
+        let (id, pt) = run(true);
+        assert_eq!(pt.tracks().len(), 1, "no second identity");
+        assert!(
+            pt.track(id).unwrap().measured,
+            "the coasting track took its person back"
+        );
+        let (id, pt) = run(false);
+        assert!(
+            !pt.track(id).unwrap().measured,
+            "the session-4 rule refuses another id"
+        );
+        assert_eq!(pt.tracks().len(), 2);
     }
 
     #[test]
