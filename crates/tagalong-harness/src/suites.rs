@@ -24,11 +24,12 @@ pub struct Case {
 }
 
 /// Seeds a suite runs by default: `paper` 24 (≥ 240 scored events of 1–7 s per predictor),
-/// `generated` 120 buildings (≥ 300 scored events per predictor), `warehouse` 48; anything
+/// `generated` 150 buildings (≈ 2.2 scored events per building and predictor were measured on
+/// buildings 1–24, so ≈ 330 ≥ 300), `warehouse` 48; anything
 /// else 24.
 pub fn default_seeds(suite: &str) -> u64 {
     match suite {
-        "generated" => 120,
+        "generated" => 150,
         "warehouse" => 48,
         _ => 24,
     }
