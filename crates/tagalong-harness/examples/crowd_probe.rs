@@ -28,6 +28,9 @@ use tagalong_runtime::StackConfig;
 use tagalong_sim::{lidar_beams_on, Scenario, Simulator};
 use tagalong_tracking::target::TargetState;
 
+mod common;
+use common::ProbeArgs;
+
 #[derive(Default)]
 struct Tally {
     runs: Vec<mot::MotSummary>,
@@ -52,20 +55,8 @@ struct Tally {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let scenarios: Vec<String> = args
-        .get(1)
-        .map_or("paper-11", String::as_str)
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2);
+    let probe = ProbeArgs::parse(&args, "paper-11");
     let config = args.get(3).filter(|a| !a.starts_with("--")).cloned();
-    let offset: u64 = args
-        .iter()
-        .position(|a| a == "--seed-offset")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
     let series = args.iter().any(|a| a == "--series");
     let base: StackConfig = match &config {
         Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
@@ -74,9 +65,9 @@ fn main() {
     };
     println!("| scenario | MOTA | FN | FP | IDSW | IDF1 | FN: tentative / offset / merged / none in view / none outside | FP: occluded person / duplicate / offset / ghost | target RMSE visible | on another person | RMSE on target | > 0.5 m, on nobody |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for name in &scenarios {
+    for name in &probe.scenarios {
         let mut tally = Tally::default();
-        for seed in offset + 1..=offset + seeds {
+        for seed in probe.seed_range() {
             run(name, seed, &base, &mut tally, series);
         }
         let g = tally.gt.max(1) as f64;

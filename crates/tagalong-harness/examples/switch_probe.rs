@@ -19,6 +19,9 @@ use tagalong_runtime::{Input, Stack, StackConfig};
 use tagalong_sim::{Scenario, Simulator};
 use tagalong_tracking::target::TargetState;
 
+mod common;
+use common::ProbeArgs;
+
 #[derive(Debug, Clone)]
 struct Sample {
     t: f64,
@@ -47,29 +50,17 @@ fn tracked(s: TargetState) -> bool {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let scenarios: Vec<String> = args
-        .get(1)
-        .map_or("paper-7", String::as_str)
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(2);
+    let probe = ProbeArgs::parse(&args, "paper-7");
     let pred = args
         .get(3)
         .and_then(|s| s.parse().ok())
         .unwrap_or(tagalong_prediction::PredictorKind::Map);
     let config = args.get(4).filter(|a| !a.starts_with("--")).cloned();
-    let offset: u64 = args
-        .iter()
-        .position(|a| a == "--seed-offset")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
     let verbose = args.iter().any(|a| a == "--verbose");
     let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
     let mut minutes = 0.0;
-    for name in &scenarios {
-        for seed in offset + 1..=offset + seeds {
+    for name in &probe.scenarios {
+        for seed in probe.seed_range() {
             let (m, classes) = run(name, seed, pred, config.as_deref(), verbose);
             minutes += m;
             for c in classes {
