@@ -36,6 +36,14 @@ struct Tally {
     runs: Vec<mot::MotSummary>,
     /// The same with only the hypotheses measured within 0.5 s.
     runs_seen: Vec<mot::MotSummary>,
+    /// IDF1 of the seen hypotheses under oracle relabellings (how much of the IDF1 loss each
+    /// cause explains): a new track takes the id of its person's previous track when that
+    /// one was pruned (`prune`); also when it still coasted (`prune+dup`); every matched
+    /// hypothesis carries its person's id (`perfect`: the detection-limited bound).
+    oracle_idf1: BTreeMap<&'static str, Vec<f64>>,
+    /// Identity-layer links (`perception.identity`): right (both ids last matched to the same
+    /// person), wrong, unscored (one side never matched).
+    links: [usize; 3],
     fn_class: BTreeMap<&'static str, usize>,
     fp_class: BTreeMap<&'static str, usize>,
     /// FP and TP hypotheses by the age of their last LiDAR update.
@@ -123,6 +131,16 @@ fn main() {
             sp as f64 / g,
             si as f64 / g
         );
+        for (k, v) in &tally.oracle_idf1 {
+            println!(
+                "  {name} oracle IDF1 {k}: {:.2}",
+                v.iter().sum::<f64>() / v.len().max(1) as f64
+            );
+        }
+        println!(
+            "  {name} identity links right / wrong / unscored: {} / {} / {}",
+            tally.links[0], tally.links[1], tally.links[2]
+        );
         for (k, n) in &tally.sw_class {
             println!("  {name} switch {k}: {n}");
         }
@@ -151,6 +169,17 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
     let mut frames_seen: Vec<MotFrame<Point2>> = Vec::new();
     // Per true person: last matched track id and the time of that match.
     let mut last_hyp: BTreeMap<u64, (u64, f64)> = BTreeMap::new();
+    // Oracle relabellings (see `Tally::oracle_idf1`): hypothesis id → canonical id.
+    let mut canon_prune: BTreeMap<u64, u64> = BTreeMap::new();
+    let mut canon_dup: BTreeMap<u64, u64> = BTreeMap::new();
+    let mut ever_matched: std::collections::BTreeSet<u64> = Default::default();
+    let mut frames_oracle: [Vec<MotFrame<Point2>>; 3] = Default::default();
+    // Per hypothesis: frames matched to each person (the `track-majority` oracle) and the
+    // person it was last matched to.
+    let mut hyp_gt: BTreeMap<u64, BTreeMap<u64, usize>> = BTreeMap::new();
+    let mut last_gt: BTreeMap<u64, u64> = BTreeMap::new();
+    let mut links_seen = 0usize;
+    let mut link_tally = [0usize; 3];
     let mut observer = |v: LoopView<'_>| {
         let truth = v.truth;
         let now = truth.stamp.secs();
@@ -204,8 +233,34 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
         // `mot::evaluate` over the whole run.
         let matched = frame_matching(&gt, &hyp, &last_hyp);
         let tracks = v.stack.perception().person_tracks();
+        let links = v.stack.perception().identity().links();
+        for l in &links[links_seen..] {
+            match (last_gt.get(&l.from), last_gt.get(&l.to)) {
+                (Some(a), Some(b)) if a == b => link_tally[0] += 1,
+                (Some(_), Some(_)) => link_tally[1] += 1,
+                _ => link_tally[2] += 1,
+            }
+        }
+        links_seen = links.len();
         for &(gi, hi) in &matched {
+            *hyp_gt
+                .entry(hyp[hi].0)
+                .or_default()
+                .entry(gt[gi].0)
+                .or_default() += 1;
+            last_gt.insert(hyp[hi].0, gt[gi].0);
             let (gid, hid) = (gt[gi].0, hyp[hi].0);
+            if ever_matched.insert(hid) {
+                if let Some(&(old, _)) = last_hyp.get(&gid) {
+                    let pruned = !tracks.iter().any(|t| t.id == old);
+                    let c = *canon_dup.get(&old).unwrap_or(&old);
+                    canon_dup.insert(hid, c);
+                    if pruned {
+                        let c = *canon_prune.get(&old).unwrap_or(&old);
+                        canon_prune.insert(hid, c);
+                    }
+                }
+            }
             if let Some(&(old, t_old)) = last_hyp.get(&gid) {
                 if old != hid {
                     let gap = now - t_old;
@@ -327,6 +382,30 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
                     .is_some_and(|l| truth.stamp.since(l) <= 0.5)
             })
             .collect();
+        let relabel = |m: &BTreeMap<u64, u64>| -> Vec<(u64, Point2)> {
+            seen.iter()
+                .map(|&(id, p)| (*m.get(&id).unwrap_or(&id), p))
+                .collect()
+        };
+        let perfect: Vec<(u64, Point2)> = seen
+            .iter()
+            .map(|&(id, p)| {
+                let g = matched
+                    .iter()
+                    .find(|&&(_, hi)| hyp[hi].0 == id)
+                    .map(|&(gi, _)| gt[gi].0 + (1 << 40));
+                (g.unwrap_or(id), p)
+            })
+            .collect();
+        for (k, h) in [relabel(&canon_prune), relabel(&canon_dup), perfect]
+            .into_iter()
+            .enumerate()
+        {
+            frames_oracle[k].push(MotFrame {
+                gt: gt.clone(),
+                hyp: h,
+            });
+        }
         frames_seen.push(MotFrame {
             gt: gt.clone(),
             hyp: seen,
@@ -339,6 +418,16 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
     tally
         .runs_seen
         .push(mot::evaluate(&frames_seen, mot::euclidean, 0.5));
+    for (k, f) in ["prune", "prune+dup", "perfect"]
+        .into_iter()
+        .zip(&frames_oracle)
+    {
+        tally
+            .oracle_idf1
+            .entry(k)
+            .or_default()
+            .push(mot::evaluate(f, mot::euclidean, 0.5).idf1);
+    }
 }
 
 /// One frame's matching within 0.5 m (for classification only): last correspondences that

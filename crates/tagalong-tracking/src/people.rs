@@ -197,6 +197,27 @@ impl PeopleTracker {
         }
     }
 
+    /// Give track `from` the id `to` (the identity layer's link, [`crate::identity`]). Refused
+    /// (false) when `from` is unknown or `to` is taken.
+    pub fn rename(&mut self, from: u64, to: u64) -> bool {
+        if from == to || self.tracks.iter().any(|t| t.id == to) {
+            return false;
+        }
+        match self.track_mut(from) {
+            Some(t) => {
+                t.id = to;
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Remove track `id` (a duplicate the identity layer merged), returning it.
+    pub fn remove(&mut self, id: u64) -> Option<PersonTrack> {
+        let i = self.tracks.iter().position(|t| t.id == id)?;
+        Some(self.tracks.remove(i))
+    }
+
     /// Start a track from the camera alone (no LiDAR yet) with the reset covariance.
     pub fn spawn_from_camera(
         &mut self,

@@ -6,6 +6,7 @@
 use crate::clustering::{Clusterer, ClusteringConfig};
 use crate::deepsort::{DeepSort, DeepSortConfig};
 use crate::homography::GroundHomography;
+use crate::identity::{IdentityConfig, IdentityLayer};
 use crate::people::{FusionConfig, PeopleTracker, Seed};
 use crate::person_ekf::{PersonEkf, PersonEkfConfig};
 use crate::tagging::{check_tag, track_at_pixel, track_near_point, ImageTrackView, TagError};
@@ -25,6 +26,9 @@ pub struct PerceptionConfig {
     pub clustering: ClusteringConfig,
     pub ekf: PersonEkfConfig,
     pub target: TargetConfig,
+    /// Persistent identities around the people tracker (re-identification across the
+    /// paper's prune, duplicate merging), [`crate::identity`]. Off by default.
+    pub identity: IdentityConfig,
     /// The stack's camera calibration (the homography is built from it unless
     /// [`Perception::with_homography`] supplies a calibrated matrix).
     pub camera: CameraIntrinsics,
@@ -38,6 +42,7 @@ pub struct Perception {
     deepsort: DeepSort,
     clusterer: Clusterer,
     people: PeopleTracker,
+    identity: IdentityLayer,
     target: TargetTracker,
     views: Vec<ImageTrackView>,
     seeds: Vec<FrameSeed>,
@@ -65,6 +70,7 @@ impl Perception {
             deepsort: DeepSort::new(cfg.deepsort.clone()),
             clusterer: Clusterer::new(cfg.clustering.clone()),
             people: PeopleTracker::new(ekf, cfg.fusion.clone()),
+            identity: IdentityLayer::new(cfg.identity.clone()),
             target: TargetTracker::new(cfg.target.clone()),
             homography,
             cfg,
@@ -115,6 +121,7 @@ impl Perception {
         self.advance_now(stamp);
         // Project: every confirmed track matched in this frame gives a floor seed.
         self.project_seeds(frame, map_from_base_at_capture);
+        self.feed_identity_galleries(frame);
         // Bind: the target keeps, lets go of or re-acquires its image track and LiDAR track.
         let (seeds, people) = (&self.seeds, &mut self.people);
         self.target
@@ -168,6 +175,33 @@ impl Perception {
                 detection,
                 reliable,
             });
+        }
+    }
+
+    /// The identity layer's galleries: each LiDAR person bound to an image track matched in
+    /// this frame gets that detection's embedding, when the image track's seed lies within
+    /// `identity.feature_max_offset_m` of the person.
+    fn feed_identity_galleries(&mut self, frame: &DetectionFrame) {
+        if !self.cfg.identity.enabled {
+            return;
+        }
+        let max_offset = self.cfg.identity.feature_max_offset_m;
+        for s in &self.seeds {
+            let Some(person) = self.people.bound_to(s.seed.image_track_id) else {
+                continue;
+            };
+            if !s.reliable || person.belief.position().distance(s.seed.position) > max_offset {
+                continue;
+            }
+            let Some(f) = frame
+                .detections
+                .get(s.detection)
+                .and_then(crate::deepsort::unit_embedding)
+            else {
+                continue;
+            };
+            let id = person.id;
+            self.identity.observe_feature(id, &f);
         }
     }
 
@@ -253,6 +287,10 @@ impl Perception {
             self.cfg.fusion.max_seed_range,
         );
         self.people.update(stamp, &clusters, &seeds, &in_view);
+        // Identities: pruned people go dormant, new tracks may take a dormant id (never the
+        // target's own track: its re-acquisition is the target tracker's).
+        let exclude: Vec<u64> = self.target.person_id().into_iter().collect();
+        self.identity.step(stamp, &mut self.people, &exclude);
         // The target follows its LiDAR track.
         self.target.follow_people(&self.people);
         self.target.refresh(self.now.unwrap_or(stamp));
@@ -402,6 +440,11 @@ impl Perception {
     /// The LiDAR person tracks with their bookkeeping (birth, bindings), for diagnosis.
     pub fn person_tracks(&self) -> &[crate::people::PersonTrack] {
         self.people.tracks()
+    }
+
+    /// The identity layer (links made, dormant identities), for diagnosis.
+    pub fn identity(&self) -> &IdentityLayer {
+        &self.identity
     }
 
     /// The LiDAR track currently carrying the target, if any.
