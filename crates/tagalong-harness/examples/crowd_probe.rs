@@ -418,6 +418,35 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
     tally
         .runs_seen
         .push(mot::evaluate(&frames_seen, mot::euclidean, 0.5));
+    for (k, n) in link_tally.into_iter().enumerate() {
+        tally.links[k] += n;
+    }
+    // Every track relabelled by the person it was matched to most: the IDF1 left when the
+    // fragments are joined perfectly and only the tracks that wander between people remain.
+    let majority: BTreeMap<u64, u64> = hyp_gt
+        .iter()
+        .filter_map(|(h, m)| {
+            m.iter()
+                .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                .map(|(g, _)| (*h, *g + (1 << 40)))
+        })
+        .collect();
+    let joined: Vec<MotFrame<Point2>> = frames_seen
+        .iter()
+        .map(|f| MotFrame {
+            gt: f.gt.clone(),
+            hyp: f
+                .hyp
+                .iter()
+                .map(|&(id, p)| (*majority.get(&id).unwrap_or(&id), p))
+                .collect(),
+        })
+        .collect();
+    tally
+        .oracle_idf1
+        .entry("track-majority")
+        .or_default()
+        .push(mot::evaluate(&joined, mot::euclidean, 0.5).idf1);
     for (k, f) in ["prune", "prune+dup", "perfect"]
         .into_iter()
         .zip(&frames_oracle)
