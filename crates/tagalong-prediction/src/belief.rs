@@ -26,9 +26,9 @@
 
 use crate::baseline::{advance, elapsed, mixture_prior, sigma0};
 use crate::cells::{retime, CellBelief};
-use crate::config::{BeliefFilter, PredictionConfig};
+use crate::config::{BeliefFilter, PredictionConfig, PursuitBranch, PursuitTiming};
 use crate::index::LaneIndex;
-use crate::lanes::{map_candidates, Candidate};
+use crate::lanes::{map_candidates, timing_speed, Candidate};
 use crate::lookout::{self, View};
 use crate::predictor::{
     Hypothesis, HypothesisStatus, LostTarget, Observation, Prediction, Predictor, PursuitMode,
@@ -54,6 +54,10 @@ pub struct BeliefPredictor {
     viewpoint: Option<Point2>,
     /// The hypothesis whose path is pursued (kept until another clearly outweighs it).
     pursued: Option<usize>,
+    /// Per hypothesis, the `map` predictor's ranking key: (flagged by the occlusion rule,
+    /// walked against the lost heading, total turn in rad); `belief_pursuit.branch =
+    /// "committed"` starts from the smallest.
+    rank: Vec<(bool, bool, f64)>,
     /// The cell filter (`belief.filter = "cells"`); `None` with the branch rule.
     cells: Option<CellBelief>,
     /// The branch the lookout pursuit chose, and when it last scored the plans.
@@ -78,6 +82,7 @@ impl BeliefPredictor {
             index: None,
             viewpoint: None,
             pursued: None,
+            rank: Vec::new(),
             cells: None,
             lookout_branch: None,
             lookout_at: None,
@@ -240,26 +245,14 @@ impl BeliefPredictor {
             .filter(|&i| self.hypotheses[i].weight >= 1e-3)
             .take(vc.max_scored_hypotheses.max(1))
             .collect();
-        let Some(&top) = order.first() else {
+        let Some(top) = self.pursued_branch(&order) else {
             return PursuitGoal::Hold;
-        };
-        // Hysteresis: keep pursuing the same branch until another outweighs it by
-        // `switch_ratio` (switching branches back and forth leaves the robot on neither).
-        let top = match self.pursued {
-            Some(p)
-                if p < self.hypotheses.len()
-                    && self.hypotheses[p].weight * vc.switch_ratio.max(1.0)
-                        >= self.hypotheses[top].weight =>
-            {
-                p
-            }
-            _ => top,
         };
         self.pursued = Some(top);
         if !vc.enabled {
             self.viewpoint = None;
             return PursuitGoal::Path {
-                points: self.hypotheses[top].points.clone(),
+                points: self.pursuit_points(top),
             };
         }
         let speed = vc.robot_speed_mps.max(0.05);
@@ -319,10 +312,69 @@ impl BeliefPredictor {
             _ => {
                 self.viewpoint = None;
                 PursuitGoal::Path {
-                    points: self.hypotheses[top].points.clone(),
+                    points: self.pursuit_points(top),
                 }
             }
         }
+    }
+
+    /// The branch path pursuit follows (`belief_pursuit.branch`), given the hypotheses by
+    /// weight, heaviest first. `None` without hypotheses.
+    fn pursued_branch(&self, order: &[usize]) -> Option<usize> {
+        let &top = order.first()?;
+        let n = self.hypotheses.len();
+        let current = self.pursued.filter(|&p| p < n);
+        let pc = &self.cfg.belief_pursuit;
+        Some(match pc.branch {
+            // Hysteresis: keep pursuing the same branch until another outweighs it by
+            // `switch_ratio` (switching branches back and forth leaves the robot on neither).
+            PursuitBranch::Heaviest => match current {
+                Some(p)
+                    if self.hypotheses[p].weight * self.cfg.viewpoint.switch_ratio.max(1.0)
+                        >= self.hypotheses[top].weight =>
+                {
+                    p
+                }
+                _ => top,
+            },
+            PursuitBranch::Committed => match current {
+                Some(p) if self.hypotheses[p].weight >= pc.abandon_weight => p,
+                Some(_) => top,
+                None => self.map_rule().unwrap_or(top),
+            },
+        })
+    }
+
+    /// The `map` predictor's choice among the branches (see [`Self::rank`]); `None` when no
+    /// hypothesis follows lanes.
+    fn map_rule(&self) -> Option<usize> {
+        (0..self.hypotheses.len())
+            .filter(|&i| !self.hypotheses[i].lanes.is_empty() && i < self.rank.len())
+            .min_by(|&a, &b| {
+                let (ra, rb) = (self.rank[a], self.rank[b]);
+                ra.0.cmp(&rb.0)
+                    .then(ra.1.cmp(&rb.1))
+                    .then(ra.2.total_cmp(&rb.2))
+                    .then(a.cmp(&b))
+            })
+    }
+
+    /// Branch `i`'s path as handed to the planner, timed by `belief_pursuit.timing`.
+    fn pursuit_points(&self, i: usize) -> Vec<TimedPoint> {
+        let h = &self.hypotheses[i];
+        let Some(lost) = self.lost else {
+            return h.points.clone();
+        };
+        let nominal = timing_speed(lost.speed, &self.cfg.lanes);
+        let cell_mean = self.cells.as_ref().and_then(|c| c.mean_speed(i));
+        let speed = match self.cfg.belief_pursuit.timing {
+            PursuitTiming::CellMean => return h.points.clone(),
+            PursuitTiming::Nominal => nominal,
+            PursuitTiming::Lead => cell_mean.map_or(nominal, |v| v.max(nominal)),
+        };
+        let mut h = h.clone();
+        retime(&mut h, lost.stamp, speed);
+        h.points
     }
 
     /// Step 3 with `lookout.enabled` (and the cell filter): pursue the branch whose plan sees
@@ -471,13 +523,17 @@ impl Predictor for BeliefPredictor {
             0.0
         };
         let outside = b.outside_prior.clamp(0.0, 1.0);
+        self.rank.clear();
         for (c, w) in cands.into_iter().zip(raw) {
+            self.rank
+                .push((c.in_sight_straight, c.heading_cos < 0.0, c.total_turn));
             self.mass.push(w * (1.0 - stop) * (1.0 - outside));
             self.flagged.push(c.in_sight_straight);
             self.nodes.push(c.nodes);
             self.hypotheses.push(c.hypothesis);
         }
         if stop > 0.0 {
+            self.rank.push((true, true, f64::INFINITY));
             self.mass.push(stop * (1.0 - outside));
             self.flagged.push(false);
             self.nodes.push(Vec::new());

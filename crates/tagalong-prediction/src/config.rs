@@ -13,6 +13,8 @@ pub struct PredictionConfig {
     pub viewpoint: ViewpointConfig,
     /// Pursuit by where the person is likeliest seen soonest (belief with the cell filter).
     pub lookout: LookoutConfig,
+    /// Which branch the belief pursues and how its path is timed (path pursuit).
+    pub belief_pursuit: BeliefPursuitConfig,
     pub search: SearchConfig,
     /// Spread of the re-acquisition prior.
     pub prior: PriorConfig,
@@ -319,6 +321,58 @@ impl Default for LookoutConfig {
             min_score: 0.02,
             replan_s: 0.5,
             lead_quantile: 0.75,
+        }
+    }
+}
+
+/// Which branch the belief predictor's path pursuit follows (`belief_pursuit.branch`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PursuitBranch {
+    /// The heaviest branch, kept until another outweighs it by `viewpoint.switch_ratio`
+    /// (sessions 4–5).
+    #[default]
+    Heaviest,
+    /// The `map` predictor's rule at the loss (a branch not flagged by the occlusion rule,
+    /// walked in the lost heading's direction, then the smallest total turn, then the lowest
+    /// id), kept until negative information leaves it less than `abandon_weight` of the
+    /// belief; then the heaviest live branch, kept the same way.
+    Committed,
+}
+
+/// How the pursued path is timed (`belief_pursuit.timing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PursuitTiming {
+    /// The branch's cells' mass-weighted mean speed (sessions 4–5).
+    #[default]
+    CellMean,
+    /// The lost speed (clamped to the lane search's speed range), as `map` times its branches.
+    Nominal,
+    /// The faster of the two: never aim behind where the lost speed puts the person.
+    Lead,
+}
+
+/// Path pursuit of the belief predictor: which branch, and when the aim is due. Affects only
+/// the goal handed to the planner, not the belief nor its re-acquisition prior.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BeliefPursuitConfig {
+    /// Default `heaviest`.
+    pub branch: PursuitBranch,
+    /// Default `cell_mean`.
+    pub timing: PursuitTiming,
+    /// With `branch = "committed"`, the pursued branch is given up once its weight (share of
+    /// the hypotheses' mass) falls below this. Default 0.05.
+    pub abandon_weight: f64,
+}
+
+impl Default for BeliefPursuitConfig {
+    fn default() -> Self {
+        Self {
+            branch: PursuitBranch::Heaviest,
+            timing: PursuitTiming::CellMean,
+            abandon_weight: 0.05,
         }
     }
 }

@@ -33,8 +33,9 @@ pub mod visibility;
 pub use baseline::{CvPredictor, NonePredictor};
 pub use belief::BeliefPredictor;
 pub use config::{
-    BeliefConfig, BeliefFilter, LaneSearchConfig, LookoutConfig, NodeTurnPriors, OcclusionConfig,
-    PredictionConfig, PriorConfig, SearchConfig, TurnPriors, ViewpointConfig,
+    BeliefConfig, BeliefFilter, BeliefPursuitConfig, LaneSearchConfig, LookoutConfig,
+    NodeTurnPriors, OcclusionConfig, PredictionConfig, PriorConfig, PursuitBranch, PursuitTiming,
+    SearchConfig, TurnPriors, ViewpointConfig,
 };
 pub use map::MapPredictor;
 

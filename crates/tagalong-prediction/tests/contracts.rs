@@ -7,7 +7,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use tagalong_core::{CameraIntrinsics, NodeKind, Point2, Pose2, PursuitGoal, Stamp, WalkingSide};
 use tagalong_prediction::{
     make_predictor, BeliefPredictor, HypothesisStatus, MapPredictor, Prediction, PredictionConfig,
-    Predictor, PredictorKind, PursuitMode, SearchPhase,
+    Predictor, PredictorKind, PursuitBranch, PursuitMode, PursuitTiming, SearchPhase,
 };
 
 fn run_once(
@@ -880,4 +880,163 @@ fn cell_filter_is_deterministic_and_its_weights_stay_normalised() {
         out
     };
     assert_eq!(go(), go());
+}
+
+/// The path the goal hands to the planner.
+fn goal_points(pred: &Prediction) -> &[tagalong_core::TimedPoint] {
+    match &pred.goal {
+        PursuitGoal::Path { points } => points,
+        g => panic!("expected a path, got {g:?}"),
+    }
+}
+
+/// The crossing, the straight branch out of the camera's range (so no rule flags it); people
+/// here mostly turn left, so the belief's heaviest branch turns while `map`'s rule (smallest
+/// turn) goes straight.
+fn left_leaning_crossing(branch: PursuitBranch) -> Prediction {
+    let (map, grid) = crossing();
+    let lost = lost(0.0, 9.5, 0.5, 0.0, 1.2);
+    let cam = CameraIntrinsics::default();
+    let robot = Pose2::new(6.0, 0.0, 0.0);
+    let mut o = obs(0.0, robot, None, &cam, &[]);
+    o.camera_range_m = 2.0;
+    let mut cfg = PredictionConfig::default();
+    cfg.belief.turn_priors.intersection.left = 0.8;
+    cfg.belief_pursuit.branch = branch;
+    let mut p = BeliefPredictor::new(cfg);
+    p.on_lost(&lost, &map, &grid, &o);
+    o.stamp = Stamp(0.1);
+    p.update(&map, &grid, &o)
+}
+
+#[test]
+fn committed_pursuit_starts_on_the_map_rule_branch() {
+    let heaviest = left_leaning_crossing(PursuitBranch::Heaviest);
+    let committed = left_leaning_crossing(PursuitBranch::Committed);
+    // Same belief either way: the switch only changes the goal.
+    assert_eq!(heaviest.hypotheses, committed.hypotheses);
+    assert_eq!(heaviest.prior, committed.prior);
+    let end = |p: &Prediction| goal_points(p).last().unwrap().position;
+    assert!(
+        end(&heaviest).y.abs() > 5.0,
+        "heaviest turns: {:?}",
+        end(&heaviest)
+    );
+    assert!(
+        end(&committed).x > 15.0 && end(&committed).y.abs() < 1.5,
+        "committed goes straight on: {:?}",
+        end(&committed)
+    );
+}
+
+#[test]
+fn committed_pursuit_switches_only_when_its_branch_is_seen_empty() {
+    // The T from the stem: both turns are 90°, so the rule takes the lower id.
+    let (map, grid) = tee();
+    let cam = CameraIntrinsics::default();
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    let stem = Pose2::new(-0.3, -3.0, FRAC_PI_2);
+    let mut cfg = PredictionConfig::default();
+    narrow_speeds(&mut cfg);
+    cfg.belief_pursuit.branch = PursuitBranch::Committed;
+    let mut p = BeliefPredictor::new(cfg);
+    p.on_lost(&lost, &map, &grid, &obs(0.0, stem, None, &cam, &[]));
+    let first = p.update(&map, &grid, &obs(0.5, stem, None, &cam, &[]));
+    let west_first = goal_points(&first).last().unwrap().position.x < 0.0;
+    // Look down the committed branch from the junction, again and again: it empties and the
+    // pursuit moves to the other turn.
+    let heading = if west_first { PI } else { 0.0 };
+    let mut last = None;
+    for k in 0..5 {
+        let t = 2.0 + 0.1 * k as f64;
+        let scan = open_scan(t);
+        last = Some(p.update(
+            &map,
+            &grid,
+            &obs(t, Pose2::new(0.0, 0.0, heading), Some(&scan), &cam, &[]),
+        ));
+    }
+    let last = last.unwrap();
+    assert_eq!(
+        branch(&last, west_first).status,
+        HypothesisStatus::SeenEmpty
+    );
+    let x = goal_points(&last).last().unwrap().position.x;
+    assert!(
+        (x < 0.0) != west_first,
+        "switched to the other turn: end x {x}"
+    );
+    // While nothing is seen the committed branch is kept, whatever the weights do.
+    let mut q = BeliefPredictor::new({
+        let mut c = PredictionConfig::default();
+        narrow_speeds(&mut c);
+        c.belief_pursuit.branch = PursuitBranch::Committed;
+        c
+    });
+    q.on_lost(&lost, &map, &grid, &obs(0.0, stem, None, &cam, &[]));
+    let a = q.update(&map, &grid, &obs(0.5, stem, None, &cam, &[]));
+    let b = q.update(&map, &grid, &obs(3.0, stem, None, &cam, &[]));
+    assert_eq!(
+        goal_points(&a).last().unwrap().position,
+        goal_points(&b).last().unwrap().position
+    );
+}
+
+#[test]
+fn pursuit_timing_nominal_and_lead() {
+    // The tee; people here almost always turn west. At 2 s the robot looks west from the
+    // junction once: the west branch's fast walkers are seen empty, its slow ones are still
+    // in the stem behind the camera, so its cells' mean speed drops below the lost speed,
+    // while the branch stays the heaviest and is pursued.
+    let (map, grid) = tee();
+    let cam = CameraIntrinsics::default();
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    let stem = Pose2::new(-0.3, -3.0, FRAC_PI_2);
+    let run = |timing: PursuitTiming| {
+        let mut cfg = PredictionConfig::default();
+        cfg.belief.turn_priors.intersection.left = 0.9;
+        cfg.belief.turn_priors.intersection.right = 0.05;
+        cfg.belief_pursuit.timing = timing;
+        let mut p = BeliefPredictor::new(cfg);
+        p.on_lost(&lost, &map, &grid, &obs(0.0, stem, None, &cam, &[]));
+        let scan = open_scan(2.0);
+        p.update(
+            &map,
+            &grid,
+            &obs(2.0, Pose2::new(0.0, 0.0, PI), Some(&scan), &cam, &[]),
+        )
+    };
+    let (mean, nominal, lead) = (
+        run(PursuitTiming::CellMean),
+        run(PursuitTiming::Nominal),
+        run(PursuitTiming::Lead),
+    );
+    for p in [&mean, &nominal, &lead] {
+        assert!(
+            goal_points(p).last().unwrap().position.x < -1.0,
+            "west pursued"
+        );
+    }
+    // The speed the goal path is timed with: arc length over the time since the loss.
+    let speed = |p: &Prediction| {
+        let pts = goal_points(p);
+        let arc: f64 = pts
+            .windows(2)
+            .map(|w| w[0].position.distance(w[1].position))
+            .sum();
+        arc / (pts.last().unwrap().stamp.0 - lost.stamp.0)
+    };
+    assert!((speed(&nominal) - 1.2).abs() < 1e-6, "{}", speed(&nominal));
+    assert!(
+        speed(&mean) < 1.2 - 0.05,
+        "cells re-timed it: {}",
+        speed(&mean)
+    );
+    assert!(
+        (speed(&lead) - 1.2).abs() < 1e-6,
+        "lead never slower: {}",
+        speed(&lead)
+    );
+    // The belief itself does not depend on the timing.
+    assert_eq!(mean.hypotheses, nominal.hypotheses);
 }

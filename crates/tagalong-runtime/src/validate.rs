@@ -201,6 +201,7 @@ pub const RULES: &[(&str, Range)] = &[
     ("prediction.viewpoint.time_samples", above(0.0, 100.0)),
     ("prediction.viewpoint.robot_speed_mps", above(0.0, 10.0)),
     // Lookout pursuit: at most 200 instants × 1024 plans × the cells.
+    ("prediction.belief_pursuit.abandon_weight", PROBABILITY),
     ("prediction.lookout.horizon_s", between(0.0, 120.0)),
     ("prediction.lookout.time_step_s", above(0.05, 10.0)),
     ("prediction.lookout.discount_s", above(0.0, 1000.0)),
