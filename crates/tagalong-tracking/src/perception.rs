@@ -91,6 +91,11 @@ impl Perception {
         self.target.last_decisions()
     }
 
+    /// How many times the target's appearance veto let go of it (`appearance_veto_frames`).
+    pub fn target_vetoes(&self) -> u64 {
+        self.target.vetoes()
+    }
+
     fn advance_now(&mut self, stamp: Stamp) {
         if self.now.is_none_or(|n| stamp > n) {
             self.now = Some(stamp);
@@ -771,6 +776,64 @@ mod tests {
         }
         assert!(reacquired, "the target was re-acquired after the occlusion");
         assert_eq!(p.target().state, TargetState::Tracking);
+    }
+
+    /// Tag walker 0, follow it for 2 s, then (from t = 3 s) walker 0 shows walker 1's
+    /// appearance: the person under the target's camera and LiDAR tracks is no longer the
+    /// target (what a slide onto a neighbour during an occlusion looks like). Returns the
+    /// states from t = 3 s on and the veto count, with the veto set to `frames`.
+    fn held_target_changes_look(frames: u32, change: bool) -> (Vec<TargetState>, u64) {
+        let mut w = World::corridor(4, 2);
+        let mut cfg = PerceptionConfig::default();
+        cfg.target.appearance_veto_frames = frames;
+        let mut p = Perception::new(cfg);
+        run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+        tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
+        run(&mut p, &mut w, 1.0, 2.0, &[], |_, _| {});
+        assert_eq!(p.target().state, TargetState::Tracking);
+        if change {
+            w.walkers[0].appearance = w.walkers[1].appearance.clone();
+        }
+        let mut states = Vec::new();
+        run(&mut p, &mut w, 3.0, 3.0, &[], |p, _| {
+            states.push(p.target().state)
+        });
+        (states, p.target_vetoes())
+    }
+
+    #[test]
+    fn appearance_veto_lets_go_of_a_held_target_that_shows_someone_else() {
+        // Off (the default): the stack keeps following whoever its tracks are on.
+        let (states, vetoes) = held_target_changes_look(0, true);
+        assert_eq!(vetoes, 0);
+        assert_eq!(*states.last().unwrap(), TargetState::Tracking);
+        // On: let go within a second, and the other person is not re-acquired.
+        let (states, vetoes) = held_target_changes_look(8, true);
+        assert!(vetoes >= 1, "vetoed");
+        let first_unheld = states
+            .iter()
+            .position(|s| !matches!(s, TargetState::Tracking | TargetState::LidarOnly))
+            .expect("let go");
+        assert!(first_unheld <= 80, "within 1 s: {first_unheld} steps");
+        assert!(
+            states[first_unheld..]
+                .iter()
+                .all(|s| !matches!(s, TargetState::Tracking | TargetState::Reacquired)),
+            "the other person is never taken back: {:?}",
+            &states[first_unheld..]
+        );
+    }
+
+    #[test]
+    fn appearance_veto_never_lets_go_of_the_true_target() {
+        for frames in [4, 8] {
+            let (states, vetoes) = held_target_changes_look(frames, false);
+            assert_eq!(vetoes, 0, "{frames} frames");
+            assert!(
+                states.iter().all(|s| *s == TargetState::Tracking),
+                "{states:?}"
+            );
+        }
     }
 
     #[test]

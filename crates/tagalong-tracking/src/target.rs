@@ -124,6 +124,23 @@ pub struct TargetConfig {
     /// simulator's embeddings and 5 features, the target's margin is +0.023…+0.044
     /// (p5…p95), a look-alike's −0.030…−0.008. Default 0.005.
     pub min_distractor_margin: f64,
+    /// Appearance veto while held (0 = off, the default until it wins on held-out seeds):
+    /// the target lets go of its image track and LiDAR track after this many consecutive
+    /// camera frames on which the person it holds — its own image track, or, while only the
+    /// LiDAR holds it, the image track seen within 0.6 m of its LiDAR estimate — does not
+    /// look like the target (see `veto_max_appearance`, `veto_max_margin`). A held target can
+    /// slide onto a neighbour during an occlusion with camera and LiDAR agreeing (both on the
+    /// neighbour), and nothing else ever checks it; the stack then follows the wrong person
+    /// while reporting `Tracking`/`LidarOnly`. Frames at 16 Hz: 8 ≈ 0.5 s.
+    pub appearance_veto_frames: u32,
+    /// A held frame counts against the target when the appearance over the image track's
+    /// latest `candidate_features` features is below this. Default 0.86: under the same
+    /// person's p1 (0.890) and a young gallery's 0.87, above the others' median (0.826).
+    pub veto_max_appearance: f64,
+    /// …or when its distractor margin (target gallery minus distractors) is below this.
+    /// Default 0.0: the target's 5-feature margin is +0.023…+0.044 (p5…p95), a known
+    /// look-alike's −0.030…−0.008.
+    pub veto_max_margin: f64,
 }
 
 impl Default for TargetConfig {
@@ -147,6 +164,9 @@ impl Default for TargetConfig {
             distractor_min_distance_m: 1.0,
             distractor_min_appearance: 0.85,
             min_distractor_margin: 0.005,
+            appearance_veto_frames: 0,
+            veto_max_appearance: 0.86,
+            veto_max_margin: 0.0,
         }
     }
 }
@@ -234,6 +254,11 @@ pub struct TargetTracker {
     /// a coasting track that picks up a cluster without the camera may have picked up a
     /// passer-by, so it is not trusted as `LidarOnly` until then.
     lidar_confirmed: bool,
+    /// Appearance veto: the image track judged on the latest held frames and how many
+    /// consecutive ones looked like someone else.
+    veto: Option<(u64, u32)>,
+    /// How many times the veto let go of the target (for probes and tests).
+    vetoes: u64,
 }
 
 impl TargetTracker {
@@ -255,7 +280,14 @@ impl TargetTracker {
             distractors: VecDeque::new(),
             reacquired_pending: false,
             lidar_confirmed: true,
+            veto: None,
+            vetoes: 0,
         }
+    }
+
+    /// How many times the appearance veto let go of the target.
+    pub fn vetoes(&self) -> u64 {
+        self.vetoes
     }
 
     pub fn is_tagged(&self) -> bool {
@@ -305,6 +337,7 @@ impl TargetTracker {
         self.pending_reacquisition = None;
         self.reacquired_pending = false;
         self.lidar_confirmed = true;
+        self.veto = None;
         self.state = TargetState::Tracking;
     }
 
@@ -512,6 +545,7 @@ impl TargetTracker {
             self.tentative.clear();
         }
         let Some(id) = self.image_track_id else {
+            self.veto_lidar_only(seeds, deepsort, people);
             return;
         };
         let Some(fs) = seeds.iter().find(|s| s.seed.image_track_id == id).copied() else {
@@ -578,6 +612,18 @@ impl TargetTracker {
         let jumped = gap.is_some_and(|g| g > CAMERA_LIDAR_JUMP_M) && fs.reliable;
         if jumped && !looks_like_target {
             self.image_track_id = None;
+            return;
+        }
+        // The person the target's image track shows has not looked like the target for
+        // `appearance_veto_frames` frames: the target slid onto someone else. Let go of the
+        // image track, and of the LiDAR track too where it agrees with the camera (it is on
+        // the same person); the re-acquisition test then looks for the target again.
+        if self.veto_frame(id, deepsort) {
+            self.image_track_id = None;
+            if !disagrees {
+                self.person_id = None;
+            }
+            self.vetoes += 1;
             return;
         }
         // The target was seen in this frame.
@@ -666,6 +712,71 @@ impl TargetTracker {
             {
                 self.add_distractor(&f);
             }
+        }
+    }
+
+    /// One held frame of the appearance veto for image track `id`: whether the person it
+    /// shows has now looked like someone else on `appearance_veto_frames` consecutive frames.
+    fn veto_frame(&mut self, id: u64, deepsort: &DeepSort) -> bool {
+        let frames = self.config.appearance_veto_frames;
+        if frames == 0 {
+            return false;
+        }
+        let Some(track) = deepsort.track(id) else {
+            return false;
+        };
+        let all: Vec<&[f32]> = track.gallery().collect();
+        let feats = &all[all.len().saturating_sub(self.config.candidate_features)..];
+        let Some(appearance) = self.appearance_of(feats) else {
+            return false;
+        };
+        let bad = appearance < self.config.veto_max_appearance
+            || self
+                .distractor_margin(feats, appearance)
+                .is_some_and(|m| m < self.config.veto_max_margin);
+        let count = match self.veto {
+            Some((v, n)) if v == id && bad => n + 1,
+            _ if bad => 1,
+            _ => 0,
+        };
+        self.veto = Some((id, count));
+        if count >= frames {
+            self.veto = None;
+            true
+        } else {
+            false
+        }
+    }
+
+    /// While the LiDAR alone holds the target (no image track): the image track seen within
+    /// `CAMERA_LIDAR_AGREEMENT_M` of the target's fresh LiDAR estimate is the person that
+    /// track measures; if it keeps not looking like the target, the LiDAR track slid onto a
+    /// neighbour and the target lets go of it.
+    fn veto_lidar_only(
+        &mut self,
+        seeds: &[FrameSeed],
+        deepsort: &DeepSort,
+        people: &PeopleTracker,
+    ) {
+        if self.config.appearance_veto_frames == 0 {
+            return;
+        }
+        let Some(track) = self.person_id.and_then(|pid| people.track(pid)) else {
+            return;
+        };
+        let at = track.belief.position();
+        let under = seeds
+            .iter()
+            .filter(|s| s.reliable && self.lidar_fresh(track, s.seed.stamp))
+            .map(|s| (s.seed.image_track_id, s.seed.position.distance(at)))
+            .filter(|&(_, d)| d <= CAMERA_LIDAR_AGREEMENT_M)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((id, _)) = under else {
+            return;
+        };
+        if self.veto_frame(id, deepsort) {
+            self.person_id = None;
+            self.vetoes += 1;
         }
     }
 
