@@ -9,6 +9,7 @@
 //! messages, maps, time steps and random number generators are passed in.
 
 pub mod amcl;
+mod frame;
 pub mod odom_ekf;
 pub mod scan_match;
 

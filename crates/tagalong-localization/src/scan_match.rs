@@ -8,6 +8,7 @@
 //! The matcher knows nothing of particles, odometry or time: a grid, beam end points in the
 //! base frame and an initial `map_from_base` go in; a refined pose and covariance come out.
 
+use crate::frame::Frame;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 use tagalong_core::{wrap_angle, OccupancyGrid, OccupancyState, Point2, Pose2};
@@ -105,9 +106,9 @@ pub enum ScanMatchError {
 #[derive(Debug, Clone)]
 pub struct ScanMatcher {
     cfg: ScanMatchConfig,
-    grid_from_map: Pose2,
+    grid_from_map: Frame,
     /// The grid's rotation in the map frame, to turn gradients back into the map frame.
-    map_from_grid_rotation: Pose2,
+    map_from_grid_rotation: Frame,
     inv_resolution: f64,
     width: usize,
     height: usize,
@@ -149,8 +150,8 @@ impl ScanMatcher {
             })
             .collect();
         Self {
-            grid_from_map: grid.origin.inverse(),
-            map_from_grid_rotation: Pose2::new(0.0, 0.0, grid.origin.theta),
+            grid_from_map: Frame::of(grid.origin.inverse()),
+            map_from_grid_rotation: Frame::of(Pose2::new(0.0, 0.0, grid.origin.theta)),
             inv_resolution: 1.0 / grid.resolution,
             width: grid.width,
             height: grid.height,
@@ -177,9 +178,7 @@ impl ScanMatcher {
         let ddx = ((d10 - d00) * (1.0 - fy) + (d11 - d01) * fy) * self.inv_resolution;
         let ddy = ((d01 - d00) * (1.0 - fx) + (d11 - d10) * fx) * self.inv_resolution;
         // The gradient in the map frame (the grid may be rotated).
-        let g = self
-            .map_from_grid_rotation
-            .rotate_vector(Point2::new(ddx, ddy));
+        let g = self.map_from_grid_rotation.rotate(Point2::new(ddx, ddy));
         (d, g)
     }
 
@@ -197,7 +196,7 @@ impl ScanMatcher {
     /// square of centres around `p`; `None` outside the grid.
     #[inline]
     fn corners(&self, p: Point2) -> Option<(f64, f64, [f64; 4])> {
-        let q = self.grid_from_map * p;
+        let q = self.grid_from_map.apply(p);
         let gx = q.x * self.inv_resolution - 0.5;
         let gy = q.y * self.inv_resolution - 0.5;
         let (w, h) = (self.width as f64, self.height as f64);
@@ -218,7 +217,7 @@ impl ScanMatcher {
     /// σ = the search step.
     fn correlative_score(
         &self,
-        map_from_base: Pose2,
+        map_from_base: Frame,
         ends_in_base: &[Point2],
         stride: usize,
     ) -> f64 {
@@ -227,7 +226,7 @@ impl ScanMatcher {
             .iter()
             .step_by(stride)
             .map(|&e| {
-                let r = self.distance_only(map_from_base * e);
+                let r = self.distance_only(map_from_base.apply(e));
                 (-(r * r) / s2).exp()
             })
             .sum()
@@ -253,7 +252,7 @@ impl ScanMatcher {
             .div_ceil(cfg.correlative_points.max(1))
             .max(1);
         let mut best = (
-            self.correlative_score(initial, ends_in_base, stride),
+            self.correlative_score(Frame::of(initial), ends_in_base, stride),
             initial,
         );
         let nxy = steps(cfg.window_xy, cfg.step_xy);
@@ -274,7 +273,8 @@ impl ScanMatcher {
                         initial.y + iy as f64 * cfg.step_xy,
                         wrap_angle(initial.theta + it as f64 * cfg.step_theta),
                     );
-                    let s = self.correlative_score(pose, ends_in_base, stride) * prior(ix, iy, it);
+                    let s = self.correlative_score(Frame::of(pose), ends_in_base, stride)
+                        * prior(ix, iy, it);
                     if s > best.0 {
                         best = (s, pose);
                     }
@@ -293,9 +293,10 @@ impl ScanMatcher {
             let mut b = Vector3::zeros();
             inliers = 0;
             sq = 0.0;
-            let (s, c) = pose.theta.sin_cos();
+            let frame = Frame::of(pose);
+            let (s, c) = frame.sin_cos();
             for &e in ends_in_base {
-                let (r, g) = self.distance(pose * e);
+                let (r, g) = self.distance(frame.apply(e));
                 if r.abs() > cfg.max_residual {
                     continue;
                 }

@@ -4,6 +4,7 @@
 
 use super::Particle;
 use std::collections::HashSet;
+use std::hash::{BuildHasherDefault, Hasher};
 use tagalong_core::{wrap_angle, Pose2};
 
 /// A bin's integer coordinates `(ix, iy, iθ)`.
@@ -36,11 +37,27 @@ impl BinSpec {
 
     pub(crate) fn key(&self, p: Pose2) -> BinKey {
         // `as` maps NaN to 0 and saturates; the clamp keeps room for the neighbours.
-        let bin = |v: f64| (v / self.xy).floor().clamp(-MAX_BIN, MAX_BIN) as i64;
-        let a = ((wrap_angle(p.theta) + std::f64::consts::PI) / self.theta)
-            .floor()
-            .clamp(-MAX_BIN, MAX_BIN) as i64;
+        let bin = |v: f64| floor_bin(v / self.xy);
+        let a = floor_bin((wrap_angle(p.theta) + std::f64::consts::PI) / self.theta);
         (bin(p.x), bin(p.y), a.rem_euclid(self.n_theta))
+    }
+}
+
+/// `v.floor().clamp(-MAX_BIN, MAX_BIN) as i64`, with an integer floor where `|v| < MAX_BIN`
+/// (the software `floor` of a target without SSE4.1 is a function call). There the
+/// truncation is exact and one step down for a negative fraction is the floor, which the
+/// clamp leaves alone; NaN, infinities and the rest take the original expression.
+#[inline]
+fn floor_bin(v: f64) -> i64 {
+    if v.abs() < MAX_BIN {
+        let t = v as i64;
+        if (t as f64) > v {
+            t - 1
+        } else {
+            t
+        }
+    } else {
+        v.floor().clamp(-MAX_BIN, MAX_BIN) as i64
     }
 }
 
@@ -65,7 +82,33 @@ pub(crate) fn kld_particle_bound(k: usize, err: f64, z: f64, min: usize, max: us
 /// Incremental count of occupied bins while particles are drawn (KLD-sampling's `k`).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct BinCounter {
-    occupied: HashSet<BinKey>,
+    occupied: HashSet<BinKey, BuildHasherDefault<BinHasher>>,
+}
+
+/// A cheap multiplicative hash for bin keys (the multiply-rotate mix of rustc's `FxHasher`,
+/// written here): the counter reads only the number of distinct keys, which no hash
+/// function changes, so SipHash's protection buys nothing on this path.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct BinHasher(u64);
+
+impl Hasher for BinHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
 }
 
 impl BinCounter {
@@ -132,19 +175,10 @@ impl Clusterer {
         }
         self.parent.clear();
         self.parent.extend(0..self.bins.len() as u32);
-        for b in 0..self.bins.len() {
-            let (x, y, a) = self.bins[b];
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for da in -1..=1 {
-                        let n = (x + dx, y + dy, (a + da).rem_euclid(spec.n_theta));
-                        if let Ok(j) = self.bins.binary_search(&n) {
-                            union(&mut self.parent, b as u32, j as u32);
-                        }
-                    }
-                }
-            }
-        }
+        // Touching is symmetric, and which pair is joined first does not matter (a root is
+        // always its component's lowest bin), so each bin looks only at the half of its 26
+        // neighbours in `HALF_NEIGHBOURS`: every touching pair is still found from one side.
+        join_touching(&self.bins, &mut self.parent, spec.n_theta, &HALF_NEIGHBOURS);
         // Σw, Σw·x, Σw·y per root; the heading mean needs Σw·cos, Σw·sin: two passes keep the
         // accumulator small.
         self.sums.clear();
@@ -208,6 +242,38 @@ impl Clusterer {
     }
 }
 
+/// The 13 offsets `(dx, dy, dθ)` with `dx > 0`, or `dx = 0` and `dy > 0`, or `dx = dy = 0`
+/// and `dθ = +1`. For two touching bins with `(dx, dy) ≠ (0, 0)`, one of them sees the other
+/// at a positive `(dx, dy)` and tries all three `dθ` (θ-closeness is symmetric); with
+/// `(dx, dy) = (0, 0)` one is the other's `θ + 1` (modulo the wrap).
+const HALF_NEIGHBOURS: [(i64, i64, i64); 13] = [
+    (1, -1, -1),
+    (1, -1, 0),
+    (1, -1, 1),
+    (1, 0, -1),
+    (1, 0, 0),
+    (1, 0, 1),
+    (1, 1, -1),
+    (1, 1, 0),
+    (1, 1, 1),
+    (0, 1, -1),
+    (0, 1, 0),
+    (0, 1, 1),
+    (0, 0, 1),
+];
+
+/// Union every bin of the sorted `bins` with its neighbours at `offsets` that are occupied.
+fn join_touching(bins: &[BinKey], parent: &mut [u32], n_theta: i64, offsets: &[(i64, i64, i64)]) {
+    for (b, &(x, y, a)) in bins.iter().enumerate() {
+        for &(dx, dy, da) in offsets {
+            let n = (x + dx, y + dy, (a + da).rem_euclid(n_theta));
+            if let Ok(j) = bins.binary_search(&n) {
+                union(parent, b as u32, j as u32);
+            }
+        }
+    }
+}
+
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         let g = parent[parent[i as usize] as usize];
@@ -230,6 +296,94 @@ fn union(parent: &mut [u32], a: u32, b: u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn integer_floor_equals_the_float_floor_and_clamp() {
+        use rand::{Rng, SeedableRng};
+        let reference = |v: f64| v.floor().clamp(-MAX_BIN, MAX_BIN) as i64;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut cases = vec![
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            MAX_BIN,
+            -MAX_BIN,
+            MAX_BIN - 0.5,
+            -MAX_BIN + 0.5,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            1e300,
+            -1e300,
+        ];
+        for k in -5..=5 {
+            let k = k as f64;
+            // The neighbouring floats of k (k = 0 aside: its neighbours are subnormal).
+            let up = |x: f64| {
+                f64::from_bits(if x > 0.0 {
+                    x.to_bits() + 1
+                } else {
+                    x.to_bits() - 1
+                })
+            };
+            let down = |x: f64| {
+                f64::from_bits(if x > 0.0 {
+                    x.to_bits() - 1
+                } else {
+                    x.to_bits() + 1
+                })
+            };
+            cases.extend([k, k - 1e-12, k + 1e-12]);
+            if k != 0.0 {
+                cases.extend([up(k), down(k)]);
+            }
+        }
+        for _ in 0..100_000 {
+            let scale = 10f64.powi(rng.gen_range(-3..14));
+            cases.push(rng.gen_range(-1.0..1.0) * scale);
+        }
+        for v in cases {
+            assert_eq!(floor_bin(v), reference(v), "{v:e}");
+        }
+    }
+
+    #[test]
+    fn half_the_neighbours_join_the_same_clusters_as_all_26() {
+        use rand::{Rng, SeedableRng};
+        let mut all = Vec::new();
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for da in -1..=1 {
+                    all.push((dx, dy, da));
+                }
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for case in 0..400 {
+            let n_theta = [1, 2, 3, 4, 36][case % 5];
+            let side = rng.gen_range(1..8);
+            let mut bins: Vec<BinKey> = (0..rng.gen_range(0..60))
+                .map(|_| {
+                    (
+                        rng.gen_range(-side..=side),
+                        rng.gen_range(-side..=side),
+                        rng.gen_range(0..n_theta),
+                    )
+                })
+                .collect();
+            bins.sort_unstable();
+            bins.dedup();
+            let roots = |offsets: &[(i64, i64, i64)]| {
+                let mut parent: Vec<u32> = (0..bins.len() as u32).collect();
+                join_touching(&bins, &mut parent, n_theta, offsets);
+                (0..bins.len() as u32)
+                    .map(|i| find(&mut parent, i))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(roots(&HALF_NEIGHBOURS), roots(&all), "case {case}");
+        }
+    }
 
     #[test]
     fn kld_bound_grows_with_occupied_bins_and_is_clamped() {

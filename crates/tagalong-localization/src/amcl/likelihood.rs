@@ -6,7 +6,7 @@
 //! Nav2's `p = 1 + Σ pz³` over the used beams (an ad-hoc product replacement that keeps a few
 //! unexplained beams — people in front of the LiDAR — from zeroing a good particle).
 
-use tagalong_core::{CellIndex, OccupancyGrid, OccupancyState, Point2, Pose2};
+use tagalong_core::{wrap_angle, CellIndex, OccupancyGrid, OccupancyState, Point2, Pose2};
 
 /// The grid with only the occupied cells that touch a non-occupied cell (8-neighbourhood)
 /// kept occupied; the interior of solid regions becomes unknown.
@@ -49,6 +49,8 @@ pub(crate) fn obstacle_surface(grid: &OccupancyGrid) -> OccupancyGrid {
 pub(crate) struct LikelihoodField {
     /// Grid-corner frame from the map frame, scaled lookups use cells = metres / resolution.
     grid_from_map: Pose2,
+    /// `grid_from_map.theta.sin_cos()`.
+    grid_sin_cos: (f64, f64),
     inv_resolution: f64,
     width: usize,
     height: usize,
@@ -77,6 +79,7 @@ impl LikelihoodField {
             .collect();
         Self {
             grid_from_map: grid.origin.inverse(),
+            grid_sin_cos: grid.origin.inverse().theta.sin_cos(),
             inv_resolution: 1.0 / grid.resolution,
             width: grid.width,
             height: grid.height,
@@ -137,18 +140,30 @@ impl LikelihoodField {
     #[inline]
     pub(crate) fn particle_likelihood(&self, map_from_base: Pose2, ends_in_base: &[Point2]) -> f64 {
         debug_assert!(self.pz3.len() == self.gauss.len(), "prepare() not called");
-        let grid_from_base = self.grid_from_map * map_from_base;
+        // `grid_from_map * map_from_base`, term for term, with the grid's sine and cosine
+        // computed once per map rather than once per particle.
+        let (gs, gc) = self.grid_sin_cos;
+        let g = self.grid_from_map;
+        let grid_from_base = Pose2::new(
+            g.x + gc * map_from_base.x - gs * map_from_base.y,
+            g.y + gs * map_from_base.x + gc * map_from_base.y,
+            wrap_angle(g.theta + map_from_base.theta),
+        );
         let k = self.inv_resolution;
         let (s, c) = grid_from_base.theta.sin_cos();
         let (s, c, tx, ty) = (s * k, c * k, grid_from_base.x * k, grid_from_base.y * k);
         let (w, h) = (self.width as f64, self.height as f64);
+        let (width, pz3, outside) = (self.width, &self.pz3[..], self.pz3_outside);
         let lookup = |e: &Point2| {
             let gx = tx + c * e.x - s * e.y;
             let gy = ty + s * e.x + c * e.y;
-            if gx >= 0.0 && gy >= 0.0 && gx < w && gy < h {
-                self.pz3[gy as usize * self.width + gx as usize]
+            // Both in [0, dimension) here, and a grid side is far below 2³¹ cells, so the
+            // `i32` casts truncate exactly like the `usize` ones (and need no range code).
+            if (gx >= 0.0) & (gy >= 0.0) & (gx < w) & (gy < h) {
+                let i = gy as i32 as usize * width + gx as i32 as usize;
+                pz3.get(i).copied().unwrap_or(outside)
             } else {
-                self.pz3_outside
+                outside
             }
         };
         let mut acc = [0f32; 4];
