@@ -216,6 +216,9 @@ pub trait Brain {
     fn before_tick(&mut self, _now: Stamp, _truth: &TruthFrame) {}
     /// One control cycle at `now`.
     fn tick(&mut self, now: Stamp) -> TickRecord;
+    /// Whether [`Brain::tick`]'s record need keep every sampled candidate; a brain may ignore
+    /// `false` (the default does) and record them anyway.
+    fn record_samples(&mut self, _on: bool) {}
 }
 
 impl<B: Brain + ?Sized> Brain for &mut B {
@@ -228,6 +231,9 @@ impl<B: Brain + ?Sized> Brain for &mut B {
     fn tick(&mut self, now: Stamp) -> TickRecord {
         (**self).tick(now)
     }
+    fn record_samples(&mut self, on: bool) {
+        (**self).record_samples(on)
+    }
 }
 
 impl Brain for Stack {
@@ -236,6 +242,9 @@ impl Brain for Stack {
     }
     fn tick(&mut self, now: Stamp) -> TickRecord {
         Stack::tick(self, now)
+    }
+    fn record_samples(&mut self, on: bool) {
+        self.set_record_samples(on)
     }
 }
 
@@ -301,7 +310,16 @@ pub fn run_scenario(
     opts: &RunOptions,
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunOutput, ScenarioError> {
-    run_scenario_observed(scenario, opts, progress, &mut |_| LoopControl::Continue)
+    // Nobody watches the ticks: only the trace reads the records, and it keeps the sampled
+    // candidates only with `trace_candidates`.
+    run_loop(
+        scenario,
+        opts,
+        |cfg, world, start| Stack::new(cfg, world.grid.clone(), world.topo.clone(), start),
+        progress,
+        &mut |_| LoopControl::Continue,
+        opts.trace_candidates,
+    )
 }
 
 /// [`run_scenario`] with an observer called after every tick; it may block (to pace the run
@@ -332,6 +350,19 @@ pub fn run_scenario_with<B: Brain>(
     progress: &mut dyn FnMut(f64),
     observer: &mut dyn FnMut(LoopView<'_, B>) -> LoopControl,
 ) -> Result<RunOutput, ScenarioError> {
+    run_loop(scenario, opts, make_brain, progress, observer, true)
+}
+
+/// [`run_scenario_with`]; `samples` false tells the brain that no one reads the sampled
+/// candidates of its records (it changes no decision, only what the records carry).
+fn run_loop<B: Brain>(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    make_brain: impl FnOnce(StackConfig, &World, Pose2) -> B,
+    progress: &mut dyn FnMut(f64),
+    observer: &mut dyn FnMut(LoopView<'_, B>) -> LoopControl,
+    samples: bool,
+) -> Result<RunOutput, ScenarioError> {
     let mut scenario = scenario.clone();
     if let Some(d) = opts.duration_s {
         scenario.duration_s = d;
@@ -355,6 +386,7 @@ pub fn run_scenario_with<B: Brain>(
         stack_cfg.safety.odom_timeout_s,
     );
     let mut stack = make_brain(stack_cfg, &world, start);
+    stack.record_samples(samples);
     let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
 
     let mut next_tick = 0.0;
@@ -499,10 +531,7 @@ pub fn run_scenario_with<B: Brain>(
                 tick: if opts.trace_candidates {
                     out.clone()
                 } else {
-                    TickRecord {
-                        plan: out.plan.clone().without_samples(),
-                        ..out.clone()
-                    }
+                    out.clone_without_samples()
                 },
             });
         }

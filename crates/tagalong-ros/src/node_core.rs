@@ -248,10 +248,7 @@ impl NodeCore {
         let stack = self.stack.as_mut()?;
         let record = stack.tick(convert::stamp_of(now));
         let tf = convert::tf_msg(stack.map_from_odom(), now);
-        let small = TickRecord {
-            plan: record.plan.clone().without_samples(),
-            ..record.clone()
-        };
+        let small = record.clone_without_samples();
         Some(Outbound {
             cmd_vel: convert::twist_msg(record.command),
             target: convert::target_msg(&record),

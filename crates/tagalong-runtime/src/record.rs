@@ -43,6 +43,26 @@ pub struct TickRecord {
     pub rejected_inputs: InputCounts,
 }
 
+impl TickRecord {
+    /// `TickRecord { plan: self.plan.clone().without_samples(), ..self.clone() }`, without
+    /// cloning the sampled candidates first.
+    pub fn clone_without_samples(&self) -> Self {
+        Self {
+            stamp: self.stamp,
+            command: self.command,
+            safety: self.safety,
+            map_from_base: self.map_from_base,
+            target: self.target.clone(),
+            goal: self.goal.clone(),
+            people: self.people.clone(),
+            seen_people: self.seen_people.clone(),
+            prediction: self.prediction.clone(),
+            plan: self.plan.clone_without_samples(),
+            rejected_inputs: self.rejected_inputs,
+        }
+    }
+}
+
 /// The predictor's output while the target is lost.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PredictionRecord {
@@ -84,15 +104,7 @@ pub struct PlanRecord {
 
 impl PlanRecord {
     pub fn from_plan(plan: &Plan) -> Self {
-        let mut rejections: Vec<(Cow<'static, str>, usize)> = Vec::new();
-        for c in &plan.candidates {
-            if let Verdict::Rejected { critic, .. } = c.verdict {
-                match rejections.iter_mut().find(|(n, _)| *n == critic) {
-                    Some(r) => r.1 += 1,
-                    None => rejections.push((Cow::Borrowed(critic), 1)),
-                }
-            }
-        }
+        let rejections = rejections_of(plan);
         let sampled: Vec<CandidateRecord> = plan
             .candidates
             .iter()
@@ -108,12 +120,54 @@ impl PlanRecord {
         }
     }
 
+    /// `PlanRecord::from_plan(plan).without_samples()`, without building (and dropping) a
+    /// record of every sampled candidate: only the chosen one is copied.
+    pub fn from_plan_without_samples(plan: &Plan) -> Self {
+        Self {
+            outcome: plan.outcome,
+            window: plan.window,
+            chosen: plan
+                .chosen
+                .and_then(|i| plan.candidates.get(i))
+                .map(CandidateRecord::from_candidate),
+            rejections: rejections_of(plan),
+            sampled: Vec::new(),
+            sampled_chosen: None,
+        }
+    }
+
+    /// `self.clone().without_samples()`, without cloning the samples first.
+    pub fn clone_without_samples(&self) -> Self {
+        Self {
+            outcome: self.outcome,
+            window: self.window,
+            chosen: self.chosen.clone(),
+            rejections: self.rejections.clone(),
+            sampled: Vec::new(),
+            sampled_chosen: None,
+        }
+    }
+
     /// The record without the sampled candidates (the chosen one stays).
     pub fn without_samples(mut self) -> Self {
         self.sampled = Vec::new();
         self.sampled_chosen = None;
         self
     }
+}
+
+/// Rejected candidates by critic, in order of first rejection.
+fn rejections_of(plan: &Plan) -> Vec<(Cow<'static, str>, usize)> {
+    let mut rejections: Vec<(Cow<'static, str>, usize)> = Vec::new();
+    for c in &plan.candidates {
+        if let Verdict::Rejected { critic, .. } = c.verdict {
+            match rejections.iter_mut().find(|(n, _)| *n == critic) {
+                Some(r) => r.1 += 1,
+                None => rejections.push((Cow::Borrowed(critic), 1)),
+            }
+        }
+    }
+    rejections
 }
 
 /// One sampled (v, ω), its rollout and its critics' scores.

@@ -59,6 +59,8 @@ pub struct Stack {
     rejected: InputCounts,
     /// The operator holds the robot stopped ([`Input::OperatorStop`]).
     operator_stop: bool,
+    /// Record every sampled candidate in [`TickRecord::plan`] (default true).
+    record_samples: bool,
 }
 
 /// Largest stamp magnitude perception accepts, s (≈ 31 700 years; Unix time is ≈ 1.7e9 s).
@@ -106,6 +108,7 @@ impl Stack {
             perception_clock: None,
             rejected: InputCounts::default(),
             operator_stop: false,
+            record_samples: true,
         };
         // A non-finite start pose leaves AMCL where `Amcl::new` put it (as `init_pose` does).
         let _ = stack.set_initial_pose(map_from_base);
@@ -114,6 +117,13 @@ impl Stack {
 
     pub fn config(&self) -> &StackConfig {
         &self.cfg
+    }
+
+    /// Whether [`Stack::tick`]'s plan record keeps every sampled candidate (the default) or
+    /// only the chosen one, as [`PlanRecord::without_samples`] leaves it. Only the record
+    /// changes: the stack plans and drives the same either way.
+    pub fn set_record_samples(&mut self, on: bool) {
+        self.record_samples = on;
     }
 
     pub fn perception(&self) -> &Perception {
@@ -347,7 +357,11 @@ impl Stack {
                 .ramp(self.last_command, turn, robot.control_period_s);
         }
         self.last_command = decision.command;
-        let plan_record = PlanRecord::from_plan(&plan);
+        let plan_record = if self.record_samples {
+            PlanRecord::from_plan(&plan)
+        } else {
+            PlanRecord::from_plan_without_samples(&plan)
+        };
         self.planner.recycle(plan);
 
         TickRecord {

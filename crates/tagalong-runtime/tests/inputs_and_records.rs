@@ -147,6 +147,43 @@ fn a_tick_record_round_trips_through_json_with_the_planners_samples() {
     assert_eq!(back, r);
     let small = r.plan.clone().without_samples();
     assert!(small.sampled.is_empty() && small.chosen == r.plan.chosen);
+    assert_eq!(r.plan.clone_without_samples(), small);
+    let plain = TickRecord {
+        plan: small,
+        ..r.clone()
+    };
+    assert_eq!(r.clone_without_samples(), plain);
+}
+
+#[test]
+fn a_stack_told_not_to_record_samples_records_what_without_samples_leaves() {
+    // Two stacks on the same inputs, one recording every candidate and one only the chosen:
+    // tick for tick the second's record is the first's without its samples.
+    let mut world_a = World::corridor(1, 3);
+    let mut world_b = World::corridor(1, 3);
+    let (mut a, mut b) = (stack(&world_a), stack(&world_b));
+    b.set_record_samples(false);
+    let start = Pose2::new(1.0, 0.0, 0.0);
+    let mut tagged = false;
+    let mut chosen = 0;
+    for k in 1..=30 {
+        let t = 0.1 * k as f64;
+        if k > 10 && !tagged {
+            let p = start.inverse() * world_a.walkers[0].at(t);
+            if let Some((u, v)) = synthetic::project(&world_a.camera, p, 0.3) {
+                let click = Input::TagAtPixel { u, v: v - 5.0 };
+                tagged = a.on_input(click.clone()).is_ok();
+                assert_eq!(b.on_input(click).is_ok(), tagged);
+            }
+        }
+        feed_standing(&mut a, &mut world_a, t, start);
+        feed_standing(&mut b, &mut world_b, t, start);
+        let (ra, rb) = (a.tick(Stamp(t)), b.tick(Stamp(t)));
+        chosen += usize::from(ra.plan.chosen.is_some());
+        assert!(rb.plan.sampled.is_empty());
+        assert_eq!(rb, ra.clone_without_samples(), "tick {k}");
+    }
+    assert!(tagged && chosen > 0, "the planner chose candidates");
 }
 
 #[test]
