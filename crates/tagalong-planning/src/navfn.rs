@@ -43,6 +43,10 @@ pub struct NavField {
     /// Distance to the nearest obstacle per cell, m (capped at inflate + band).
     #[serde(skip)]
     clearance: Vec<f64>,
+    /// The step-cost factor per cell, from its clearance (a Dijkstra step costs the mean of
+    /// its two cells' factors).
+    #[serde(skip)]
+    step_factor: Vec<f64>,
     /// Path cost to the aim per cell, m-equivalent.
     cost: Vec<f64>,
     /// The aim actually used (inside the grid).
@@ -184,6 +188,10 @@ impl NavField {
                 1.0
             }
         };
+        // Once per cell rather than twice per relaxed edge (the same values).
+        self.step_factor.clear();
+        self.step_factor
+            .extend(self.clearance.iter().map(|&c| factor(c)));
         const STEPS: [(isize, isize, f64); 8] = [
             (1, 0, 1.0),
             (-1, 0, 1.0),
@@ -194,20 +202,24 @@ impl NavField {
             (-1, 1, std::f64::consts::SQRT_2),
             (-1, -1, std::f64::consts::SQRT_2),
         ];
+        // `len * res` per step, the same product as before (`len * res * f` associates left).
+        let step_len = STEPS.map(|(_, _, len)| len * res);
         while let Some(Reverse((bits, i))) = self.heap.pop() {
             let c = f64::from_bits(bits);
             if c > self.cost[i] {
                 continue;
             }
             let (ix, iy) = ((i % self.nx) as isize, (i / self.nx) as isize);
-            for (dx, dy, len) in STEPS {
+            // Away from the border every neighbour exists: no per-step bounds tests.
+            let interior = ix > 0 && iy > 0 && ix + 1 < nx as isize && iy + 1 < ny as isize;
+            for ((dx, dy, _), step) in STEPS.into_iter().zip(step_len) {
                 let (jx, jy) = (ix + dx, iy + dy);
-                if jx < 0 || jy < 0 || jx >= self.nx as isize || jy >= self.ny as isize {
+                if !interior && (jx < 0 || jy < 0 || jx >= nx as isize || jy >= ny as isize) {
                     continue;
                 }
-                let j = jy as usize * self.nx + jx as usize;
-                let f = 0.5 * (factor(self.clearance[i]) + factor(self.clearance[j]));
-                let nc = c + len * res * f;
+                let j = jy as usize * nx + jx as usize;
+                let f = 0.5 * (self.step_factor[i] + self.step_factor[j]);
+                let nc = c + step * f;
                 if nc < self.cost[j] {
                     self.cost[j] = nc;
                     self.heap.push(Reverse((nc.to_bits(), j)));
@@ -269,6 +281,89 @@ mod tests {
             max_side: 12.0,
             inflate: 0.45,
             band: 0.3,
+        }
+    }
+
+    /// The Dijkstra of the first version (factors per edge, bounds tests on every step) over
+    /// the field's own clearance: the reference for the costs, bit for bit.
+    fn reference_costs(f: &NavField, p: &NavParams) -> Vec<f64> {
+        let factor = |clear: f64| {
+            if clear < p.inflate {
+                INSIDE_FACTOR
+            } else if p.band > 0.0 {
+                1.0 + BAND_FACTOR * (1.0 - (clear - p.inflate) / p.band).clamp(0.0, 1.0)
+            } else {
+                1.0
+            }
+        };
+        let (nx, ny, res) = (f.nx, f.ny, f.resolution);
+        let mut cost = vec![f64::INFINITY; nx * ny];
+        let mut heap = BinaryHeap::new();
+        let goal = f.cell_of(f.aim).unwrap();
+        cost[goal] = 0.0;
+        heap.push(Reverse((0f64.to_bits(), goal)));
+        let s2 = std::f64::consts::SQRT_2;
+        let steps = [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0)]
+            .into_iter()
+            .chain([(1, 1, s2), (1, -1, s2), (-1, 1, s2), (-1, -1, s2)]);
+        let steps: Vec<(isize, isize, f64)> = steps.collect();
+        while let Some(Reverse((bits, i))) = heap.pop() {
+            let c = f64::from_bits(bits);
+            if c > cost[i] {
+                continue;
+            }
+            let (ix, iy) = ((i % nx) as isize, (i / nx) as isize);
+            for &(dx, dy, len) in &steps {
+                let (jx, jy) = (ix + dx, iy + dy);
+                if jx < 0 || jy < 0 || jx >= nx as isize || jy >= ny as isize {
+                    continue;
+                }
+                let j = jy as usize * nx + jx as usize;
+                let fac = 0.5 * (factor(f.clearance[i]) + factor(f.clearance[j]));
+                let nc = c + len * res * fac;
+                if nc < cost[j] {
+                    cost[j] = nc;
+                    heap.push(Reverse((nc.to_bits(), j)));
+                }
+            }
+        }
+        cost
+    }
+
+    #[test]
+    fn costs_equal_the_first_versions_dijkstra_bit_for_bit() {
+        // splitmix64: a uniform draw in [lo, hi) (the crate has no rand dependency).
+        let mut state = 5u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        for case in 0..40 {
+            let mut p = params();
+            p.band = [0.0, 0.3, 0.5][case % 3];
+            let aim = Point2::new(uniform(-6.0, 6.0), uniform(-6.0, 6.0));
+            let n_obstacles = uniform(0.0, 300.0) as usize;
+            let obstacles: Vec<Point2> = (0..n_obstacles)
+                .map(|_| Point2::new(uniform(-7.0, 7.0), uniform(-7.0, 7.0)))
+                .collect();
+            let n_people = uniform(0.0, 6.0) as usize;
+            let people: Vec<(Point2, f64)> = (0..n_people)
+                .map(|_| (Point2::new(uniform(-5.0, 5.0), uniform(-5.0, 5.0)), 0.25))
+                .collect();
+            let mut f = NavField::default();
+            f.rebuild(&p, Point2::ZERO, aim, &obstacles, &people, None);
+            assert!(f.is_valid());
+            let want = reference_costs(&f, &p);
+            let same = f
+                .cost
+                .iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same && f.cost.len() == want.len(), "case {case}");
         }
     }
 
