@@ -11,15 +11,7 @@ rc=0
 for d in "$ref"/*/; do
   n=$(basename "$d")
   cmp -s "$d/events.json" "$new/$n/events.json" && echo "same  $n/events.json (bytes)" || { echo "DIFF  $n/events.json"; rc=1; }
-  python3 - "$d/metrics.json" "$new/$n/metrics.json" <<'PY' && echo "same  $n/metrics.json (but tick_latency_us)" || { echo "DIFF  $n/metrics.json"; rc=1; }
-import json,sys
-def strip(o):
-    if isinstance(o,dict): return {k:strip(v) for k,v in o.items() if k!='tick_latency_us'}
-    if isinstance(o,list): return [strip(v) for v in o]
-    return o
-a,b=(strip(json.load(open(p))) for p in sys.argv[1:3])
-sys.exit(0 if a==b else 1)
-PY
+  python3 "$here/compare-metrics.py" "$d/metrics.json" "$new/$n/metrics.json" && echo "same  $n/metrics.json (but tick_latency_us)" || { echo "DIFF  $n/metrics.json"; rc=1; }
   python3 "$here/compare-trace.py" "$d/trace.json" "$new/$n/trace.json" | sed "s|^|      $n/trace.json: |" ; [ "${PIPESTATUS[0]}" = 0 ] || rc=1
 done
 echo "outputs in $new"; exit $rc

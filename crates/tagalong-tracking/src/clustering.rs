@@ -128,6 +128,25 @@ impl Cluster {
     pub fn is_person(&self) -> bool {
         self.kind == ClusterKind::Person
     }
+
+    /// A one-point, body-shaped person cluster at `centre`, away from walls: the trackers'
+    /// unit tests feed these.
+    #[cfg(test)]
+    pub(crate) fn person_at(centre: Point2) -> Self {
+        Cluster {
+            kind: ClusterKind::Person,
+            centre,
+            points: vec![centre],
+            first_beam: 0,
+            last_beam: 0,
+            width: 0.3,
+            wall_fraction: 0.0,
+            bulge: 0.1,
+            body_shaped: true,
+            fit_rms: 0.01,
+            wall_distance: 0.3,
+        }
+    }
 }
 
 /// Mean signed distance of the inner points of `points` (in beam order) in front of the

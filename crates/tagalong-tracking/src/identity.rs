@@ -423,24 +423,12 @@ impl IdentityLayer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::clustering::{Cluster, ClusterKind};
+    use crate::clustering::Cluster;
     use crate::people::FusionConfig;
     use crate::person_ekf::{PersonEkf, PersonEkfConfig};
 
     fn cluster(c: Point2) -> Cluster {
-        Cluster {
-            kind: ClusterKind::Person,
-            centre: c,
-            points: vec![c],
-            first_beam: 0,
-            last_beam: 0,
-            width: 0.3,
-            wall_fraction: 0.0,
-            bulge: 0.1,
-            body_shaped: true,
-            fit_rms: 0.01,
-            wall_distance: 0.3,
-        }
+        Cluster::person_at(c)
     }
 
     fn layer() -> IdentityLayer {
