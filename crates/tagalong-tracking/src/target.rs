@@ -124,7 +124,8 @@ pub struct TargetConfig {
     /// simulator's embeddings and 5 features, the target's margin is +0.023…+0.044
     /// (p5…p95), a look-alike's −0.030…−0.008. Default 0.005.
     pub min_distractor_margin: f64,
-    /// Appearance veto while held (0 = off, the default until it wins on held-out seeds):
+    /// Appearance veto while held (0 = off; default 8, on since it won on the paper suite's
+    /// held-out seeds 1–24 for `map` and `belief`, docs/results/reacq-session6.md):
     /// the target lets go of its image track and LiDAR track after this many consecutive
     /// camera frames on which the person it holds — its own image track, or, while only the
     /// LiDAR holds it, the image track seen within 0.6 m of its LiDAR estimate — does not
@@ -164,7 +165,7 @@ impl Default for TargetConfig {
             distractor_min_distance_m: 1.0,
             distractor_min_appearance: 0.85,
             min_distractor_margin: 0.005,
-            appearance_veto_frames: 0,
+            appearance_veto_frames: 8,
             veto_max_appearance: 0.86,
             veto_max_margin: 0.0,
         }
