@@ -179,15 +179,7 @@ impl NavField {
         };
         self.cost[goal] = 0.0;
         self.heap.push(Reverse((0f64.to_bits(), goal)));
-        let factor = |clear: f64| {
-            if clear < params.inflate {
-                INSIDE_FACTOR
-            } else if params.band > 0.0 {
-                1.0 + BAND_FACTOR * (1.0 - (clear - params.inflate) / params.band).clamp(0.0, 1.0)
-            } else {
-                1.0
-            }
-        };
+        let factor = |clear: f64| step_factor(clear, params);
         // Once per cell rather than twice per relaxed edge (the same values).
         self.step_factor.clear();
         self.step_factor
@@ -270,6 +262,18 @@ impl NavField {
     }
 }
 
+/// The cost factor of a step through a cell with clearance `clear` (m): inside the inflation
+/// radius, the band above it, free space.
+fn step_factor(clear: f64, params: &NavParams) -> f64 {
+    if clear < params.inflate {
+        INSIDE_FACTOR
+    } else if params.band > 0.0 {
+        1.0 + BAND_FACTOR * (1.0 - (clear - params.inflate) / params.band).clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,15 +291,7 @@ mod tests {
     /// The Dijkstra of the first version (factors per edge, bounds tests on every step) over
     /// the field's own clearance: the reference for the costs, bit for bit.
     fn reference_costs(f: &NavField, p: &NavParams) -> Vec<f64> {
-        let factor = |clear: f64| {
-            if clear < p.inflate {
-                INSIDE_FACTOR
-            } else if p.band > 0.0 {
-                1.0 + BAND_FACTOR * (1.0 - (clear - p.inflate) / p.band).clamp(0.0, 1.0)
-            } else {
-                1.0
-            }
-        };
+        let factor = |clear: f64| step_factor(clear, p);
         let (nx, ny, res) = (f.nx, f.ny, f.resolution);
         let mut cost = vec![f64::INFINITY; nx * ny];
         let mut heap = BinaryHeap::new();
