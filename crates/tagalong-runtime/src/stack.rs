@@ -427,10 +427,14 @@ impl Stack {
             people,
         };
         if !self.pursuing_loss {
-            let Some((at, last)) = self.last_target.as_ref() else {
+            // After an appearance veto, from the last estimate the target's look vouched for
+            // (it had slid onto someone else); otherwise from the last held estimate.
+            let vouched = target.lost_from.as_ref().map(|l| (l.stamp, &l.person));
+            let Some((at, last)) = vouched.or(self.last_target.as_ref().map(|(t, p)| (*t, p)))
+            else {
                 return PursuitGoal::Hold;
             };
-            let lost = LostTarget::from_track(*at, last);
+            let lost = LostTarget::from_track(at, last);
             self.predictor.on_lost(&lost, &self.topo, &self.grid, &obs);
             self.pursuing_loss = true;
         }

@@ -759,15 +759,23 @@ mod tests {
     /// lane. While the target is hidden the predictor's prior follows the target's true
     /// position; the look-alike must never be taken for it, and the target is re-acquired
     /// when it reappears.
-    #[test]
-    fn look_alike_elsewhere_is_never_taken_for_the_hidden_target() {
+    /// Walker 0 (tagged) is hidden from t = 2 s to 6 s while the prior says it is where
+    /// `prior_at` puts it; walker 1 wears walker 0's look when `look_alike`. Returns whether
+    /// walker 0 was re-acquired after the occlusion and whether walker 1 was ever taken.
+    fn hidden_target_with_prior(
+        cfg: PerceptionConfig,
+        look_alike: bool,
+        prior_at: impl Fn(&World, f64) -> Point2,
+    ) -> (bool, bool) {
         let mut w = World::corridor(4, 4);
-        w.walkers[1].appearance = w.walkers[0].appearance.clone();
-        let mut p = Perception::new(PerceptionConfig::default());
+        if look_alike {
+            w.walkers[1].appearance = w.walkers[0].appearance.clone();
+        }
+        let mut p = Perception::new(cfg);
         run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
         tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
         let mut owner: std::collections::BTreeMap<u64, usize> = Default::default();
-        let mut reacquired = false;
+        let (mut reacquired, mut other_taken) = (false, false);
         for k in 80..(80 * 9) {
             let t = k as f64 / 80.0;
             let hidden: &[usize] = if (2.0..6.0).contains(&t) { &[0] } else { &[] };
@@ -778,7 +786,7 @@ mod tests {
             if t >= 2.0 && !(t > 6.0 && tracking) {
                 p.set_reacquisition_prior(Some(ReacquisitionPrior {
                     hypotheses: vec![WeightedPoint {
-                        position: w.walkers[0].at(t),
+                        position: prior_at(&w, t),
                         weight: 1.0,
                         sigma: 0.8,
                     }],
@@ -807,18 +815,53 @@ mod tests {
             p.predict_to(Stamp(t));
             let r = p.target();
             if let Some(id) = r.image_track_id {
-                assert_ne!(
-                    owner.get(&id),
-                    Some(&1),
-                    "look-alike taken at t = {t}: {r:?}"
-                );
-                if t > 6.0 && owner.get(&id) == Some(&0) {
+                other_taken |= owner.get(&id) == Some(&1);
+                if t > 6.0 && owner.get(&id) == Some(&0) && r.state == TargetState::Tracking {
                     reacquired = true;
                 }
             }
         }
-        assert!(reacquired, "the target was re-acquired after the occlusion");
-        assert_eq!(p.target().state, TargetState::Tracking);
+        (reacquired, other_taken)
+    }
+
+    /// A look-alike stands elsewhere while the target is hidden, with the prior at the
+    /// target's true position; the look-alike must never be taken for it, and the target is
+    /// re-acquired when it reappears — with re-acquisition on appearance alone too.
+    #[test]
+    fn look_alike_elsewhere_is_never_taken_for_the_hidden_target() {
+        for frames in [0, 3] {
+            let mut cfg = PerceptionConfig::default();
+            cfg.target.appearance_only_frames = frames;
+            cfg.target.rejudge_just_reacquired = frames == 0;
+            let (reacquired, other) =
+                hidden_target_with_prior(cfg, true, |w, t| w.walkers[0].at(t));
+            assert!(!other, "look-alike taken ({frames} appearance-only frames)");
+            assert!(reacquired, "re-acquired ({frames} appearance-only frames)");
+        }
+    }
+
+    /// The prior is off (3.5 m behind the person, 4.4 σ): the position test refuses the
+    /// target when it reappears, unless re-acquisition may go on appearance alone; 6 m
+    /// behind (7.5 σ), beyond `appearance_only_gate_sigmas`, it is refused either way.
+    #[test]
+    fn a_strong_distinct_look_re_acquires_the_target_the_prior_lost() {
+        let far = |w: &World, t: f64| w.walkers[0].at(t) - Point2::new(6.0, 0.0);
+        let mut cfg = PerceptionConfig::default();
+        cfg.target.appearance_only_frames = 3;
+        cfg.target.rejudge_just_reacquired = false;
+        assert!(
+            !hidden_target_with_prior(cfg, false, far).0,
+            "7.5 σ off: refused"
+        );
+        let behind = |w: &World, t: f64| w.walkers[0].at(t) - Point2::new(3.5, 0.0);
+        let (reacquired, _) = hidden_target_with_prior(PerceptionConfig::default(), false, behind);
+        assert!(!reacquired, "refused outside the prior's gate by default");
+        let mut cfg = PerceptionConfig::default();
+        cfg.target.appearance_only_frames = 3;
+        cfg.target.rejudge_just_reacquired = false;
+        let (reacquired, other) = hidden_target_with_prior(cfg, false, behind);
+        assert!(reacquired, "taken back on its look");
+        assert!(!other);
     }
 
     /// Tag walker 0, follow it for 2 s, then (from t = 3 s) walker 0 shows walker 1's
@@ -865,6 +908,43 @@ mod tests {
             "the other person is never taken back: {:?}",
             &states[first_unheld..]
         );
+    }
+
+    /// With `resume_after_veto`, the report of a vetoed target says where its own look last
+    /// vouched for it: the frames just before the change, at walker 0's place then.
+    #[test]
+    fn after_a_veto_the_loss_is_predicted_from_the_last_vouched_estimate() {
+        for resume in [false, true] {
+            let mut w = World::corridor(4, 2);
+            let mut cfg = PerceptionConfig::default();
+            cfg.target.resume_after_veto = resume;
+            let mut p = Perception::new(cfg);
+            run(&mut p, &mut w, 0.0, 1.0, &[], |_, _| {});
+            tag_walker0(&mut p, &w, 1.0 - 1.0 / 80.0);
+            run(&mut p, &mut w, 1.0, 2.0, &[], |_, _| {});
+            assert_eq!(p.target().lost_from, None, "held: nothing to resume from");
+            w.walkers[0].appearance = w.walkers[1].appearance.clone();
+            let mut first = None;
+            run(&mut p, &mut w, 3.0, 3.0, &[], |p, _| {
+                let r = p.target();
+                if first.is_none() && r.lost_from.is_some() {
+                    first = r.lost_from;
+                }
+            });
+            assert!(p.target_vetoes() >= 1);
+            if !resume {
+                assert_eq!(first, None, "off: the report carries nothing");
+                continue;
+            }
+            let from = first.expect("the vetoed target reports where to resume from");
+            let t = from.stamp.secs();
+            assert!(
+                (2.9..3.4).contains(&t),
+                "vouched just before the change: t = {t}"
+            );
+            let d = from.person.position.distance(w.walkers[0].at(t));
+            assert!(d < 0.5, "at walker 0's place then: {d} m");
+        }
     }
 
     #[test]

@@ -142,6 +142,38 @@ pub struct TargetConfig {
     /// Default 0.0: the target's 5-feature margin is +0.023…+0.044 (p5…p95), a known
     /// look-alike's −0.030…−0.008.
     pub veto_max_margin: f64,
+    /// After the appearance veto lets go of the target, predict the loss from the last
+    /// estimate its own look vouched for (the latest frame on which camera and LiDAR agreed
+    /// and the person looked like the target), not from the neighbour it slid onto.
+    /// [`TargetReport::lost_from`] carries it. Default false.
+    pub resume_after_veto: bool,
+    /// Re-acquisition ignores the target's LiDAR track while the LiDAR alone has kept
+    /// measuring it since the camera last confirmed it (state `Coasting` with fresh LiDAR):
+    /// such a track has likely picked up a passer-by, and its tight gate
+    /// (`gate_by_coasting_ekf`) would refuse the target wherever it reappears. Only a track
+    /// that truly coasts (no LiDAR) keeps gating. Default false.
+    pub ignore_unconfirmed_lidar_track: bool,
+    /// Re-acquisition on appearance alone (0 = off, the default): a candidate that fails the
+    /// position test is still taken after this many consecutive camera frames on which it
+    /// scores ≥ `min_appearance_blind` and its distractor margin is ≥
+    /// `appearance_only_margin`. Once the prior has lost the person, it would otherwise
+    /// refuse the target wherever it reappears — stricter than having no prior at all,
+    /// which accepts on `min_appearance_blind` alone.
+    pub appearance_only_frames: u32,
+    /// Distractor margin the appearance-only test needs (with an empty distractor gallery,
+    /// the test needs no margin). Default 0.01: the target's 5-feature margin is
+    /// +0.023…+0.044 (p5…p95), a known look-alike's −0.030…−0.008.
+    pub appearance_only_margin: f64,
+    /// …and it must stand within this many sigmas of the prior's nearest hypothesis (the
+    /// prior may be off, not wholly wrong: an identical look-alike elsewhere in the building
+    /// is still refused). Default 6.
+    pub appearance_only_gate_sigmas: f64,
+    /// A candidate the re-acquisition test has just taken is judged again, on the same frame,
+    /// on its latest feature alone (the test for an image track coming back after the camera
+    /// went stale). That second, one-feature test undoes acceptances the test over
+    /// `candidate_features` features made. False skips it for the track just taken.
+    /// Default true.
+    pub rejudge_just_reacquired: bool,
 }
 
 impl Default for TargetConfig {
@@ -168,6 +200,12 @@ impl Default for TargetConfig {
             appearance_veto_frames: 8,
             veto_max_appearance: 0.86,
             veto_max_margin: 0.0,
+            resume_after_veto: false,
+            ignore_unconfirmed_lidar_track: false,
+            appearance_only_frames: 0,
+            appearance_only_margin: 0.01,
+            appearance_only_gate_sigmas: 6.0,
+            rejudge_just_reacquired: true,
         }
     }
 }
@@ -196,6 +234,9 @@ pub struct ReacquisitionDecision {
     pub margin: Option<f64>,
     /// Whether this frame's test passed (position and appearance).
     pub accepted: bool,
+    /// Whether it passed the appearance-only test (`appearance_only_frames`) this frame.
+    #[serde(default)]
+    pub appearance_only: bool,
 }
 
 /// Mean of the `k` largest cosine similarities between any candidate feature and any gallery
@@ -246,6 +287,8 @@ pub struct TargetTracker {
     tentative: Vec<(u64, Vec<f64>)>,
     /// The re-acquisition verdicts of the latest camera frame, per candidate image track.
     last_decisions: Vec<(u64, ReacquisitionDecision)>,
+    /// Image track id → consecutive frames it passed the appearance-only test.
+    appearance_only_runs: Vec<(u64, u32)>,
     prior: Option<ReacquisitionPrior>,
     gallery: VecDeque<Vec<f32>>,
     /// Features of other people who look like the target (negatives).
@@ -260,6 +303,12 @@ pub struct TargetTracker {
     veto: Option<(u64, u32)>,
     /// How many times the veto let go of the target (for probes and tests).
     vetoes: u64,
+    /// The target's estimate on the latest frame its own look vouched for
+    /// (`resume_after_veto`).
+    vouched: Option<LostFrom>,
+    /// The veto let go of the target and nothing has been bound to it since: the loss is
+    /// predicted from `vouched`.
+    vetoed: bool,
 }
 
 impl TargetTracker {
@@ -276,6 +325,7 @@ impl TargetTracker {
             pending_reacquisition: None,
             tentative: Vec::new(),
             last_decisions: Vec::new(),
+            appearance_only_runs: Vec::new(),
             prior: None,
             gallery: VecDeque::new(),
             distractors: VecDeque::new(),
@@ -283,6 +333,8 @@ impl TargetTracker {
             lidar_confirmed: true,
             veto: None,
             vetoes: 0,
+            vouched: None,
+            vetoed: false,
         }
     }
 
@@ -335,10 +387,13 @@ impl TargetTracker {
             self.add_feature(f);
         }
         self.tentative.clear();
+        self.appearance_only_runs.clear();
         self.pending_reacquisition = None;
         self.reacquired_pending = false;
         self.lidar_confirmed = true;
         self.veto = None;
+        self.vouched = None;
+        self.vetoed = false;
         self.state = TargetState::Tracking;
     }
 
@@ -436,12 +491,21 @@ impl TargetTracker {
         };
         let margin = self.distractor_margin(features, appearance);
         let distinct = margin.is_none_or(|m| m >= self.config.min_distractor_margin);
+        let near_enough = match position {
+            PositionEvidence::Prior { sigmas } => sigmas <= self.config.appearance_only_gate_sigmas,
+            PositionEvidence::Ekf { .. } | PositionEvidence::None => true,
+        };
+        let appearance_only = self.config.appearance_only_frames > 0
+            && near_enough
+            && appearance >= self.config.min_appearance_blind
+            && margin.is_none_or(|m| m >= self.config.appearance_only_margin);
         ReacquisitionDecision {
             appearance,
             position,
             position_ok,
             margin,
             accepted: position_ok && appearance >= min_appearance && distinct,
+            appearance_only,
         }
     }
 
@@ -449,6 +513,7 @@ impl TargetTracker {
     pub fn reacquire(&mut self, image_track_id: u64) {
         self.image_track_id = Some(image_track_id);
         self.reacquired_pending = true;
+        self.vetoed = false;
     }
 
     /// The next sensor input ends the transient `Reacquired` state (so it is reported from
@@ -540,8 +605,10 @@ impl TargetTracker {
                 self.image_track_id = None;
             }
         }
+        let mut just_reacquired = false;
         if self.image_track_id.is_none() {
             self.try_reacquire(stamp, seeds, deepsort, people);
+            just_reacquired = self.image_track_id.is_some();
         } else {
             self.tentative.clear();
         }
@@ -557,7 +624,8 @@ impl TargetTracker {
         // same test, or the target lets go of it.
         let stale = self
             .last_camera
-            .is_none_or(|t| stamp.since(t) > self.config.camera_timeout);
+            .is_none_or(|t| stamp.since(t) > self.config.camera_timeout)
+            && !(just_reacquired && !self.config.rejudge_just_reacquired);
         let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
         if stale {
             // Judge what the track shows *now*: its older features are the target's own from
@@ -623,6 +691,7 @@ impl TargetTracker {
             self.image_track_id = None;
             if !disagrees {
                 self.person_id = None;
+                self.vetoed = true;
             }
             self.vetoes += 1;
             return;
@@ -644,6 +713,18 @@ impl TargetTracker {
         }
         let trust_camera = jumped && looks_like_target;
         self.bind_camera_seed(fs.seed, fs.reliable, trust_camera, people, now);
+        // Camera and LiDAR agree on a person who looks like the target (the veto's latest
+        // judgement of this track was good): this estimate is vouched for.
+        let looked_right = matches!(self.veto, Some((v, 0)) if v == id);
+        if self.config.resume_after_veto && !disagrees && looked_right {
+            self.vouched = self
+                .person_id
+                .and_then(|pid| people.track(pid))
+                .map(|t| LostFrom {
+                    stamp: t.last_lidar.unwrap_or(stamp),
+                    person: t.to_tracked_person(),
+                });
+        }
     }
 
     /// After a LiDAR update (or a coast and prune): follow the target's LiDAR track, drop it
@@ -678,6 +759,11 @@ impl TargetTracker {
             last_lidar_update: self.last_lidar,
             last_camera_update: self.last_camera,
             matched_detection: self.matched_detection,
+            lost_from: self
+                .vouched
+                .clone()
+                .filter(|_| self.config.resume_after_veto && self.vetoed)
+                .filter(|_| self.person_id.is_none()),
         }
     }
 
@@ -777,6 +863,7 @@ impl TargetTracker {
         };
         if self.veto_frame(id, deepsort) {
             self.person_id = None;
+            self.vetoed = true;
             self.vetoes += 1;
         }
     }
@@ -879,7 +966,18 @@ impl TargetTracker {
         if feats.is_empty() {
             return None;
         }
-        let coasting = self.person_id.and_then(|pid| people.belief_at(pid, stamp));
+        // A track the LiDAR alone kept measuring since the camera last saw the target may be
+        // on someone else: it is no evidence of where the target is.
+        let unconfirmed = |t: &&PersonTrack| {
+            self.config.ignore_unconfirmed_lidar_track
+                && !self.lidar_confirmed
+                && self.lidar_fresh(t, stamp)
+        };
+        let coasting = self
+            .person_id
+            .and_then(|pid| people.track(pid))
+            .filter(|t| !unconfirmed(t))
+            .and_then(|t| people.belief_at(t.id, stamp));
         let ekf = people.ekf();
         Some(self.evaluate_candidate(feats, ground, coasting.as_ref().map(|b| (ekf, b))))
     }
@@ -895,6 +993,7 @@ impl TargetTracker {
     ) {
         let mut best: Option<(u64, f64)> = None;
         let mut tentative = Vec::with_capacity(seeds.len());
+        let mut appearance_only_runs = Vec::new();
         for fs in seeds {
             let (id, ground) = (fs.seed.image_track_id, fs.seed.position);
             let Some(d) = self.evaluate_image_track(id, ground, stamp, None, deepsort, people)
@@ -902,6 +1001,20 @@ impl TargetTracker {
                 continue;
             };
             self.last_decisions.push((id, d));
+            // Appearance alone, on enough consecutive frames (a frame that fails restarts it).
+            if d.appearance_only {
+                let run = self
+                    .appearance_only_runs
+                    .iter()
+                    .find(|(t, _)| *t == id)
+                    .map_or(1, |(_, n)| n + 1);
+                appearance_only_runs.push((id, run));
+                if run >= self.config.appearance_only_frames
+                    && best.is_none_or(|(_, a)| d.appearance > a)
+                {
+                    best = Some((id, d.appearance));
+                }
+            }
             // Tentative evidence: the appearance scores of the frames this track stood where
             // the target may be; a frame outside the gate restarts it.
             if d.position_ok && d.appearance.is_finite() {
@@ -931,6 +1044,10 @@ impl TargetTracker {
             .into_iter()
             .filter(|(id, _)| !seen.contains(id) && deepsort.track(*id).is_some());
         self.tentative = kept.chain(tentative).collect();
+        let kept_runs = std::mem::take(&mut self.appearance_only_runs)
+            .into_iter()
+            .filter(|(id, _)| !seen.contains(id) && deepsort.track(*id).is_some());
+        self.appearance_only_runs = kept_runs.chain(appearance_only_runs).collect();
         // The same image track must pass on `confirm_frames` consecutive frames: a look-alike
         // passes one frame's test often, several in a row (moving where the belief says)
         // much less.
@@ -946,6 +1063,7 @@ impl TargetTracker {
         if let Some(id) = confirmed {
             self.pending_reacquisition = None;
             self.tentative.clear();
+            self.appearance_only_runs.clear();
             self.reacquire(id);
             if let Some(pid) = self.person_id {
                 if people.track(pid).is_none() {
@@ -976,6 +1094,18 @@ pub struct TargetReport {
     pub last_camera_update: Option<Stamp>,
     /// Index in the latest `DetectionFrame` of the detection that fed the target.
     pub matched_detection: Option<usize>,
+    /// Where to predict the loss from, when it is not the latest held estimate: after the
+    /// appearance veto let go of a target that had slid onto someone else, the last estimate
+    /// its own look vouched for (`TargetConfig::resume_after_veto`; None otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost_from: Option<LostFrom>,
+}
+
+/// A past estimate of the target and when it was measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LostFrom {
+    pub stamp: Stamp,
+    pub person: TrackedPerson,
 }
 
 #[cfg(test)]
