@@ -2,6 +2,8 @@
 //! frame in a time window, print the target's state and bindings and each re-acquisition
 //! verdict (appearance, position evidence, distractor margin) next to the true person behind
 //! the candidate's box (`T` = the target, `p7` = person 7, `fp` = a false positive).
+//! The probe sees the stack once a tick (10 Hz) and the camera runs faster: when two frames
+//! arrive within one tick, only the second one's verdicts are printed.
 //!
 //! `cargo run --release -p tagalong-harness --example decision_probe -- SCENARIO SEED
 //! PREDICTOR T0 T1 [CONFIG.toml]`
