@@ -293,40 +293,17 @@ pub struct DistanceField {
 impl DistanceField {
     pub fn from_grid(grid: &OccupancyGrid) -> Self {
         let (w, h) = (grid.width, grid.height);
-        // Row pass: squared distance to the nearest occupied cell in the same row, from a
-        // forward and a backward sweep (exact small integers; infinity for a row without
-        // obstacles). Column pass: Felzenszwalb–Huttenlocher lower envelope over the finite
-        // row values only, so free rows cost nothing. Every value is an exact integer in f64,
-        // so the result equals the textbook two-pass transform bit for bit.
+        // Row pass: squared distance to the nearest occupied cell in the same row (exact small
+        // integers; infinity for a row without obstacles), filled between consecutive occupied
+        // cells. Column pass: Felzenszwalb–Huttenlocher lower envelope over the finite row
+        // values only, so free rows cost nothing, and cut at every zero, so solid regions cost
+        // nothing either ([`edt_1d_sparse`]). Every value is an exact integer in f64, so the
+        // result equals the textbook two-pass transform bit for bit.
         let mut f = vec![f64::INFINITY; w * h];
         for iy in 0..h {
             let cells = &grid.cells[iy * w..(iy + 1) * w];
-            let row = &mut f[iy * w..(iy + 1) * w];
-            let mut last: Option<usize> = None;
-            for (ix, (c, out)) in cells.iter().zip(row.iter_mut()).enumerate() {
-                if *c == OccupancyState::Occupied {
-                    last = Some(ix);
-                }
-                if let Some(l) = last {
-                    let d = (ix - l) as f64;
-                    *out = d * d;
-                }
-            }
-            let mut next: Option<usize> = None;
-            for ix in (0..w).rev() {
-                if cells[ix] == OccupancyState::Occupied {
-                    next = Some(ix);
-                }
-                if let Some(n) = next {
-                    let d = (n - ix) as f64;
-                    let d2 = d * d;
-                    if d2 < row[ix] {
-                        row[ix] = d2;
-                    }
-                }
-            }
+            row_squared_distances(cells, &mut f[iy * w..(iy + 1) * w]);
         }
-        let mut column = vec![0.0; h];
         let mut v = vec![0usize; h];
         let mut z = vec![0.0; h + 1];
         // Columns in blocks of adjacent cells so the strided reads stay in cache lines.
@@ -343,8 +320,12 @@ impl DistanceField {
                 }
             }
             for j in 0..bw {
-                column.copy_from_slice(&block_in[j * h..(j + 1) * h]);
-                edt_1d_sparse(&column, &mut block_out[j * h..(j + 1) * h], &mut v, &mut z);
+                edt_1d_sparse(
+                    &block_in[j * h..(j + 1) * h],
+                    &mut block_out[j * h..(j + 1) * h],
+                    &mut v,
+                    &mut z,
+                );
             }
             for iy in 0..h {
                 let dst = &mut f[iy * w + ix0..iy * w + ix0 + bw];
@@ -372,6 +353,25 @@ impl DistanceField {
             height: h,
             distances,
         }
+    }
+
+    /// Whether this field can stand for `grid.distance_field()`: the same cells, resolution
+    /// and origin, and distance zero at exactly the occupied cells. [`Self::from_grid`] reads
+    /// nothing else of a grid, so a field it made from a grid that fits equals the field of
+    /// `grid` bit for bit. One pass over the cells, a small fraction of a transform: for
+    /// constructors that take a field built once per map and shared (`Arc<DistanceField>`).
+    pub fn fits(&self, grid: &OccupancyGrid) -> bool {
+        let bits = |p: Pose2| [p.x.to_bits(), p.y.to_bits(), p.theta.to_bits()];
+        self.width == grid.width
+            && self.height == grid.height
+            && self.resolution.to_bits() == grid.resolution.to_bits()
+            && bits(self.origin) == bits(grid.origin)
+            && self.distances.len() == grid.cells.len()
+            && self
+                .distances
+                .iter()
+                .zip(&grid.cells)
+                .all(|(&d, &c)| (d == 0.0) == (c == OccupancyState::Occupied))
     }
 
     /// Distance (m) to the nearest obstacle from the cell containing `p`; outside the grid,
@@ -429,53 +429,127 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     }
 }
 
+/// The row pass: `out[ix]` = the squared distance (cells) from `ix` to the nearest occupied
+/// cell of `cells`; left untouched (infinite) when the row has none. Cells before the first
+/// and after the last occupied cell see one obstacle; cells between two see the nearer.
+fn row_squared_distances(cells: &[OccupancyState], out: &mut [f64]) {
+    let mut last: Option<usize> = None;
+    for (ix, &c) in cells.iter().enumerate() {
+        if c != OccupancyState::Occupied {
+            continue;
+        }
+        out[ix] = 0.0;
+        match last {
+            None => {
+                for (j, o) in out[..ix].iter_mut().enumerate() {
+                    let d = (ix - j) as f64;
+                    *o = d * d;
+                }
+            }
+            Some(a) => {
+                for (j, o) in out[a + 1..ix].iter_mut().enumerate() {
+                    let j = a + 1 + j;
+                    let d = (j - a).min(ix - j) as f64;
+                    *o = d * d;
+                }
+            }
+        }
+        last = Some(ix);
+    }
+    if let Some(a) = last {
+        for (j, o) in out[a + 1..].iter_mut().enumerate() {
+            let d = (j + 1) as f64;
+            *o = d * d;
+        }
+    }
+}
+
 /// 1D squared distance transform like [`edt_1d`] over only the finite entries of `f`
 /// (infinite entries are no parabola at all); all-infinite input gives all-infinite output.
-/// With integer-valued finite inputs every intersection is compared exactly, so the result is
-/// the exact lower envelope.
+///
+/// A zero entry at `a` is a barrier: for a cell `c` on one side of it, a parabola from the
+/// far side has `(c − p)² + f[p] > (c − a)²`, so it never wins there. The envelope is
+/// therefore emptied at every zero (after the cells before it are read off), and a run of
+/// zeros (the inside of a wall, a solid region) costs one store a cell.
+///
+/// With integer-valued finite inputs every intersection is compared exactly (for sides far
+/// below 2²⁶ cells two different intersections differ by far more than their rounding), so
+/// the result is the exact lower envelope, whichever parabolas it was built from.
 fn edt_1d_sparse(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
     let n = f.len();
     let mut k = 0usize;
     let mut any = false;
+    // Cells before `start` are written; the envelope covers the rest.
+    let mut start = 0usize;
     for q in 0..n {
         let fq = f[q];
         if !fq.is_finite() {
             continue;
         }
-        if !any {
+        if fq == 0.0 && start == q {
+            // Nothing pending: the envelope restarts at this zero.
+            d[q] = 0.0;
             any = true;
+            k = 0;
             v[0] = q;
             z[0] = f64::NEG_INFINITY;
             z[1] = f64::INFINITY;
+            start = q + 1;
             continue;
         }
-        let qq = (q * q) as f64;
-        loop {
-            let p = v[k];
-            let s = ((fq + qq) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
-            if s <= z[k] && k > 0 {
-                k -= 1;
-                continue;
+        if !any {
+            any = true;
+            k = 0;
+            v[0] = q;
+            z[0] = f64::NEG_INFINITY;
+            z[1] = f64::INFINITY;
+        } else {
+            let qq = (q * q) as f64;
+            loop {
+                let p = v[k];
+                let s = ((fq + qq) - (f[p] + (p * p) as f64)) / (2.0 * (q as f64 - p as f64));
+                if s <= z[k] && k > 0 {
+                    k -= 1;
+                    continue;
+                }
+                if s <= z[k] {
+                    v[0] = q;
+                    z[0] = f64::NEG_INFINITY;
+                    z[1] = f64::INFINITY;
+                } else {
+                    k += 1;
+                    v[k] = q;
+                    z[k] = s;
+                    z[k + 1] = f64::INFINITY;
+                }
+                break;
             }
-            if s <= z[k] {
-                v[0] = q;
-                z[0] = f64::NEG_INFINITY;
-                z[1] = f64::INFINITY;
-            } else {
-                k += 1;
-                v[k] = q;
-                z[k] = s;
-                z[k + 1] = f64::INFINITY;
-            }
-            break;
+        }
+        if fq == 0.0 {
+            // A barrier: read off the cells before it, then restart the envelope here.
+            read_envelope(f, &mut d[start..q], start, v, z);
+            d[q] = 0.0;
+            k = 0;
+            v[0] = q;
+            z[0] = f64::NEG_INFINITY;
+            z[1] = f64::INFINITY;
+            start = q + 1;
         }
     }
-    if !any {
+    if any {
+        read_envelope(f, &mut d[start..n], start, v, z);
+    } else {
         d[..n].fill(f64::INFINITY);
-        return;
     }
-    k = 0;
-    for (q, dq) in d.iter_mut().enumerate().take(n) {
+}
+
+/// The lower envelope `v`/`z` (last entry's upper bound `+∞`) read off at cells
+/// `first, first + 1, …` into `d`.
+#[inline]
+fn read_envelope(f: &[f64], d: &mut [f64], first: usize, v: &[usize], z: &[f64]) {
+    let mut k = 0usize;
+    for (i, dq) in d.iter_mut().enumerate() {
+        let q = first + i;
         while z[k + 1] < q as f64 {
             k += 1;
         }
@@ -569,6 +643,79 @@ mod tests {
             checked += got.len();
         }
         assert!(checked > 100_000);
+    }
+
+    #[test]
+    fn transform_equals_textbook_transform_on_solid_regions_bit_for_bit() {
+        // Maps drawn with the outside solid and walls several cells thick: long runs of
+        // zeros in rows and columns (the column pass cuts its envelope at each), with free
+        // rooms, unknown cells and single specks between them.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % m
+        };
+        for case in 0..200 {
+            let w = next(160) as usize + 1;
+            let h = next(160) as usize + 1;
+            let mut g = OccupancyGrid::new(w, h, 0.05, Pose2::IDENTITY, OccupancyState::Occupied);
+            for _ in 0..next(12) {
+                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
+                let (x1, y1) = (
+                    (x0 + next(60) as usize).min(w),
+                    (y0 + next(60) as usize).min(h),
+                );
+                let fill = if next(5) == 0 {
+                    OccupancyState::Unknown
+                } else {
+                    OccupancyState::Free
+                };
+                for iy in y0..y1 {
+                    for ix in x0..x1 {
+                        g.set(CellIndex { ix, iy }, fill);
+                    }
+                }
+            }
+            for _ in 0..next(30) {
+                let c = CellIndex {
+                    ix: next(w as u64) as usize,
+                    iy: next(h as u64) as usize,
+                };
+                g.set(c, OccupancyState::Occupied);
+            }
+            let got = g.distance_field().distances;
+            let want = reference_field(&g);
+            for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "case {case}: {w}x{h} cell {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_field_fits_its_own_grid_and_no_other() {
+        let g = corridor();
+        let df = g.distance_field();
+        assert!(df.fits(&g));
+        // Unknown and free cells are alike to the transform.
+        let mut unknown = g.clone();
+        unknown.set(CellIndex { ix: 50, iy: 20 }, OccupancyState::Unknown);
+        assert!(df.fits(&unknown));
+        let mut wall = g.clone();
+        wall.set(CellIndex { ix: 50, iy: 20 }, OccupancyState::Occupied);
+        assert!(!df.fits(&wall));
+        let mut opened = g.clone();
+        opened.set(CellIndex { ix: 0, iy: 20 }, OccupancyState::Free);
+        assert!(!df.fits(&opened));
+        let mut moved = g.clone();
+        moved.origin = Pose2::new(0.0, 0.05, 0.0);
+        assert!(!df.fits(&moved));
+        let mut coarser = g.clone();
+        coarser.resolution = 0.1;
+        assert!(!df.fits(&coarser));
+        let narrower = OccupancyGrid::new(199, 40, 0.05, Pose2::IDENTITY, OccupancyState::Free);
+        assert!(!df.fits(&narrower));
     }
 
     fn corridor() -> OccupancyGrid {
