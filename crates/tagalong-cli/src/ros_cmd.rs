@@ -311,7 +311,7 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
     let run = run_scenario_with(
         &scenario,
         &opts,
-        move |_, _, _| brain,
+        move |_, _, _, _| brain,
         &mut |_| {},
         &mut |_| LoopControl::Continue,
     )

@@ -8,8 +8,9 @@
 
 use crate::operator::Operator;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use std::time::Instant;
-use tagalong_core::{DetectionFrame, Point2, Pose2, Stamp, Twist};
+use tagalong_core::{DetectionFrame, DistanceField, Point2, Pose2, Stamp, Twist};
 use tagalong_eval::run_metrics::{CollisionMetrics, RunAccumulator, RunFacts};
 pub use tagalong_eval::run_metrics::{Driver, RunMetrics};
 use tagalong_eval::{score_timeline, EvalConfig, SafetySample, TimelineSample, TimelineScore};
@@ -315,7 +316,15 @@ pub fn run_scenario(
     run_loop(
         scenario,
         opts,
-        |cfg, world, start| Stack::new(cfg, world.grid.clone(), world.topo.clone(), start),
+        |cfg, world, start, field| {
+            Stack::with_static_field(
+                cfg,
+                world.grid.clone(),
+                world.topo.clone(),
+                start,
+                field.clone(),
+            )
+        },
         progress,
         &mut |_| LoopControl::Continue,
         opts.trace_candidates,
@@ -334,19 +343,29 @@ pub fn run_scenario_observed(
     run_scenario_with(
         scenario,
         opts,
-        |cfg, world, start| Stack::new(cfg, world.grid.clone(), world.topo.clone(), start),
+        |cfg, world, start, field| {
+            Stack::with_static_field(
+                cfg,
+                world.grid.clone(),
+                world.topo.clone(),
+                start,
+                field.clone(),
+            )
+        },
         progress,
         observer,
     )
 }
 
 /// [`run_scenario_observed`] with the robot's side of the loop made by `make_brain` from the
-/// stack's configuration (the scenario's robot filled in), the world and the true start pose:
-/// the in-process [`Stack`], or a bridge to a stack elsewhere (`tagalong-ros-sim`).
+/// stack's configuration (the scenario's robot filled in), the world, the true start pose and
+/// the world grid's distance field (built once per run; the simulator reads the same one, so
+/// an in-process stack need not build its own): the in-process [`Stack`], or a bridge to a
+/// stack elsewhere (`tagalong-ros-sim`).
 pub fn run_scenario_with<B: Brain>(
     scenario: &Scenario,
     opts: &RunOptions,
-    make_brain: impl FnOnce(StackConfig, &World, Pose2) -> B,
+    make_brain: impl FnOnce(StackConfig, &World, Pose2, &Arc<DistanceField>) -> B,
     progress: &mut dyn FnMut(f64),
     observer: &mut dyn FnMut(LoopView<'_, B>) -> LoopControl,
 ) -> Result<RunOutput, ScenarioError> {
@@ -358,7 +377,7 @@ pub fn run_scenario_with<B: Brain>(
 fn run_loop<B: Brain>(
     scenario: &Scenario,
     opts: &RunOptions,
-    make_brain: impl FnOnce(StackConfig, &World, Pose2) -> B,
+    make_brain: impl FnOnce(StackConfig, &World, Pose2, &Arc<DistanceField>) -> B,
     progress: &mut dyn FnMut(f64),
     observer: &mut dyn FnMut(LoopView<'_, B>) -> LoopControl,
     samples: bool,
@@ -368,7 +387,11 @@ fn run_loop<B: Brain>(
         scenario.duration_s = d;
     }
     let world = scenario.resolve_world()?;
-    let mut sim = Simulator::new(&scenario, world.clone(), opts.seed)?;
+    // One distance transform of the map for the whole run: the simulator's walls and sensors,
+    // the truth follower and the stack's static map and scan matcher all read it.
+    let field = Arc::new(world.grid.distance_field());
+    let mut sim =
+        Simulator::with_distance_field(&scenario, world.clone(), opts.seed, field.clone())?;
     let footprint = scenario.robot.footprint_radius_m;
     let lidar_cfg = sim.sensors_config().lidar.clone();
     // The operator gives the initial pose (RViz's "2D Pose Estimate"): the true start pose.
@@ -385,9 +408,10 @@ fn run_loop<B: Brain>(
         stack_cfg.safety.scan_timeout_s,
         stack_cfg.safety.odom_timeout_s,
     );
-    let mut stack = make_brain(stack_cfg, &world, start);
+    let mut stack = make_brain(stack_cfg, &world, start, &field);
     stack.record_samples(samples);
-    let mut follower = TruthFollower::new(&world.grid, scenario.robot.limits);
+    let mut follower =
+        TruthFollower::with_distance_field(&world.grid, scenario.robot.limits, field.clone());
 
     let mut next_tick = 0.0;
     let mut next_trace = 0.0;

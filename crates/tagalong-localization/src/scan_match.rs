@@ -11,7 +11,7 @@
 use crate::frame::Frame;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
-use tagalong_core::{wrap_angle, OccupancyGrid, OccupancyState, Point2, Pose2};
+use tagalong_core::{wrap_angle, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2};
 
 /// Scan-matching parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -124,7 +124,24 @@ impl ScanMatcher {
     /// is unsigned (distance to the nearest occupied centre) has a second zero on the far
     /// face of every wall cell, a spurious minimum one cell behind the true one.
     pub fn new(cfg: ScanMatchConfig, grid: &OccupancyGrid) -> Self {
-        let to_occupied = grid.distance_field();
+        Self::with_distance_field(cfg, grid, &grid.distance_field())
+    }
+
+    /// [`Self::new`] with `grid`'s distance field already built (`grid.distance_field()`,
+    /// shared with the planner's static map). A field that does not
+    /// [fit](DistanceField::fits) `grid` is not used; the matcher builds its own.
+    pub fn with_distance_field(
+        cfg: ScanMatchConfig,
+        grid: &OccupancyGrid,
+        to_occupied: &DistanceField,
+    ) -> Self {
+        let own;
+        let to_occupied = if to_occupied.fits(grid) {
+            to_occupied
+        } else {
+            own = grid.distance_field();
+            &own
+        };
         let mut inverted = grid.clone();
         for c in inverted.cells.iter_mut() {
             *c = if *c == OccupancyState::Occupied {

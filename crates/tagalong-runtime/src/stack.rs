@@ -11,6 +11,7 @@ use crate::pose_history::PoseHistory;
 use crate::record::{InputCounts, PlanRecord, PredictionRecord, TickRecord};
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
 use tagalong_core::{
     DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2, PursuitGoal,
     Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
@@ -31,7 +32,9 @@ pub struct Stack {
     cfg: StackConfig,
     grid: OccupancyGrid,
     topo: TopoMap,
-    static_field: DistanceField,
+    /// The map's distance field: the planner's static map (shared with the scan matcher's
+    /// construction, and maybe with the simulator's walls).
+    static_field: Arc<DistanceField>,
     rng: ChaCha8Rng,
     odometry: OdomFusion,
     amcl: Amcl,
@@ -75,10 +78,29 @@ fn plausible(stamp: Stamp) -> bool {
 impl Stack {
     /// A stack on a map, with the robot believed at `map_from_base` (AMCL's initial pose).
     pub fn new(cfg: StackConfig, grid: OccupancyGrid, topo: TopoMap, map_from_base: Pose2) -> Self {
+        let static_field = Arc::new(grid.distance_field());
+        Self::with_static_field(cfg, grid, topo, map_from_base, static_field)
+    }
+
+    /// [`Stack::new`] with the map's distance field already built (`grid.distance_field()`,
+    /// e.g. by a harness that hands the same field to the simulator): the planner's static
+    /// map and the scan matcher share it. A field that does not
+    /// [fit](DistanceField::fits) `grid` is not used; the stack builds its own.
+    pub fn with_static_field(
+        cfg: StackConfig,
+        grid: OccupancyGrid,
+        topo: TopoMap,
+        map_from_base: Pose2,
+        static_field: Arc<DistanceField>,
+    ) -> Self {
+        let static_field = if static_field.fits(&grid) {
+            static_field
+        } else {
+            Arc::new(grid.distance_field())
+        };
         let rng = ChaCha8Rng::seed_from_u64(cfg.rng_seed);
-        let amcl = Amcl::new(cfg.amcl, &grid);
+        let amcl = Amcl::with_distance_field(cfg.amcl, &grid, &static_field);
         let localization = amcl.estimate();
-        let static_field = grid.distance_field();
         let predictor = make_predictor(cfg.predictor, &cfg.prediction);
         let mut stack = Self {
             odometry: OdomFusion::new(OdomEkf::new(cfg.odometry)),

@@ -9,7 +9,8 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
-    CameraIntrinsics, Detection, DetectionFrame, OccupancyGrid, PixelBox, Point2, Pose2, Stamp,
+    CameraIntrinsics, Detection, DetectionFrame, DistanceField, OccupancyGrid, PixelBox, Point2,
+    Pose2, Stamp,
 };
 
 /// Parameters of the camera/detector model.
@@ -100,10 +101,21 @@ pub struct CameraSim {
 
 impl CameraSim {
     pub fn new(cfg: CameraConfig, grid: &OccupancyGrid) -> Self {
+        Self::with_distance_field(cfg, grid, &grid.distance_field())
+    }
+
+    /// [`CameraSim::new`] with `grid`'s distance field already built (`grid.distance_field()`,
+    /// shared with the other models of one world); a field that does not
+    /// [fit](DistanceField::fits) `grid` is not used.
+    pub fn with_distance_field(
+        cfg: CameraConfig,
+        grid: &OccupancyGrid,
+        df: &DistanceField,
+    ) -> Self {
         let appearance = AppearanceModel::new(cfg.embedding.clone());
         Self {
             cfg,
-            walls: WallTracer::new(grid),
+            walls: WallTracer::with_distance_field(grid, df),
             appearance,
         }
     }

@@ -7,7 +7,7 @@ use crate::truth::{PersonTruth, RobotTruth};
 use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
-use tagalong_core::{LaserScan, OccupancyGrid, Point2, Pose2, Stamp};
+use tagalong_core::{DistanceField, LaserScan, OccupancyGrid, Point2, Pose2, Stamp};
 
 /// Parameters of the LiDAR model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,9 +69,16 @@ pub struct LidarSim {
 impl LidarSim {
     /// Precomputes the clearance field of `grid` (one distance transform).
     pub fn new(cfg: LidarConfig, grid: &OccupancyGrid) -> Self {
+        Self::with_distance_field(cfg, grid, &grid.distance_field())
+    }
+
+    /// [`LidarSim::new`] with `grid`'s distance field already built (`grid.distance_field()`,
+    /// shared with the other models of one world); a field that does not
+    /// [fit](DistanceField::fits) `grid` is not used.
+    pub fn with_distance_field(cfg: LidarConfig, grid: &OccupancyGrid, df: &DistanceField) -> Self {
         Self {
             cfg,
-            walls: WallTracer::new(grid),
+            walls: WallTracer::with_distance_field(grid, df),
         }
     }
 

@@ -2,7 +2,7 @@
 //! conservative clearance field, finished by an exact Amanatides–Woo traversal, so results equal
 //! `OccupancyGrid::raycast` while free space is crossed in a few big steps.
 
-use tagalong_core::{OccupancyGrid, Point2};
+use tagalong_core::{DistanceField, OccupancyGrid, Point2};
 
 /// Below this clearance (cells) sphere tracing hands over to the exact grid traversal.
 const HANDOVER_CELLS: f64 = 2.0;
@@ -18,9 +18,17 @@ pub(crate) struct WallTracer {
 }
 
 impl WallTracer {
-    /// Precomputes the clearance field (one distance transform of `grid`).
-    pub(crate) fn new(grid: &OccupancyGrid) -> Self {
-        let df = grid.distance_field();
+    /// The clearance field from `grid`'s distance field (`grid.distance_field()`, built once
+    /// per world); a field that does not [fit](DistanceField::fits) `grid` is not used (the
+    /// tracer builds its own).
+    pub(crate) fn with_distance_field(grid: &OccupancyGrid, df: &DistanceField) -> Self {
+        let own;
+        let df = if df.fits(grid) {
+            df
+        } else {
+            own = grid.distance_field();
+            &own
+        };
         let inv_res = (1.0 / grid.resolution) as f32;
         let diag = std::f32::consts::SQRT_2;
         let clearance = df

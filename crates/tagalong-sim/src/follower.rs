@@ -4,7 +4,8 @@
 use crate::simulator::TruthFrame;
 use crate::walls::WallField;
 use std::collections::VecDeque;
-use tagalong_core::{OccupancyGrid, Point2, Twist, VelocityLimits};
+use std::sync::Arc;
+use tagalong_core::{DistanceField, OccupancyGrid, Point2, Twist, VelocityLimits};
 
 /// Pure pursuit along the target's true trail (breadcrumbs pushed away from walls so the
 /// footprint fits), slowing to keep `gap_m` of trail between robot and target.
@@ -23,8 +24,19 @@ pub struct TruthFollower {
 
 impl TruthFollower {
     pub fn new(grid: &OccupancyGrid, limits: VelocityLimits) -> Self {
+        Self::with_distance_field(grid, limits, Arc::new(grid.distance_field()))
+    }
+
+    /// [`TruthFollower::new`] with `grid`'s distance field already built (the one the
+    /// simulator of the same world reads); a field that does not
+    /// [fit](DistanceField::fits) `grid` is not used.
+    pub fn with_distance_field(
+        grid: &OccupancyGrid,
+        limits: VelocityLimits,
+        field: Arc<DistanceField>,
+    ) -> Self {
         Self {
-            field: WallField::new(grid),
+            field: WallField::new(grid, field),
             trail: VecDeque::new(),
             limits,
             gap_m: 1.8,

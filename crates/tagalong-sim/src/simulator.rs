@@ -12,7 +12,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
-use tagalong_core::{LaneId, NodeId, Point2, Pose2, Stamp, Twist};
+use std::sync::Arc;
+use tagalong_core::{DistanceField, LaneId, NodeId, Point2, Pose2, Stamp, Twist};
 use tagalong_maps::World;
 use tagalong_sim_sensors::{
     CameraSim, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig, WheelOdometer,
@@ -261,10 +262,33 @@ impl Simulator {
     /// Set up a run of `scenario` in `world` (normally `scenario.resolve_world()`), every
     /// random choice drawn from `seed`.
     pub fn new(scenario: &Scenario, world: World, seed: u64) -> Result<Simulator, ScenarioError> {
+        Self::build(scenario, world, seed, None)
+    }
+
+    /// [`Simulator::new`] with the world grid's distance field already built
+    /// (`world.grid.distance_field()`, e.g. by a harness that hands the same field to the
+    /// robot's stack). A field that does not [fit](DistanceField::fits) the grid is not used;
+    /// the simulator builds its own.
+    pub fn with_distance_field(
+        scenario: &Scenario,
+        world: World,
+        seed: u64,
+        field: Arc<DistanceField>,
+    ) -> Result<Simulator, ScenarioError> {
+        Self::build(scenario, world, seed, Some(field))
+    }
+
+    fn build(
+        scenario: &Scenario,
+        world: World,
+        seed: u64,
+        field: Option<Arc<DistanceField>>,
+    ) -> Result<Simulator, ScenarioError> {
         scenario.validate(&scenario.name)?;
         let s = scenario;
         let topo = &world.topo;
-        let field = WallField::new(&world.grid);
+        let field = field.unwrap_or_else(|| Arc::new(world.grid.distance_field()));
+        let field = WallField::new(&world.grid, field);
         let mut rng_target = stream(seed, Stream::Target);
         let rng_crowd = stream(seed, Stream::Crowd);
         let mut rng_spawn = stream(seed, Stream::Spawn);
@@ -331,8 +355,10 @@ impl Simulator {
             spawn_lanes
         };
 
-        let camera = CameraSim::new(s.sensors.camera.clone(), &world.grid);
-        let lidar = LidarSim::new(s.sensors.lidar.clone(), &world.grid);
+        // One distance transform of the world serves the walls, the camera and the LiDAR.
+        let df = field.distance_field();
+        let camera = CameraSim::with_distance_field(s.sensors.camera.clone(), &world.grid, df);
+        let lidar = LidarSim::with_distance_field(s.sensors.lidar.clone(), &world.grid, df);
         let appearance = camera.appearance().clone();
         let mut people = People::new(topo, &s.target, &s.crowd, &s.physics, spawn_lanes);
 

@@ -1,12 +1,14 @@
 //! Static-map queries the dynamics need every step: a smooth wall distance with its gradient
 //! (for the social force's wall term) and an exact footprint clearance (for collisions).
 
+use std::sync::Arc;
 use tagalong_core::{CellIndex, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2};
 
-/// Bilinear wall-distance field built once from the grid's Euclidean distance transform.
+/// Bilinear wall-distance field over the grid's Euclidean distance transform (built once per
+/// world and shared: the simulator, its sensors and the truth follower read the same one).
 #[derive(Debug, Clone)]
 pub(crate) struct WallField {
-    df: DistanceField,
+    df: Arc<DistanceField>,
     grid_from_map: Pose2,
 }
 
@@ -14,11 +16,22 @@ pub(crate) struct WallField {
 const FAR_M: f64 = 1.0e3;
 
 impl WallField {
-    pub(crate) fn new(grid: &OccupancyGrid) -> Self {
+    /// The field of `grid`: `df` when it [fits](DistanceField::fits) `grid`, else a new one.
+    pub(crate) fn new(grid: &OccupancyGrid, df: Arc<DistanceField>) -> Self {
+        let df = if df.fits(grid) {
+            df
+        } else {
+            Arc::new(grid.distance_field())
+        };
         Self {
-            df: grid.distance_field(),
+            df,
             grid_from_map: grid.origin.inverse(),
         }
+    }
+
+    /// The distance field underneath (to hand the sensors the same one).
+    pub(crate) fn distance_field(&self) -> &Arc<DistanceField> {
+        &self.df
     }
 
     fn cell_distance(&self, ix: isize, iy: isize) -> f64 {
@@ -154,7 +167,7 @@ mod tests {
     #[test]
     fn field_distance_and_gradient_point_away_from_walls() {
         let g = box_grid();
-        let f = WallField::new(&g);
+        let f = WallField::new(&g, Arc::new(g.distance_field()));
         let d = f.distance(Point2::new(2.0, 0.3));
         assert!((d - 0.3).abs() < 0.05, "{d}");
         let n = f.away_from_walls(Point2::new(2.0, 0.3));

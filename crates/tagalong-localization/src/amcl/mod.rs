@@ -32,7 +32,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
-    wrap_angle, CellIndex, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2,
+    wrap_angle, CellIndex, DistanceField, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2,
 };
 
 /// AMCL parameters. Names and defaults are Nav2 AMCL's (`nav2_amcl` parameter list) unless
@@ -211,6 +211,21 @@ impl Amcl {
     /// Build the filter for `grid`: precompute the likelihood field and the free cells. The
     /// filter starts uninitialised; call [`Amcl::init_pose`] or [`Amcl::init_global`].
     pub fn new(cfg: AmclConfig, grid: &OccupancyGrid) -> Self {
+        Self::build(cfg, grid, None)
+    }
+
+    /// [`Amcl::new`] with `grid`'s distance field already built (`grid.distance_field()`,
+    /// shared with the planner's static map), for the scan matcher; a field that does not
+    /// [fit](DistanceField::fits) `grid` is not used.
+    pub fn with_distance_field(
+        cfg: AmclConfig,
+        grid: &OccupancyGrid,
+        to_occupied: &DistanceField,
+    ) -> Self {
+        Self::build(cfg, grid, Some(to_occupied))
+    }
+
+    fn build(cfg: AmclConfig, grid: &OccupancyGrid, to_occupied: Option<&DistanceField>) -> Self {
         let free_cells = (0..grid.height)
             .flat_map(|iy| (0..grid.width).map(move |ix| CellIndex { ix, iy }))
             .filter(|&c| grid.get(c) == OccupancyState::Free)
@@ -230,10 +245,10 @@ impl Amcl {
             beam_pz: Vec::with_capacity(cfg.max_beams),
             counter: BinCounter::default(),
             clusterer: Clusterer::default(),
-            matcher: cfg
-                .refine
-                .enabled
-                .then(|| ScanMatcher::new(cfg.refine, grid)),
+            matcher: cfg.refine.enabled.then(|| match to_occupied {
+                Some(field) => ScanMatcher::with_distance_field(cfg.refine, grid, field),
+                None => ScanMatcher::new(cfg.refine, grid),
+            }),
             refine_ends_in_base: Vec::with_capacity(cfg.refine.max_points),
             refinements: 0,
             odom_at_update: None,
