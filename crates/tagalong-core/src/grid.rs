@@ -292,7 +292,35 @@ pub struct DistanceField {
 
 impl DistanceField {
     pub fn from_grid(grid: &OccupancyGrid) -> Self {
+        Self::transform(grid, None)
+    }
+
+    /// [`Self::from_grid`] where it is at most `max_m`, [`f32::INFINITY`] where it is
+    /// farther: `from_grid_within(g, m).distances[i]` is `from_grid(g).distances[i]` when that
+    /// is `≤ m` (as f64), else infinity, bit for bit. For a reader that clamps at `max_m`
+    /// anyway (a likelihood field, a clamped signed distance): far from every obstacle the
+    /// row values exceed the bound and drop out of the column pass, so a solid region or an
+    /// open hall costs little. `max_m` NaN or negative counts as 0; infinite is `from_grid`.
+    pub fn from_grid_within(grid: &OccupancyGrid, max_m: f64) -> Self {
+        let max_m = if max_m.is_nan() { 0.0 } else { max_m.max(0.0) };
+        // Squared cell distances beyond (⌈max_m / res⌉ + 1)² are farther than max_m by more
+        // than a cell, far beyond f32 rounding; those within it are exact and the final
+        // comparison against max_m decides.
+        let cells = (max_m / grid.resolution).ceil() + 1.0;
+        let bound = cells * cells;
+        if bound.is_finite() && bound < 1e15 && grid.resolution > 0.0 {
+            Self::transform(grid, Some((bound, max_m)))
+        } else {
+            Self::transform(grid, None)
+        }
+    }
+
+    /// The transform; with `Some((bound, max_m))`, row values above `bound` (squared
+    /// cells) are left out (no true distance within `max_m` comes from them) and every cell
+    /// beyond `bound` or `max_m` holds infinity.
+    fn transform(grid: &OccupancyGrid, within: Option<(f64, f64)>) -> Self {
         let (w, h) = (grid.width, grid.height);
+        let bound = within.map_or(f64::INFINITY, |(b, _)| b);
         // Row pass: squared distance to the nearest occupied cell in the same row (exact small
         // integers; infinity for a row without obstacles), filled between consecutive occupied
         // cells. Column pass: Felzenszwalb–Huttenlocher lower envelope over the finite row
@@ -302,7 +330,7 @@ impl DistanceField {
         let mut f = vec![f64::INFINITY; w * h];
         for iy in 0..h {
             let cells = &grid.cells[iy * w..(iy + 1) * w];
-            row_squared_distances(cells, &mut f[iy * w..(iy + 1) * w]);
+            row_squared_distances(cells, &mut f[iy * w..(iy + 1) * w], bound);
         }
         let mut v = vec![0usize; h];
         let mut z = vec![0.0; h + 1];
@@ -336,16 +364,30 @@ impl DistanceField {
             ix0 += bw;
         }
         let res = grid.resolution;
-        let distances = f
-            .iter()
-            .map(|&d2| {
-                if d2.is_finite() {
-                    (d2.sqrt() * res) as f32
-                } else {
+        let distances = match within {
+            None => f
+                .iter()
+                .map(|&d2| {
+                    if d2.is_finite() {
+                        (d2.sqrt() * res) as f32
+                    } else {
+                        f32::INFINITY
+                    }
+                })
+                .collect(),
+            Some((bound, max_m)) => f
+                .iter()
+                .map(|&d2| {
+                    if d2 <= bound {
+                        let d = (d2.sqrt() * res) as f32;
+                        if d as f64 <= max_m {
+                            return d;
+                        }
+                    }
                     f32::INFINITY
-                }
-            })
-            .collect();
+                })
+                .collect(),
+        };
         Self {
             resolution: res,
             origin: grid.origin,
@@ -369,9 +411,15 @@ impl DistanceField {
             && self.distances.len() == grid.cells.len()
             && self
                 .distances
-                .iter()
-                .zip(&grid.cells)
-                .all(|(&d, &c)| (d == 0.0) == (c == OccupancyState::Occupied))
+                .chunks(4096)
+                .zip(grid.cells.chunks(4096))
+                .all(|(ds, cs)| {
+                    // Branch-free within a chunk (the compiler vectorises it).
+                    let mismatch = ds.iter().zip(cs).fold(0u8, |acc, (&d, &c)| {
+                        acc | (u8::from(d == 0.0) ^ u8::from(c == OccupancyState::Occupied))
+                    });
+                    mismatch == 0
+                })
     }
 
     /// Distance (m) to the nearest obstacle from the cell containing `p`; outside the grid,
@@ -430,9 +478,19 @@ fn edt_1d(f: &[f64], d: &mut [f64], v: &mut [usize], z: &mut [f64]) {
 }
 
 /// The row pass: `out[ix]` = the squared distance (cells) from `ix` to the nearest occupied
-/// cell of `cells`; left untouched (infinite) when the row has none. Cells before the first
-/// and after the last occupied cell see one obstacle; cells between two see the nearer.
-fn row_squared_distances(cells: &[OccupancyState], out: &mut [f64]) {
+/// cell of `cells`; left untouched (infinite) when the row has none or that is above `bound`.
+/// Cells before the first and after the last occupied cell see one obstacle; cells between
+/// two see the nearer.
+fn row_squared_distances(cells: &[OccupancyState], out: &mut [f64], bound: f64) {
+    let keep = |d: usize| {
+        let d = d as f64;
+        let d2 = d * d;
+        if d2 <= bound {
+            d2
+        } else {
+            f64::INFINITY
+        }
+    };
     let mut last: Option<usize> = None;
     for (ix, &c) in cells.iter().enumerate() {
         if c != OccupancyState::Occupied {
@@ -442,15 +500,13 @@ fn row_squared_distances(cells: &[OccupancyState], out: &mut [f64]) {
         match last {
             None => {
                 for (j, o) in out[..ix].iter_mut().enumerate() {
-                    let d = (ix - j) as f64;
-                    *o = d * d;
+                    *o = keep(ix - j);
                 }
             }
             Some(a) => {
                 for (j, o) in out[a + 1..ix].iter_mut().enumerate() {
                     let j = a + 1 + j;
-                    let d = (j - a).min(ix - j) as f64;
-                    *o = d * d;
+                    *o = keep((j - a).min(ix - j));
                 }
             }
         }
@@ -458,8 +514,7 @@ fn row_squared_distances(cells: &[OccupancyState], out: &mut [f64]) {
     }
     if let Some(a) = last {
         for (j, o) in out[a + 1..].iter_mut().enumerate() {
-            let d = (j + 1) as f64;
-            *o = d * d;
+            *o = keep(j + 1);
         }
     }
 }
@@ -716,6 +771,77 @@ mod tests {
         assert!(!df.fits(&coarser));
         let narrower = OccupancyGrid::new(199, 40, 0.05, Pose2::IDENTITY, OccupancyState::Free);
         assert!(!df.fits(&narrower));
+    }
+
+    #[test]
+    fn the_bounded_transform_is_the_full_one_cut_at_its_bound() {
+        let mut state = 0x6a09_e667_f3bc_c909u64;
+        let mut next = move |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % m
+        };
+        let mut cut = 0;
+        for case in 0..240 {
+            let w = next(150) as usize + 1;
+            let h = next(150) as usize + 1;
+            let res = [0.05, 0.1, 0.03][case % 3];
+            let solid = case % 2 == 0;
+            let fill = if solid {
+                OccupancyState::Occupied
+            } else {
+                OccupancyState::Free
+            };
+            let mut g = OccupancyGrid::new(w, h, res, Pose2::IDENTITY, fill);
+            for _ in 0..next(10) {
+                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
+                let (x1, y1) = (
+                    (x0 + next(80) as usize).min(w),
+                    (y0 + next(80) as usize).min(h),
+                );
+                let s = if solid {
+                    OccupancyState::Free
+                } else {
+                    OccupancyState::Occupied
+                };
+                for iy in y0..y1 {
+                    for ix in x0..x1 {
+                        g.set(CellIndex { ix, iy }, s);
+                    }
+                }
+            }
+            let full = g.distance_field();
+            // Bounds on cell distances (exact f32 values occur as bounds too) and between them.
+            let max_m = match case % 4 {
+                0 => next(40) as f64 * res,
+                1 => full.distances[next(full.distances.len() as u64) as usize] as f64,
+                2 => next(4000) as f64 * 1e-3,
+                _ => 0.0,
+            };
+            let within = DistanceField::from_grid_within(&g, max_m);
+            assert_eq!(within.width, full.width);
+            for (i, (a, b)) in within.distances.iter().zip(&full.distances).enumerate() {
+                let want = if *b as f64 <= max_m {
+                    *b
+                } else {
+                    f32::INFINITY
+                };
+                cut += usize::from(want.is_infinite() && b.is_finite());
+                assert_eq!(
+                    a.to_bits(),
+                    want.to_bits(),
+                    "case {case}: cell {i}, bound {max_m}"
+                );
+            }
+        }
+        assert!(cut > 10_000, "{cut}");
+        let g = corridor();
+        let full = g.distance_field();
+        assert_eq!(DistanceField::from_grid_within(&g, f64::INFINITY), full);
+        let zero = DistanceField::from_grid_within(&g, f64::NAN);
+        assert_eq!(zero, DistanceField::from_grid_within(&g, -1.0));
+        assert!(zero.fits(&g));
     }
 
     fn corridor() -> OccupancyGrid {

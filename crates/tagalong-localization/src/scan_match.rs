@@ -150,9 +150,12 @@ impl ScanMatcher {
                 OccupancyState::Occupied
             };
         }
-        let to_free = inverted.distance_field();
         let clamp = 1.0f64.max(2.0 * cfg.max_residual);
         let half = 0.5 * grid.resolution;
+        // Inside obstacles only distances up to `clamp + half` survive the clamp below, so
+        // the transform stops a cell beyond (farther cells come back infinite and clamp to
+        // `-clamp`, as their true distance would): deep inside solid regions it costs little.
+        let to_free = DistanceField::from_grid_within(&inverted, clamp + half + grid.resolution);
         let sdf = grid
             .cells
             .iter()
@@ -438,6 +441,75 @@ pub fn fuse_pose(
 mod tests {
     use super::*;
     use tagalong_core::CellIndex;
+
+    /// The signed field as it was first built: two full transforms.
+    fn reference_sdf(cfg: &ScanMatchConfig, grid: &OccupancyGrid) -> Vec<f32> {
+        let to_occupied = grid.distance_field();
+        let mut inverted = grid.clone();
+        for c in inverted.cells.iter_mut() {
+            *c = if *c == OccupancyState::Occupied {
+                OccupancyState::Free
+            } else {
+                OccupancyState::Occupied
+            };
+        }
+        let to_free = inverted.distance_field();
+        let clamp = 1.0f64.max(2.0 * cfg.max_residual);
+        let half = 0.5 * grid.resolution;
+        (0..grid.cells.len())
+            .map(|i| {
+                let d = if grid.cells[i] == OccupancyState::Occupied {
+                    -(to_free.distances[i] as f64 - half)
+                } else {
+                    to_occupied.distances[i] as f64 - half
+                };
+                d.clamp(-clamp, clamp) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_signed_field_equals_the_one_from_two_full_transforms_bit_for_bit() {
+        let mut state = 0x3c6e_f372_fe94_f82bu64;
+        let mut next = move |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % m
+        };
+        for case in 0..120 {
+            let (w, h) = (next(140) as usize + 1, next(140) as usize + 1);
+            let solid = case % 2 == 0;
+            let (base, cut) = if solid {
+                (OccupancyState::Occupied, OccupancyState::Free)
+            } else {
+                (OccupancyState::Free, OccupancyState::Occupied)
+            };
+            let res = [0.05, 0.02, 0.1][case % 3];
+            let mut g = OccupancyGrid::new(w, h, res, Pose2::new(0.3, -2.0, 0.0), base);
+            for _ in 0..next(10) {
+                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
+                let (x1, y1) = (
+                    (x0 + next(70) as usize).min(w),
+                    (y0 + next(70) as usize).min(h),
+                );
+                for iy in y0..y1 {
+                    for ix in x0..x1 {
+                        g.set(CellIndex { ix, iy }, cut);
+                    }
+                }
+            }
+            let cfg = ScanMatchConfig {
+                max_residual: [0.25, 0.8, 0.1][case % 3],
+                ..ScanMatchConfig::default()
+            };
+            let m = ScanMatcher::new(cfg, &g);
+            let want = reference_sdf(&cfg, &g);
+            for (i, (a, b)) in m.sdf.iter().zip(&want).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "case {case}: {w}x{h} cell {i}");
+            }
+        }
+    }
 
     /// A 20 m long, 2 m wide corridor along x with one-cell walls; with `doors`, 1 m wide,
     /// 0.4 m deep recesses in the upper wall every 4 m.

@@ -31,10 +31,13 @@ impl WallTracer {
         };
         let inv_res = (1.0 / grid.resolution) as f32;
         let diag = std::f32::consts::SQRT_2;
+        // `x as u8` saturates (below 0 and NaN give 0, above 255 gives 255) and truncates,
+        // which is the floor for x ≥ 0: the same bytes as `x.clamp(0.0, 255.0).floor() as u8`
+        // without a call to `floorf` per cell.
         let clearance = df
             .distances
             .iter()
-            .map(|&d| (d * inv_res - diag).clamp(0.0, 255.0).floor() as u8)
+            .map(|&d| (d * inv_res - diag) as u8)
             .collect();
         Self {
             grid: grid.clone(),
@@ -112,6 +115,34 @@ impl WallTracer {
                     .traverse_cells(px, py, Point2::new(dx, dy), 0.0, max_t - t)
                     .map(|r| (t + r) * res);
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_saturating_cast_equals_clamp_then_floor() {
+        // Every float bit pattern of a coarse sweep, plus the edges.
+        let mut xs: Vec<f32> = (0..=u32::MAX / 65_521)
+            .map(|i| f32::from_bits(i * 65_521))
+            .collect();
+        xs.extend([
+            0.0,
+            -0.0,
+            0.999_999,
+            1.0,
+            254.999_98,
+            255.0,
+            255.5,
+            256.0,
+            -1e-30,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ]);
+        for x in xs {
+            assert_eq!(x as u8, x.clamp(0.0, 255.0).floor() as u8, "{x:e}");
         }
     }
 }

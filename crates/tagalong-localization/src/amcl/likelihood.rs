@@ -6,11 +6,41 @@
 //! Nav2's `p = 1 + Σ pz³` over the used beams (an ad-hoc product replacement that keeps a few
 //! unexplained beams — people in front of the LiDAR — from zeroing a good particle).
 
-use tagalong_core::{wrap_angle, CellIndex, OccupancyGrid, OccupancyState, Point2, Pose2};
+use tagalong_core::{wrap_angle, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2};
+
+/// Per cell, whether it is *interior*: occupied with every 8-neighbour inside the grid
+/// occupied. The other occupied cells are the obstacles' surface.
+pub(crate) fn interior_cells(grid: &OccupancyGrid) -> Vec<bool> {
+    let (w, h) = (grid.width, grid.height);
+    let occupied: Vec<bool> = grid
+        .cells
+        .iter()
+        .map(|&c| c == OccupancyState::Occupied)
+        .collect();
+    // A cell and its left and right neighbours (those in the grid) all occupied; then the
+    // same of the rows above and below.
+    let mut row3 = vec![false; w * h];
+    for (occ, out) in occupied.chunks(w.max(1)).zip(row3.chunks_mut(w.max(1))) {
+        for ix in 0..occ.len() {
+            out[ix] = occ[ix] && (ix == 0 || occ[ix - 1]) && (ix + 1 == occ.len() || occ[ix + 1]);
+        }
+    }
+    let mut interior = vec![false; w * h];
+    for iy in 0..h {
+        for ix in 0..w {
+            let i = iy * w + ix;
+            interior[i] = row3[i] && (iy == 0 || row3[i - w]) && (iy + 1 == h || row3[i + w]);
+        }
+    }
+    interior
+}
 
 /// The grid with only the occupied cells that touch a non-occupied cell (8-neighbourhood)
-/// kept occupied; the interior of solid regions becomes unknown.
+/// kept occupied; the interior of solid regions becomes unknown. (The reference that
+/// [`LikelihoodField::new`]'s decomposition is tested against.)
+#[cfg(test)]
 pub(crate) fn obstacle_surface(grid: &OccupancyGrid) -> OccupancyGrid {
+    use tagalong_core::CellIndex;
     let mut out = grid.clone();
     let (w, h) = (grid.width, grid.height);
     for iy in 0..h {
@@ -64,18 +94,88 @@ pub(crate) struct LikelihoodField {
 }
 
 impl LikelihoodField {
-    pub(crate) fn new(grid: &OccupancyGrid, sigma_hit: f64, max_dist: f64) -> Self {
-        // Distances to the *surface* of obstacles: an end point deep inside a solid region
-        // (a building map drawn with everything outside the corridors occupied) must not fit
-        // as well as one on a wall, or particles drift into the walls.
-        let df = obstacle_surface(grid).distance_field();
+    /// The field of `grid`, whose distance field (`grid.distance_field()`) is `to_occupied`.
+    pub(crate) fn new(
+        grid: &OccupancyGrid,
+        to_occupied: &DistanceField,
+        sigma_hit: f64,
+        max_dist: f64,
+    ) -> Self {
         let two_s2 = 2.0 * sigma_hit * sigma_hit;
         let g = |d: f64| (-(d * d) / two_s2).exp() as f32;
         let max_dist = max_dist.max(0.0);
-        let gauss = df
-            .distances
+        // Distances to the *surface* of obstacles (occupied cells with a non-occupied
+        // 8-neighbour): an end point deep inside a solid region (a building map drawn with
+        // everything outside the corridors occupied) must not fit as well as one on a wall,
+        // or particles drift into the walls. That field is pieced together without a
+        // transform of its own:
+        // - on a cell that is not occupied it is `to_occupied`: the nearest occupied cell is
+        //   on the surface (were it interior, its neighbour one step towards the cell would
+        //   be occupied and nearer);
+        // - on the surface it is 0;
+        // - on an interior cell the nearest surface cell is nearer than any non-occupied
+        //   cell (one step back from that cell towards this one is a surface cell), so it
+        //   is the distance to the nearest cell that is not interior: a transform that
+        //   only the interior costs, and only up to `max_dist`, where `g` stops changing.
+        let interior = interior_cells(grid);
+        let mut not_interior = grid.clone();
+        for (c, &inside) in not_interior.cells.iter_mut().zip(&interior) {
+            *c = if inside {
+                OccupancyState::Free
+            } else {
+                OccupancyState::Occupied
+            };
+        }
+        let to_surface_inside = DistanceField::from_grid_within(&not_interior, max_dist);
+        // Most cells sit on a wall (0) or at least `max_dist` from one, and the others take
+        // one of the few values a transform yields, `(√k · res) as f32` for `k` squared
+        // cells: `g` is evaluated once for each of those and looked up where a cell's
+        // distance is that value bit for bit (else computed), so the bits are `g`'s.
+        let (g_zero, g_far) = (g(0.0), g(max_dist));
+        let res = grid.resolution;
+        let k_max = (max_dist / res) * (max_dist / res);
+        let k_max = if k_max.is_finite() && k_max < 65_536.0 {
+            k_max.ceil() as usize
+        } else {
+            0
+        };
+        let table: Vec<(u32, f32)> = (0..=k_max)
+            .map(|k| {
+                let d = ((k as f64).sqrt() * res) as f32;
+                (d.to_bits(), g((d as f64).min(max_dist)))
+            })
+            .collect();
+        let gauss = interior
             .iter()
-            .map(|&d| g((d as f64).min(max_dist)))
+            .zip(&grid.cells)
+            .zip(
+                to_occupied
+                    .distances
+                    .iter()
+                    .zip(&to_surface_inside.distances),
+            )
+            .map(|((&inside, &cell), (&outside, &inside_d))| {
+                let d = if inside {
+                    inside_d
+                } else if cell == OccupancyState::Occupied {
+                    0.0
+                } else {
+                    outside
+                };
+                let dm = (d as f64).min(max_dist);
+                if dm == 0.0 {
+                    return g_zero;
+                }
+                if dm == max_dist {
+                    return g_far;
+                }
+                // The nearest k (saturating cast: NaN gives 0); only an index to try.
+                let cells = d as f64 / res;
+                match table.get((cells * cells + 0.5) as usize) {
+                    Some(&(bits, gk)) if bits == d.to_bits() => gk,
+                    _ => g(dm),
+                }
+            })
             .collect();
         Self {
             grid_from_map: grid.origin.inverse(),
@@ -198,7 +298,7 @@ mod tests {
         for iy in 0..100 {
             g.set(CellIndex { ix: 60, iy }, OccupancyState::Occupied);
         }
-        let mut f = LikelihoodField::new(&g, 0.2, 2.0);
+        let mut f = LikelihoodField::new(&g, &g.distance_field(), 0.2, 2.0);
         f.prepare(0.5, 0.0);
         let wall_x = g.cell_center(CellIndex { ix: 60, iy: 0 }).x;
         let on_wall = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x, 0.0)]);
@@ -212,6 +312,74 @@ mod tests {
 #[cfg(test)]
 mod surface_tests {
     use super::*;
+    use tagalong_core::CellIndex;
+
+    /// The gauss table as it was built before the decomposition: one transform of the
+    /// obstacle surface.
+    fn reference_gauss(grid: &OccupancyGrid, sigma_hit: f64, max_dist: f64) -> Vec<f32> {
+        let df = obstacle_surface(grid).distance_field();
+        let two_s2 = 2.0 * sigma_hit * sigma_hit;
+        let g = |d: f64| (-(d * d) / two_s2).exp() as f32;
+        let max_dist = max_dist.max(0.0);
+        df.distances
+            .iter()
+            .map(|&d| g((d as f64).min(max_dist)))
+            .collect()
+    }
+
+    #[test]
+    fn the_pieced_surface_field_equals_the_surface_transform_bit_for_bit() {
+        // Solid maps with rooms cut out, open maps with blocks and specks, thin and thick
+        // walls, unknown patches; several widths of the Gaussian and clamps.
+        let mut state = 0xbb67_ae85_84ca_a73bu64;
+        let mut next = move |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % m
+        };
+        for case in 0..160 {
+            let w = next(120) as usize + 1;
+            let h = next(120) as usize + 1;
+            let solid = case % 2 == 0;
+            let (base, cut) = if solid {
+                (OccupancyState::Occupied, OccupancyState::Free)
+            } else {
+                (OccupancyState::Free, OccupancyState::Occupied)
+            };
+            let mut g = OccupancyGrid::new(w, h, 0.05, Pose2::new(-1.0, 2.0, 0.0), base);
+            for _ in 0..next(10) {
+                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
+                let (x1, y1) = (
+                    (x0 + next(50) as usize).min(w),
+                    (y0 + next(50) as usize).min(h),
+                );
+                let s = if next(6) == 0 {
+                    OccupancyState::Unknown
+                } else {
+                    cut
+                };
+                for iy in y0..y1 {
+                    for ix in x0..x1 {
+                        g.set(CellIndex { ix, iy }, s);
+                    }
+                }
+            }
+            for _ in 0..next(20) {
+                let c = CellIndex {
+                    ix: next(w as u64) as usize,
+                    iy: next(h as u64) as usize,
+                };
+                g.set(c, OccupancyState::Occupied);
+            }
+            let (sigma, max_dist) = [(0.2, 2.0), (0.1, 0.5), (0.3, 0.0), (0.2, 1e9)][case % 4];
+            let f = LikelihoodField::new(&g, &g.distance_field(), sigma, max_dist);
+            let want = reference_gauss(&g, sigma, max_dist);
+            for (i, (a, b)) in f.gauss.iter().zip(&want).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "case {case}: {w}x{h} cell {i}");
+            }
+        }
+    }
 
     #[test]
     fn end_points_deep_inside_solid_regions_fit_worse_than_on_the_wall() {
@@ -222,7 +390,7 @@ mod surface_tests {
                 g.set(CellIndex { ix, iy }, OccupancyState::Free);
             }
         }
-        let f = LikelihoodField::new(&g, 0.2, 2.0);
+        let f = LikelihoodField::new(&g, &g.distance_field(), 0.2, 2.0);
         let on_wall = f.gauss_at(Point2::new(2.5, 2.975));
         let deep = f.gauss_at(Point2::new(2.5, 1.0));
         assert!(on_wall > 0.9, "{on_wall}");

@@ -23,6 +23,7 @@ mod kld;
 mod likelihood;
 mod motion;
 
+use crate::frame::Frame;
 use crate::scan_match::{fuse_pose, ScanMatchConfig, ScanMatcher};
 use kld::{kld_particle_bound, BinCounter, BinSpec, Clusterer};
 use likelihood::LikelihoodField;
@@ -32,7 +33,7 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{
-    wrap_angle, CellIndex, DistanceField, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2,
+    wrap_angle, DistanceField, LaserScan, OccupancyGrid, OccupancyState, Point2, Pose2,
 };
 
 /// AMCL parameters. Names and defaults are Nav2 AMCL's (`nav2_amcl` parameter list) unless
@@ -226,15 +227,38 @@ impl Amcl {
     }
 
     fn build(cfg: AmclConfig, grid: &OccupancyGrid, to_occupied: Option<&DistanceField>) -> Self {
-        let free_cells = (0..grid.height)
-            .flat_map(|iy| (0..grid.width).map(move |ix| CellIndex { ix, iy }))
-            .filter(|&c| grid.get(c) == OccupancyState::Free)
-            .map(|c| grid.cell_center(c))
-            .collect();
+        let own;
+        let to_occupied = match to_occupied {
+            Some(field) if field.fits(grid) => field,
+            _ => {
+                own = grid.distance_field();
+                &own
+            }
+        };
+        // `grid.cell_center` of every free cell, row by row, with the origin's sine and cosine
+        // computed once (`Frame::apply` is `Pose2 * Point2` term for term).
+        let map_from_grid = Frame::of(grid.origin);
+        let mut free_cells = Vec::new();
+        let rows = grid.cells.chunks(grid.width.max(1)).take(grid.height);
+        for (iy, row) in rows.enumerate().filter(|_| grid.width > 0) {
+            for (ix, &c) in row.iter().enumerate() {
+                if c == OccupancyState::Free {
+                    free_cells.push(map_from_grid.apply(Point2::new(
+                        (ix as f64 + 0.5) * grid.resolution,
+                        (iy as f64 + 0.5) * grid.resolution,
+                    )));
+                }
+            }
+        }
         let inf = f64::INFINITY;
         Self {
             bins: BinSpec::new(cfg.kld_bin_xy, cfg.kld_bin_theta),
-            field: LikelihoodField::new(grid, cfg.sigma_hit, cfg.laser_likelihood_max_dist),
+            field: LikelihoodField::new(
+                grid,
+                to_occupied,
+                cfg.sigma_hit,
+                cfg.laser_likelihood_max_dist,
+            ),
             free_cells,
             resolution: grid.resolution,
             particles: Vec::with_capacity(cfg.max_particles),
@@ -245,10 +269,10 @@ impl Amcl {
             beam_pz: Vec::with_capacity(cfg.max_beams),
             counter: BinCounter::default(),
             clusterer: Clusterer::default(),
-            matcher: cfg.refine.enabled.then(|| match to_occupied {
-                Some(field) => ScanMatcher::with_distance_field(cfg.refine, grid, field),
-                None => ScanMatcher::new(cfg.refine, grid),
-            }),
+            matcher: cfg
+                .refine
+                .enabled
+                .then(|| ScanMatcher::with_distance_field(cfg.refine, grid, to_occupied)),
             refine_ends_in_base: Vec::with_capacity(cfg.refine.max_points),
             refinements: 0,
             odom_at_update: None,
@@ -695,4 +719,41 @@ fn debug_assert_weights_normalised(ps: &[Particle]) {
         ps.is_empty() || (ps.iter().map(|p| p.weight).sum::<f64>() - 1.0).abs() < 1e-9,
         "particle weights do not sum to 1"
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tagalong_core::CellIndex;
+
+    #[test]
+    fn free_cells_are_the_grids_free_cell_centres_bit_for_bit() {
+        for origin in [
+            Pose2::new(-3.2, 1.7, 0.0),
+            Pose2::new(0.4, -12.0, 0.7),
+            Pose2::new(5.0, 5.0, -2.9),
+        ] {
+            let mut g = OccupancyGrid::new(37, 23, 0.05, origin, OccupancyState::Free);
+            for (i, c) in g.cells.iter_mut().enumerate() {
+                *c = match i % 7 {
+                    0 | 3 => OccupancyState::Occupied,
+                    5 => OccupancyState::Unknown,
+                    _ => OccupancyState::Free,
+                };
+            }
+            let want: Vec<Point2> = (0..g.height)
+                .flat_map(|iy| (0..g.width).map(move |ix| CellIndex { ix, iy }))
+                .filter(|&c| g.get(c) == OccupancyState::Free)
+                .map(|c| g.cell_center(c))
+                .collect();
+            let amcl = Amcl::new(AmclConfig::default(), &g);
+            assert_eq!(amcl.free_cells.len(), want.len());
+            for (a, b) in amcl.free_cells.iter().zip(&want) {
+                assert_eq!(
+                    (a.x.to_bits(), a.y.to_bits()),
+                    (b.x.to_bits(), b.y.to_bits())
+                );
+            }
+        }
+    }
 }
