@@ -1,7 +1,8 @@
 //! The static-map clearance critic: the footprint against the map's distance field.
 
-use super::{score_clearance, Critic, CriticResult, CycleInfo, Rollout};
+use super::{clearance_cost, score_clearance, Critic, CriticResult, CycleInfo, Rollout};
 use crate::plan::PlannerInput;
+use crate::plan::RejectReason;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{Point2, Pose2};
 
@@ -110,8 +111,16 @@ impl LocalField {
     /// The lower bound above (`distance_bound`, kept for the tests), or when that is
     /// certainly `>= far_above` (by a cheaper bound on it, without the centre offset's
     /// `hypot`) only that cheaper bound.
-    #[inline]
+    /// ([`Self::lookup`] then [`Self::bound_at`], which the critic calls apart; the tests
+    /// hold them to this.)
+    #[cfg(test)]
     fn bound_unless_far(&self, p: Point2, far_above: f64) -> Option<Bound> {
+        self.lookup(p).map(|c| self.bound_at(c, far_above))
+    }
+
+    /// The first half of [`Self::bound_unless_far`]: the cell of `p` and its distance.
+    #[inline]
+    fn lookup(&self, p: Point2) -> Option<Lookup> {
         if !self.valid {
             return None;
         }
@@ -134,16 +143,49 @@ impl LocalField {
         // `- 0.5` below erases).
         let (floor_x, floor_y) = (cx as f64, cy as f64);
         let d = f64::from(self.distances[iy as usize * self.w + ix as usize]);
+        Some(Lookup {
+            d,
+            gx,
+            gy,
+            floor_x,
+            floor_y,
+        })
+    }
+
+    /// The second half of [`Self::bound_unless_far`].
+    #[inline]
+    fn bound_at(&self, c: Lookup, far_above: f64) -> Bound {
+        let Lookup {
+            d,
+            gx,
+            gy,
+            floor_x,
+            floor_y,
+        } = c;
         let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.resolution;
         if d - 1.5 * self.resolution >= far_above {
             // The exact bound below is at least d − 2 half diagonals (the centre offset is
             // at most one): certainly at or above `far_above`.
-            return Some(Bound::Far(d - 1.5 * self.resolution));
+            return Bound::Far(d - 1.5 * self.resolution);
         }
         let centre_offset = self.resolution * (gx - floor_x - 0.5).hypot(gy - floor_y - 0.5);
-        Some(Bound::Exact(d - centre_offset - half_diagonal))
+        Bound::Exact(d - centre_offset - half_diagonal)
     }
 }
+
+/// [`LocalField::lookup`]'s answer: the pose's cell distance and grid coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Lookup {
+    d: f64,
+    gx: f64,
+    gy: f64,
+    floor_x: f64,
+    floor_y: f64,
+}
+
+/// Rollouts up to this many poses are scored with the pruned pass of
+/// [`StaticMapClearance::score`] (a stack buffer); longer ones pose by pose.
+const MAX_PRUNED_POSES: usize = 64;
 
 /// [`LocalField::bound_unless_far`]'s answer.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -209,12 +251,58 @@ impl Critic for StaticMapClearance {
         // reject, cannot lower the floor below the padding, and adds 0 to the cost (which
         // only counts clearances below the margin). So it gets a cheaper lower bound instead.
         let far = margin.max(self.cfg.padding_m).max(0.0) + 1e-6;
-        score_clearance(r, margin, self.cfg.padding_m, |pose| {
-            let b = self
-                .local
-                .bound_unless_far(pose.translation(), far + self.footprint)?;
-            Some(b.value() - self.footprint)
-        })
+        let far_above = far + self.footprint;
+        let clearance = |c: Lookup| self.local.bound_at(c, far_above).value() - self.footprint;
+        if r.poses.len() > MAX_PRUNED_POSES {
+            return score_clearance(r, margin, self.cfg.padding_m, |pose| {
+                Some(clearance(self.local.lookup(pose.translation())?))
+            });
+        }
+        // `score_clearance` with the same `clearance`, evaluated only where it can matter.
+        // Each pose's clearance lies in [lo, hi] = [(d − 1.5 res) − fp, (d − res/√2) − fp]
+        // (the centre offset is between 0 and res/√2; floating-point subtraction is
+        // monotone, and 1.5 res leaves 0.08 res for rounding, for d below 2²⁰ cells). A pose
+        // with lo ≥ the floor and lo > 0 cannot reject, and one with lo above the least hi
+        // of the rollout cannot be its minimum: neither is evaluated (most of a rollout
+        // along a wall), and the verdict is the same, bit for bit.
+        let mut cells = [None; MAX_PRUNED_POSES];
+        let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.local.resolution;
+        let mut least_hi = f64::INFINITY;
+        for (slot, pose) in cells.iter_mut().zip(r.poses) {
+            *slot = self.local.lookup(pose.translation());
+            if let Some(c) = slot {
+                least_hi = least_hi.min((c.d - half_diagonal) - self.footprint);
+            }
+        }
+        let reliable = self.local.resolution * 1_048_576.0;
+        let now = cells[..r.poses.len().min(1)]
+            .first()
+            .copied()
+            .flatten()
+            .map(clearance)
+            .filter(|c| !c.is_nan())
+            .unwrap_or(f64::INFINITY);
+        let floor = self.cfg.padding_m.max(0.0).min(now);
+        let mut min_clear = f64::INFINITY;
+        for (k, c) in cells[..r.poses.len()].iter().enumerate() {
+            let Some(c) = *c else {
+                continue;
+            };
+            let lo = (c.d - 1.5 * self.local.resolution) - self.footprint;
+            let safe = lo >= floor && lo > 0.0;
+            if safe && lo > least_hi && c.d < reliable {
+                continue;
+            }
+            let clear = clearance(c);
+            if clear < floor || (clear <= 0.0 && clear < now) || clear.is_nan() {
+                return CriticResult::Reject(RejectReason::Contact {
+                    time_s: r.time(k),
+                    clearance_m: clear,
+                });
+            }
+            min_clear = min_clear.min(clear);
+        }
+        CriticResult::Cost(clearance_cost(min_clear, margin))
     }
 }
 
@@ -314,6 +402,105 @@ mod tests {
             }
         }
         assert!(shortcuts > 1000, "{shortcuts}");
+    }
+
+    #[test]
+    fn the_pruned_pass_gives_score_clearances_verdict_bit_for_bit() {
+        // Random walls and rooms, random starts (inside the padding, on walls, off the map)
+        // and rollouts (arcs, and jittered pose lists with NaN and far-away poses): the
+        // critic's verdict equals `score_clearance` over every pose's clearance.
+        let mut state = 0xa54f_f53a_5f1d_36f1u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut rejects, mut costs, mut nonzero) = (0, 0, 0);
+        for case in 0..60 {
+            let res = 0.05;
+            let mut grid = OccupancyGrid::new(
+                100,
+                100,
+                res,
+                Pose2::new(-2.5, -2.5, [0.0, 0.3][case % 2]),
+                OccupancyState::Free,
+            );
+            for _ in 0..(2 + case % 5) {
+                let (x0, y0) = ((next() * 100.0) as usize, (next() * 100.0) as usize);
+                let (lx, ly) = (1 + (next() * 30.0) as usize, 1 + (next() * 4.0) as usize);
+                let (lx, ly) = if case % 3 == 0 { (ly, lx) } else { (lx, ly) };
+                for iy in y0..(y0 + ly).min(100) {
+                    for ix in x0..(x0 + lx).min(100) {
+                        grid.set(CellIndex { ix, iy }, OccupancyState::Occupied);
+                    }
+                }
+            }
+            let f = DistanceField::from_grid(&grid);
+            let cfg = StaticMapClearanceConfig {
+                margin_m: [0.3, 0.0, 0.8][case % 3],
+                padding_m: [0.02, 0.0, 0.1][case % 3],
+                ..StaticMapClearanceConfig::default()
+            };
+            let goal = PursuitGoal::Hold;
+            for _ in 0..40 {
+                let start = Pose2::new(
+                    -2.0 + 4.0 * next(),
+                    -2.0 + 4.0 * next(),
+                    std::f64::consts::TAU * next(),
+                );
+                let input = input(start, &goal, &[], Some(&f), &[]);
+                let cycle = cycle(start, AHEAD);
+                let mut critic = StaticMapClearance::new(cfg);
+                critic.prepare(&input, &cycle);
+                let twist = Twist::new(-0.2 + 1.0 * next(), -1.5 + 3.0 * next());
+                let mut poses = crate::critics::testing::arc(start, twist);
+                if next() < 0.3 {
+                    for p in poses.iter_mut() {
+                        p.x += 0.3 * (next() - 0.5);
+                        p.y += 0.3 * (next() - 0.5);
+                    }
+                    let k = (next() * poses.len() as f64) as usize;
+                    poses[k] = if next() < 0.5 {
+                        Pose2::new(f64::NAN, 0.0, 0.0)
+                    } else {
+                        Pose2::new(40.0, -3.0, 0.0)
+                    };
+                }
+                let headings: Vec<(f64, f64)> = poses.iter().map(|p| p.theta.sin_cos()).collect();
+                let rollout = Rollout {
+                    twist,
+                    poses: &poses,
+                    headings: &headings,
+                    dt: crate::critics::testing::DT,
+                    cycle: &cycle,
+                };
+                let margin = cfg.margin_m.max(0.0);
+                let far = margin.max(cfg.padding_m).max(0.0) + 1e-6;
+                let want = score_clearance(&rollout, margin, cfg.padding_m, |pose| {
+                    let b = critic
+                        .local
+                        .bound_unless_far(pose.translation(), far + critic.footprint)?;
+                    Some(b.value() - critic.footprint)
+                });
+                let got = critic.score(&rollout);
+                match (got, want) {
+                    (CriticResult::Cost(a), CriticResult::Cost(b)) => {
+                        assert_eq!(a.to_bits(), b.to_bits(), "case {case}");
+                        costs += 1;
+                        nonzero += usize::from(a > 0.0);
+                    }
+                    (a, b) => {
+                        assert_eq!(format!("{a:?}"), format!("{b:?}"), "case {case}");
+                        rejects += 1;
+                    }
+                }
+            }
+        }
+        assert!(
+            rejects > 100 && costs > 100 && nonzero > 100,
+            "{rejects} {costs} {nonzero}"
+        );
     }
 
     #[test]
