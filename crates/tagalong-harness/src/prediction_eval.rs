@@ -17,6 +17,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use tagalong_core::{Point2, Pose2, Stamp, TimedPoint, Twist};
 use tagalong_prediction::quality::{
     aggregate, score_loss, score_prior, HorizonSummary, LossScore, QualityConfig,
@@ -293,9 +294,11 @@ pub fn evaluate_run(
     scenario.duration_s = duration.max(cfg.lead_in_s + max_h + 2.0);
     let map_world = scenario.resolve_world().map_err(|e| err(e.to_string()))?;
     let seed = seed.wrapping_add(world.seed_offset);
-    let mut sim =
-        Simulator::new(&scenario, map_world.clone(), seed).map_err(|e| err(e.to_string()))?;
-    let frames = record(&mut sim, &map_world, scenario.robot.limits, cfg);
+    // One distance transform of the map for the simulator, its follower and the LiDAR below.
+    let field = Arc::new(map_world.grid.distance_field());
+    let mut sim = Simulator::with_distance_field(&scenario, map_world.clone(), seed, field.clone())
+        .map_err(|e| err(e.to_string()))?;
+    let frames = record(&mut sim, &map_world, &field, scenario.robot.limits, cfg);
     let mut out = RunScores {
         world: world.name.clone(),
         seed,
@@ -335,7 +338,8 @@ pub fn evaluate_run(
             .map(|k| candidates[k])
             .collect();
     picked.sort_unstable();
-    let lidar = LidarSim::new(scenario.sensors.lidar.clone(), &map_world.grid);
+    let lidar =
+        LidarSim::with_distance_field(scenario.sensors.lidar.clone(), &map_world.grid, &field);
     let camera = scenario.sensors.camera.intrinsics;
     let (topo, grid) = (&map_world.topo, &map_world.grid);
     let pcfgs: Vec<PredictionConfig> = variants
@@ -466,6 +470,7 @@ pub fn evaluate_run(
 fn record(
     sim: &mut Simulator,
     world: &tagalong_maps::World,
+    field: &Arc<tagalong_core::DistanceField>,
     limits: tagalong_core::VelocityLimits,
     cfg: &PredictionEvalConfig,
 ) -> Vec<Frame> {
@@ -474,7 +479,7 @@ fn record(
     } else {
         5
     };
-    let mut follower = TruthFollower::new(&world.grid, limits);
+    let mut follower = TruthFollower::with_distance_field(&world.grid, limits, field.clone());
     let mut frames = Vec::new();
     let mut step = 0usize;
     loop {
