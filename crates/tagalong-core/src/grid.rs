@@ -665,13 +665,7 @@ mod tests {
     #[test]
     fn sparse_transform_equals_textbook_transform_bit_for_bit() {
         // xorshift, seeded: grids of many shapes and densities, from empty to full.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::test_rng::xorshift64(0x9e37_79b9_7f4a_7c15);
         let mut checked = 0;
         for case in 0..300 {
             let w = (next() % 140) as usize + 1;
@@ -705,13 +699,7 @@ mod tests {
         // Maps drawn with the outside solid and walls several cells thick: long runs of
         // zeros in rows and columns (the column pass cuts its envelope at each), with free
         // rooms, unknown cells and single specks between them.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = move |m: u64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state % m
-        };
+        let mut next = crate::test_rng::xorshift_below(0x2545_f491_4f6c_dd1du64);
         for case in 0..200 {
             let w = next(160) as usize + 1;
             let h = next(160) as usize + 1;
@@ -775,13 +763,7 @@ mod tests {
 
     #[test]
     fn the_bounded_transform_is_the_full_one_cut_at_its_bound() {
-        let mut state = 0x6a09_e667_f3bc_c909u64;
-        let mut next = move |m: u64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state % m
-        };
+        let mut next = crate::test_rng::xorshift_below(0x6a09_e667_f3bc_c909u64);
         let mut cut = 0;
         for case in 0..240 {
             let w = next(150) as usize + 1;

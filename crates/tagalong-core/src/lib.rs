@@ -16,6 +16,7 @@ pub mod grid;
 pub mod interfaces;
 pub mod robot;
 pub mod sensor;
+pub mod test_rng;
 pub mod time;
 pub mod topo;
 

@@ -305,6 +305,22 @@ pub enum LoopControl {
     Finish,
 }
 
+/// The in-process stack over the world's map and lanes, sharing the run's distance field.
+fn in_process_stack(
+    cfg: StackConfig,
+    world: &World,
+    start: Pose2,
+    field: &Arc<DistanceField>,
+) -> Stack {
+    Stack::with_static_field(
+        cfg,
+        world.grid.clone(),
+        world.topo.clone(),
+        start,
+        field.clone(),
+    )
+}
+
 /// Run one scenario to the end. `progress` is called with the fraction done now and then.
 pub fn run_scenario(
     scenario: &Scenario,
@@ -316,15 +332,7 @@ pub fn run_scenario(
     run_loop(
         scenario,
         opts,
-        |cfg, world, start, field| {
-            Stack::with_static_field(
-                cfg,
-                world.grid.clone(),
-                world.topo.clone(),
-                start,
-                field.clone(),
-            )
-        },
+        in_process_stack,
         progress,
         &mut |_| LoopControl::Continue,
         opts.trace_candidates,
@@ -340,21 +348,7 @@ pub fn run_scenario_observed(
     progress: &mut dyn FnMut(f64),
     observer: &mut dyn FnMut(LoopView<'_>) -> LoopControl,
 ) -> Result<RunOutput, ScenarioError> {
-    run_scenario_with(
-        scenario,
-        opts,
-        |cfg, world, start, field| {
-            Stack::with_static_field(
-                cfg,
-                world.grid.clone(),
-                world.topo.clone(),
-                start,
-                field.clone(),
-            )
-        },
-        progress,
-        observer,
-    )
+    run_scenario_with(scenario, opts, in_process_stack, progress, observer)
 }
 
 /// [`run_scenario_observed`] with the robot's side of the loop made by `make_brain` from the

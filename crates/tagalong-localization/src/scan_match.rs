@@ -470,13 +470,7 @@ mod tests {
 
     #[test]
     fn the_signed_field_equals_the_one_from_two_full_transforms_bit_for_bit() {
-        let mut state = 0x3c6e_f372_fe94_f82bu64;
-        let mut next = move |m: u64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state % m
-        };
+        let mut next = tagalong_core::test_rng::xorshift_below(0x3c6e_f372_fe94_f82bu64);
         for case in 0..120 {
             let (w, h) = (next(140) as usize + 1, next(140) as usize + 1);
             let solid = case % 2 == 0;

@@ -331,13 +331,7 @@ mod surface_tests {
     fn the_pieced_surface_field_equals_the_surface_transform_bit_for_bit() {
         // Solid maps with rooms cut out, open maps with blocks and specks, thin and thick
         // walls, unknown patches; several widths of the Gaussian and clamps.
-        let mut state = 0xbb67_ae85_84ca_a73bu64;
-        let mut next = move |m: u64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state % m
-        };
+        let mut next = tagalong_core::test_rng::xorshift_below(0xbb67_ae85_84ca_a73bu64);
         for case in 0..160 {
             let w = next(120) as usize + 1;
             let h = next(120) as usize + 1;

@@ -409,13 +409,8 @@ mod tests {
         // Random walls and rooms, random starts (inside the padding, on walls, off the map)
         // and rollouts (arcs, and jittered pose lists with NaN and far-away poses): the
         // critic's verdict equals `score_clearance` over every pose's clearance.
-        let mut state = 0xa54f_f53a_5f1d_36f1u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut raw = tagalong_core::test_rng::xorshift64(0xa54f_f53a_5f1d_36f1);
+        let mut next = move || (raw() >> 11) as f64 / (1u64 << 53) as f64;
         let (mut rejects, mut costs, mut nonzero) = (0, 0, 0);
         for case in 0..60 {
             let res = 0.05;
