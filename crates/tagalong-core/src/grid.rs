@@ -617,6 +617,7 @@ fn read_envelope(f: &[f64], d: &mut [f64], first: usize, v: &[usize], z: &[f64])
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_rng::{random_cells, random_rectangles};
 
     /// The textbook two-pass transform (1e20 for "no obstacle"), as it was before the sparse
     /// row/column passes.
@@ -704,30 +705,21 @@ mod tests {
             let w = next(160) as usize + 1;
             let h = next(160) as usize + 1;
             let mut g = OccupancyGrid::new(w, h, 0.05, Pose2::IDENTITY, OccupancyState::Occupied);
-            for _ in 0..next(12) {
-                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
-                let (x1, y1) = (
-                    (x0 + next(60) as usize).min(w),
-                    (y0 + next(60) as usize).min(h),
-                );
-                let fill = if next(5) == 0 {
+            let rooms = next(12);
+            let room = |next: &mut dyn FnMut(u64) -> u64| {
+                if next(5) == 0 {
                     OccupancyState::Unknown
                 } else {
                     OccupancyState::Free
-                };
-                for iy in y0..y1 {
-                    for ix in x0..x1 {
-                        g.set(CellIndex { ix, iy }, fill);
-                    }
                 }
-            }
-            for _ in 0..next(30) {
-                let c = CellIndex {
-                    ix: next(w as u64) as usize,
-                    iy: next(h as u64) as usize,
-                };
-                g.set(c, OccupancyState::Occupied);
-            }
+            };
+            random_rectangles(&mut next, (w, h), rooms, 60, room, |ix, iy, s| {
+                g.set(CellIndex { ix, iy }, s)
+            });
+            let specks = next(30);
+            random_cells(&mut next, (w, h), specks, |ix, iy| {
+                g.set(CellIndex { ix, iy }, OccupancyState::Occupied)
+            });
             let got = g.distance_field().distances;
             let want = reference_field(&g);
             for (i, (a, b)) in got.iter().zip(&want).enumerate() {
@@ -776,23 +768,20 @@ mod tests {
                 OccupancyState::Free
             };
             let mut g = OccupancyGrid::new(w, h, res, Pose2::IDENTITY, fill);
-            for _ in 0..next(10) {
-                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
-                let (x1, y1) = (
-                    (x0 + next(80) as usize).min(w),
-                    (y0 + next(80) as usize).min(h),
-                );
-                let s = if solid {
-                    OccupancyState::Free
-                } else {
-                    OccupancyState::Occupied
-                };
-                for iy in y0..y1 {
-                    for ix in x0..x1 {
-                        g.set(CellIndex { ix, iy }, s);
-                    }
-                }
-            }
+            let paint = if solid {
+                OccupancyState::Free
+            } else {
+                OccupancyState::Occupied
+            };
+            let rooms = next(10);
+            random_rectangles(
+                &mut next,
+                (w, h),
+                rooms,
+                80,
+                |_| paint,
+                |ix, iy, s| g.set(CellIndex { ix, iy }, s),
+            );
             let full = g.distance_field();
             // Bounds on cell distances (exact f32 values occur as bounds too) and between them.
             let max_m = match case % 4 {

@@ -470,7 +470,8 @@ mod tests {
 
     #[test]
     fn the_signed_field_equals_the_one_from_two_full_transforms_bit_for_bit() {
-        let mut next = tagalong_core::test_rng::xorshift_below(0x3c6e_f372_fe94_f82bu64);
+        use tagalong_core::test_rng::{random_rectangles, xorshift_below};
+        let mut next = xorshift_below(0x3c6e_f372_fe94_f82bu64);
         for case in 0..120 {
             let (w, h) = (next(140) as usize + 1, next(140) as usize + 1);
             let solid = case % 2 == 0;
@@ -481,18 +482,15 @@ mod tests {
             };
             let res = [0.05, 0.02, 0.1][case % 3];
             let mut g = OccupancyGrid::new(w, h, res, Pose2::new(0.3, -2.0, 0.0), base);
-            for _ in 0..next(10) {
-                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
-                let (x1, y1) = (
-                    (x0 + next(70) as usize).min(w),
-                    (y0 + next(70) as usize).min(h),
-                );
-                for iy in y0..y1 {
-                    for ix in x0..x1 {
-                        g.set(CellIndex { ix, iy }, cut);
-                    }
-                }
-            }
+            let rooms = next(10);
+            random_rectangles(
+                &mut next,
+                (w, h),
+                rooms,
+                70,
+                |_| cut,
+                |ix, iy, s| g.set(CellIndex { ix, iy }, s),
+            );
             let cfg = ScanMatchConfig {
                 max_residual: [0.25, 0.8, 0.1][case % 3],
                 ..ScanMatchConfig::default()

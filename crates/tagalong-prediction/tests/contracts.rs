@@ -392,6 +392,28 @@ fn narrow_speeds(cfg: &mut PredictionConfig) {
     cfg.belief.speed_sigma_mps = 0.02;
 }
 
+/// Five updates, t = 2.0 … 2.4 s, from the tee's junction facing `heading` with an open scan
+/// (nothing there): the last prediction.
+fn look_from_junction(
+    p: &mut BeliefPredictor,
+    map: &tagalong_core::TopoMap,
+    grid: &tagalong_core::OccupancyGrid,
+    cam: &CameraIntrinsics,
+    heading: f64,
+) -> Prediction {
+    let mut last = None;
+    for k in 0..5 {
+        let t = 2.0 + 0.1 * k as f64;
+        let scan = open_scan(t);
+        last = Some(p.update(
+            map,
+            grid,
+            &obs(t, Pose2::new(0.0, 0.0, heading), Some(&scan), cam, &[]),
+        ));
+    }
+    last.expect("five updates")
+}
+
 fn branch(pred: &Prediction, west: bool) -> &tagalong_prediction::Hypothesis {
     // Lanes: 0 s→j, 1 j→s, 2 j→w, 3 w→j, 4 j→e, 5 e→j.
     let lane = if west { 2 } else { 4 };
@@ -428,17 +450,7 @@ fn negative_information_moves_weight_away_from_a_branch_seen_empty() {
         &grid,
         &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
     );
-    let mut last = None;
-    for k in 0..5 {
-        let t = 2.0 + 0.1 * k as f64;
-        let scan = open_scan(t);
-        last = Some(p.update(
-            &map,
-            &grid,
-            &obs(t, Pose2::new(0.0, 0.0, PI), Some(&scan), &cam, &[]),
-        ));
-    }
-    let last = last.unwrap();
+    let last = look_from_junction(&mut p, &map, &grid, &cam, PI);
     assert_eq!(branch(&last, true).status, HypothesisStatus::SeenEmpty);
     assert_eq!(branch(&last, false).status, HypothesisStatus::Active);
 }
@@ -946,17 +958,7 @@ fn committed_pursuit_switches_only_when_its_branch_is_seen_empty() {
     // Look down the committed branch from the junction, again and again: it empties and the
     // pursuit moves to the other turn.
     let heading = if west_first { PI } else { 0.0 };
-    let mut last = None;
-    for k in 0..5 {
-        let t = 2.0 + 0.1 * k as f64;
-        let scan = open_scan(t);
-        last = Some(p.update(
-            &map,
-            &grid,
-            &obs(t, Pose2::new(0.0, 0.0, heading), Some(&scan), &cam, &[]),
-        ));
-    }
-    let last = last.unwrap();
+    let last = look_from_junction(&mut p, &map, &grid, &cam, heading);
     assert_eq!(
         branch(&last, west_first).status,
         HypothesisStatus::SeenEmpty

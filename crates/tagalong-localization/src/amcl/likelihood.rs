@@ -331,7 +331,8 @@ mod surface_tests {
     fn the_pieced_surface_field_equals_the_surface_transform_bit_for_bit() {
         // Solid maps with rooms cut out, open maps with blocks and specks, thin and thick
         // walls, unknown patches; several widths of the Gaussian and clamps.
-        let mut next = tagalong_core::test_rng::xorshift_below(0xbb67_ae85_84ca_a73bu64);
+        use tagalong_core::test_rng::{random_cells, random_rectangles, xorshift_below};
+        let mut next = xorshift_below(0xbb67_ae85_84ca_a73bu64);
         for case in 0..160 {
             let w = next(120) as usize + 1;
             let h = next(120) as usize + 1;
@@ -342,30 +343,21 @@ mod surface_tests {
                 (OccupancyState::Free, OccupancyState::Occupied)
             };
             let mut g = OccupancyGrid::new(w, h, 0.05, Pose2::new(-1.0, 2.0, 0.0), base);
-            for _ in 0..next(10) {
-                let (x0, y0) = (next(w as u64) as usize, next(h as u64) as usize);
-                let (x1, y1) = (
-                    (x0 + next(50) as usize).min(w),
-                    (y0 + next(50) as usize).min(h),
-                );
-                let s = if next(6) == 0 {
+            let rooms = next(10);
+            let room = |next: &mut dyn FnMut(u64) -> u64| {
+                if next(6) == 0 {
                     OccupancyState::Unknown
                 } else {
                     cut
-                };
-                for iy in y0..y1 {
-                    for ix in x0..x1 {
-                        g.set(CellIndex { ix, iy }, s);
-                    }
                 }
-            }
-            for _ in 0..next(20) {
-                let c = CellIndex {
-                    ix: next(w as u64) as usize,
-                    iy: next(h as u64) as usize,
-                };
-                g.set(c, OccupancyState::Occupied);
-            }
+            };
+            random_rectangles(&mut next, (w, h), rooms, 50, room, |ix, iy, s| {
+                g.set(CellIndex { ix, iy }, s)
+            });
+            let specks = next(20);
+            random_cells(&mut next, (w, h), specks, |ix, iy| {
+                g.set(CellIndex { ix, iy }, OccupancyState::Occupied)
+            });
             let (sigma, max_dist) = [(0.2, 2.0), (0.1, 0.5), (0.3, 0.0), (0.2, 1e9)][case % 4];
             let f = LikelihoodField::new(&g, &g.distance_field(), sigma, max_dist);
             let want = reference_gauss(&g, sigma, max_dist);
