@@ -1,5 +1,6 @@
 //! One DWA cycle as the robot runs it: 20 × 20 samples, 11 people, a 720-beam scan of a
-//! 2.4 m corridor with the people's legs in it, and a static-map distance field.
+//! 2.4 m corridor with the people's legs in it, and a static-map distance field; crowded
+//! (every candidate rejected) and clear ahead, each with the short circuit on and off.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -39,11 +40,13 @@ fn corridor_scan(origin: Point2, people: &[TrackedPerson]) -> Vec<Point2> {
     pts
 }
 
-fn bench_dwa(c: &mut Criterion) {
-    let people: Vec<TrackedPerson> = (0..11)
+/// 11 people along the corridor from `x0` on, alternately at y = ±0.6, some walking towards
+/// the robot.
+fn people_from(x0: f64) -> Vec<TrackedPerson> {
+    (0..11)
         .map(|i| TrackedPerson {
             id: i,
-            position: Point2::new(1.0 + 0.7 * i as f64, if i % 2 == 0 { 0.6 } else { -0.6 }),
+            position: Point2::new(x0 + 0.7 * i as f64, if i % 2 == 0 { 0.6 } else { -0.6 }),
             heading: if i % 3 == 0 {
                 std::f64::consts::PI
             } else {
@@ -53,8 +56,10 @@ fn bench_dwa(c: &mut Criterion) {
             position_cov: [0.05, 0.0, 0.05],
             measured: true,
         })
-        .collect();
-    let scan = corridor_scan(Point2::ZERO, &people);
+        .collect()
+}
+
+fn bench_dwa(c: &mut Criterion) {
     let mut grid = OccupancyGrid::new(
         400,
         60,
@@ -68,36 +73,51 @@ fn bench_dwa(c: &mut Criterion) {
         }
     }
     let field = grid.distance_field();
-    let mut dwa = Dwa::new(DwaConfig::default());
-    let point = PursuitGoal::Point {
-        position: Point2::new(6.0, 0.0),
-    };
-    let follow = PursuitGoal::Follow {
-        position: people[2].position,
-        velocity: people[2].velocity(),
-        standoff: 1.2,
-    };
-    for (name, goal) in [
-        ("dwa_cycle_point_goal", &point),
-        ("dwa_cycle_follow", &follow),
-    ] {
-        let input = PlannerInput {
-            stamp: Stamp(1.0),
-            map_from_base: Pose2::IDENTITY,
-            current: Twist::new(0.25, 0.1),
-            goal,
-            obstacles_in_map: &scan,
-            static_map: Some(&field),
-            people: &people,
+    // Crowded: the nearest legs are inside the footprint's padding and every candidate is
+    // rejected (the stress case). Clear: the crowd starts 2.5 m ahead, most candidates are
+    // admissible (as in the closed loop, where ~92 % are).
+    for (scene, x0) in [("", 1.0), ("_clear", 2.5)] {
+        let people = people_from(x0);
+        let scan = corridor_scan(Point2::ZERO, &people);
+        let point = PursuitGoal::Point {
+            position: Point2::new(6.0, 0.0),
         };
-        c.bench_function(name, |b| {
-            b.iter(|| {
-                let plan = dwa.plan(black_box(&input));
-                let cmd = plan.command;
-                dwa.recycle(plan);
-                cmd
-            })
-        });
+        let follow = PursuitGoal::Follow {
+            position: people[2].position,
+            velocity: people[2].velocity(),
+            standoff: 1.2,
+        };
+        // The default (short-circuit evaluation) and, in the same run, every candidate
+        // judged in full.
+        let cases = [
+            ("dwa_cycle_point_goal", &point, true),
+            ("dwa_cycle_follow", &follow, true),
+            ("dwa_cycle_point_goal_full", &point, false),
+            ("dwa_cycle_follow_full", &follow, false),
+        ];
+        for (name, goal, short_circuit) in cases {
+            let mut dwa = Dwa::new(DwaConfig {
+                short_circuit,
+                ..DwaConfig::default()
+            });
+            let input = PlannerInput {
+                stamp: Stamp(1.0),
+                map_from_base: Pose2::IDENTITY,
+                current: Twist::new(0.25, 0.1),
+                goal,
+                obstacles_in_map: &scan,
+                static_map: Some(&field),
+                people: &people,
+            };
+            c.bench_function(&format!("{name}{scene}"), |b| {
+                b.iter(|| {
+                    let plan = dwa.plan(black_box(&input));
+                    let cmd = plan.command;
+                    dwa.recycle(plan);
+                    cmd
+                })
+            });
+        }
     }
 }
 

@@ -47,6 +47,15 @@ pub struct DwaConfig {
     pub goal_tolerance_m: f64,
     /// A `Path` goal is pursued at the point due this long after the stamp, s. Default 1.0.
     pub path_lookahead_s: f64,
+    /// Stop judging a candidate once it cannot beat the best one found (Nav2 DWB's
+    /// `short_circuit_trajectory_evaluation`). The critics without a cost floor
+    /// ([`Critic::cost_floor`]) score every candidate first; candidates are then judged from
+    /// the lowest bound up, and one whose bound exceeds the best total is
+    /// [`Verdict::Outscored`] without its other critics. The command, the chosen candidate
+    /// and its scores are the same either way, bit for bit (test
+    /// `short_circuit_changes_no_choice`); what is lost is the rejections of the candidates
+    /// skipped. Default true.
+    pub short_circuit: bool,
     pub follow: FollowConfig,
     pub critics: CriticsConfig,
     pub nav: NavConfig,
@@ -91,6 +100,7 @@ impl Default for DwaConfig {
             rollout_dt_s: 0.1,
             goal_tolerance_m: 0.25,
             path_lookahead_s: 1.0,
+            short_circuit: true,
             follow: FollowConfig::default(),
             critics: CriticsConfig::default(),
             nav: NavConfig::default(),
@@ -110,6 +120,16 @@ pub struct Dwa {
     /// Per angular-velocity sample, the heading and its sine and cosine at every rollout
     /// step ([`ArcHeadings`]): shared by all linear-velocity samples of that ω.
     headings: Vec<ArcHeadings>,
+    short: ShortCircuit,
+}
+
+/// Scratch of the short-circuit evaluation ([`judge_short_circuit`]), reused across cycles.
+#[derive(Debug, Default)]
+struct ShortCircuit {
+    /// Per critic, its weighted cost floor when it may be skipped.
+    floors: Vec<Option<f64>>,
+    /// Per critic, its result on the candidate being judged, when it scored first.
+    early: Vec<Option<CriticResult>>,
 }
 
 impl std::fmt::Debug for Dwa {
@@ -149,6 +169,7 @@ impl Dwa {
             nav: NavField::default(),
             people_buf: Vec::new(),
             headings: Vec::new(),
+            short: ShortCircuit::default(),
         }
     }
 
@@ -272,9 +293,8 @@ impl Dwa {
             h.fill(start, w, dt, steps);
         }
         let mut idx = 0;
-        let mut best: Option<(usize, f64)> = None;
         for &v in &self.v_buf {
-            for (&w, headings) in self.w_buf.iter().zip(&self.headings) {
+            for headings in &self.headings {
                 if idx == out.candidates.len() {
                     out.candidates.push(Candidate {
                         twist: Twist::STOP,
@@ -284,25 +304,25 @@ impl Dwa {
                     });
                 }
                 let cand = &mut out.candidates[idx];
-                cand.twist = Twist::new(v, w);
+                cand.twist = Twist::new(v, headings.w);
                 headings.roll_out(start, v, &mut cand.trajectory);
-                cand.verdict = score(
-                    &self.critics,
-                    &cycle,
-                    cand.twist,
-                    &cand.trajectory,
-                    &headings.trig,
-                    dt,
-                    &mut cand.scores,
-                );
-                if let Verdict::Admissible { total } = cand.verdict {
-                    if best.is_none_or(|(_, b)| total < b) {
-                        best = Some((idx, total));
-                    }
-                }
                 idx += 1;
             }
         }
+        let best = if cfg.short_circuit && self.short.prepare_floors(&self.critics) {
+            let seed = nearest_sample(&self.v_buf, &self.w_buf, current);
+            judge_short_circuit(
+                &self.critics,
+                &self.headings,
+                &mut self.short,
+                &cycle,
+                dt,
+                out,
+                seed,
+            )
+        } else {
+            judge_all(&self.critics, &self.headings, &cycle, dt, out)
+        };
         match best {
             Some((i, _)) => {
                 out.chosen = Some(i);
@@ -425,28 +445,182 @@ impl ArcHeadings {
     }
 }
 
-/// Run every critic on one rollout; the first rejection ends scoring.
-fn score(
+/// Every candidate judged by every critic (until one rejects), in sample order; the
+/// cheapest admissible candidate, the first of equals.
+fn judge_all(
     critics: &[Box<dyn Critic + Send>],
+    headings: &[ArcHeadings],
     cycle: &CycleInfo<'_>,
-    twist: Twist,
-    poses: &[Pose2],
-    headings: &[(f64, f64)],
     dt: f64,
-    scores: &mut Vec<CriticScore>,
-) -> Verdict {
-    scores.clear();
-    let rollout = Rollout {
+    out: &mut Plan,
+) -> Option<(usize, f64)> {
+    let mut best: Option<(usize, f64)> = None;
+    for (idx, cand) in out.candidates.iter_mut().enumerate() {
+        let rollout = rollout_of(
+            cand.twist,
+            &cand.trajectory,
+            &headings[idx % headings.len()],
+            dt,
+            cycle,
+        );
+        cand.verdict = judge(critics, &mut cand.scores, |_, critic| {
+            critic.score(&rollout)
+        });
+        if let Verdict::Admissible { total } = cand.verdict {
+            if best.is_none_or(|(_, b)| total < b) {
+                best = Some((idx, total));
+            }
+        }
+    }
+    best
+}
+
+/// [`judge_all`]'s answer, bit for bit, skipping the critics with a floor on candidates
+/// that cannot win (branch and bound):
+/// 1. the candidate nearest the current command (`seed`, most often close to the best) is
+///    judged first, in full;
+/// 2. each other candidate, in sample order, is scored first by the critics without a
+///    floor once there is a best to beat: with the others' floors they bound its total
+///    from below, and a bound above the best total by more than rounding makes it
+///    [`Verdict::Outscored`] (its total could only be larger);
+/// 3. otherwise it is judged by every critic in order (reusing step 2's results), and the
+///    cheapest, the first of equals by index, is kept.
+///
+/// While nothing is admissible, candidates are judged exactly as `judge_all` judges them, so
+/// a cycle where every candidate is rejected costs no more.
+fn judge_short_circuit(
+    critics: &[Box<dyn Critic + Send>],
+    headings: &[ArcHeadings],
+    sc: &mut ShortCircuit,
+    cycle: &CycleInfo<'_>,
+    dt: f64,
+    out: &mut Plan,
+    seed: usize,
+) -> Option<(usize, f64)> {
+    let n = out.candidates.len();
+    let floor_sum: f64 = sc.floors.iter().flatten().sum();
+    let floor_abs: f64 = sc.floors.iter().flatten().map(|f| f.abs()).sum();
+    let mut best: Option<(usize, f64)> = None;
+    let seed = seed.min(n.saturating_sub(1));
+    for idx in std::iter::once(seed)
+        .take(n.min(1))
+        .chain((0..n).filter(|&i| i != seed))
+    {
+        let cand = &mut out.candidates[idx];
+        let rollout = rollout_of(
+            cand.twist,
+            &cand.trajectory,
+            &headings[idx % headings.len()],
+            dt,
+            cycle,
+        );
+        sc.early.clear();
+        sc.early.resize(critics.len(), None);
+        if let Some((_, best_total)) = best {
+            let (mut bound, mut abs, mut bounded) = (floor_sum, floor_abs, true);
+            for ((critic, floor), slot) in critics.iter().zip(&sc.floors).zip(&mut sc.early) {
+                if floor.is_some() {
+                    continue;
+                }
+                let result = critic.score(&rollout);
+                match result {
+                    CriticResult::Cost(raw) if (critic.weight() * raw).is_finite() => {
+                        let part = critic.weight() * raw;
+                        bound += part;
+                        abs += part.abs();
+                    }
+                    _ => bounded = false,
+                }
+                *slot = Some(result);
+            }
+            // The total sums the same parts (bit for bit) and the skipped ones (≥ their
+            // floors) in another order: each sum is within ~m ε Σ|part| of its exact value,
+            // far below this slack.
+            if bounded && bound.is_finite() && bound - 1e-9 * abs > best_total {
+                cand.scores.clear();
+                cand.scores.extend(critics.iter().zip(&sc.early).filter_map(
+                    |(critic, r)| match r {
+                        Some(CriticResult::Cost(raw)) => Some(CriticScore {
+                            critic: critic.name(),
+                            raw: *raw,
+                            weight: critic.weight(),
+                        }),
+                        _ => None,
+                    },
+                ));
+                cand.verdict = Verdict::Outscored { bound };
+                continue;
+            }
+        }
+        let early = &sc.early;
+        cand.verdict = judge(critics, &mut cand.scores, |i, critic| {
+            early[i].unwrap_or_else(|| critic.score(&rollout))
+        });
+        if let Verdict::Admissible { total } = cand.verdict {
+            if best.is_none_or(|(bi, b)| total < b || (total == b && idx < bi)) {
+                best = Some((idx, total));
+            }
+        }
+    }
+    best
+}
+
+/// The index of the sample nearest `twist` in the `vs × ws` candidates, laid out v-major.
+fn nearest_sample(vs: &[f64], ws: &[f64], twist: Twist) -> usize {
+    let nearest = |xs: &[f64], x: f64| {
+        xs.iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 - x).abs().total_cmp(&(b.1 - x).abs()))
+            .map_or(0, |(i, _)| i)
+    };
+    nearest(vs, twist.v) * ws.len() + nearest(ws, twist.omega)
+}
+
+impl ShortCircuit {
+    /// Each critic's weighted cost floor when the short circuit may skip it (a floor and a
+    /// weight, both finite, the weight ≥ 0); whether any may be skipped.
+    fn prepare_floors(&mut self, critics: &[Box<dyn Critic + Send>]) -> bool {
+        self.floors.clear();
+        self.floors.extend(critics.iter().map(|c| {
+            let w = c.weight();
+            c.cost_floor()
+                .filter(|f| f.is_finite() && w.is_finite() && w >= 0.0)
+                .map(|f| w * f)
+                .filter(|f| f.is_finite())
+        }));
+        self.floors.iter().any(Option::is_some)
+    }
+}
+
+/// A candidate's rollout for the critics, with its ω's shared headings.
+fn rollout_of<'a>(
+    twist: Twist,
+    poses: &'a [Pose2],
+    headings: &'a ArcHeadings,
+    dt: f64,
+    cycle: &'a CycleInfo<'a>,
+) -> Rollout<'a> {
+    Rollout {
         twist,
         poses,
-        headings,
+        headings: &headings.trig,
         dt,
         cycle,
-    };
+    }
+}
+
+/// Judge one rollout by every critic in order (`result_of(i, critic)` is critic `i`'s
+/// result); the first rejection ends it.
+fn judge(
+    critics: &[Box<dyn Critic + Send>],
+    scores: &mut Vec<CriticScore>,
+    mut result_of: impl FnMut(usize, &dyn Critic) -> CriticResult,
+) -> Verdict {
+    scores.clear();
     let mut total = 0.0;
-    for critic in critics {
+    for (i, critic) in critics.iter().enumerate() {
         let name = critic.name();
-        match critic.score(&rollout) {
+        match result_of(i, critic.as_ref()) {
             CriticResult::Reject(reason) => {
                 return Verdict::Rejected {
                     critic: name,

@@ -54,6 +54,11 @@ pub struct NavField {
     valid: bool,
     #[serde(skip)]
     heap: BinaryHeap<Reverse<(u64, usize)>>,
+    /// The cell centres' map-frame x per column and y per row.
+    #[serde(skip)]
+    centres_x: Vec<f64>,
+    #[serde(skip)]
+    centres_y: Vec<f64>,
 }
 
 impl NavField {
@@ -130,17 +135,33 @@ impl NavField {
                 (xs, ys)
             })
         };
-        // Scan points: squared distances first (no square roots in the inner loop).
+        // Scan points: squared distances first (no square roots in the inner loop), from the
+        // cell centres' coordinates computed once per column and row (`centre`'s terms).
+        self.centres_x.clear();
+        self.centres_x
+            .extend((0..nx).map(|ix| lo.x + (ix as f64 + 0.5) * res));
+        self.centres_y.clear();
+        self.centres_y
+            .extend((0..ny).map(|iy| lo.y + (iy as f64 + 0.5) * res));
         self.clearance.clear();
         self.clearance.resize(n, cap * cap);
         for &p in obstacles {
             let Some((xs, ys)) = cells_near(p, 0.0) else {
                 continue;
             };
+            if xs.is_empty() {
+                continue;
+            }
+            let (x0, x1) = (*xs.start() as usize, *xs.end() as usize);
             for iy in ys {
-                for ix in xs.clone() {
-                    let slot = &mut self.clearance[iy as usize * nx + ix as usize];
-                    *slot = slot.min((centre(ix, iy) - p).norm_squared());
+                let iy = iy as usize;
+                let dy = self.centres_y[iy] - p.y;
+                let dy2 = dy * dy;
+                let row = &mut self.clearance[iy * nx + x0..=iy * nx + x1];
+                for (slot, &cx) in row.iter_mut().zip(&self.centres_x[x0..=x1]) {
+                    // `(centre - p).norm_squared()`: dx² + dy², the same terms.
+                    let dx = cx - p.x;
+                    *slot = slot.min(dx * dx + dy2);
                 }
             }
         }
@@ -360,6 +381,79 @@ mod tests {
                 .zip(&want)
                 .all(|(a, b)| a.to_bits() == b.to_bits());
             assert!(same && f.cost.len() == want.len(), "case {case}");
+        }
+    }
+
+    /// The squared clearance of the scan points as first written (each cell centre from
+    /// its indices, a square of cells around each point): the reference, bit for bit.
+    fn reference_point_clearance(
+        f: &NavField,
+        p: &NavParams,
+        start: Point2,
+        obstacles: &[Point2],
+    ) -> Vec<f64> {
+        let (nx, ny, res, lo) = (f.nx, f.ny, f.resolution, f.corner);
+        let hi = Point2::new(start.x.max(f.aim.x), start.y.max(f.aim.y))
+            + Point2::new(p.margin, p.margin);
+        let cap = p.inflate + p.band;
+        let r_cells = (cap / res).ceil() as isize;
+        let centre = |ix: isize, iy: isize| {
+            Point2::new(
+                lo.x + (ix as f64 + 0.5) * res,
+                lo.y + (iy as f64 + 0.5) * res,
+            )
+        };
+        let mut out = vec![cap * cap; nx * ny];
+        for &q in obstacles {
+            if !q.is_finite()
+                || q.x < lo.x - cap
+                || q.x > hi.x + cap
+                || q.y < lo.y - cap
+                || q.y > hi.y + cap
+            {
+                continue;
+            }
+            let cx = ((q.x - lo.x) / res).floor() as isize;
+            let cy = ((q.y - lo.y) / res).floor() as isize;
+            for iy in (cy - r_cells).max(0)..=(cy + r_cells).min(ny as isize - 1) {
+                for ix in (cx - r_cells).max(0)..=(cx + r_cells).min(nx as isize - 1) {
+                    let slot = &mut out[iy as usize * nx + ix as usize];
+                    *slot = slot.min((centre(ix, iy) - q).norm_squared());
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_scan_points_clearance_is_the_first_versions_bit_for_bit() {
+        let mut next = tagalong_core::test_rng::xorshift_below(77);
+        let mut uniform =
+            |lo: f64, hi: f64| lo + (hi - lo) * (next(1 << 30) as f64 / (1u64 << 30) as f64);
+        for case in 0..60 {
+            let mut p = params();
+            p.resolution = [0.1, 0.05, 0.13][case % 3];
+            p.band = [0.0, 0.3, 0.5][case % 3];
+            let start = Point2::new(uniform(-3.0, 3.0), uniform(-3.0, 3.0));
+            let aim = Point2::new(uniform(-6.0, 6.0), uniform(-6.0, 6.0));
+            let mut obstacles: Vec<Point2> = (0..uniform(0.0, 400.0) as usize)
+                .map(|_| Point2::new(uniform(-9.0, 9.0), uniform(-9.0, 9.0)))
+                .collect();
+            obstacles.extend([
+                Point2::new(f64::NAN, 0.0),
+                Point2::new(f64::INFINITY, 1.0),
+                Point2::new(1e300, -1e300),
+            ]);
+            let mut f = NavField::default();
+            // No people, no static map: the clearance is the scan points' alone.
+            f.rebuild(&p, start, aim, &obstacles, &[], None);
+            assert!(f.is_valid());
+            let want: Vec<u64> = reference_point_clearance(&f, &p, start, &obstacles)
+                .into_iter()
+                .map(|d2| d2.sqrt().to_bits())
+                .collect();
+            let got: Vec<u64> = f.clearance.iter().map(|d| d.to_bits()).collect();
+            assert!(got == want, "case {case}");
         }
     }
 

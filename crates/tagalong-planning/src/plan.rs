@@ -92,6 +92,10 @@ pub enum Verdict {
         critic: &'static str,
         reason: RejectReason,
     },
+    /// Not judged to the end: its total is at least `bound`, above the chosen candidate's
+    /// (the planner's short-circuit evaluation, `DwaConfig::short_circuit`). The critics with
+    /// a cost floor did not run on it, so it may also have been inadmissible.
+    Outscored { bound: f64 },
 }
 
 /// One sampled (v, ω), its rollout and its scores.
@@ -100,7 +104,8 @@ pub struct Candidate {
     pub twist: Twist,
     /// Map-frame poses every `rollout_dt_s` from now; `trajectory[0]` is the current pose.
     pub trajectory: Vec<Pose2>,
-    /// Scores of the critics that ran, in order (a rejecting critic ends the list).
+    /// Scores of the critics that ran, in order (a rejecting critic ends the list; an
+    /// outscored candidate lists those that run on every candidate).
     pub scores: Vec<CriticScore>,
     pub verdict: Verdict,
 }

@@ -5,9 +5,12 @@ mod common;
 
 use common::nearest;
 use proptest::prelude::*;
-use tagalong_core::{Point2, Pose2, PursuitGoal, Stamp, TimedPoint, TrackedPerson, Twist};
+use tagalong_core::{
+    CellIndex, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2, PursuitGoal, Stamp,
+    TimedPoint, TrackedPerson, Twist,
+};
 use tagalong_planning::{
-    Dwa, DwaConfig, Plan, PlanOutcome, PlannerInput, SafetyInput, SafetySupervisor,
+    Dwa, DwaConfig, Plan, PlanOutcome, PlannerInput, SafetyInput, SafetySupervisor, Verdict,
 };
 
 fn point() -> impl Strategy<Value = Point2> {
@@ -89,8 +92,80 @@ fn plan_once(
     })
 }
 
+/// An 8 m × 8 m map around the origin with `walls` (corner cell, width, height in 5 cm
+/// cells) occupied.
+fn static_map(walls: &[(usize, usize, usize, usize)]) -> DistanceField {
+    let mut grid = OccupancyGrid::new(
+        160,
+        160,
+        0.05,
+        Pose2::new(-4.0, -4.0, 0.0),
+        OccupancyState::Free,
+    );
+    for &(x0, y0, w, h) in walls {
+        for iy in y0..(y0 + h).min(160) {
+            for ix in x0..(x0 + w).min(160) {
+                grid.set(CellIndex { ix, iy }, OccupancyState::Occupied);
+            }
+        }
+    }
+    DistanceField::from_grid(&grid)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// The short circuit (`DwaConfig::short_circuit`) changes no decision: the same outcome,
+    /// command and chosen candidate with the same scores, bit for bit; every other candidate
+    /// judged the same, or outscored with a bound above the chosen total that its full
+    /// judgement does not beat.
+    #[test]
+    fn short_circuit_changes_no_choice(
+        obstacles in prop::collection::vec(point(), 0..40),
+        walls in prop::collection::vec((0..160usize, 0..160usize, 1..40usize, 1..40usize), 0..6),
+        people in people(),
+        goal in goal(),
+        current in current(),
+        pose in (-1.0..1.0f64, -1.0..1.0f64, -3.2..3.2f64),
+    ) {
+        let field = static_map(&walls);
+        let input = PlannerInput {
+            stamp: Stamp(0.5),
+            map_from_base: Pose2::new(pose.0, pose.1, pose.2),
+            current,
+            goal: &goal,
+            obstacles_in_map: &obstacles,
+            static_map: Some(&field),
+            people: &people,
+        };
+        let full = Dwa::new(DwaConfig { short_circuit: false, ..DwaConfig::default() }).plan(&input);
+        let short = Dwa::new(DwaConfig::default()).plan(&input);
+        prop_assert_eq!(short.outcome, full.outcome);
+        prop_assert_eq!(short.command.v.to_bits(), full.command.v.to_bits());
+        prop_assert_eq!(short.command.omega.to_bits(), full.command.omega.to_bits());
+        prop_assert_eq!(short.chosen, full.chosen);
+        prop_assert_eq!(short.candidates.len(), full.candidates.len());
+        let chosen_total = full.chosen_candidate().map(|c| match c.verdict {
+            Verdict::Admissible { total } => total,
+            _ => f64::NAN,
+        });
+        for (s, f) in short.candidates.iter().zip(&full.candidates) {
+            prop_assert_eq!(&s.trajectory, &f.trajectory);
+            match s.verdict {
+                Verdict::Outscored { bound } => {
+                    let best = chosen_total.expect("an outscored candidate implies a choice");
+                    prop_assert!(bound > best);
+                    if let Verdict::Admissible { total } = f.verdict {
+                        prop_assert!(total > best && total >= bound - 1e-9 * bound.abs().max(1.0));
+                    }
+                }
+                _ => {
+                    prop_assert_eq!(s.verdict, f.verdict);
+                    prop_assert_eq!(&s.scores, &f.scores);
+                }
+            }
+        }
+    }
 
     #[test]
     fn chosen_rollout_never_collides_nor_closes_in_on_what_it_touches(

@@ -95,6 +95,11 @@ pub struct PlanRecord {
     pub chosen: Option<CandidateRecord>,
     /// Rejected candidates by critic, in order of first rejection.
     pub rejections: Vec<(Cow<'static, str>, usize)>,
+    /// Candidates not judged to the end because they could not beat the chosen one
+    /// (`Verdict::Outscored`; their rejections, if any, are not in `rejections`). Not
+    /// written when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub outscored: usize,
     /// Every sampled candidate, the chosen one included (in `sampled_chosen`'s place). A
     /// writer may drop them to keep a file small ([`PlanRecord::without_samples`]).
     pub sampled: Vec<CandidateRecord>,
@@ -115,6 +120,7 @@ impl PlanRecord {
             window: plan.window,
             chosen: plan.chosen.and_then(|i| sampled.get(i).cloned()),
             rejections,
+            outscored: outscored_of(plan),
             sampled,
             sampled_chosen: plan.chosen,
         }
@@ -131,6 +137,7 @@ impl PlanRecord {
                 .and_then(|i| plan.candidates.get(i))
                 .map(CandidateRecord::from_candidate),
             rejections: rejections_of(plan),
+            outscored: outscored_of(plan),
             sampled: Vec::new(),
             sampled_chosen: None,
         }
@@ -143,6 +150,7 @@ impl PlanRecord {
             window: self.window,
             chosen: self.chosen.clone(),
             rejections: self.rejections.clone(),
+            outscored: self.outscored,
             sampled: Vec::new(),
             sampled_chosen: None,
         }
@@ -168,6 +176,18 @@ fn rejections_of(plan: &Plan) -> Vec<(Cow<'static, str>, usize)> {
         }
     }
     rejections
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// How many candidates were outscored (not judged to the end).
+fn outscored_of(plan: &Plan) -> usize {
+    plan.candidates
+        .iter()
+        .filter(|c| matches!(c.verdict, Verdict::Outscored { .. }))
+        .count()
 }
 
 /// One sampled (v, ω), its rollout and its critics' scores.
@@ -201,6 +221,7 @@ impl CandidateRecord {
                     critic: Cow::Borrowed(critic),
                     reason,
                 },
+                Verdict::Outscored { bound } => VerdictRecord::Outscored { bound },
             },
         }
     }
@@ -223,6 +244,8 @@ pub enum VerdictRecord {
         critic: Cow<'static, str>,
         reason: RejectReason,
     },
+    /// Not judged to the end: its total is at least `bound`, above the chosen one's.
+    Outscored { bound: f64 },
 }
 
 /// Inputs rejected, by kind.

@@ -299,16 +299,27 @@ pub fn unit_embedding(d: &Detection) -> Option<Vec<f32>> {
 /// Cosine similarity of two equal-length vectors (not assumed unit); `None` on a length
 /// mismatch or a zero vector.
 pub fn cosine_similarity(a: &[f32], b: &[f32]) -> Option<f64> {
+    cosine_with_norms(a, b, squared_norm(a), squared_norm(b))
+}
+
+/// `Σ x²` in f64, summed in order: the `aa` of [`cosine_similarity`], bit for bit.
+pub fn squared_norm(a: &[f32]) -> f64 {
+    a.iter().fold(0.0f64, |s, &x| {
+        let x = x as f64;
+        s + x * x
+    })
+}
+
+/// [`cosine_similarity`] of `a` and `b` given their [`squared_norm`]s (`aa`, `bb`), bit for
+/// bit: a gallery's norms are then summed once, not once per pair.
+pub fn cosine_with_norms(a: &[f32], b: &[f32], aa: f64, bb: f64) -> Option<f64> {
     if a.len() != b.len() || a.is_empty() {
         return None;
     }
-    let (mut ab, mut aa, mut bb) = (0.0f64, 0.0f64, 0.0f64);
-    for (&x, &y) in a.iter().zip(b) {
-        let (x, y) = (x as f64, y as f64);
-        ab += x * y;
-        aa += x * x;
-        bb += y * y;
-    }
+    let ab = a
+        .iter()
+        .zip(b)
+        .fold(0.0f64, |s, (&x, &y)| s + x as f64 * y as f64);
     let d = (aa * bb).sqrt();
     (d > 1e-12 && ab.is_finite()).then(|| ab / d)
 }
@@ -725,6 +736,60 @@ mod tests {
     use super::synthetic::{appearances, observe, SplitMix};
     use super::*;
     use proptest::prelude::*;
+
+    /// The cosine as one loop of three sums (the definition the split one must equal).
+    fn fused_cosine(a: &[f32], b: &[f32]) -> Option<f64> {
+        if a.len() != b.len() || a.is_empty() {
+            return None;
+        }
+        let (mut ab, mut aa, mut bb) = (0.0f64, 0.0f64, 0.0f64);
+        for (&x, &y) in a.iter().zip(b) {
+            let (x, y) = (x as f64, y as f64);
+            ab += x * y;
+            aa += x * x;
+            bb += y * y;
+        }
+        let d = (aa * bb).sqrt();
+        (d > 1e-12 && ab.is_finite()).then(|| ab / d)
+    }
+
+    #[test]
+    fn the_cosine_from_norms_is_the_fused_loop_bit_for_bit() {
+        let mut next = tagalong_core::test_rng::xorshift_below(17);
+        let special = [
+            0.0,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::MIN_POSITIVE,
+            1e30,
+            -1e-30,
+        ];
+        let mut vector = |n: usize, next: &mut dyn FnMut(u64) -> u64| -> Vec<f32> {
+            (0..n)
+                .map(|_| match next(40) {
+                    0 => special[next(special.len() as u64) as usize],
+                    1..=3 => 0.0,
+                    _ => (next(2_000_001) as f32 - 1e6) * 1e-6,
+                })
+                .collect()
+        };
+        let bits = |s: Option<f64>| s.map(f64::to_bits);
+        for case in 0..2_000 {
+            let n = 1 + next(160) as usize;
+            let a = vector(n, &mut next);
+            let b = if case % 50 == 0 {
+                vector(n + 1, &mut next)
+            } else {
+                vector(n, &mut next)
+            };
+            let fused = fused_cosine(&a, &b);
+            assert_eq!(bits(cosine_similarity(&a, &b)), bits(fused), "case {case}");
+            let (aa, bb) = (squared_norm(&a), squared_norm(&b));
+            assert_eq!(bits(cosine_with_norms(&a, &b, aa, bb)), bits(fused));
+        }
+        assert_eq!(cosine_similarity(&[], &[]), None);
+    }
 
     fn det(x: f64, y: f64, w: f64, h: f64, emb: Option<Vec<f32>>) -> Detection {
         Detection {

@@ -246,21 +246,31 @@ pub fn appearance_score<'g>(
     gallery: impl Iterator<Item = &'g [f32]> + Clone,
     k: usize,
 ) -> Option<f64> {
-    let mut sims: Vec<f64> = candidate
-        .iter()
-        .flat_map(|c| {
+    use crate::deepsort::{cosine_with_norms, squared_norm};
+    // Every pair's `cosine_similarity`, each vector's norm summed once.
+    let gallery: Vec<(&[f32], f64)> = gallery.map(|g| (g, squared_norm(g))).collect();
+    let mut sims: Vec<f64> = Vec::with_capacity(candidate.len() * gallery.len());
+    for c in candidate {
+        let cc = squared_norm(c);
+        sims.extend(
             gallery
-                .clone()
-                .filter_map(move |g| crate::deepsort::cosine_similarity(c, g))
-        })
-        .filter(|s| s.is_finite())
-        .collect();
+                .iter()
+                .filter_map(|&(g, gg)| cosine_with_norms(c, g, cc, gg))
+                .filter(|s| s.is_finite()),
+        );
+    }
     if sims.is_empty() {
         return None;
     }
-    sims.sort_by(|a, b| b.total_cmp(a));
+    // The k largest, summed from the largest down (the order a full descending sort gives;
+    // values equal under `total_cmp` have the same bits).
     let k = k.clamp(1, sims.len());
-    Some(sims[..k].iter().sum::<f64>() / k as f64)
+    if k < sims.len() {
+        sims.select_nth_unstable_by(k - 1, |a, b| b.total_cmp(a));
+    }
+    let top = &mut sims[..k];
+    top.sort_unstable_by(|a, b| b.total_cmp(a));
+    Some(top.iter().sum::<f64>() / k as f64)
 }
 
 /// The target: its tag, gallery, bindings and state. The caller (perception) feeds each
@@ -1124,6 +1134,62 @@ mod tests {
 
     fn features(rng: &mut SplitMix, app: &[f64]) -> Vec<Vec<f32>> {
         (0..5).map(|_| observe(rng, app)).collect()
+    }
+
+    #[test]
+    fn appearance_score_is_the_mean_of_the_fully_sorted_top_k_bit_for_bit() {
+        // The score as first written: every pair's cosine, one full descending sort.
+        fn reference(candidate: &[&[f32]], gallery: &[&[f32]], k: usize) -> Option<f64> {
+            let mut sims: Vec<f64> = candidate
+                .iter()
+                .flat_map(|c| {
+                    gallery
+                        .iter()
+                        .filter_map(move |g| crate::deepsort::cosine_similarity(c, g))
+                })
+                .filter(|s| s.is_finite())
+                .collect();
+            if sims.is_empty() {
+                return None;
+            }
+            sims.sort_by(|a, b| b.total_cmp(a));
+            let k = k.clamp(1, sims.len());
+            Some(sims[..k].iter().sum::<f64>() / k as f64)
+        }
+        let mut rng = SplitMix(23);
+        let people = appearances(&mut rng, 3);
+        let mut next = tagalong_core::test_rng::xorshift_below(5);
+        for case in 0..300 {
+            let mut pool: Vec<Vec<f32>> = (0..1 + next(30))
+                .map(|_| observe(&mut rng, &people[next(3) as usize]))
+                .collect();
+            // Repeated features (equal similarities at the top-k edge), a zero vector and
+            // a feature of another length.
+            if case % 3 == 0 {
+                pool.push(pool[0].clone());
+                pool.push(pool[0].clone());
+            }
+            let dim = pool[0].len();
+            if case % 7 == 0 {
+                pool.push(vec![0.0; dim]);
+            }
+            if case % 11 == 0 {
+                pool.push(vec![1.0; dim - 1]);
+            }
+            let split = next(pool.len() as u64) as usize;
+            let (cands, gallery) = pool.split_at(split);
+            let cands: Vec<&[f32]> = cands.iter().map(|v| v.as_slice()).collect();
+            let gallery: Vec<&[f32]> = gallery.iter().map(|v| v.as_slice()).collect();
+            for k in [0, 1, 2, 5, 10, 1000] {
+                let got = appearance_score(&cands, gallery.iter().copied(), k);
+                let want = reference(&cands, &gallery, k);
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "case {case} k {k}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -42,6 +42,10 @@ impl Critic for GoalHeading {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
+    /// Its costs are ≥ 0 (angles and fractions).
+    fn cost_floor(&self) -> Option<f64> {
+        Some(0.0)
+    }
     fn prepare(&mut self, _input: &PlannerInput<'_>, _cycle: &CycleInfo<'_>) {}
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let c = r.cycle;

@@ -117,8 +117,17 @@ pub trait Critic {
     fn weight(&self) -> f64;
     /// Called once per cycle before any `score`: prefilter inputs, cache per-cycle values.
     fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>);
-    /// Score one rollout.
+    /// Score one rollout. Pure: the planner may call it in any order of rollouts, and (when
+    /// it short-circuits) for rollouts an earlier critic would have rejected.
     fn score(&self, rollout: &Rollout<'_>) -> CriticResult;
+    /// The least raw cost `score` gives any rollout of this cycle, if the critic knows one
+    /// and is worth skipping: the planner's short-circuit evaluation
+    /// (`DwaConfig::short_circuit`) skips a critic with a floor on candidates that cannot
+    /// win even at it, and scores critics without one on every candidate, first. Default
+    /// `None` (a cheap critic keeps it, to be always scored and tighten the bound).
+    fn cost_floor(&self) -> Option<f64> {
+        None
+    }
     /// Called once per cycle after the choice (statistics, adaptation). Default: nothing.
     fn debrief(&mut self, _plan: &Plan) {}
 }

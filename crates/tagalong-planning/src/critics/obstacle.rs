@@ -1,9 +1,10 @@
 //! The scan-point clearance critic: the footprint against the latest scan's points.
 
-use super::{score_clearance, Critic, CriticResult, CycleInfo, Rollout};
+use super::{clearance_cost, score_clearance, Critic, CriticResult, CycleInfo, Rollout};
 use crate::plan::PlannerInput;
 use crate::points::{PointBuckets, FIELD_ERR};
 use serde::{Deserialize, Serialize};
+use tagalong_core::Point2;
 
 /// Scan-point clearance. Raw cost ∈ [0, 1]: 1 at contact falling linearly to 0 at
 /// `margin_m` of clearance (minimum over the rollout).
@@ -36,6 +37,9 @@ pub struct ObstacleClearance {
     cfg: ObstacleClearanceConfig,
     footprint: f64,
     buckets: PointBuckets,
+    /// The cost of the clearance where the robot stands: every rollout of the cycle starts
+    /// there, so none costs less ([`Critic::cost_floor`]).
+    floor: f64,
 }
 
 impl ObstacleClearance {
@@ -59,6 +63,11 @@ impl Critic for ObstacleClearance {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
+    /// A rollout's cost is that of its least clearance, at most the clearance of its first
+    /// pose, the robot now: no rollout costs less than standing there.
+    fn cost_floor(&self) -> Option<f64> {
+        Some(self.floor)
+    }
     fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         self.footprint = cycle.footprint_radius_m;
         let margin = self.cfg.margin_m.max(0.0);
@@ -70,18 +79,29 @@ impl Critic for ObstacleClearance {
             radius,
             0.15,
         );
+        let floor = clearance_cost(self.clearance(cycle.start.translation()), margin);
+        // A NaN clearance (it rejects) floors nothing.
+        self.floor = if floor >= 0.0 { floor } else { 0.0 };
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let margin = self.cfg.margin_m.max(0.0);
-        let cap = self.footprint + margin + 1e-6;
         score_clearance(r, margin, self.cfg.padding_m, |pose| {
-            let p = pose.translation();
-            // The O(1) estimate decides far from contact; near contact the exact search does.
-            Some(match self.buckets.estimate(p) {
-                Some(est) if est - FIELD_ERR > self.footprint => est.min(cap) - self.footprint,
-                _ => self.buckets.nearest_distance(p, cap) - self.footprint,
-            })
+            Some(self.clearance(pose.translation()))
         })
+    }
+}
+
+impl ObstacleClearance {
+    /// The footprint's clearance at `p` from the kept scan points, capped just beyond the
+    /// margin, m.
+    #[inline]
+    fn clearance(&self, p: Point2) -> f64 {
+        let cap = self.footprint + self.cfg.margin_m.max(0.0) + 1e-6;
+        // The O(1) estimate decides far from contact; near contact the exact search does.
+        match self.buckets.estimate(p) {
+            Some(est) if est - FIELD_ERR > self.footprint => est.min(cap) - self.footprint,
+            _ => self.buckets.nearest_distance(p, cap) - self.footprint,
+        }
     }
 }
 

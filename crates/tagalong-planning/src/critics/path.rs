@@ -30,13 +30,18 @@ impl Default for PathAlignmentConfig {
 pub struct PathAlignment {
     cfg: PathAlignmentConfig,
     path: Vec<Point2>,
+    /// The cycle's start, the farthest any of its rollout poses gets from it (m), and the
+    /// path's segments that can come within `cap_m` of such a pose, in path order.
+    start: Point2,
+    reach: f64,
+    near: Vec<(Point2, Point2)>,
 }
 
 impl PathAlignment {
     pub fn new(cfg: PathAlignmentConfig) -> Self {
         Self {
             cfg,
-            path: Vec::new(),
+            ..Self::default()
         }
     }
 
@@ -50,6 +55,23 @@ impl PathAlignment {
                 .fold(f64::INFINITY, f64::min),
         }
     }
+
+    /// `distance_to_path(p).min(cap)`, bit for bit. For a pose within the cycle's reach of
+    /// its start only the near segments are measured: a segment farther than reach + cap
+    /// (+ 1 µm for rounding) from the start is farther than `cap` from the pose (distance to
+    /// a segment is 1-Lipschitz), so it cannot lower `min(·, cap)`; the minimum of the rest
+    /// is the same value in any order.
+    fn capped_distance(&self, p: Point2, cap: f64) -> f64 {
+        if self.path.len() >= 2 && (p - self.start).norm() <= self.reach {
+            self.near
+                .iter()
+                .map(|&(a, b)| point_segment_distance(p, a, b).0)
+                .fold(f64::INFINITY, f64::min)
+                .min(cap)
+        } else {
+            self.distance_to_path(p).min(cap)
+        }
+    }
 }
 
 impl Critic for PathAlignment {
@@ -59,13 +81,28 @@ impl Critic for PathAlignment {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, input: &PlannerInput<'_>, _cycle: &CycleInfo<'_>) {
+    fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         match input.goal {
             PursuitGoal::Path { points } => {
                 remaining_path(points, input.stamp.secs(), &mut self.path)
             }
             _ => self.path.clear(),
         }
+        self.start = cycle.start.translation();
+        self.reach = if cycle.reach_m.is_finite() && self.start.is_finite() {
+            cycle.reach_m.max(0.0) + 1e-9
+        } else {
+            -1.0
+        };
+        let within = self.reach + self.cfg.cap_m.max(0.0) + 1e-6;
+        let start = self.start;
+        self.near.clear();
+        self.near.extend(
+            self.path
+                .windows(2)
+                .map(|s| (s[0], s[1]))
+                .filter(|&(a, b)| point_segment_distance(start, a, b).0 <= within),
+        );
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         if self.path.is_empty() || r.poses.len() < 2 {
@@ -74,7 +111,7 @@ impl Critic for PathAlignment {
         let cap = self.cfg.cap_m.max(0.0);
         let sum: f64 = r.poses[1..]
             .iter()
-            .map(|p| self.distance_to_path(p.translation()).min(cap))
+            .map(|p| self.capped_distance(p.translation(), cap))
             .sum();
         CriticResult::Cost(sum / (r.poses.len() - 1) as f64)
     }
@@ -112,6 +149,50 @@ mod tests {
             &cycle(Pose2::IDENTITY, view),
             twist,
         ))
+    }
+
+    #[test]
+    fn the_near_segments_give_the_full_paths_capped_distance_bit_for_bit() {
+        let mut next = tagalong_core::test_rng::xorshift_below(31);
+        let mut coord = |scale: f64| (next(2_000_001) as f64 / 1e6 - 1.0) * scale;
+        for case in 0..400 {
+            let start = Pose2::new(coord(5.0), coord(5.0), coord(3.1));
+            let n = 2 + (coord(1.0).abs() * 40.0) as usize;
+            let mut at = start.translation() + Point2::new(coord(3.0), coord(3.0));
+            let points: Vec<TimedPoint> = (0..n)
+                .map(|k| {
+                    at = at + Point2::new(coord(0.6), coord(0.6));
+                    TimedPoint {
+                        stamp: Stamp::from_secs(k as f64 * 0.2),
+                        position: at,
+                    }
+                })
+                .collect();
+            let goal = PursuitGoal::Path { points };
+            let input = input(start, &goal, &[], None, &[]);
+            let view = GoalView::Aim {
+                aim: at,
+                is_final: false,
+            };
+            let cyc = cycle(start, view);
+            let mut critic = PathAlignment::new(PathAlignmentConfig {
+                cap_m: [1.0, 0.3, 0.0, 2.5][case % 4],
+                ..PathAlignmentConfig::default()
+            });
+            critic.prepare(&input, &cyc);
+            let cap = critic.cfg.cap_m;
+            for _ in 0..40 {
+                // Within the cycle's reach of the start, and now and then beyond it.
+                let r = coord(1.0).abs() * cyc.reach_m * if coord(1.0) > 0.9 { 3.0 } else { 1.0 };
+                let p = start.translation() + Point2::from_angle(coord(3.2)) * r;
+                let want = critic.distance_to_path(p).min(cap);
+                assert_eq!(
+                    critic.capped_distance(p, cap).to_bits(),
+                    want.to_bits(),
+                    "case {case}"
+                );
+            }
+        }
     }
 
     #[test]

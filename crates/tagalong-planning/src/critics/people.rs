@@ -58,6 +58,8 @@ pub struct PeopleClearance {
     table: Vec<(Point2, f64)>,
     /// The cycle the table was built for: its start and rollout step.
     table_for: (tagalong_core::Pose2, f64),
+    /// The cost of the clearance where the robot stands now ([`Critic::cost_floor`]).
+    floor: f64,
 }
 
 impl PeopleClearance {
@@ -75,6 +77,11 @@ impl Critic for PeopleClearance {
     }
     fn weight(&self) -> f64 {
         self.cfg.weight
+    }
+    /// A rollout's cost is that of its least clearance over poses and people, at most the
+    /// clearance of its first pose (the robot now, at `t = 0`): no rollout costs less.
+    fn cost_floor(&self) -> Option<f64> {
+        Some(self.floor)
     }
     fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         self.contact = cycle.footprint_radius_m + self.cfg.person_radius_m.max(0.0);
@@ -114,6 +121,11 @@ impl Critic for PeopleClearance {
                 self.table.push((at, standing));
             }
         }
+        let now = self.people.iter().fold(f64::INFINITY, |m, p| {
+            m.min(here.distance(p.position + p.velocity * 0.0) - self.contact)
+        });
+        let floor = clearance_cost(now, space);
+        self.floor = if floor >= 0.0 { floor } else { 0.0 };
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let space = self.cfg.personal_space_m.max(0.0);

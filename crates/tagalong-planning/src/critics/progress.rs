@@ -26,11 +26,17 @@ impl Default for GoalProgressConfig {
 #[derive(Debug, Clone, Default)]
 pub struct GoalProgress {
     cfg: GoalProgressConfig,
+    /// The goal cost where the robot stands now, with that pose: every rollout of the cycle
+    /// starts there.
+    start_cost: Option<(tagalong_core::Pose2, f64)>,
 }
 
 impl GoalProgress {
     pub fn new(cfg: GoalProgressConfig) -> Self {
-        Self { cfg }
+        Self {
+            cfg,
+            start_cost: None,
+        }
     }
 }
 
@@ -41,7 +47,10 @@ impl Critic for GoalProgress {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
-    fn prepare(&mut self, _input: &PlannerInput<'_>, _cycle: &CycleInfo<'_>) {}
+    fn prepare(&mut self, _input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
+        let start = cycle.start;
+        self.start_cost = Some((start, cycle.goal_cost(start.translation(), 0.0)));
+    }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let c = r.cycle;
         let (Some(first), Some(last)) = (r.poses.first(), r.poses.last()) else {
@@ -61,9 +70,11 @@ impl Critic for GoalProgress {
             }
         }
         let t_end = r.time(r.poses.len() - 1);
-        CriticResult::Cost(
-            c.goal_cost(last.translation(), t_end) - c.goal_cost(first.translation(), 0.0),
-        )
+        let start_cost = match self.start_cost {
+            Some((pose, cost)) if pose == *first && pose == c.start => cost,
+            _ => c.goal_cost(first.translation(), 0.0),
+        };
+        CriticResult::Cost(c.goal_cost(last.translation(), t_end) - start_cost)
     }
 }
 

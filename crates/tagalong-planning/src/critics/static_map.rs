@@ -42,6 +42,8 @@ pub struct StaticMapClearance {
     cfg: StaticMapClearanceConfig,
     footprint: f64,
     local: LocalField,
+    /// The cost of the clearance where the robot stands ([`Critic::cost_floor`]).
+    floor: f64,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -223,6 +225,12 @@ impl StaticMapClearance {
             ..Self::default()
         }
     }
+
+    /// A clearance at or above this (> 0, ≥ the padding and the margin) changes nothing in
+    /// `score_clearance`, m.
+    fn far(&self) -> f64 {
+        self.cfg.margin_m.max(0.0).max(self.cfg.padding_m).max(0.0) + 1e-6
+    }
 }
 
 impl Critic for StaticMapClearance {
@@ -232,6 +240,12 @@ impl Critic for StaticMapClearance {
     fn weight(&self) -> f64 {
         self.cfg.weight
     }
+    /// A rollout's cost is that of its least clearance, at most the clearance of its first
+    /// pose, the robot now (the pruned pass skips a pose only when a lower one is scored):
+    /// no rollout costs less than standing there.
+    fn cost_floor(&self) -> Option<f64> {
+        Some(self.floor)
+    }
     fn prepare(&mut self, input: &PlannerInput<'_>, cycle: &CycleInfo<'_>) {
         self.footprint = cycle.footprint_radius_m;
         self.local.valid = false;
@@ -239,6 +253,15 @@ impl Critic for StaticMapClearance {
             let radius = cycle.reach_m + self.footprint + self.cfg.margin_m.max(0.0);
             self.local
                 .copy_window(field, cycle.start.translation(), radius);
+        }
+        self.floor = 0.0;
+        if let Some(c) = self.local.lookup(cycle.start.translation()) {
+            let far_above = self.far() + self.footprint;
+            let now = self.local.bound_at(c, far_above).value() - self.footprint;
+            let floor = clearance_cost(now, self.cfg.margin_m.max(0.0));
+            if floor >= 0.0 {
+                self.floor = floor;
+            }
         }
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
@@ -250,8 +273,7 @@ impl Critic for StaticMapClearance {
         // margin) changes nothing in `score_clearance` whatever its exact value: it cannot
         // reject, cannot lower the floor below the padding, and adds 0 to the cost (which
         // only counts clearances below the margin). So it gets a cheaper lower bound instead.
-        let far = margin.max(self.cfg.padding_m).max(0.0) + 1e-6;
-        let far_above = far + self.footprint;
+        let far_above = self.far() + self.footprint;
         let clearance = |c: Lookup| self.local.bound_at(c, far_above).value() - self.footprint;
         if r.poses.len() > MAX_PRUNED_POSES {
             return score_clearance(r, margin, self.cfg.padding_m, |pose| {
