@@ -146,17 +146,25 @@ impl PointBuckets {
     /// Distance (m) from `p` to the nearest kept point, capped at `cap` (points farther than
     /// `cap` are not looked at).
     pub(crate) fn nearest_distance(&self, p: Point2, cap: f64) -> f64 {
+        self.nearest_distance_searching(p, cap, cap)
+    }
+
+    /// [`Self::nearest_distance`]`(p, cap)`, looking only at the buckets within `search` of
+    /// `p`: the same value whenever the nearest point is within `search` (or none is within
+    /// `cap`), e.g. with `search` = an estimate + [`FIELD_ERR`].
+    pub(crate) fn nearest_distance_searching(&self, p: Point2, cap: f64, search: f64) -> f64 {
         if self.items.is_empty() || !p.is_finite() {
             return cap;
         }
+        let reach = if search < cap { search } else { cap };
         let span = |lo: f64| ((lo / self.cell).floor()).clamp(0.0, self.n as f64 - 1.0) as usize;
         let (x0, x1) = (
-            span(p.x - cap - self.corner.x),
-            span(p.x + cap - self.corner.x),
+            span(p.x - reach - self.corner.x),
+            span(p.x + reach - self.corner.x),
         );
         let (y0, y1) = (
-            span(p.y - cap - self.corner.y),
-            span(p.y + cap - self.corner.y),
+            span(p.y - reach - self.corner.y),
+            span(p.y + reach - self.corner.y),
         );
         let mut best = cap * cap;
         for iy in y0..=y1 {
@@ -206,6 +214,37 @@ mod tests {
             let est = b.estimate(q).unwrap();
             if brute < 0.75 {
                 assert!((est - brute).abs() <= FIELD_ERR + 1e-9, "{est} vs {brute}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_search_out_to_the_estimate_finds_the_nearest_point_bit_for_bit() {
+        let mut next = tagalong_core::test_rng::xorshift_below(41);
+        let mut coord = |scale: f64| (next(2_000_001) as f64 / 1e6 - 1.0) * scale;
+        for case in 0..200 {
+            let centre = Point2::new(coord(4.0), coord(4.0));
+            // Walls (dense runs of points), legs (small clusters) and strays.
+            let mut pts = Vec::new();
+            for _ in 0..(1 + case % 6) {
+                let (a, d) = (centre + Point2::new(coord(2.0), coord(2.0)), coord(3.2));
+                let step = Point2::from_angle(d) * 0.04;
+                pts.extend((0..(coord(1.0).abs() * 60.0) as usize).map(|k| a + step * k as f64));
+            }
+            for _ in 0..(case % 9) {
+                let leg = centre + Point2::new(coord(1.5), coord(1.5));
+                pts.extend((0..6).map(|_| leg + Point2::new(coord(0.08), coord(0.08))));
+            }
+            pts.extend((0..(case % 5)).map(|_| centre + Point2::new(coord(2.0), coord(2.0))));
+            let mut b = PointBuckets::default();
+            b.rebuild(&pts, centre, 1.43, 0.15);
+            for _ in 0..300 {
+                let q = centre + Point2::new(coord(0.8), coord(0.8));
+                let cap = [0.750001, 0.3, 2.0][case % 3];
+                let Some(est) = b.estimate(q) else { continue };
+                let full = b.nearest_distance(q, cap);
+                let near = b.nearest_distance_searching(q, cap, est + FIELD_ERR + 1e-6);
+                assert_eq!(near.to_bits(), full.to_bits(), "case {case} {q:?}");
             }
         }
     }

@@ -100,7 +100,13 @@ impl ObstacleClearance {
         // The O(1) estimate decides far from contact; near contact the exact search does.
         match self.buckets.estimate(p) {
             Some(est) if est - FIELD_ERR > self.footprint => est.min(cap) - self.footprint,
-            _ => self.buckets.nearest_distance(p, cap) - self.footprint,
+            // The nearest point is within FIELD_ERR of the estimate (+ 1 µm for rounding), so
+            // a search out to there finds it: the full search's value.
+            Some(est) => {
+                let search = est + FIELD_ERR + 1e-6;
+                self.buckets.nearest_distance_searching(p, cap, search) - self.footprint
+            }
+            None => self.buckets.nearest_distance(p, cap) - self.footprint,
         }
     }
 }
