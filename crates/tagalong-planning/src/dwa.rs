@@ -6,7 +6,9 @@
 //! 3. sample it (`v_samples × w_samples`, plus the current command, the slowest reachable
 //!    command and pure rotations),
 //! 4. roll out each sample as a constant arc over `horizon_s`,
-//! 5. let every critic score it (or reject it), and take the cheapest admissible one.
+//! 5. let every critic score it (or reject it), and take the cheapest admissible one; with
+//!    `short_circuit`, a candidate that provably cannot be the cheapest is left unjudged
+//!    (`Verdict::Outscored`), the same choice bit for bit.
 //!
 //! A constant arc that stays clear over the whole horizon also stays clear while braking
 //! along it (braking shortens the arc, both v and ω scaled together), so an admissible
