@@ -765,7 +765,7 @@ mod tests {
             1e30,
             -1e-30,
         ];
-        let mut vector = |n: usize, next: &mut dyn FnMut(u64) -> u64| -> Vec<f32> {
+        let vector = |n: usize, next: &mut dyn FnMut(u64) -> u64| -> Vec<f32> {
             (0..n)
                 .map(|_| match next(40) {
                     0 => special[next(special.len() as u64) as usize],

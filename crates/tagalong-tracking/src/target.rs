@@ -17,8 +17,11 @@
 use crate::deepsort::{unit_embedding, DeepSort, ImageTrack};
 use crate::people::{PeopleTracker, PersonTrack, Seed, CHI2_99_2DOF};
 use crate::person_ekf::{PersonBelief, PersonEkf};
+use rustc_hash::{FxHashMap, FxHasher};
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 use std::collections::VecDeque;
+use std::hash::{Hash, Hasher};
 use tagalong_core::{DetectionFrame, Point2, ReacquisitionPrior, Stamp, TrackedPerson};
 
 /// A camera seed farther than this from the target's LiDAR-measured estimate disagrees with
@@ -259,11 +262,16 @@ pub fn appearance_score<'g>(
                 .filter(|s| s.is_finite()),
         );
     }
+    top_k_mean(&mut sims, k)
+}
+
+/// The mean of the `k` largest of `sims` (at least one), summed from the largest down (the
+/// order a full descending sort gives; values equal under `total_cmp` have the same bits);
+/// `None` when empty.
+fn top_k_mean(sims: &mut [f64], k: usize) -> Option<f64> {
     if sims.is_empty() {
         return None;
     }
-    // The k largest, summed from the largest down (the order a full descending sort gives;
-    // values equal under `total_cmp` have the same bits).
     let k = k.clamp(1, sims.len());
     if k < sims.len() {
         sims.select_nth_unstable_by(k - 1, |a, b| b.total_cmp(a));
@@ -271,6 +279,100 @@ pub fn appearance_score<'g>(
     let top = &mut sims[..k];
     top.sort_unstable_by(|a, b| b.total_cmp(a));
     Some(top.iter().sum::<f64>() / k as f64)
+}
+
+/// A bounded gallery of features, each with an id (unique over the tracker's life, for
+/// [`SimilarityMemo`]) and its squared norm, oldest first.
+#[derive(Debug, Clone, Default)]
+struct Gallery {
+    features: VecDeque<(Vec<f32>, u64, f64)>,
+}
+
+impl Gallery {
+    fn push(&mut self, f: &[f32], id: u64, budget: usize) {
+        self.features
+            .push_back((f.to_vec(), id, crate::deepsort::squared_norm(f)));
+        while self.features.len() > budget {
+            self.features.pop_front();
+        }
+    }
+
+    fn clear(&mut self) {
+        self.features.clear();
+    }
+
+    fn len(&self) -> usize {
+        self.features.len()
+    }
+
+    #[cfg(test)]
+    fn slices(&self) -> impl Iterator<Item = &[f32]> + Clone {
+        self.features.iter().map(|(f, _, _)| f.as_slice())
+    }
+}
+
+/// A candidate feature the memo knows: its bits, its id and its squared norm.
+type Interned = (Box<[u32]>, u64, f64);
+
+/// At most this many remembered pairs (then the memo starts over).
+const MEMO_MAX_PAIRS: usize = 1 << 16;
+
+/// The similarities [`appearance_score`] computes, remembered: the veto and re-acquisition
+/// score a candidate's latest features against a gallery every frame, and from one frame to
+/// the next both change by about one feature, so most pairs come back. A candidate feature
+/// is known by its exact bits (hashed, then compared in full), a gallery feature by its id;
+/// a remembered value is the one `cosine_with_norms` gives for that pair, so scores are the
+/// same bit for bit (test `the_memo_scores_as_appearance_score_bit_for_bit`). Starting over
+/// when full only costs recomputation.
+#[derive(Debug, Clone, Default)]
+struct SimilarityMemo {
+    /// Hash of a candidate feature's bits → the features with that hash.
+    candidates: FxHashMap<u64, Vec<Interned>>,
+    next_id: u64,
+    /// (candidate id, gallery feature id) → `cosine_with_norms`.
+    pairs: FxHashMap<(u64, u64), Option<f64>>,
+}
+
+impl SimilarityMemo {
+    /// [`appearance_score`]`(candidate, gallery, k)`, bit for bit.
+    fn score(&mut self, candidate: &[&[f32]], gallery: &Gallery, k: usize) -> Option<f64> {
+        use crate::deepsort::cosine_with_norms;
+        if self.pairs.len() + candidate.len() * gallery.len() > MEMO_MAX_PAIRS {
+            self.pairs.clear();
+            self.candidates.clear();
+        }
+        let mut sims = Vec::with_capacity(candidate.len() * gallery.len());
+        for c in candidate {
+            let (cid, cc) = self.intern(c);
+            for (g, gid, gg) in &gallery.features {
+                let s = *self
+                    .pairs
+                    .entry((cid, *gid))
+                    .or_insert_with(|| cosine_with_norms(c, g, cc, *gg));
+                sims.extend(s.filter(|s| s.is_finite()));
+            }
+        }
+        top_k_mean(&mut sims, k)
+    }
+
+    /// The id and squared norm of a candidate feature, by its bits.
+    fn intern(&mut self, f: &[f32]) -> (u64, f64) {
+        let mut h = FxHasher::default();
+        f.len().hash(&mut h);
+        for x in f {
+            h.write_u32(x.to_bits());
+        }
+        let same = self.candidates.entry(h.finish()).or_default();
+        if let Some((_, id, norm)) = same.iter().find(|(bits, _, _)| {
+            bits.len() == f.len() && bits.iter().zip(f).all(|(b, x)| *b == x.to_bits())
+        }) {
+            return (*id, *norm);
+        }
+        self.next_id += 1;
+        let norm = crate::deepsort::squared_norm(f);
+        same.push((f.iter().map(|x| x.to_bits()).collect(), self.next_id, norm));
+        (self.next_id, norm)
+    }
 }
 
 /// The target: its tag, gallery, bindings and state. The caller (perception) feeds each
@@ -300,9 +402,13 @@ pub struct TargetTracker {
     /// Image track id → consecutive frames it passed the appearance-only test.
     appearance_only_runs: Vec<(u64, u32)>,
     prior: Option<ReacquisitionPrior>,
-    gallery: VecDeque<Vec<f32>>,
+    gallery: Gallery,
     /// Features of other people who look like the target (negatives).
-    distractors: VecDeque<Vec<f32>>,
+    distractors: Gallery,
+    /// Ids for the galleries' features ([`SimilarityMemo`]).
+    next_feature_id: u64,
+    /// Similarities already computed against the galleries (exact; see [`SimilarityMemo`]).
+    memo: RefCell<SimilarityMemo>,
     reacquired_pending: bool,
     /// False from the moment the LiDAR track coasted until the camera saw the target again:
     /// a coasting track that picks up a cluster without the camera may have picked up a
@@ -337,8 +443,10 @@ impl TargetTracker {
             last_decisions: Vec::new(),
             appearance_only_runs: Vec::new(),
             prior: None,
-            gallery: VecDeque::new(),
-            distractors: VecDeque::new(),
+            gallery: Gallery::default(),
+            distractors: Gallery::default(),
+            next_feature_id: 0,
+            memo: RefCell::new(SimilarityMemo::default()),
             reacquired_pending: false,
             lidar_confirmed: true,
             veto: None,
@@ -408,20 +516,17 @@ impl TargetTracker {
     }
 
     pub fn add_feature(&mut self, f: &[f32]) {
-        self.gallery.push_back(f.to_vec());
-        while self.gallery.len() > self.config.gallery_budget {
-            self.gallery.pop_front();
-        }
+        self.next_feature_id += 1;
+        self.gallery
+            .push(f, self.next_feature_id, self.config.gallery_budget);
     }
 
     /// Appearance score of a candidate's features against the gallery (mean of the top-k
     /// similarities).
     pub fn appearance_of(&self, features: &[&[f32]]) -> Option<f64> {
-        appearance_score(
-            features,
-            self.gallery.iter().map(|v| v.as_slice()),
-            self.config.top_k,
-        )
+        self.memo
+            .borrow_mut()
+            .score(features, &self.gallery, self.config.top_k)
     }
 
     pub fn gallery_len(&self) -> usize {
@@ -433,10 +538,9 @@ impl TargetTracker {
         if self.config.distractor_budget == 0 {
             return;
         }
-        self.distractors.push_back(f.to_vec());
-        while self.distractors.len() > self.config.distractor_budget {
-            self.distractors.pop_front();
-        }
+        self.next_feature_id += 1;
+        self.distractors
+            .push(f, self.next_feature_id, self.config.distractor_budget);
     }
 
     pub fn distractor_len(&self) -> usize {
@@ -446,11 +550,10 @@ impl TargetTracker {
     /// Appearance against the target's gallery minus against the distractors (None while
     /// there are no distractors).
     pub fn distractor_margin(&self, features: &[&[f32]], appearance: f64) -> Option<f64> {
-        let negative = appearance_score(
-            features,
-            self.distractors.iter().map(|v| v.as_slice()),
-            self.config.top_k,
-        )?;
+        let negative =
+            self.memo
+                .borrow_mut()
+                .score(features, &self.distractors, self.config.top_k)?;
         Some(appearance - negative)
     }
 
@@ -1193,6 +1296,49 @@ mod tests {
     }
 
     #[test]
+    fn the_memo_scores_as_appearance_score_bit_for_bit() {
+        // Frames of a veto: a candidate's sliding window of features against a gallery that
+        // rotates under its budget, with look-alikes, repeats, zero and odd-length features,
+        // long enough for the memo to start over several times.
+        let mut rng = SplitMix(29);
+        let people = appearances(&mut rng, 3);
+        let mut next = tagalong_core::test_rng::xorshift_below(13);
+        let mut memo = SimilarityMemo::default();
+        let (mut gallery, mut id) = (Gallery::default(), 0u64);
+        let mut window: VecDeque<Vec<f32>> = VecDeque::new();
+        let mut restarts = 0;
+        for frame in 0..1_500 {
+            let who = next(3) as usize;
+            let f = match next(50) {
+                0 => vec![0.0; 128],
+                1 => vec![0.5; 127],
+                2 if !window.is_empty() => window[0].clone(),
+                _ => observe(&mut rng, &people[who]),
+            };
+            window.push_back(f);
+            while window.len() > 1 + (frame % 10) {
+                window.pop_front();
+            }
+            if next(3) > 0 {
+                id += 1;
+                gallery.push(&observe(&mut rng, &people[0]), id, 100);
+            }
+            let cands: Vec<&[f32]> = window.iter().map(|v| v.as_slice()).collect();
+            let k = [1, 5, 10, 1000][frame % 4];
+            let want = appearance_score(&cands, gallery.slices(), k);
+            let before = memo.pairs.len();
+            let got = memo.score(&cands, &gallery, k);
+            assert_eq!(
+                got.map(f64::to_bits),
+                want.map(f64::to_bits),
+                "frame {frame}"
+            );
+            restarts += usize::from(memo.pairs.len() < before);
+        }
+        assert!(restarts >= 2, "the memo started over {restarts} times");
+    }
+
+    #[test]
     fn appearance_score_separates_people() {
         let mut rng = SplitMix(11);
         let app = appearances(&mut rng, 8);
@@ -1202,13 +1348,13 @@ mod tests {
         for _ in 0..30 {
             let f = features(&mut rng, &app[0]);
             let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
-            let s = appearance_score(&r, t.gallery.iter().map(|v| v.as_slice()), 10).unwrap();
+            let s = appearance_score(&r, t.gallery.slices(), 10).unwrap();
             worst_same = worst_same.min(s);
             ms += s;
             for a in &app[1..] {
                 let f = features(&mut rng, a);
                 let r: Vec<&[f32]> = f.iter().map(|v| v.as_slice()).collect();
-                let s = appearance_score(&r, t.gallery.iter().map(|v| v.as_slice()), 10).unwrap();
+                let s = appearance_score(&r, t.gallery.slices(), 10).unwrap();
                 best_other = best_other.max(s);
                 mo += s;
             }
