@@ -50,13 +50,13 @@ pub struct DwaConfig {
     /// A `Path` goal is pursued at the point due this long after the stamp, s. Default 1.0.
     pub path_lookahead_s: f64,
     /// Stop judging a candidate once it cannot beat the best one found (Nav2 DWB's
-    /// `short_circuit_trajectory_evaluation`). The critics without a cost floor
-    /// ([`Critic::cost_floor`]) score every candidate first; candidates are then judged from
-    /// the lowest bound up, and one whose bound exceeds the best total is
-    /// [`Verdict::Outscored`] without its other critics. The command, the chosen candidate
-    /// and its scores are the same either way, bit for bit (test
-    /// `short_circuit_changes_no_choice`); what is lost is the rejections of the candidates
-    /// skipped. Default true.
+    /// `short_circuit_trajectory_evaluation`). The candidate nearest the current command is
+    /// judged first; every other one is scored first by the critics without a cost floor
+    /// ([`Critic::cost_floor`]), and one whose bound (those costs plus the others' floors)
+    /// exceeds the best total is [`Verdict::Outscored`] without its other critics. The
+    /// command, the chosen candidate and its scores are the same either way, bit for bit
+    /// (test `short_circuit_changes_no_choice`); what is lost is the rejections of the
+    /// candidates skipped. Default true.
     pub short_circuit: bool,
     pub follow: FollowConfig,
     pub critics: CriticsConfig,
@@ -311,19 +311,17 @@ impl Dwa {
                 idx += 1;
             }
         }
+        let judging = Judging {
+            critics: &self.critics,
+            headings: &self.headings,
+            cycle: &cycle,
+            dt,
+        };
         let best = if cfg.short_circuit && self.short.prepare_floors(&self.critics) {
             let seed = nearest_sample(&self.v_buf, &self.w_buf, current);
-            judge_short_circuit(
-                &self.critics,
-                &self.headings,
-                &mut self.short,
-                &cycle,
-                dt,
-                out,
-                seed,
-            )
+            judge_short_circuit(&judging, &mut self.short, out, seed)
         } else {
-            judge_all(&self.critics, &self.headings, &cycle, dt, out)
+            judge_all(&judging, out)
         };
         match best {
             Some((i, _)) => {
@@ -449,23 +447,11 @@ impl ArcHeadings {
 
 /// Every candidate judged by every critic (until one rejects), in sample order; the
 /// cheapest admissible candidate, the first of equals.
-fn judge_all(
-    critics: &[Box<dyn Critic + Send>],
-    headings: &[ArcHeadings],
-    cycle: &CycleInfo<'_>,
-    dt: f64,
-    out: &mut Plan,
-) -> Option<(usize, f64)> {
+fn judge_all(j: &Judging<'_>, out: &mut Plan) -> Option<(usize, f64)> {
     let mut best: Option<(usize, f64)> = None;
     for (idx, cand) in out.candidates.iter_mut().enumerate() {
-        let rollout = rollout_of(
-            cand.twist,
-            &cand.trajectory,
-            &headings[idx % headings.len()],
-            dt,
-            cycle,
-        );
-        cand.verdict = judge(critics, &mut cand.scores, |_, critic| {
+        let rollout = j.rollout(idx, cand.twist, &cand.trajectory);
+        cand.verdict = judge(j.critics, &mut cand.scores, |_, critic| {
             critic.score(&rollout)
         });
         if let Verdict::Admissible { total } = cand.verdict {
@@ -491,14 +477,12 @@ fn judge_all(
 /// While nothing is admissible, candidates are judged exactly as `judge_all` judges them, so
 /// a cycle where every candidate is rejected costs no more.
 fn judge_short_circuit(
-    critics: &[Box<dyn Critic + Send>],
-    headings: &[ArcHeadings],
+    j: &Judging<'_>,
     sc: &mut ShortCircuit,
-    cycle: &CycleInfo<'_>,
-    dt: f64,
     out: &mut Plan,
     seed: usize,
 ) -> Option<(usize, f64)> {
+    let critics = j.critics;
     let n = out.candidates.len();
     let floor_sum: f64 = sc.floors.iter().flatten().sum();
     let floor_abs: f64 = sc.floors.iter().flatten().map(|f| f.abs()).sum();
@@ -509,13 +493,7 @@ fn judge_short_circuit(
         .chain((0..n).filter(|&i| i != seed))
     {
         let cand = &mut out.candidates[idx];
-        let rollout = rollout_of(
-            cand.twist,
-            &cand.trajectory,
-            &headings[idx % headings.len()],
-            dt,
-            cycle,
-        );
+        let rollout = j.rollout(idx, cand.twist, &cand.trajectory);
         sc.early.clear();
         sc.early.resize(critics.len(), None);
         if let Some((_, best_total)) = best {
@@ -594,20 +572,25 @@ impl ShortCircuit {
     }
 }
 
-/// A candidate's rollout for the critics, with its ω's shared headings.
-fn rollout_of<'a>(
-    twist: Twist,
-    poses: &'a [Pose2],
-    headings: &'a ArcHeadings,
-    dt: f64,
+/// What judging a cycle's candidates needs besides the candidates: the critics, the shared
+/// headings per ω sample, the cycle and the rollout step.
+struct Judging<'a> {
+    critics: &'a [Box<dyn Critic + Send>],
+    headings: &'a [ArcHeadings],
     cycle: &'a CycleInfo<'a>,
-) -> Rollout<'a> {
-    Rollout {
-        twist,
-        poses,
-        headings: &headings.trig,
-        dt,
-        cycle,
+    dt: f64,
+}
+
+impl<'a> Judging<'a> {
+    /// Candidate `idx`'s rollout for the critics (v-major: its ω sample is `idx % ω samples`).
+    fn rollout<'b>(&'b self, idx: usize, twist: Twist, poses: &'b [Pose2]) -> Rollout<'b> {
+        Rollout {
+            twist,
+            poses,
+            headings: &self.headings[idx % self.headings.len()].trig,
+            dt: self.dt,
+            cycle: self.cycle,
+        }
     }
 }
 

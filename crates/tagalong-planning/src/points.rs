@@ -156,7 +156,7 @@ impl PointBuckets {
         if self.items.is_empty() || !p.is_finite() {
             return cap;
         }
-        let reach = if search < cap { search } else { cap };
+        let reach = search.min(cap);
         let span = |lo: f64| ((lo / self.cell).floor()).clamp(0.0, self.n as f64 - 1.0) as usize;
         let (x0, x1) = (
             span(p.x - reach - self.corner.x),

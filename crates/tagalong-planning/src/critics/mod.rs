@@ -160,33 +160,67 @@ fn score_clearance(
     padding: f64,
     clearance_of: impl Fn(&Pose2) -> Option<f64>,
 ) -> CriticResult {
-    let now = r
-        .poses
-        .first()
-        .and_then(&clearance_of)
-        .filter(|c| !c.is_nan())
-        .unwrap_or(f64::INFINITY);
-    let floor = padding.max(0.0).min(now);
+    let rule = ContactRule::new(r.poses.first().and_then(&clearance_of), padding);
     let mut min_clear = f64::INFINITY;
     for (k, pose) in r.poses.iter().enumerate() {
         let Some(clear) = clearance_of(pose) else {
             continue;
         };
-        if clear < floor || (clear <= 0.0 && clear < now) || clear.is_nan() {
-            return CriticResult::Reject(RejectReason::Contact {
-                time_s: r.time(k),
-                clearance_m: clear,
-            });
+        if let Some(reject) = rule.reject(clear, r.time(k)) {
+            return reject;
         }
         min_clear = min_clear.min(clear);
     }
     CriticResult::Cost(clearance_cost(min_clear, margin))
 }
 
+/// `score_clearance`'s admission rule for one rollout, from the clearance now (its first
+/// pose's; `None` or NaN counts as clear) and the padding.
+#[derive(Debug, Clone, Copy)]
+struct ContactRule {
+    /// The clearance now, m.
+    now: f64,
+    /// A pose below this clearance is inadmissible, m: `min(padding, now)`.
+    floor: f64,
+}
+
+impl ContactRule {
+    fn new(now: Option<f64>, padding: f64) -> Self {
+        let now = now.filter(|c| !c.is_nan()).unwrap_or(f64::INFINITY);
+        Self {
+            now,
+            floor: padding.max(0.0).min(now),
+        }
+    }
+
+    /// The rejection of a pose `time_s` into the rollout with clearance `clear`, if it is
+    /// inadmissible: below the floor, in contact and closer than now, or NaN.
+    fn reject(&self, clear: f64, time_s: f64) -> Option<CriticResult> {
+        let inadmissible =
+            clear < self.floor || (clear <= 0.0 && clear < self.now) || clear.is_nan();
+        inadmissible.then_some(CriticResult::Reject(RejectReason::Contact {
+            time_s,
+            clearance_m: clear,
+        }))
+    }
+}
+
 /// Linear cost of a clearance: 1 at contact, 0 beyond `margin`.
 fn clearance_cost(clearance: f64, margin: f64) -> f64 {
     if margin > 0.0 {
         ((margin - clearance) / margin).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// A clearance critic's [`Critic::cost_floor`]: the cost of the clearance where the robot
+/// stands (every rollout starts there and costs its least clearance); 0 when that clearance
+/// is NaN (such a rollout is rejected, and no cost is below 0).
+fn cost_floor_at(clearance_now: f64, margin: f64) -> f64 {
+    let cost = clearance_cost(clearance_now, margin);
+    if cost >= 0.0 {
+        cost
     } else {
         0.0
     }

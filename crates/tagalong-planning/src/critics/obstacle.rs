@@ -1,6 +1,6 @@
 //! The scan-point clearance critic: the footprint against the latest scan's points.
 
-use super::{clearance_cost, score_clearance, Critic, CriticResult, CycleInfo, Rollout};
+use super::{cost_floor_at, score_clearance, Critic, CriticResult, CycleInfo, Rollout};
 use crate::plan::PlannerInput;
 use crate::points::{PointBuckets, FIELD_ERR};
 use serde::{Deserialize, Serialize};
@@ -79,9 +79,7 @@ impl Critic for ObstacleClearance {
             radius,
             0.15,
         );
-        let floor = clearance_cost(self.clearance(cycle.start.translation()), margin);
-        // A NaN clearance (it rejects) floors nothing.
-        self.floor = if floor >= 0.0 { floor } else { 0.0 };
+        self.floor = cost_floor_at(self.clearance(cycle.start.translation()), margin);
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let margin = self.cfg.margin_m.max(0.0);

@@ -1,7 +1,7 @@
 //! The people clearance critic: the footprint against each tracked person's
 //! constant-velocity predicted motion.
 
-use super::{clearance_cost, Critic, CriticResult, CycleInfo, Rollout};
+use super::{clearance_cost, cost_floor_at, Critic, CriticResult, CycleInfo, Rollout};
 use crate::plan::{PlannerInput, RejectReason};
 use serde::{Deserialize, Serialize};
 use tagalong_core::Point2;
@@ -121,11 +121,11 @@ impl Critic for PeopleClearance {
                 self.table.push((at, standing));
             }
         }
-        let now = self.people.iter().fold(f64::INFINITY, |m, p| {
-            m.min(here.distance(p.position + p.velocity * 0.0) - self.contact)
-        });
-        let floor = clearance_cost(now, space);
-        self.floor = if floor >= 0.0 { floor } else { 0.0 };
+        // The standing clearances at t = 0 are the table's first row.
+        let now = self.table[..self.people.len()]
+            .iter()
+            .fold(f64::INFINITY, |m, &(_, standing)| m.min(standing));
+        self.floor = cost_floor_at(now, space);
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         let space = self.cfg.personal_space_m.max(0.0);

@@ -1,8 +1,10 @@
 //! The static-map clearance critic: the footprint against the map's distance field.
 
-use super::{clearance_cost, score_clearance, Critic, CriticResult, CycleInfo, Rollout};
+use super::{
+    clearance_cost, cost_floor_at, score_clearance, ContactRule, Critic, CriticResult, CycleInfo,
+    Rollout,
+};
 use crate::plan::PlannerInput;
-use crate::plan::RejectReason;
 use serde::{Deserialize, Serialize};
 use tagalong_core::{Point2, Pose2};
 
@@ -231,6 +233,16 @@ impl StaticMapClearance {
     fn far(&self) -> f64 {
         self.cfg.margin_m.max(0.0).max(self.cfg.padding_m).max(0.0) + 1e-6
     }
+
+    /// The footprint's clearance (m) from the cell lookup of a pose. A pose whose clearance
+    /// is certainly at or above [`Self::far`] changes nothing in `score_clearance` whatever
+    /// its exact value (it cannot reject, cannot lower the floor below the padding, and adds
+    /// 0 to the cost, which only counts clearances below the margin), so it gets a cheaper
+    /// lower bound instead.
+    fn clearance(&self, c: Lookup) -> f64 {
+        let far_above = self.far() + self.footprint;
+        self.local.bound_at(c, far_above).value() - self.footprint
+    }
 }
 
 impl Critic for StaticMapClearance {
@@ -254,27 +266,19 @@ impl Critic for StaticMapClearance {
             self.local
                 .copy_window(field, cycle.start.translation(), radius);
         }
-        self.floor = 0.0;
-        if let Some(c) = self.local.lookup(cycle.start.translation()) {
-            let far_above = self.far() + self.footprint;
-            let now = self.local.bound_at(c, far_above).value() - self.footprint;
-            let floor = clearance_cost(now, self.cfg.margin_m.max(0.0));
-            if floor >= 0.0 {
-                self.floor = floor;
-            }
-        }
+        self.floor = self
+            .local
+            .lookup(cycle.start.translation())
+            .map_or(0.0, |c| {
+                cost_floor_at(self.clearance(c), self.cfg.margin_m.max(0.0))
+            });
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         if !self.local.valid {
             return CriticResult::Cost(0.0);
         }
         let margin = self.cfg.margin_m.max(0.0);
-        // A pose whose clearance is certainly at or above `far` (> 0, ≥ the padding and the
-        // margin) changes nothing in `score_clearance` whatever its exact value: it cannot
-        // reject, cannot lower the floor below the padding, and adds 0 to the cost (which
-        // only counts clearances below the margin). So it gets a cheaper lower bound instead.
-        let far_above = self.far() + self.footprint;
-        let clearance = |c: Lookup| self.local.bound_at(c, far_above).value() - self.footprint;
+        let clearance = |c: Lookup| self.clearance(c);
         if r.poses.len() > MAX_PRUNED_POSES {
             return score_clearance(r, margin, self.cfg.padding_m, |pose| {
                 Some(clearance(self.local.lookup(pose.translation())?))
@@ -297,30 +301,21 @@ impl Critic for StaticMapClearance {
             }
         }
         let reliable = self.local.resolution * 1_048_576.0;
-        let now = cells[..r.poses.len().min(1)]
-            .first()
-            .copied()
-            .flatten()
-            .map(clearance)
-            .filter(|c| !c.is_nan())
-            .unwrap_or(f64::INFINITY);
-        let floor = self.cfg.padding_m.max(0.0).min(now);
+        // `cells[0]` is the first pose's (None for an empty rollout).
+        let rule = ContactRule::new(cells[0].map(clearance), self.cfg.padding_m);
         let mut min_clear = f64::INFINITY;
         for (k, c) in cells[..r.poses.len()].iter().enumerate() {
             let Some(c) = *c else {
                 continue;
             };
             let lo = (c.d - 1.5 * self.local.resolution) - self.footprint;
-            let safe = lo >= floor && lo > 0.0;
+            let safe = lo >= rule.floor && lo > 0.0;
             if safe && lo > least_hi && c.d < reliable {
                 continue;
             }
             let clear = clearance(c);
-            if clear < floor || (clear <= 0.0 && clear < now) || clear.is_nan() {
-                return CriticResult::Reject(RejectReason::Contact {
-                    time_s: r.time(k),
-                    clearance_m: clear,
-                });
+            if let Some(reject) = rule.reject(clear, r.time(k)) {
+                return reject;
             }
             min_clear = min_clear.min(clear);
         }
