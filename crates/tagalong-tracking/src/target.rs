@@ -375,6 +375,16 @@ impl SimilarityMemo {
     }
 }
 
+/// Per-image-track evidence after a frame: `fresh`, the evidence of the tracks seen in it,
+/// after what `kept` holds for the tracks not seen (still alive); a track seen without
+/// fresh evidence loses its old.
+fn carry_over<T>(kept: &mut Vec<(u64, T)>, fresh: Vec<(u64, T)>, seen: &[u64], ds: &DeepSort) {
+    let old = std::mem::take(kept)
+        .into_iter()
+        .filter(|(id, _)| !seen.contains(id) && ds.track(*id).is_some());
+    *kept = old.chain(fresh).collect();
+}
+
 /// The target: its tag, gallery, bindings and state. The caller (perception) feeds each
 /// camera frame (`on_frame`) and each LiDAR update
 /// ([`TargetTracker::follow_people`]); the target binds itself to an image track and a LiDAR
@@ -735,10 +745,12 @@ impl TargetTracker {
         // After the camera went stale, the image track coming back is re-acquisition evidence
         // like any other (DeepSORT may have re-matched it to someone else): it must pass the
         // same test, or the target lets go of it.
-        let stale = self
-            .last_camera
-            .is_none_or(|t| stamp.since(t) > self.config.camera_timeout)
-            && !(just_reacquired && !self.config.rejudge_just_reacquired);
+        // (Not for the track just taken when `rejudge_just_reacquired` is off.)
+        let rejudge = self.config.rejudge_just_reacquired || !just_reacquired;
+        let stale = rejudge
+            && self
+                .last_camera
+                .is_none_or(|t| stamp.since(t) > self.config.camera_timeout);
         let feature = frame.detections.get(fs.detection).and_then(unit_embedding);
         if stale {
             // Judge what the track shows *now*: its older features are the target's own from
@@ -1153,14 +1165,13 @@ impl TargetTracker {
         // Tracks not seen in this frame keep their evidence (a missed detection is no
         // evidence against), tracks seen outside the gate lose it.
         let seen: Vec<u64> = seeds.iter().map(|s| s.seed.image_track_id).collect();
-        let kept = std::mem::take(&mut self.tentative)
-            .into_iter()
-            .filter(|(id, _)| !seen.contains(id) && deepsort.track(*id).is_some());
-        self.tentative = kept.chain(tentative).collect();
-        let kept_runs = std::mem::take(&mut self.appearance_only_runs)
-            .into_iter()
-            .filter(|(id, _)| !seen.contains(id) && deepsort.track(*id).is_some());
-        self.appearance_only_runs = kept_runs.chain(appearance_only_runs).collect();
+        carry_over(&mut self.tentative, tentative, &seen, deepsort);
+        carry_over(
+            &mut self.appearance_only_runs,
+            appearance_only_runs,
+            &seen,
+            deepsort,
+        );
         // The same image track must pass on `confirm_frames` consecutive frames: a look-alike
         // passes one frame's test often, several in a row (moving where the belief says)
         // much less.
