@@ -102,16 +102,22 @@ pub fn refuse_unused_sim_flags(a: &SimArgs) -> Result<()> {
     Ok(())
 }
 
-/// A built-in name or a TOML file.
+/// A built-in name, a drawn suite case's name (`generated-tree-s28`, `warehouse-s3`: the
+/// building that bench case ran in) or a TOML file.
 pub fn load_scenario(spec: &str) -> Result<Scenario> {
     let path = Path::new(spec);
     if path.extension().is_some_and(|e| e == "toml") || path.exists() {
         return Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"));
     }
-    match Scenario::builtin(spec) {
-        Some(s) => Ok(s),
+    if let Some(s) = Scenario::builtin(spec) {
+        return Ok(s);
+    }
+    match tagalong_harness::suites::case_by_name(spec) {
+        Some(case) => Ok(case.scenario),
         None => bail!(
-            "unknown scenario {spec:?}: not a file, and not one of the built-ins ({})",
+            "unknown scenario {spec:?}: not a file, not a bench case of the drawn suites \
+             (generated-grid-sN / generated-tree-sN with the style seed N draws, warehouse-sN), \
+             and not one of the built-ins ({})",
             Scenario::builtin_names().join(", ")
         ),
     }
@@ -305,7 +311,9 @@ pub fn scenario(a: &ScenarioArgs) -> Result<()> {
         }
         ScenarioAction::Show { name, out } => {
             let s = load_scenario(name)?;
-            let text = s.to_toml_string();
+            let text = s
+                .try_to_toml_string()
+                .map_err(|e| anyhow::anyhow!("scenario {name:?} cannot be written as TOML: {e}"))?;
             match out {
                 Some(p) => {
                     crate::checks::prepare_out_file("--out", p)?;

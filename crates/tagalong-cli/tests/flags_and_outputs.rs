@@ -327,3 +327,25 @@ fn ros_refuses_options_without_their_mode_and_an_open_dashboard_without_a_token(
         "{e}"
     );
 }
+
+#[test]
+fn a_bench_case_name_is_a_scenario_and_a_wrong_one_is_refused_by_name() {
+    // The name a `generated` report gives case 28 is that case's building.
+    let out = Command::new(env!("CARGO_BIN_EXE_tagalong"))
+        .args(["scenario", "show", "generated-tree-s28"])
+        .output()
+        .expect("run tagalong");
+    let toml = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(toml.contains("name = \"generated-tree-s28\""), "{toml}");
+    // Case 28 draws a tree-style building: its grid name is no case.
+    let e = fails(&["scenario", "show", "generated-grid-s28"]);
+    assert!(
+        e.contains("generated-grid-s28") && e.contains("style seed N draws"),
+        "{e}"
+    );
+}

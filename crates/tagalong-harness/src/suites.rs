@@ -50,6 +50,25 @@ pub fn suite_cases(name: &str, seeds: u64, offset: u64) -> Option<Vec<Case>> {
     }
 }
 
+/// The case of a drawn suite by the scenario name its reports give it —
+/// `generated-{grid|tree}-s{seed}` or `warehouse-s{seed}` — so one run of a bench can be
+/// replayed alone (`tagalong sim --scenario generated-tree-s28 --seed 28`). `None` when the
+/// name is not one: an unknown prefix, a seed that is not a number, or a style that is not
+/// the one that seed draws.
+pub fn case_by_name(name: &str) -> Option<Case> {
+    let (kind, seed) = name.rsplit_once("-s")?;
+    if seed.is_empty() || !seed.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let seed: u64 = seed.parse().ok()?;
+    let case = match kind {
+        "generated-grid" | "generated-tree" => generated_case(seed),
+        "warehouse" => warehouse_case(seed),
+        _ => return None,
+    };
+    (case.scenario.name == name).then_some(case)
+}
+
 /// Every scenario × seeds `offset + 1 ..= offset + seeds`, scenario-major, each its own group.
 pub fn scenarios_cases(scenarios: &[Scenario], seeds: u64, offset: u64) -> Vec<Case> {
     scenarios
@@ -247,6 +266,44 @@ mod tests {
             ]
         );
         assert!(builtin_suite("nope").is_none());
+    }
+
+    #[test]
+    fn a_drawn_case_is_found_by_the_name_its_report_gives_it_and_nothing_else_is() {
+        for seed in [1, 28, 150] {
+            let g = generated_case(seed);
+            assert_eq!(case_by_name(&g.scenario.name), Some(g.clone()));
+            // The other style's name is not a case that seed draws.
+            let other = if g.scenario.name.contains("-grid-") {
+                g.scenario.name.replace("-grid-", "-tree-")
+            } else {
+                g.scenario.name.replace("-tree-", "-grid-")
+            };
+            assert_eq!(case_by_name(&other), None, "{other}");
+            let w = warehouse_case(seed);
+            assert_eq!(case_by_name(&format!("warehouse-s{seed}")), Some(w));
+        }
+        // Every drawn case writes out as TOML and reads back the same (half the drawn
+        // generator seeds exceed TOML's signed integers).
+        for c in suite_cases("generated", 40, 0)
+            .unwrap()
+            .into_iter()
+            .chain(suite_cases("warehouse", 40, 0).unwrap())
+        {
+            let text = c.scenario.try_to_toml_string().expect("writes as TOML");
+            let back = Scenario::from_toml_str(&text, "case.toml").expect("reads back");
+            assert_eq!(back, c.scenario, "{}", c.scenario.name);
+        }
+        for bad in [
+            "generated-s3",
+            "warehouse-s",
+            "warehouse-s+3",
+            "warehouse-sx",
+            "paper-1",
+            "",
+        ] {
+            assert_eq!(case_by_name(bad), None, "{bad:?}");
+        }
     }
 
     #[test]

@@ -35,6 +35,8 @@ pub enum BuildingStyle {
 #[serde(default, deny_unknown_fields)]
 pub struct BuildingParams {
     /// RNG seed; the same seed gives the same building bit for bit. Default 0.
+    /// (Written as a decimal string above 2^63 − 1, which TOML integers cannot hold.)
+    #[serde(with = "crate::seed")]
     pub seed: u64,
     /// Default `Grid`.
     pub style: BuildingStyle,

@@ -17,6 +17,7 @@ pub mod fixture;
 pub mod generator;
 pub mod grid_io;
 mod image;
+mod seed;
 pub mod topo_io;
 pub mod warehouse;
 pub mod world;

@@ -35,6 +35,8 @@ use tagalong_core::{
 #[serde(default, deny_unknown_fields)]
 pub struct WarehouseParams {
     /// RNG seed. Default 0.
+    /// (Written as a decimal string above 2^63 − 1, which TOML integers cannot hold.)
+    #[serde(with = "crate::seed")]
     pub seed: u64,
     /// Rack columns along x (blocks separated by cross aisles), 1–6. Default 3.
     pub rack_columns: usize,

@@ -594,7 +594,13 @@ impl Scenario {
 
     /// The scenario as TOML (parses back equal with [`Scenario::from_toml_str`]).
     pub fn to_toml_string(&self) -> String {
-        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise scenario: {e}\n"))
+        self.try_to_toml_string()
+            .unwrap_or_else(|e| format!("# cannot serialise scenario: {e}\n"))
+    }
+
+    /// [`Scenario::to_toml_string`], or why the scenario cannot be written as TOML.
+    pub fn try_to_toml_string(&self) -> Result<String, String> {
+        toml::to_string(self).map_err(|e| e.to_string())
     }
 
     /// Read a scenario file. Relative paths in a `files` world are resolved against the

@@ -122,10 +122,18 @@ mod tests {
         is_final: true,
     };
 
+    /// The critic with a 0.02 m padding whatever the default (these tests place points by
+    /// it).
+    const PADDED: ObstacleClearanceConfig = ObstacleClearanceConfig {
+        weight: 1.0,
+        margin_m: 0.3,
+        padding_m: 0.02,
+    };
+
     fn scored(points: &[Point2], twist: Twist) -> CriticResult {
         let goal = PursuitGoal::Hold;
         let input = input(Pose2::IDENTITY, &goal, points, None, &[]);
-        let mut critic = ObstacleClearance::new(ObstacleClearanceConfig::default());
+        let mut critic = ObstacleClearance::new(PADDED);
         score(&mut critic, &input, &cycle(Pose2::IDENTITY, AHEAD), twist)
     }
 
