@@ -34,6 +34,10 @@ pub enum BenchSub {
     /// Merge the shards written by `bench --shard K/N` (one folder each) into the report one
     /// unsharded run writes: checks they are of one suite and build, none missing or doubled.
     Merge(MergeArgs),
+    /// Compare the predictors of `results.json` files on the same cases: each rate with a
+    /// case-bootstrap interval, and every pair's paired difference (a run's events are not
+    /// independent, so these intervals resample whole cases; docs/evaluation.md).
+    Compare(crate::compare::CompareArgs),
 }
 
 #[derive(Args, Clone)]
@@ -187,6 +191,7 @@ fn run_one(
 pub fn main(cmd: &BenchCommand) -> Result<()> {
     match &cmd.sub {
         Some(BenchSub::Merge(m)) => merge(m),
+        Some(BenchSub::Compare(c)) => crate::compare::compare(c),
         None => run(&cmd.args),
     }
 }
@@ -395,6 +400,16 @@ fn write_report(
         e.0 += m.reacquisition.successes;
         e.1 += m.occlusions.events;
     }
+    let case_rows: Vec<crate::compare::CaseRow> = runs
+        .iter()
+        .map(|(m, score)| crate::compare::CaseRow::of(m, Some(score)))
+        .collect();
+    let labels: Vec<String> = a.predictors.iter().map(|p| p.to_string()).collect();
+    let (comparison_md, comparison) = crate::compare::section(
+        &case_rows,
+        &labels,
+        &tagalong_eval::paired::BootstrapConfig::default(),
+    );
     let json = serde_json::json!({
         "suite": a.suite,
         "seeds": a.seeds(),
@@ -405,6 +420,7 @@ fn write_report(
             "scenario": s, "predictor": p, "successes": ok, "events": n,
             "rate": if *n > 0 { Some(*ok as f64 / *n as f64) } else { None },
         })).collect::<Vec<_>>(),
+        "comparison": comparison,
         "runs": runs.iter().map(|r| r.0).collect::<Vec<_>>(),
     });
     write(
@@ -550,6 +566,7 @@ fn write_report(
             opt(s.tick_latency_p99_us, " µs"),
         );
     }
+    md.push_str(&comparison_md);
     let _ = writeln!(
         md,
         "\n## Why events failed (late or re-tag failure), by what the stack did after the target reappeared\n"

@@ -4,6 +4,7 @@
 mod bench;
 mod checks;
 mod commands;
+mod compare;
 mod page_commands;
 mod picture;
 mod predict_eval;

@@ -136,6 +136,37 @@ fn three_shards_in_separate_processes_merge_into_the_unsharded_result() {
         files(&merged.join("events")),
         "event pictures"
     );
+    // The report compares the predictors on the same cases, and `bench compare` does the same
+    // from results.json; given two runs of one suite it compares each predictor with itself.
+    let report = std::fs::read_to_string(whole.join("report.md")).expect("report");
+    assert!(
+        report.contains("## Predictors compared on the same cases"),
+        "{report}"
+    );
+    assert!(report.contains("| belief − map | 2 |"), "{report}");
+    let whole_json = whole.join("results.json").display().to_string();
+    let o = tagalong(&["bench", "compare", &whole_json]);
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = |t: &str, start: &str| t.lines().find(|l| l.starts_with(start)).map(str::to_owned);
+    // The rate columns agree with the report's (the began-held ones are not in results.json).
+    let cols = |l: Option<String>| l.map(|l| l.split('|').take(6).collect::<Vec<_>>().join("|"));
+    assert_eq!(
+        cols(line(&table, "| belief − map |")),
+        cols(line(&report, "| belief − map |")),
+        "{table}"
+    );
+    let merged_json = merged.join("results.json").display().to_string();
+    let o = tagalong(&["bench", "compare", &whole_json, &merged_json]);
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let same = line(&table, "| merged/map − whole/map |").unwrap_or_else(|| panic!("{table}"));
+    assert!(
+        same.contains("| +0.0 pt | +0.0 … +0.0 pt | 0 % |"),
+        "{same}"
+    );
+    let e = refused(tagalong(&["bench", "compare", &whole_json, &whole_json]));
+    assert!(e.contains("share a folder name"), "{e}");
 
     // The merge's refusals, each naming the shard.
     let e = refused(merge(&[&shards[0], &shards[2]], &root.join("m1")));

@@ -11,6 +11,7 @@ pub mod events;
 pub mod ghosts;
 pub mod localization;
 pub mod mot;
+pub mod paired;
 pub mod run_metrics;
 pub mod safety;
 pub mod shards;
