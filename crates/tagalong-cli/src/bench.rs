@@ -535,12 +535,15 @@ fn write_report(
         out.display()
     );
     let _ = writeln!(md, "Definitions: docs/evaluation.md. Rates are successes / scored events (censored events excluded), with Wilson 95 % intervals.\n");
-    let _ = writeln!(md, "| predictor | events | re-acquired | rate [95 % CI] | 1–7 s events | rate 1–7 s | median / p90 time to re-acquire | ID switches (per 20 min) | re-tag failures | collisions people / walls | min clearance | following mean / in range | tick p50 / p99 |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| predictor | events | re-acquired | rate [95 % CI] | 1–7 s events | rate 1–7 s | median / p90 time to re-acquire | ID switches (per 20 min) | re-tag failures | collisions people / walls | min clearance | following mean / in range | stands behind the target ≥ 5 s (total) | tick p50 / p99 |");
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for s in &summaries {
         let _ = writeln!(
             md,
-            "| {} | {} (+{} censored) | {} | {} [{:.1}–{:.1} %] | {} | {} ({}/{}) | {} / {} | {} ({:.2}) | {} | {} / {} | {:.2} m | {} / {} | {} / {} |",
+            "| {} | {} (+{} censored) | {} | {} [{:.1}–{:.1} %] | {} | {} ({}/{}) | {} / {} | {} ({:.2}) | {} | {} / {} | {:.2} m | {} / {} | {} ({:.0} s) | {} / {} |",
             s.predictor,
             s.events,
             s.censored,
@@ -562,6 +565,8 @@ fn write_report(
             s.min_clearance_m,
             opt(s.mean_following_distance_m, " m"),
             pct(s.mean_time_in_range),
+            s.stalls,
+            s.stall_s,
             opt(s.tick_latency_p50_us, " µs"),
             opt(s.tick_latency_p99_us, " µs"),
         );

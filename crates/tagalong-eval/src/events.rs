@@ -30,6 +30,12 @@ pub struct EvalConfig {
     pub following_max_m: f64,
     /// Personal-space margin around the footprint, m. Default 0.45.
     pub personal_space_m: f64,
+    /// A robot slower than this is standing, m/s (its true speed between samples). Default
+    /// 0.05.
+    pub stall_speed_mps: f64,
+    /// A stand behind the held target (see [`TimelineScore::stalls`]) counts as an episode
+    /// from this long, s. Default 5.0.
+    pub stall_min_s: f64,
 }
 
 impl Default for EvalConfig {
@@ -43,6 +49,8 @@ impl Default for EvalConfig {
             following_min_m: 0.8,
             following_max_m: 3.0,
             personal_space_m: 0.45,
+            stall_speed_mps: 0.05,
+            stall_min_s: 5.0,
         }
     }
 }
@@ -170,6 +178,16 @@ pub struct TimelineScore {
     pub personal_space_violation_s: f64,
     /// Fraction of the run (after the first tag) in which the target was reported tracked.
     pub tracked_fraction: f64,
+    /// Stands behind the target: maximal stretches in which the stack holds the true target,
+    /// the robot is farther from it than the following band (`following_max_m`) and the
+    /// robot's true speed is below `stall_speed_mps`, lasting at least `stall_min_s`. The
+    /// planner's wedges (a cut corner every allowed arc touches) and people standing in its
+    /// way show up here.
+    #[serde(default)]
+    pub stalls: usize,
+    /// Their total time, s.
+    #[serde(default)]
+    pub stall_s: f64,
 }
 
 impl TimelineScore {
@@ -305,9 +323,25 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
     let mut distance_integral = 0.0;
     let mut personal_space = 0.0;
     let mut total = 0.0;
+    let (mut stalls, mut stall_s, mut stand) = (0usize, 0.0, 0.0);
+    let mut end_stand = |stand: &mut f64| {
+        if *stand >= cfg.stall_min_s - 1e-9 {
+            stalls += 1;
+            stall_s += *stand;
+        }
+        *stand = 0.0;
+    };
     for w in samples.windows(2) {
         let (s, dt) = (&w[0], (w[1].t - w[0].t).max(0.0));
         total += dt;
+        let slow =
+            dt > 0.0 && w[1].robot_position.distance(s.robot_position) < cfg.stall_speed_mps * dt;
+        let behind = s.robot_position.distance(s.target_position) > cfg.following_max_m;
+        if slow && behind && s.holds_true_target(cfg) {
+            stand += dt;
+        } else {
+            end_stand(&mut stand);
+        }
         if s.people_clearance_m < cfg.personal_space_m {
             personal_space += dt;
         }
@@ -320,9 +354,12 @@ pub fn score_timeline(samples: &[TimelineSample], cfg: &EvalConfig) -> TimelineS
             }
         }
     }
+    end_stand(&mut stand);
     TimelineScore {
         events,
         id_switches,
+        stalls,
+        stall_s,
         following_mean_distance_m: (tracked_time > 0.0).then(|| distance_integral / tracked_time),
         following_time_in_range: (tracked_time > 0.0).then(|| in_range_time / tracked_time),
         personal_space_violation_s: personal_space,
@@ -475,5 +512,53 @@ mod tests {
         assert!((sc.following_mean_distance_m.unwrap() - 1.2).abs() < 1e-9);
         assert!((sc.following_time_in_range.unwrap() - 1.0).abs() < 1e-9);
         assert!((sc.tracked_fraction - 1.0).abs() < 1e-9);
+        // Following at 1.2 m is no stand.
+        assert_eq!((sc.stalls, sc.stall_s), (0, 0.0));
+    }
+
+    #[test]
+    fn a_robot_standing_far_behind_the_held_target_is_a_stall_and_waiting_near_it_is_not() {
+        // The target walks on at 0.3 m/s; the robot stops at t = 2 s and starts again at
+        // t = 15 s. It is beyond the 3 m band from t = 8 s (1.2 m + 0.3 m/s · 6 s): 7 s.
+        let mut s = timeline(301, |_| (true, true, Some(0)));
+        for x in &mut s {
+            let stop_x = 2.0 * 0.3 - 1.2;
+            x.robot_position.x = if x.t < 2.0 {
+                x.robot_position.x
+            } else if x.t < 15.0 {
+                stop_x
+            } else {
+                stop_x + (x.t - 15.0) * 0.5
+            };
+        }
+        let cfg = EvalConfig::default();
+        let sc = score_timeline(&s, &cfg);
+        assert_eq!(sc.stalls, 1);
+        assert!((sc.stall_s - 7.0).abs() < 0.15, "{}", sc.stall_s);
+        // Shorter than the minimum: not counted.
+        let strict = EvalConfig {
+            stall_min_s: 7.5,
+            ..cfg
+        };
+        assert_eq!(score_timeline(&s, &strict).stalls, 0);
+        // Standing while the stack follows someone else is an ID switch, not a stall.
+        let mut other = s.clone();
+        other.iter_mut().for_each(|x| x.estimate_person = Some(1));
+        assert_eq!(score_timeline(&other, &cfg).stalls, 0);
+        // A stand that lasts to the end of the run is counted.
+        let cut: Vec<_> = s.iter().filter(|x| x.t < 11.0).cloned().collect();
+        let sc = score_timeline(&cut, &cfg);
+        assert_eq!(sc.stalls, 0, "3 s beyond the band by t = 11");
+        let longer: Vec<_> = s
+            .iter()
+            .map(|x| TimelineSample {
+                robot_position: Point2::new(-0.6, 0.0),
+                ..x.clone()
+            })
+            .filter(|x| x.t < 20.0)
+            .collect();
+        let sc = score_timeline(&longer, &cfg);
+        assert_eq!(sc.stalls, 1);
+        assert!(sc.stall_s > 11.0, "{}", sc.stall_s);
     }
 }

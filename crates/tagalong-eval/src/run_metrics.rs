@@ -85,6 +85,12 @@ pub struct FollowingMetrics {
     pub mean_distance_m: Option<f64>,
     pub time_in_range: Option<f64>,
     pub tracked_fraction: f64,
+    /// Stands behind the held target of ≥ 5 s and their total time, s
+    /// ([`TimelineScore::stalls`]; 0 in files from before they were counted).
+    #[serde(default)]
+    pub stalls: usize,
+    #[serde(default)]
+    pub stall_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -250,6 +256,8 @@ impl RunAccumulator {
                 mean_distance_m: score.following_mean_distance_m,
                 time_in_range: score.following_time_in_range,
                 tracked_fraction: score.tracked_fraction,
+                stalls: score.stalls,
+                stall_s: score.stall_s,
             },
             localization: LocalizationMetrics {
                 ate_rmse_m: (self.loc_sq / self.loc_n.max(1) as f64).sqrt(),

@@ -60,6 +60,12 @@ pub struct PredictorSummary {
     pub unstopped_episodes: u32,
     #[serde(default)]
     pub distance_while_stale_m: f64,
+    /// Stands behind the held target (≥ 5 s) over all runs, and their total time, s
+    /// (`FollowingMetrics::stalls`).
+    #[serde(default)]
+    pub stalls: usize,
+    #[serde(default)]
+    pub stall_s: f64,
 }
 
 /// Aggregate the runs of one predictor (each its metrics and its scored timeline).
@@ -162,5 +168,7 @@ pub fn summarize(pred: PredictorKind, runs: &[(&RunMetrics, &TimelineScore)]) ->
             .fold(0.0, f64::max),
         unstopped_episodes: ms.iter().map(|m| m.safety.unstopped_episodes).sum(),
         distance_while_stale_m: ms.iter().map(|m| m.safety.distance_while_stale_m).sum(),
+        stalls: ms.iter().map(|m| m.following.stalls).sum(),
+        stall_s: ms.iter().map(|m| m.following.stall_s).sum(),
     }
 }
