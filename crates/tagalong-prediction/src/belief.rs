@@ -26,7 +26,7 @@
 
 use crate::baseline::{advance, elapsed, mixture_prior, sigma0};
 use crate::cells::{retime, CellBelief};
-use crate::config::{BeliefFilter, PredictionConfig, PursuitBranch, PursuitTiming};
+use crate::config::{BeliefFilter, PredictionConfig, PursuitBranch, PursuitTiming, SearchFrom};
 use crate::index::LaneIndex;
 use crate::lanes::{map_candidates, timing_speed, Candidate};
 use crate::lookout::{self, View};
@@ -596,7 +596,16 @@ impl Predictor for BeliefPredictor {
                 order.iter().map(|&i| self.nodes[i].as_slice()),
                 self.cfg.search.max_junctions,
             );
-            self.search = Some(Search::new(now, Some(lost.position), junctions));
+            let start = match self.cfg.belief_pursuit.search_from {
+                SearchFrom::LastSeen => Some(lost.position),
+                SearchFrom::BranchEnd => self
+                    .pursued
+                    .filter(|&i| i < self.hypotheses.len())
+                    .or_else(|| order.first().copied())
+                    .and_then(|i| self.pursuit_points(i).last().map(|p| p.position))
+                    .or(Some(lost.position)),
+            };
+            self.search = Some(Search::new(now, start, junctions));
             self.viewpoint = None;
         }
         let (goal, mode) = if let Some(search) = &mut self.search {

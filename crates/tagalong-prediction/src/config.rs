@@ -365,6 +365,21 @@ pub struct BeliefPursuitConfig {
     /// With `branch = "committed"`, the pursued branch is given up once its weight (share of
     /// the hypotheses' mass) falls below this. Default 0.05.
     pub abandon_weight: f64,
+    /// Where the search begins once the belief is spent. Default `last_seen`.
+    pub search_from: SearchFrom,
+}
+
+/// The first leg of the belief's search once its hypotheses are spent
+/// (`belief_pursuit.search_from`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SearchFrom {
+    /// Back to where the person was lost (as `map` does after its branch).
+    #[default]
+    LastSeen,
+    /// On to the end of the branch last pursued: where the person would be by now had they
+    /// kept to it, so the robot does not give ground back.
+    BranchEnd,
 }
 
 impl Default for BeliefPursuitConfig {
@@ -373,6 +388,7 @@ impl Default for BeliefPursuitConfig {
             branch: PursuitBranch::Heaviest,
             timing: PursuitTiming::CellMean,
             abandon_weight: 0.05,
+            search_from: SearchFrom::LastSeen,
         }
     }
 }

@@ -35,7 +35,7 @@ pub use belief::BeliefPredictor;
 pub use config::{
     BeliefConfig, BeliefFilter, BeliefPursuitConfig, LaneSearchConfig, LookoutConfig,
     NodeTurnPriors, OcclusionConfig, PredictionConfig, PriorConfig, PursuitBranch, PursuitTiming,
-    SearchConfig, TurnPriors, ViewpointConfig,
+    SearchConfig, SearchFrom, TurnPriors, ViewpointConfig,
 };
 pub use map::MapPredictor;
 

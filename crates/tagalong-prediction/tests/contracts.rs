@@ -644,6 +644,32 @@ fn belief_falls_back_to_a_named_search_and_is_spent() {
     assert_eq!(pred.mode, PursuitMode::Spent);
 }
 
+/// With `belief_pursuit.search_from = "branch_end"` the search's first leg goes on to the end
+/// of the branch pursued, where the person would be by now, instead of back to where they
+/// were lost.
+#[test]
+fn belief_can_search_on_from_the_pursued_branch_end() {
+    use tagalong_prediction::SearchFrom;
+    let map = corridor(WalkingSide::Left);
+    let mut cfg = PredictionConfig::default();
+    cfg.belief_pursuit.search_from = SearchFrom::BranchEnd;
+    let lost = lost(0.0, 5.0, 0.5, 0.0, 1.2);
+    let cam = CameraIntrinsics::default();
+    let mut p = BeliefPredictor::new(cfg.clone());
+    let robot = Pose2::new(4.0, 0.5, 0.0);
+    p.on_lost(&lost, &map, &open_grid(), &obs(0.0, robot, None, &cam, &[]));
+    let pursued = p.update(&map, &open_grid(), &obs(0.1, robot, None, &cam, &[]));
+    let PursuitGoal::Path { points } = &pursued.goal else {
+        panic!("pursuing a path first: {:?}", pursued.goal);
+    };
+    let end = points.last().expect("a path").position;
+    let t_search = cfg.search.pursue_timeout_s;
+    let pred = p.update(&map, &open_grid(), &obs(t_search, robot, None, &cam, &[]));
+    assert_eq!(pred.mode, PursuitMode::Searching(SearchPhase::GoToLastSeen));
+    assert_eq!(pred.goal, PursuitGoal::Point { position: end });
+    assert!(end.distance(Point2::new(5.0, 0.5)) > 5.0, "{end:?}");
+}
+
 #[test]
 fn predictor_kind_round_trips_names() {
     for k in PredictorKind::ALL {
