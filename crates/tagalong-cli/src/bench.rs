@@ -333,7 +333,9 @@ fn merge(m: &MergeArgs) -> Result<()> {
     write_report(&a, &cases, &pairs, &trace_of, 0.0, workers)
 }
 
-fn pct(x: Option<f64>) -> String {
+/// A rate as a percentage with one decimal, `–` without one (the report's and
+/// `compare`'s tables).
+pub(crate) fn pct(x: Option<f64>) -> String {
     x.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
 }
 

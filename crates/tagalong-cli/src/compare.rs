@@ -3,6 +3,7 @@
 //! "Predictors compared on the same cases", and `tagalong bench compare RESULTS.json…` for
 //! results already on disk.
 
+use crate::bench::pct;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::collections::BTreeMap;
@@ -68,10 +69,6 @@ fn paired<'a>(
         .collect()
 }
 
-fn pct(x: f64) -> String {
-    format!("{:.1} %", 100.0 * x)
-}
-
 fn interval(ci: Option<(f64, f64)>) -> String {
     ci.map_or("–".into(), |(lo, hi)| {
         format!("{:.1}–{:.1} %", 100.0 * lo, 100.0 * hi)
@@ -132,9 +129,9 @@ pub fn section(
             md,
             "| {p} | {} | {} | {} | {} | {} |",
             cases.len(),
-            rate.map_or("–".into(), pct),
+            pct(rate),
             interval(ci),
-            held_rate.map_or("–".into(), pct),
+            pct(held_rate),
             interval(held_ci),
         );
         per_pred.push(serde_json::json!({
