@@ -545,10 +545,11 @@ mod tests {
         let mut other = s.clone();
         other.iter_mut().for_each(|x| x.estimate_person = Some(1));
         assert_eq!(score_timeline(&other, &cfg).stalls, 0);
-        // A stand that lasts to the end of the run is counted.
+        // A run ending 3 s into the stand: too short to count.
         let cut: Vec<_> = s.iter().filter(|x| x.t < 11.0).cloned().collect();
         let sc = score_timeline(&cut, &cfg);
         assert_eq!(sc.stalls, 0, "3 s beyond the band by t = 11");
+        // A stand that lasts to the end of the run is counted.
         let longer: Vec<_> = s
             .iter()
             .map(|x| TimelineSample {
