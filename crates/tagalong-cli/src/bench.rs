@@ -2,6 +2,7 @@
 //! run, and a report with the counts behind every rate.
 
 use crate::commands::load_scenario;
+use crate::compare::pct;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::{Deserialize, Serialize};
@@ -331,12 +332,6 @@ fn merge(m: &MergeArgs) -> Result<()> {
         Ok(run_one(&a, &stack, &cases[c], p)?.trace)
     };
     write_report(&a, &cases, &pairs, &trace_of, 0.0, workers)
-}
-
-/// A rate as a percentage with one decimal, `–` without one (the report's and
-/// `compare`'s tables).
-pub(crate) fn pct(x: Option<f64>) -> String {
-    x.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
 }
 
 fn opt(x: Option<f64>, unit: &str) -> String {

@@ -3,7 +3,6 @@
 //! "Predictors compared on the same cases", and `tagalong bench compare RESULTS.json…` for
 //! results already on disk.
 
-use crate::bench::pct;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::collections::BTreeMap;
@@ -67,6 +66,12 @@ fn paired<'a>(
     ra.iter()
         .filter_map(|(k, x)| rb.get(k).map(|y| (*x, *y)))
         .collect()
+}
+
+/// A rate as a percentage with one decimal, `–` without one (these tables and the bench
+/// report's).
+pub(crate) fn pct(x: Option<f64>) -> String {
+    x.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
 }
 
 fn interval(ci: Option<(f64, f64)>) -> String {
