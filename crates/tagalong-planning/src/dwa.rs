@@ -78,6 +78,13 @@ pub struct NavConfig {
     /// Band beyond the footprint over which passing near obstacles costs extra, m.
     /// Default 0.3.
     pub band_m: f64,
+    /// Also measure a followed target's standoff along a navigation function round the static
+    /// map's walls only (no scan points, no people: they walk on, and the people critic
+    /// scores them where they will be), built toward where the target will be at the end of
+    /// the horizon: following a person round a corner then goes round it instead of
+    /// straight at them into the corner. A target beyond the grid's reach is followed by
+    /// straight-line distance as without it. Default false.
+    pub follow: bool,
 }
 
 impl Default for NavConfig {
@@ -88,6 +95,7 @@ impl Default for NavConfig {
             margin_m: 1.5,
             max_side_m: 12.0,
             band_m: 0.3,
+            follow: false,
         }
     }
 }
@@ -248,25 +256,35 @@ impl Dwa {
         let steps = (horizon / dt).round().max(1.0) as usize;
         let reach = window.v_min.abs().max(window.v_max.abs()) * steps as f64 * dt;
         let footprint = cfg.robot.footprint_radius_m.max(0.0);
+        let nav_params = NavParams {
+            resolution: cfg.nav.resolution_m.max(0.02),
+            margin: cfg.nav.margin_m.max(reach + footprint),
+            max_side: cfg.nav.max_side_m,
+            inflate: footprint,
+            band: cfg.nav.band_m.max(0.0),
+        };
+        let here = start.translation();
         let nav = match goal {
             GoalView::Aim { aim, .. } if cfg.nav.enabled => {
-                let n = &cfg.nav;
-                let params = NavParams {
-                    resolution: n.resolution_m.max(0.02),
-                    margin: n.margin_m.max(reach + footprint),
-                    max_side: n.max_side_m,
-                    inflate: footprint,
-                    band: n.band_m.max(0.0),
-                };
                 let radius = cfg.critics.people.person_radius_m;
                 self.people_buf.clear();
                 self.people_buf
                     .extend(input.people.iter().map(|p| (p.position, radius)));
                 let (obstacles, field) = (input.obstacles_in_map, input.static_map);
-                let here = start.translation();
                 self.nav
-                    .rebuild(&params, here, aim, obstacles, &self.people_buf, field);
+                    .rebuild(&nav_params, here, aim, obstacles, &self.people_buf, field);
                 self.nav.is_valid().then_some(&self.nav)
+            }
+            GoalView::Follow { position, .. } if cfg.nav.enabled && cfg.nav.follow => {
+                // Round the map's walls only: the people, the target among them, walk on
+                // (the people critic scores them at their predicted positions), and the scan
+                // points are mostly people in a corridor.
+                let aim = goal.target_at(steps as f64 * dt).unwrap_or(position);
+                self.nav
+                    .rebuild(&nav_params, here, aim, &[], &[], input.static_map);
+                // A target beyond the grid's reach (its aim pulled in) is followed by
+                // straight-line distance: a path cost to a nearer point is no standoff.
+                (self.nav.is_valid() && self.nav.aim() == aim).then_some(&self.nav)
             }
             _ => None,
         };

@@ -466,3 +466,94 @@ fn follow_yields_to_a_person_crossing_between_robot_and_target() {
     let d = pose.translation().distance(target);
     assert!((1.0..1.6).contains(&d), "lost the target afterwards: {d} m");
 }
+
+/// Follow a target round an L-shaped corner: a 1.5 m corridor along +x (y ∈ [0, 1.5]) that
+/// turns north at x ∈ [4, 5.5]. The target walks the corridor's centre line at 0.35 m/s
+/// (scan points on its body, as a LiDAR sees them). Returns the robot–target distances per
+/// cycle and the nearest the footprint's centre came to a wall.
+fn follow_round_a_corner(nav_follow: bool) -> (Vec<f64>, f64, Pose2) {
+    use tagalong_core::{CellIndex, OccupancyGrid, OccupancyState};
+    let res = 0.05;
+    let mut g = OccupancyGrid::new(120, 200, res, Pose2::IDENTITY, OccupancyState::Occupied);
+    let free = |x: f64, y: f64| {
+        (0.0..=5.5).contains(&x) && (0.0..=1.5).contains(&y)
+            || (4.0..=5.5).contains(&x) && (0.0..=9.5).contains(&y)
+    };
+    for ix in 0..120 {
+        for iy in 0..200 {
+            let (x, y) = ((ix as f64 + 0.5) * res, (iy as f64 + 0.5) * res);
+            if free(x, y) {
+                g.set(CellIndex { ix, iy }, OccupancyState::Free);
+            }
+        }
+    }
+    let field = g.distance_field();
+    let mut cfg = DwaConfig::default();
+    cfg.nav.follow = nav_follow;
+    let mut dwa = Dwa::new(cfg);
+    let fcfg = dwa.config().follow;
+    let (mut pose, mut current) = (Pose2::new(0.6, 0.75, 0.0), Twist::STOP);
+    // The centre line: east to (4.75, 0.75), then north.
+    let speed = 0.35;
+    let target_at = |s: f64| {
+        let turn = 4.75 - 2.0;
+        if s < turn {
+            (Point2::new(2.0 + s, 0.75), 0.0)
+        } else {
+            (
+                Point2::new(4.75, 0.75 + (s - turn)),
+                std::f64::consts::FRAC_PI_2,
+            )
+        }
+    };
+    let (mut dist, mut closest_wall) = (vec![], f64::INFINITY);
+    for k in 0..500 {
+        let s = (k as f64 * DT * speed).min(8.0);
+        let (target, heading) = target_at(s);
+        let walking = if s < 8.0 { speed } else { 0.0 };
+        let tracked = person(1, target, heading, walking);
+        let goal = follow_goal(pose, &tracked, &fcfg);
+        let people = [tracked];
+        let body = ring(target, 0.2, 16);
+        let plan = dwa.plan(&PlannerInput {
+            stamp: Stamp(k as f64 * DT),
+            map_from_base: pose,
+            current,
+            goal: &goal,
+            obstacles_in_map: &body,
+            static_map: Some(&field),
+            people: &people,
+        });
+        current = plan.command;
+        dwa.recycle(plan);
+        pose = step(pose, current, DT);
+        dist.push(pose.translation().distance(target));
+        closest_wall = closest_wall.min(field.distance_at(pose.translation()).unwrap());
+    }
+    (dist, closest_wall, pose)
+}
+
+#[test]
+fn follow_along_the_navigation_function_goes_round_a_corner() {
+    let footprint = DwaConfig::default().robot.footprint_radius_m;
+    let (dist, wall, _) = follow_round_a_corner(true);
+    assert!(wall > footprint, "touched a wall: {wall} m");
+    // Once the target stands 5 m up the northern corridor, the robot has come round and
+    // stands at the standoff behind it.
+    let end = *dist.last().unwrap();
+    assert!(
+        (0.8..=1.2 + 0.25 + 0.1).contains(&end),
+        "ended {end} m away"
+    );
+    // By straight-line distance the same follower turns toward the target too early, stops
+    // short of the inner corner (4, 1.5) with the wall ahead and stays there while the
+    // target walks away (the reason `nav.follow` exists).
+    let (dist, wall, pose) = follow_round_a_corner(false);
+    assert!(pose.x < 4.2, "went round the corner: {pose:?}");
+    assert!(wall > footprint, "touched a wall: {wall} m");
+    let end = *dist.last().unwrap();
+    assert!(
+        end > 2.5,
+        "the straight-line follower got round too: {end} m"
+    );
+}

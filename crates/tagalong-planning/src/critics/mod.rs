@@ -69,8 +69,9 @@ pub enum CriticResult {
 #[derive(Debug, Clone, Copy)]
 pub struct CycleInfo<'a> {
     pub goal: GoalView,
-    /// The local navigation function toward an aim point (`None` when following or when
-    /// disabled): progress and heading are measured along it.
+    /// The local navigation function toward an aim point, or toward a followed target with
+    /// `NavConfig::follow` (else `None` when following; `None` when disabled): progress,
+    /// heading and the speed wanted are measured along it.
     pub nav: Option<&'a NavField>,
     /// The robot now, map frame.
     pub start: Pose2,
@@ -93,11 +94,30 @@ pub struct CycleInfo<'a> {
 
 impl CycleInfo<'_> {
     /// Path cost to the goal from `p` at time `t`: along the navigation function when there is
-    /// one, else the goal's own error (straight-line distance or standoff error).
+    /// one (for `Follow`, the standoff error along it: |path cost to where the target will be
+    /// at the horizon's end − standoff|), else the goal's own error (straight-line distance
+    /// or standoff error).
     pub fn goal_cost(&self, p: Point2, t: f64) -> f64 {
-        self.nav
-            .and_then(|nav| nav.cost_at(p))
-            .unwrap_or_else(|| self.goal.error(p, t))
+        let along = self.nav.and_then(|nav| nav.cost_at(p));
+        match (self.goal, along) {
+            (GoalView::Follow { standoff, .. }, Some(c)) => (c - standoff).abs(),
+            (_, Some(c)) => c,
+            (_, None) => self.goal.error(p, t),
+        }
+    }
+
+    /// How far the followed target is from `p`: along the navigation function when there is
+    /// one (to where the target will be at the horizon's end), else in a straight line to
+    /// where it is now. `None` unless the goal is `Follow`.
+    pub fn follow_distance(&self, p: Point2) -> Option<f64> {
+        let GoalView::Follow { position, .. } = self.goal else {
+            return None;
+        };
+        Some(
+            self.nav
+                .and_then(|nav| nav.cost_at(p))
+                .unwrap_or_else(|| p.distance(position)),
+        )
     }
 
     /// The direction in which the goal lies from `p` at time `t`: the navigation function's
