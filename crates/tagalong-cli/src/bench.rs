@@ -399,7 +399,7 @@ fn write_report(
     }
     let case_rows: Vec<crate::compare::CaseRow> = runs
         .iter()
-        .map(|(m, score)| crate::compare::CaseRow::of(m, Some(score)))
+        .map(|(m, _)| crate::compare::CaseRow::of(m))
         .collect();
     let labels: Vec<String> = a.predictors.iter().map(|p| p.to_string()).collect();
     let (comparison_md, comparison) = crate::compare::section(

@@ -12,10 +12,9 @@ use tagalong_eval::paired::{
     case_bootstrap_ci95, paired_difference, pooled_rate, BootstrapConfig, CaseCounts,
 };
 use tagalong_eval::run_metrics::RunMetrics;
-use tagalong_eval::TimelineScore;
 use tagalong_prediction::PredictorKind;
 
-/// One run's counts: all its scored events, and (when the run's events are known) those that
+/// One run's counts: all its scored events, and (when its metrics count them) those that
 /// began with the target held.
 #[derive(Debug, Clone)]
 pub struct CaseRow {
@@ -28,19 +27,9 @@ pub struct CaseRow {
 }
 
 impl CaseRow {
-    /// From a run's metrics and, if known, its scored timeline.
-    pub fn of(m: &RunMetrics, score: Option<&TimelineScore>) -> Self {
-        let held = score.map(|s| {
-            let held: Vec<_> = s
-                .events
-                .iter()
-                .filter(|e| e.is_scored() && e.held_at_start)
-                .collect();
-            CaseCounts {
-                successes: held.iter().filter(|e| e.is_success()).count(),
-                events: held.len(),
-            }
-        });
+    /// From a run's metrics (the began-held counts are unknown in metrics written before
+    /// they were counted).
+    pub fn of(m: &RunMetrics) -> Self {
         Self {
             label: m.predictor.to_string(),
             scenario: m.scenario.clone(),
@@ -49,7 +38,7 @@ impl CaseRow {
                 successes: m.reacquisition.successes,
                 events: m.occlusions.events,
             },
-            held,
+            held: m.reacquisition.held_at_start,
         }
     }
 }
@@ -202,9 +191,9 @@ pub struct CompareArgs {
     pub seed: u64,
 }
 
-/// Print the comparison of results already on disk. `results.json` keeps each run's metrics,
-/// not its events, so only the rate over all events is compared (the bench report itself also
-/// compares the events that began held).
+/// Print the comparison of results already on disk, over all events and over those that
+/// began with the target held (each run's `reacquisition.held_at_start`; results written
+/// before it was counted compare all events only).
 pub fn compare(a: &CompareArgs) -> Result<()> {
     crate::checks::count_in("--resamples", a.resamples as u64, 1)?;
     let mut files: Vec<(String, Vec<RunMetrics>)> = Vec::new();
@@ -252,7 +241,7 @@ pub fn compare(a: &CompareArgs) -> Result<()> {
     let mut labels: Vec<String> = Vec::new();
     for (folder, runs) in &files {
         for m in runs {
-            let mut row = CaseRow::of(m, None);
+            let mut row = CaseRow::of(m);
             if by_file {
                 row.label = format!("{folder}/{}", m.predictor);
             }

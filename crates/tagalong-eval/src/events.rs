@@ -442,6 +442,27 @@ mod tests {
     }
 
     #[test]
+    fn the_metrics_count_the_events_that_began_held() {
+        // Occluded 10–13 s (held before, re-acquired after) and 20–23 s (not held since
+        // 16 s, never tracked again): one scored event began held, and it was re-acquired.
+        let s = timeline(600, |t| {
+            let occluded = between(t, 10.0, 13.0) || between(t, 20.0, 23.0);
+            (!occluded, !between(t, 10.0, 13.0) && t < 16.0, Some(0))
+        });
+        let sc = score_timeline(&s, &EvalConfig::default());
+        assert_eq!(sc.scored(), 2);
+        assert_eq!(sc.successes(), 1);
+        let held = crate::run_metrics::held_at_start(&sc);
+        assert_eq!(
+            held,
+            crate::paired::CaseCounts {
+                successes: 1,
+                events: 1
+            }
+        );
+    }
+
+    #[test]
     fn a_failure_names_what_the_stack_did_after_the_event() {
         // Occluded 10–13 s, then never tracked again: not re-acquired.
         let s = timeline(600, |t| (!between(t, 10.0, 13.0), t < 10.0, Some(0)));

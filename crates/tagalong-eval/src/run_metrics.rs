@@ -4,6 +4,7 @@
 
 use crate::events::{EventOutcome, TimelineScore};
 use crate::mot::{self, MotFrame};
+use crate::paired::CaseCounts;
 use crate::safety::{safety_summary, SafetyConfig, SafetySample, SafetySummary};
 use crate::stats::quantile;
 use serde::{Deserialize, Serialize};
@@ -64,6 +65,10 @@ pub struct ReacquisitionMetrics {
     pub late: usize,
     pub rate: Option<f64>,
     pub times_s: Vec<f64>,
+    /// The scored events that began with the target held, and how many of them were
+    /// re-acquired (docs/evaluation.md). `None` in metrics written before it was counted.
+    #[serde(default)]
+    pub held_at_start: Option<CaseCounts>,
 }
 
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -244,6 +249,7 @@ impl RunAccumulator {
                 late,
                 rate: (scored > 0).then(|| successes as f64 / scored as f64),
                 times_s: times,
+                held_at_start: Some(held_at_start(score)),
             },
             id_switches: score.id_switches,
             retag_failures: score.retag_failures(),
@@ -286,5 +292,19 @@ impl RunAccumulator {
                 max: lat.iter().copied().fold(0.0, f64::max),
             },
         }
+    }
+}
+
+/// The scored events of `score` that began with the target held, and those re-acquired.
+pub fn held_at_start(score: &TimelineScore) -> CaseCounts {
+    let held = || {
+        score
+            .events
+            .iter()
+            .filter(|e| e.is_scored() && e.held_at_start)
+    };
+    CaseCounts {
+        successes: held().filter(|e| e.is_success()).count(),
+        events: held().count(),
     }
 }
