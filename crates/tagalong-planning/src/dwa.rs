@@ -80,9 +80,10 @@ pub struct NavConfig {
     pub band_m: f64,
     /// Also measure a followed target's standoff along a navigation function round the static
     /// map's walls only (no scan points, no people: they walk on, and the people critic
-    /// scores them where they will be), built toward where the target will be at the end of
-    /// the horizon: following a person round a corner then goes round it instead of
-    /// straight at them into the corner. A target beyond the grid's reach is followed by
+    /// scores them where they will be), built toward where the target is now, the cells within
+    /// the standoff of them stepping at cost 1 (the path cost is the distance to them):
+    /// following a person round a corner then goes round it instead of straight at them into
+    /// the corner. A target beyond the grid's reach is followed by
     /// straight-line distance as without it. Default false.
     pub follow: bool,
 }
@@ -262,6 +263,7 @@ impl Dwa {
             max_side: cfg.nav.max_side_m,
             inflate: footprint,
             band: cfg.nav.band_m.max(0.0),
+            aim_relief: 0.0,
         };
         let here = start.translation();
         let nav = match goal {
@@ -275,13 +277,21 @@ impl Dwa {
                     .rebuild(&nav_params, here, aim, obstacles, &self.people_buf, field);
                 self.nav.is_valid().then_some(&self.nav)
             }
-            GoalView::Follow { position, .. } if cfg.nav.enabled && cfg.nav.follow => {
+            GoalView::Follow {
+                position, standoff, ..
+            } if cfg.nav.enabled && cfg.nav.follow => {
                 // Round the map's walls only: the people, the target among them, walk on
                 // (the people critic scores them at their predicted positions), and the scan
-                // points are mostly people in a corridor.
-                let aim = goal.target_at(steps as f64 * dt).unwrap_or(position);
+                // points are mostly people in a corridor. Toward where the target is now: a
+                // weaving or turning walker's constant-velocity prediction 1.7 s ahead is
+                // often in a wall (the speed critic asks for the target's own speed).
+                let aim = position;
+                let params = NavParams {
+                    aim_relief: standoff,
+                    ..nav_params
+                };
                 self.nav
-                    .rebuild(&nav_params, here, aim, &[], &[], input.static_map);
+                    .rebuild(&params, here, aim, &[], &[], input.static_map);
                 // A target beyond the grid's reach (its aim pulled in) is followed by
                 // straight-line distance: a path cost to a nearer point is no standoff.
                 (self.nav.is_valid() && self.nav.aim() == aim).then_some(&self.nav)

@@ -25,6 +25,12 @@ pub struct NavParams {
     pub inflate: f64,
     /// Band beyond `inflate` over which the step cost falls back to 1, m.
     pub band: f64,
+    /// Within this distance of the aim every cell more than a cell from an obstacle steps at
+    /// cost 1, m (0 = none). For a followed person: they stand in free space, often nearer a wall
+    /// than the robot's footprint, and the path's last stretch to them — which the robot never
+    /// drives, keeping its standoff — must cost its length, not the inflation's, or the path
+    /// cost is no distance to them.
+    pub aim_relief: f64,
 }
 
 /// Step-cost factor inside an inflated obstacle.
@@ -205,6 +211,22 @@ impl NavField {
         self.step_factor.clear();
         self.step_factor
             .extend(self.clearance.iter().map(|&c| factor(c)));
+        if params.aim_relief > 0.0 {
+            // Off an obstacle: farther than a cell from it (a line of scan points a cell apart
+            // stays closed to 8-connected steps).
+            let off = res;
+            let r = params.aim_relief.min(params.max_side);
+            let r_cells = (r / res).ceil() as isize;
+            let (gx, gy) = ((goal % nx) as isize, (goal / nx) as isize);
+            for iy in (gy - r_cells).max(0)..=(gy + r_cells).min(ny as isize - 1) {
+                for ix in (gx - r_cells).max(0)..=(gx + r_cells).min(nx as isize - 1) {
+                    let i = iy as usize * nx + ix as usize;
+                    if centre(ix, iy).distance(aim_in) <= r && self.clearance[i] > off {
+                        self.step_factor[i] = 1.0;
+                    }
+                }
+            }
+        }
         const STEPS: [(isize, isize, f64); 8] = [
             (1, 0, 1.0),
             (-1, 0, 1.0),
@@ -306,6 +328,7 @@ mod tests {
             max_side: 12.0,
             inflate: 0.45,
             band: 0.3,
+            aim_relief: 0.0,
         }
     }
 
@@ -494,5 +517,37 @@ mod tests {
         let aside = f.cost_at(Point2::new(0.5, 1.1)).unwrap();
         let into = f.cost_at(Point2::new(0.9, 0.0)).unwrap();
         assert!(aside < behind && into > aside, "aside {aside} into {into}");
+    }
+
+    #[test]
+    fn the_aim_relief_makes_the_cost_to_a_person_by_a_wall_their_distance() {
+        // A wall along y = 0 (scan points); the aim, a person, stands 0.3 m from it — inside
+        // the 0.45 m inflation. The robot is 3 m along the wall, 1 m out.
+        let wall: Vec<Point2> = (0..=80)
+            .map(|i| Point2::new(-2.0 + 0.1 * i as f64, 0.0))
+            .collect();
+        let (aim, robot) = (Point2::new(0.0, 0.3), Point2::new(3.0, 1.0));
+        let euclid = robot.distance(aim);
+        let mut f = NavField::default();
+        f.rebuild(&params(), robot, aim, &wall, &[], None);
+        let plain = f.cost_at(robot).unwrap();
+        // Without relief the last stretch crosses the inflation at 50× its length.
+        assert!(plain > euclid + 3.0, "plain {plain} vs {euclid}");
+        let relieved = NavParams {
+            aim_relief: 1.2,
+            ..params()
+        };
+        f.rebuild(&relieved, robot, aim, &wall, &[], None);
+        let c = f.cost_at(robot).unwrap();
+        assert!(
+            c >= euclid - 0.15 && c <= euclid * 1.09 + 0.3,
+            "{c} vs {euclid}"
+        );
+        // Beyond the relief the inflation still costs: along the wall, 0.3 m out, is dearer
+        // than 1 m out.
+        assert!(f.cost_at(Point2::new(3.0, 0.5)).unwrap() > c);
+        // The wall's own cells are never relieved: the cost behind it stays high.
+        let behind = f.cost_at(Point2::new(0.0, -0.6));
+        assert!(behind.is_none_or(|b| b > euclid + 1.0), "{behind:?}");
     }
 }
