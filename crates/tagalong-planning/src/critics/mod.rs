@@ -94,28 +94,21 @@ pub struct CycleInfo<'a> {
 
 impl CycleInfo<'_> {
     /// Path cost to the goal from `p` at time `t`: along the navigation function when there is
-    /// one, else the goal's own error (straight-line distance or standoff error). For
-    /// `Follow` along the function (built toward where the target is now), the standoff
-    /// error `|d − standoff|` with `d` the path cost to the target now plus what its predicted
-    /// motion until `t` changes the straight-line distance: `|p − q(t)| − |p − q(0)|` (in free
-    /// space `d` is the straight-line distance to `q(t)`, as without the function).
+    /// one (for `Follow`, the standoff error along it: |path cost to where the target will be
+    /// at the horizon's end − standoff|), else the goal's own error (straight-line distance
+    /// or standoff error).
     pub fn goal_cost(&self, p: Point2, t: f64) -> f64 {
         let along = self.nav.and_then(|nav| nav.cost_at(p));
         match (self.goal, along) {
-            (GoalView::Follow { standoff, .. }, Some(c)) => {
-                let moved = match (self.goal.target_at(t), self.goal.target_at(0.0)) {
-                    (Some(qt), Some(q0)) => p.distance(qt) - p.distance(q0),
-                    _ => 0.0,
-                };
-                (c + moved - standoff).abs()
-            }
+            (GoalView::Follow { standoff, .. }, Some(c)) => (c - standoff).abs(),
             (_, Some(c)) => c,
             (_, None) => self.goal.error(p, t),
         }
     }
 
-    /// How far the followed target is from `p` now: along the navigation function when there
-    /// is one, else in a straight line. `None` unless the goal is `Follow`.
+    /// How far the followed target is from `p`: along the navigation function when there is
+    /// one (to where the target will be at the horizon's end), else in a straight line to
+    /// where it is now. `None` unless the goal is `Follow`.
     pub fn follow_distance(&self, p: Point2) -> Option<f64> {
         let GoalView::Follow { position, .. } = self.goal else {
             return None;
