@@ -199,6 +199,19 @@ impl TimelineScore {
         self.events.iter().filter(|e| e.is_scored()).count()
     }
 
+    /// The scored events that began with the target held, and how many were re-acquired.
+    pub fn held_at_start(&self) -> crate::paired::CaseCounts {
+        let held = || {
+            self.events
+                .iter()
+                .filter(|e| e.is_scored() && e.held_at_start)
+        };
+        crate::paired::CaseCounts {
+            successes: held().filter(|e| e.is_success()).count(),
+            events: held().count(),
+        }
+    }
+
     pub fn retag_failures(&self) -> usize {
         self.events
             .iter()
@@ -452,7 +465,7 @@ mod tests {
         let sc = score_timeline(&s, &EvalConfig::default());
         assert_eq!(sc.scored(), 2);
         assert_eq!(sc.successes(), 1);
-        let held = crate::run_metrics::held_at_start(&sc);
+        let held = sc.held_at_start();
         assert_eq!(
             held,
             crate::paired::CaseCounts {

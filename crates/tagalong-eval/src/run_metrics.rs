@@ -249,7 +249,7 @@ impl RunAccumulator {
                 late,
                 rate: (scored > 0).then(|| successes as f64 / scored as f64),
                 times_s: times,
-                held_at_start: Some(held_at_start(score)),
+                held_at_start: Some(score.held_at_start()),
             },
             id_switches: score.id_switches,
             retag_failures: score.retag_failures(),
@@ -292,19 +292,5 @@ impl RunAccumulator {
                 max: lat.iter().copied().fold(0.0, f64::max),
             },
         }
-    }
-}
-
-/// The scored events of `score` that began with the target held, and those re-acquired.
-pub fn held_at_start(score: &TimelineScore) -> CaseCounts {
-    let held = || {
-        score
-            .events
-            .iter()
-            .filter(|e| e.is_scored() && e.held_at_start)
-    };
-    CaseCounts {
-        successes: held().filter(|e| e.is_success()).count(),
-        events: held().count(),
     }
 }
