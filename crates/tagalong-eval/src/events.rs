@@ -455,7 +455,7 @@ mod tests {
     }
 
     #[test]
-    fn the_metrics_count_the_events_that_began_held() {
+    fn a_score_counts_the_events_that_began_held() {
         // Occluded 10–13 s (held before, re-acquired after) and 20–23 s (not held since
         // 16 s, never tracked again): one scored event began held, and it was re-acquired.
         let s = timeline(600, |t| {

@@ -285,16 +285,15 @@ impl Dwa {
                 // points are mostly people in a corridor. Toward where the target is now: a
                 // weaving or turning walker's constant-velocity prediction 1.7 s ahead is
                 // often in a wall (the speed critic asks for the target's own speed).
-                let aim = position;
                 let params = NavParams {
                     aim_relief: standoff,
                     ..nav_params
                 };
                 self.nav
-                    .rebuild(&params, here, aim, &[], &[], input.static_map);
+                    .rebuild(&params, here, position, &[], &[], input.static_map);
                 // A target beyond the grid's reach (its aim pulled in) is followed by
                 // straight-line distance: a path cost to a nearer point is no standoff.
-                (self.nav.is_valid() && self.nav.aim() == aim).then_some(&self.nav)
+                (self.nav.is_valid() && self.nav.aim() == position).then_some(&self.nav)
             }
             _ => None,
         };

@@ -94,9 +94,8 @@ pub struct CycleInfo<'a> {
 
 impl CycleInfo<'_> {
     /// Path cost to the goal from `p` at time `t`: along the navigation function when there is
-    /// one (for `Follow`, the standoff error along it: |path cost to where the target will be
-    /// at the horizon's end − standoff|), else the goal's own error (straight-line distance
-    /// or standoff error).
+    /// one (for `Follow`, the standoff error along it: |path cost to where the target is now −
+    /// standoff|), else the goal's own error (straight-line distance or standoff error).
     pub fn goal_cost(&self, p: Point2, t: f64) -> f64 {
         let along = self.nav.and_then(|nav| nav.cost_at(p));
         match (self.goal, along) {
@@ -106,9 +105,9 @@ impl CycleInfo<'_> {
         }
     }
 
-    /// How far the followed target is from `p`: along the navigation function when there is
-    /// one (to where the target will be at the horizon's end), else in a straight line to
-    /// where it is now. `None` unless the goal is `Follow`.
+    /// How far the followed target, where it is now, is from `p`: along the navigation
+    /// function when there is one, else in a straight line. `None` unless the goal is
+    /// `Follow`.
     pub fn follow_distance(&self, p: Point2) -> Option<f64> {
         let GoalView::Follow { position, .. } = self.goal else {
             return None;

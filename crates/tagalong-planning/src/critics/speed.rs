@@ -85,21 +85,20 @@ impl Critic for Speed {
                 let away = (position - here)
                     .normalized()
                     .map_or(0.0, |u| velocity.dot(u));
-                let v = match (c.nav, c.follow_distance(here)) {
-                    // Along the navigation function: the gap along the path, and the speed
-                    // wanted in the path's direction.
-                    (Some(_), Some(d)) => {
-                        let v = away + self.cfg.gap_gain_per_s * (d - standoff);
+                // The gap along the navigation function when there is one, and the speed
+                // wanted in the path's direction; else straight at the target.
+                let d = c
+                    .follow_distance(here)
+                    .unwrap_or_else(|| here.distance(position));
+                let v = away + self.cfg.gap_gain_per_s * (d - standoff);
+                let cos = match c.nav {
+                    Some(_) => {
                         let dir = c.goal_direction(here, 0.0).unwrap_or(c.start.heading());
-                        v.clamp(0.0, v_max) * (dir.angle() - c.start.theta).cos().max(0.0)
+                        (dir.angle() - c.start.theta).cos()
                     }
-                    _ => {
-                        let d = here.distance(position);
-                        let v = away + self.cfg.gap_gain_per_s * (d - standoff);
-                        v.clamp(0.0, v_max) * bearing(c.start, position).cos().max(0.0)
-                    }
+                    None => bearing(c.start, position).cos(),
                 };
-                v
+                v.clamp(0.0, v_max) * cos.max(0.0)
             }
         };
         self.v_desired = if desired.is_finite() { desired } else { 0.0 };
