@@ -2,6 +2,9 @@
 """ONNX Runtime's own (Python) latency for the fetched models, for docs/benchmarks.md.
 Measurement only; never used at run time.
 Usage: ort_python_timing.py [--threads 2] [--reps 20] [--no-spin] [--detector-only]
+                             [--detector FILE ...]
+--detector names detector builds in the cache's models folder (default: the float32 640 one,
+yolov8-person-fall.onnx); each is timed on an input of its own size.
 --no-spin turns off ONNX Runtime's spin-waiting of idle intra-op threads (it spins by default),
 which matters when the cores are shared with other work (docs/vision.md)."""
 import argparse
@@ -31,6 +34,8 @@ def main():
     ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--no-spin", action="store_true")
     ap.add_argument("--detector-only", action="store_true")
+    ap.add_argument("--detector", action="append", default=None,
+                    help="detector file in the cache's models folder (repeatable)")
     a = ap.parse_args()
     cache = os.environ.get("TAGALONG_CACHE") or os.path.expanduser("~/.cache/tagalong")
     so = ort.SessionOptions()
@@ -39,11 +44,13 @@ def main():
     if a.no_spin:
         so.add_session_config_entry("session.intra_op.allow_spinning", "0")
     rng = np.random.default_rng(0)
-    det = ort.InferenceSession(os.path.join(cache, "models", "yolov8-person-fall.onnx"), so,
-                               providers=["CPUExecutionProvider"])
-    x = rng.uniform(0, 1, (1, 3, 640, 640)).astype(np.float32)
-    print("detector 1x3x640x640 (threads %d, spin %s): median %.1f ms, mean %.1f ms"
-          % ((a.threads, "off" if a.no_spin else "on") + bench(det, x, a.reps)))
+    for name in a.detector or ["yolov8-person-fall.onnx"]:
+        det = ort.InferenceSession(os.path.join(cache, "models", name), so,
+                                   providers=["CPUExecutionProvider"])
+        side = det.get_inputs()[0].shape[2]
+        x = rng.uniform(0, 1, (1, 3, side, side)).astype(np.float32)
+        print("detector %s 1x3x%dx%d (threads %d, spin %s): median %.1f ms, mean %.1f ms"
+              % ((name, side, side, a.threads, "off" if a.no_spin else "on") + bench(det, x, a.reps)))
     if a.detector_only:
         return
     emb = ort.InferenceSession(os.path.join(cache, "models", "mobilenetv2_embedder.onnx"), so,

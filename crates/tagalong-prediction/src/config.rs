@@ -190,6 +190,12 @@ pub struct BeliefConfig {
     pub timing_growth: f64,
     /// Angular margin inside the camera's FOV edges, deg. Default 3.
     pub fov_margin_deg: f64,
+    /// Points within this distance of the LiDAR are also judged outside the camera's FOV:
+    /// the 360° scan alone tells that *nobody* is there (its beams reach past the point and
+    /// no tracked person is near it), which is all an empty cell needs; the camera is only
+    /// needed to tell the target from others. m; 0 (the default) judges the camera's view
+    /// only.
+    pub lidar_range_m: f64,
     /// A hypothesis below this weight (normalised over hypotheses) after being seen empty is
     /// reported `SeenEmpty`. Default 0.02.
     pub hypothesis_floor: f64,
@@ -248,6 +254,7 @@ impl Default for BeliefConfig {
             timing_sigma_s: 0.5,
             timing_growth: 0.1,
             fov_margin_deg: 3.0,
+            lidar_range_m: 0.0,
             hypothesis_floor: 0.02,
             spent_floor: 0.1,
             filter: BeliefFilter::Cells,

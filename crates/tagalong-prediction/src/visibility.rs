@@ -63,9 +63,12 @@ pub struct EmptinessTest<'a> {
     camera_from_map: Pose2,
     base_from_map: Pose2,
     eye: Point2,
+    /// The LiDAR's position (the base's origin: the scan is in the base frame), map frame.
+    lidar: Point2,
     half_fov: f64,
     range: f64,
     min_range: f64,
+    lidar_range: f64,
     scan: &'a LaserScan,
     people: &'a [TrackedPerson],
     grid: &'a OccupancyGrid,
@@ -91,9 +94,11 @@ impl<'a> EmptinessTest<'a> {
             camera_from_map: map_from_camera.inverse(),
             base_from_map: obs.map_from_base.inverse(),
             eye: map_from_camera.translation(),
+            lidar: obs.map_from_base.translation(),
             half_fov,
             range: obs.camera_range_m,
             min_range: cfg.min_view_distance_m,
+            lidar_range: cfg.lidar_range_m,
             scan,
             people: obs.people,
             grid,
@@ -102,21 +107,26 @@ impl<'a> EmptinessTest<'a> {
     }
 
     /// Whether the robot sees `p` clearly and nobody is there: inside the camera's FOV and
-    /// range, the scan beams toward it reach past it, no wall in between, and no tracked
-    /// person within the gate. Points it cannot see are never "empty".
+    /// range (or, with `lidar_range_m`, within that distance of the LiDAR at any bearing),
+    /// the scan beams toward it reach past it, no wall in between, and no tracked person
+    /// within the gate. Points it cannot see are never "empty".
     pub fn seen_empty(&self, p: Point2) -> bool {
         if !p.is_finite() {
             return false;
         }
         let q = self.camera_from_map * p;
         let d = q.norm();
-        if !(d >= self.min_range && d <= self.range && q.angle().abs() <= self.half_fov) {
+        let in_camera = d >= self.min_range && d <= self.range && q.angle().abs() <= self.half_fov;
+        let p_in_base = self.base_from_map * p;
+        let in_lidar = !in_camera && self.lidar_range > 0.0 && p_in_base.norm() <= self.lidar_range;
+        if !(in_camera || in_lidar) {
             return false;
         }
-        if !self.scan_reaches_past(self.base_from_map * p) {
+        if !self.scan_reaches_past(p_in_base) {
             return false;
         }
-        if !self.grid.line_of_sight(self.eye, p) {
+        let from = if in_camera { self.eye } else { self.lidar };
+        if !self.grid.line_of_sight(from, p) {
             return false;
         }
         !self

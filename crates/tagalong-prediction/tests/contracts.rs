@@ -456,6 +456,56 @@ fn negative_information_moves_weight_away_from_a_branch_seen_empty() {
 }
 
 #[test]
+fn the_lidar_sees_the_places_behind_the_camera_empty_when_asked_to() {
+    // The robot east of the tee's junction facing further east: both branches (and the
+    // person stopped where lost) are behind the camera, within the scan's sight; back down
+    // the stem the person is behind the stem's wall. Only with `lidar_range_m` does the 360°
+    // scan, which reaches past the branches with nobody near, count as seeing them empty.
+    let statuses_after_looking_away = |lidar_range_m: f64| {
+        let (map, grid) = tee();
+        let cam = CameraIntrinsics::default();
+        let mut cfg = PredictionConfig::default();
+        narrow_speeds(&mut cfg);
+        cfg.belief.lidar_range_m = lidar_range_m;
+        let mut p = BeliefPredictor::new(cfg);
+        let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+        p.on_lost(
+            &lost,
+            &map,
+            &grid,
+            &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
+        );
+        let mut last = None;
+        for k in 0..5 {
+            let t = 2.0 + 0.1 * k as f64;
+            let scan = open_scan(t);
+            let pose = Pose2::new(2.5, 0.0, 0.0);
+            last = Some(p.update(&map, &grid, &obs(t, pose, Some(&scan), &cam, &[])));
+        }
+        let last = last.expect("five updates");
+        let back = last.hypotheses.iter().find(|h| h.lanes == vec![1]).unwrap();
+        (
+            branch(&last, true).status,
+            branch(&last, false).status,
+            back.status,
+        )
+    };
+    use HypothesisStatus::{Active, SeenEmpty};
+    assert_eq!(
+        statuses_after_looking_away(0.0),
+        (Active, Active, Active),
+        "the camera alone sees none of it"
+    );
+    assert_eq!(
+        statuses_after_looking_away(8.0),
+        (SeenEmpty, SeenEmpty, Active),
+        "the scan within 8 m sees both branches empty, not what the wall hides"
+    );
+    // Within 0.5 m of the LiDAR there is none of it to see.
+    assert_eq!(statuses_after_looking_away(0.5), (Active, Active, Active));
+}
+
+#[test]
 fn a_tracked_person_near_the_prediction_blocks_negative_information() {
     let (map, grid) = tee();
     let cam = CameraIntrinsics::default();

@@ -177,6 +177,7 @@ pub const RULES: &[(&str, Range)] = &[
     ("prediction.belief.miss_factor", PROBABILITY),
     ("prediction.belief.timing_sigma_s", above(0.0, 100.0)),
     ("prediction.belief.fov_margin_deg", between(0.0, 180.0)),
+    ("prediction.belief.lidar_range_m", between(0.0, 100.0)),
     ("prediction.belief.hypothesis_floor", PROBABILITY),
     ("prediction.belief.spent_floor", PROBABILITY),
     ("prediction.belief.speed_cells", above(0.0, 64.0)),

@@ -4,6 +4,10 @@
 //! - `detector_run_640_<backend>`: the network alone on the prepared `[1, 3, 640, 640]` input
 //!   (what `scripts/models/ort_python_timing.py` times in Python ONNX Runtime).
 //! - `detector_preprocess_640`, `detector_decode_640`: the Rust-only stages around it.
+//! - `detector_full_<size>_<precision>_onnxruntime`, `detector_run_<size>_<precision>_onnxruntime_spin`:
+//!   the faster builds made at fetch time (640 int8, 480, 416, 416 int8; issue 17), the same
+//!   two measurements (the network alone with spinning threads, as the Python script times
+//!   them with `--detector`).
 //! - `embedder_10_crops_<w>x<h>_<backend>`: ten person crops of one frame (crop, resize,
 //!   normalise, run, L2-normalise) at the default 64×128 and at 224×224; ONNX Runtime runs
 //!   them as one batch, tract one by one (its plan has a fixed batch of 1).
@@ -20,7 +24,7 @@ use tagalong_core::PixelBox;
 use tagalong_vision::decode::{decode_yolov8, nms_class_aware};
 use tagalong_vision::preprocess::letterbox;
 use tagalong_vision::{
-    BackendKind, Detector, DetectorConfig, Embedder, EmbedderConfig, ModelCache,
+    BackendKind, Detector, DetectorConfig, Embedder, EmbedderConfig, ModelCache, Precision,
 };
 
 fn backends() -> Vec<BackendKind> {
@@ -125,6 +129,41 @@ fn bench(c: &mut Criterion) {
         if boxes.is_empty() {
             boxes = det.detect(&img).unwrap().iter().map(|d| d.bbox).collect();
         }
+    }
+    for (size, precision) in [
+        (640u32, Precision::Int8),
+        (480, Precision::Float32),
+        (416, Precision::Float32),
+        (416, Precision::Int8),
+    ] {
+        let name = match precision {
+            Precision::Float32 => "float32",
+            Precision::Int8 => "int8",
+        };
+        let build = |spin_wait| DetectorConfig {
+            input_size: size,
+            precision,
+            spin_wait,
+            ..Default::default()
+        };
+        let (mut det, mut spin) = match (
+            Detector::new(build(false), &cache),
+            Detector::new(build(true), &cache),
+        ) {
+            (Ok(d), Ok(s)) => (d, s),
+            (Err(e), _) | (_, Err(e)) => {
+                eprintln!("SKIPPED detector {size} {name}: {e}");
+                continue;
+            }
+        };
+        let (input, _) = letterbox(&img, size, size);
+        g.bench_function(format!("detector_full_{size}_{name}_onnxruntime"), |b| {
+            b.iter(|| det.detect(&img).unwrap())
+        });
+        g.bench_function(
+            format!("detector_run_{size}_{name}_onnxruntime_spin"),
+            |b| b.iter(|| spin.run_raw(&input).unwrap()),
+        );
     }
     let ten = ten_boxes(&boxes);
     for &backend in &kinds {
