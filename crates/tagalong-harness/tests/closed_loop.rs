@@ -186,3 +186,51 @@ fn none_predictor_holds_still_when_lost() {
         "the target was lost long enough to check ({checked} ticks)"
     );
 }
+
+#[test]
+fn looking_turns_the_robot_toward_someone_the_lidar_sees_while_the_target_is_lost() {
+    // paper-11 seed 16 (`belief`) loses the target at 11.7 s in a crowd, with people beside
+    // and behind the robot (docs/benchmarks.md, session 11). Every tick recorded.
+    let run_with = |look: bool| {
+        let scenario = Scenario::builtin("paper-11").expect("built-in scenario");
+        let mut opts = RunOptions::new(16, PredictorKind::Belief);
+        opts.duration_s = Some(25.0);
+        opts.trace_period_s = 0.1;
+        opts.stack.look.enabled = look;
+        run_scenario(&scenario, &opts, &mut |_| {}).expect("scenario runs")
+    };
+    let off = run_with(false);
+    assert!(off.trace.iter().all(|s| s.tick.glance.is_none()));
+    let on = run_with(true);
+    let glances: Vec<&TraceSample> = on
+        .trace
+        .iter()
+        .filter(|s| s.tick.glance.is_some())
+        .collect();
+    assert!(glances.len() >= 5, "{} glancing ticks", glances.len());
+    for s in &glances {
+        // Only while the target is not held, and only people the stack tracks.
+        assert!(!matches!(
+            s.tick.target.state,
+            TargetState::Tracking | TargetState::LidarOnly | TargetState::Reacquired
+        ));
+        let id = s.tick.glance.unwrap();
+        assert!(
+            s.tick.people.iter().any(|p| p.id == id),
+            "glance at {id}: not a person"
+        );
+    }
+    // Turning in place: the forward speed falls (within the acceleration limit) and the robot turns.
+    let turning = glances
+        .windows(2)
+        .filter(|w| (w[1].t - w[0].t - 0.1).abs() < 1e-6)
+        .filter(|w| {
+            w[1].tick.command.v <= w[0].tick.command.v.max(0.0) + 1e-9
+                && w[1].tick.command.omega.abs() > 0.05
+        })
+        .count();
+    assert!(
+        turning >= 3,
+        "{turning} consecutive glancing ticks turning in place"
+    );
+}

@@ -2,6 +2,7 @@
 //! Defaults live in code (each stage's `Default`); a TOML file only overrides what it names,
 //! and unknown keys are errors.
 
+use crate::look::LookConfig;
 use serde::{Deserialize, Serialize};
 use tagalong_core::RobotDescription;
 use tagalong_localization::{AmclConfig, OdomEkfConfig};
@@ -35,6 +36,8 @@ pub struct StackConfig {
     pub planner: DwaConfig,
     pub safety: SafetyConfig,
     pub prediction: PredictionConfig,
+    /// Turning to look at who might be the target while it is lost (off by default).
+    pub look: LookConfig,
 }
 
 impl Default for StackConfig {
@@ -52,6 +55,7 @@ impl Default for StackConfig {
             planner: DwaConfig::default(),
             safety: SafetyConfig::default(),
             prediction: PredictionConfig::default(),
+            look: LookConfig::default(),
         }
     }
 }

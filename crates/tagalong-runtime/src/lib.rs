@@ -11,6 +11,7 @@
 
 pub mod config;
 pub mod input;
+pub mod look;
 pub mod pose_history;
 pub mod record;
 pub mod stack;

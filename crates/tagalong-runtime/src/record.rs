@@ -41,6 +41,9 @@ pub struct TickRecord {
     pub plan: PlanRecord,
     /// Inputs rejected since the previous tick, by kind.
     pub rejected_inputs: InputCounts,
+    /// The person the robot turned to look at this tick (`[look]`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub glance: Option<u64>,
 }
 
 impl TickRecord {
@@ -59,6 +62,7 @@ impl TickRecord {
             prediction: self.prediction.clone(),
             plan: self.plan.clone_without_samples(),
             rejected_inputs: self.rejected_inputs,
+            glance: self.glance,
         }
     }
 }

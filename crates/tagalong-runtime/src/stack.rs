@@ -7,6 +7,7 @@
 
 use crate::config::StackConfig;
 use crate::input::{Input, InputError};
+use crate::look::{turn_rate, Glances};
 use crate::pose_history::PoseHistory;
 use crate::record::{InputCounts, PlanRecord, PredictionRecord, TickRecord};
 use rand_chacha::rand_core::SeedableRng;
@@ -64,6 +65,8 @@ pub struct Stack {
     operator_stop: bool,
     /// Record every sampled candidate in [`TickRecord::plan`] (default true).
     record_samples: bool,
+    /// Whom the robot looked at while the target was lost (`[look]`).
+    glances: Glances,
 }
 
 /// Largest stamp magnitude perception accepts, s (≈ 31 700 years; Unix time is ≈ 1.7e9 s).
@@ -125,6 +128,7 @@ impl Stack {
             scan_points_in_map: Vec::new(),
             last_command: Twist::STOP,
             last_prediction: None,
+            glances: Glances::default(),
             last_target: None,
             spent: false,
             perception_clock: None,
@@ -343,6 +347,21 @@ impl Stack {
         // 4. Follow the target while it is held; predict along the lanes when it is lost.
         let goal = self.choose_goal(now, map_from_base, &target, &people);
 
+        // 4b. Lost: turn to look at someone the LiDAR sees where the target may be (`[look]`).
+        let glance = if self.pursuing_loss {
+            let prior = self.last_prediction.as_ref().and_then(|p| p.prior.as_ref());
+            self.glances.step(
+                &self.cfg.look,
+                now,
+                map_from_base,
+                &self.cfg.perception.camera,
+                &people,
+                prior,
+            )
+        } else {
+            None
+        };
+
         // 5. Plan: DWA over the scan, the static map and the people's predicted motion.
         let plan: Plan = self.planner.plan(&PlannerInput {
             stamp: now,
@@ -378,6 +397,17 @@ impl Stack {
                 .limits
                 .ramp(self.last_command, turn, robot.control_period_s);
         }
+        if let Some(g) = glance.filter(|_| !scanning && decision.state == SafetyState::Ok) {
+            // Look: turn in place toward the candidate, within the acceleration limits.
+            let robot = self.cfg.robot;
+            let turn = Twist::new(
+                0.0,
+                turn_rate(g.bearing, robot.limits.omega_max, &self.cfg.look),
+            );
+            decision.command = robot
+                .limits
+                .ramp(self.last_command, turn, robot.control_period_s);
+        }
         self.last_command = decision.command;
         let plan_record = if self.record_samples {
             PlanRecord::from_plan(&plan)
@@ -402,6 +432,7 @@ impl Stack {
             seen_people: self.perception.seen_people_ids(),
             plan: plan_record,
             rejected_inputs: std::mem::take(&mut self.rejected),
+            glance: glance.map(|g| g.id),
         }
     }
 
@@ -421,6 +452,7 @@ impl Stack {
             if self.pursuing_loss {
                 self.pursuing_loss = false;
                 self.perception.set_reacquisition_prior(None);
+                self.glances.reset();
             }
             self.spent = false;
             if let Some(est) = &target.estimate {
