@@ -392,6 +392,29 @@ fn narrow_speeds(cfg: &mut PredictionConfig) {
     cfg.belief.speed_sigma_mps = 0.02;
 }
 
+/// A belief predictor that lost, at t = 0, a person walking north up the tee's stem at
+/// 1.2 m/s, 1.5 m short of the junction (the robot further down the stem, no scan).
+fn lost_in_the_tees_stem(
+    cfg: PredictionConfig,
+) -> (
+    tagalong_core::TopoMap,
+    tagalong_core::OccupancyGrid,
+    CameraIntrinsics,
+    BeliefPredictor,
+) {
+    let (map, grid) = tee();
+    let cam = CameraIntrinsics::default();
+    let mut p = BeliefPredictor::new(cfg);
+    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
+    p.on_lost(
+        &lost,
+        &map,
+        &grid,
+        &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
+    );
+    (map, grid, cam, p)
+}
+
 /// Five updates, t = 2.0 … 2.4 s, from the tee's junction facing `heading` with an open scan
 /// (nothing there): the last prediction.
 fn look_from_junction(
@@ -438,18 +461,9 @@ fn negative_information_moves_weight_away_from_a_branch_seen_empty() {
     let total: f64 = looked.hypotheses.iter().map(|h| h.weight).sum();
     assert!((total - 1.0).abs() < 1e-9);
     // Seen empty again and again, the west branch is reported so.
-    let (map, grid) = tee();
-    let cam = CameraIntrinsics::default();
     let mut cfg = PredictionConfig::default();
     narrow_speeds(&mut cfg);
-    let mut p = BeliefPredictor::new(cfg);
-    let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
-    p.on_lost(
-        &lost,
-        &map,
-        &grid,
-        &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
-    );
+    let (map, grid, cam, mut p) = lost_in_the_tees_stem(cfg);
     let last = look_from_junction(&mut p, &map, &grid, &cam, PI);
     assert_eq!(branch(&last, true).status, HypothesisStatus::SeenEmpty);
     assert_eq!(branch(&last, false).status, HypothesisStatus::Active);
@@ -462,19 +476,10 @@ fn the_lidar_sees_the_places_behind_the_camera_empty_when_asked_to() {
     // the stem the person is behind the stem's wall. Only with `lidar_range_m` does the 360°
     // scan, which reaches past the branches with nobody near, count as seeing them empty.
     let statuses_after_looking_away = |lidar_range_m: f64| {
-        let (map, grid) = tee();
-        let cam = CameraIntrinsics::default();
         let mut cfg = PredictionConfig::default();
         narrow_speeds(&mut cfg);
         cfg.belief.lidar_range_m = lidar_range_m;
-        let mut p = BeliefPredictor::new(cfg);
-        let lost = lost(0.0, -0.5, -1.5, FRAC_PI_2, 1.2);
-        p.on_lost(
-            &lost,
-            &map,
-            &grid,
-            &obs(0.0, Pose2::new(-0.3, -3.0, FRAC_PI_2), None, &cam, &[]),
-        );
+        let (map, grid, cam, mut p) = lost_in_the_tees_stem(cfg);
         let mut last = None;
         for k in 0..5 {
             let t = 2.0 + 0.1 * k as f64;
