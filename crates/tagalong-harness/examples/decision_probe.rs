@@ -16,7 +16,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage = "decision_probe SCENARIO SEED PREDICTOR T0 T1 [CONFIG.toml]";
     let arg = |i: usize| args.get(i).unwrap_or_else(|| panic!("usage: {usage}"));
-    let scenario = Scenario::builtin(arg(1)).expect("built-in scenario");
+    // A built-in scenario, or a drawn bench case by its report name (`generated-tree-s28`).
+    let scenario = Scenario::builtin(arg(1))
+        .or_else(|| tagalong_harness::suites::case_by_name(arg(1)).map(|c| c.scenario))
+        .expect("a built-in scenario or a drawn case's name");
     let seed: u64 = arg(2).parse().expect("seed");
     let kind = arg(3).parse().expect("predictor name");
     let (t0, t1): (f64, f64) = (arg(4).parse().expect("T0"), arg(5).parse().expect("T1"));
