@@ -388,25 +388,22 @@ impl Stack {
             && self.last_prediction.as_ref().is_some_and(|p| {
                 p.mode == PursuitMode::Searching(tagalong_prediction::SearchPhase::Scan)
             });
-        if scanning && decision.state == SafetyState::Ok {
-            // The named search's "scan" phase: turn in place (a circular footprint cannot hit
-            // anything by rotating), within the acceleration limits.
+        // Turn in place (a circular footprint cannot hit anything by rotating), within the
+        // acceleration limits: the named search's "scan" phase, or a look at someone who may
+        // be the target (`[look]`).
+        let omega_max = self.cfg.robot.limits.omega_max;
+        let turn = if scanning {
+            Some(0.6 * omega_max)
+        } else {
+            glance.map(|g| turn_rate(g.bearing, omega_max, &self.cfg.look))
+        };
+        if let Some(omega) = turn.filter(|_| decision.state == SafetyState::Ok) {
             let robot = self.cfg.robot;
-            let turn = Twist::new(0.0, 0.6 * robot.limits.omega_max);
-            decision.command = robot
-                .limits
-                .ramp(self.last_command, turn, robot.control_period_s);
-        }
-        if let Some(g) = glance.filter(|_| !scanning && decision.state == SafetyState::Ok) {
-            // Look: turn in place toward the candidate, within the acceleration limits.
-            let robot = self.cfg.robot;
-            let turn = Twist::new(
-                0.0,
-                turn_rate(g.bearing, robot.limits.omega_max, &self.cfg.look),
+            decision.command = robot.limits.ramp(
+                self.last_command,
+                Twist::new(0.0, omega),
+                robot.control_period_s,
             );
-            decision.command = robot
-                .limits
-                .ramp(self.last_command, turn, robot.control_period_s);
         }
         self.last_command = decision.command;
         let plan_record = if self.record_samples {
