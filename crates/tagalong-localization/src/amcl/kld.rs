@@ -3,7 +3,7 @@
 //! occupied bins Nav2 AMCL uses to report the pose of the heaviest hypothesis.
 
 use super::Particle;
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::hash::{BuildHasherDefault, Hasher};
 use tagalong_core::{wrap_angle, Pose2};
 
@@ -137,7 +137,12 @@ pub(crate) struct ClusterStats {
 /// Reusable buffers for [`Clusterer::heaviest`].
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Clusterer {
+    /// A bin's number in order of first appearance.
+    first_seen: HashMap<BinKey, u32, BuildHasherDefault<BinHasher>>,
+    /// The distinct bins with their first-appearance numbers, sorted by key.
     keyed: Vec<(BinKey, u32)>,
+    /// First-appearance number → rank among the sorted keys.
+    rank: Vec<u32>,
     bins: Vec<BinKey>,
     parent: Vec<u32>,
     bin_of: Vec<u32>,
@@ -147,7 +152,8 @@ pub(crate) struct Clusterer {
 impl Clusterer {
     /// Group particles whose bins touch (26-neighbourhood, θ wrapping) and return the
     /// statistics of the heaviest group, as Nav2 AMCL reports its estimate. Deterministic:
-    /// bins are sorted, never hashed, and ties go to the lowest bin.
+    /// bins are numbered by their sorted keys (a hash map only finds a key's number), and
+    /// ties go to the lowest bin.
     pub(crate) fn heaviest(
         &mut self,
         particles: &[Particle],
@@ -156,22 +162,35 @@ impl Clusterer {
         if particles.is_empty() {
             return None;
         }
-        self.keyed.clear();
-        self.keyed.extend(
-            particles
-                .iter()
-                .enumerate()
-                .map(|(i, p)| (spec.key(p.map_from_base), i as u32)),
-        );
-        self.keyed.sort_unstable();
+        // Each particle's bin, numbered first in order of appearance (a hash lookup per
+        // particle), then renumbered by the rank of its key among the few distinct keys:
+        // `bins` is sorted and `bin_of` holds ranks, whatever the hash function (the map
+        // is never iterated). Sorting the keys rather than all particles keeps the cost
+        // at one hash lookup a particle.
+        self.first_seen.clear();
         self.bins.clear();
         self.bin_of.clear();
-        self.bin_of.resize(particles.len(), 0);
-        for &(key, i) in &self.keyed {
-            if self.bins.last() != Some(&key) {
+        for p in particles {
+            let key = spec.key(p.map_from_base);
+            let next = self.bins.len() as u32;
+            let id = *self.first_seen.entry(key).or_insert(next);
+            if id == next {
                 self.bins.push(key);
             }
-            self.bin_of[i as usize] = (self.bins.len() - 1) as u32;
+            self.bin_of.push(id);
+        }
+        self.keyed.clear();
+        self.keyed
+            .extend(self.bins.iter().enumerate().map(|(id, &k)| (k, id as u32)));
+        self.keyed.sort_unstable();
+        self.rank.clear();
+        self.rank.resize(self.bins.len(), 0);
+        for (r, &(key, id)) in self.keyed.iter().enumerate() {
+            self.bins[r] = key;
+            self.rank[id as usize] = r as u32;
+        }
+        for b in &mut self.bin_of {
+            *b = self.rank[*b as usize];
         }
         self.parent.clear();
         self.parent.extend(0..self.bins.len() as u32);
@@ -429,5 +448,64 @@ mod tests {
         let s = Clusterer::default().heaviest(&ps, &spec).unwrap();
         assert!((s.weight - 1.0).abs() < 1e-12);
         assert!(wrap_angle(s.mean.theta - pi).abs() < 1e-9);
+    }
+
+    /// The bins and each particle's bin are those of sorting every particle by its key (the
+    /// first version), so the statistics computed from them are the same bits: clouds of one
+    /// to five clusters, headings across ±π, NaN and far-away poses, repeated keys.
+    #[test]
+    fn numbering_bins_by_first_appearance_gives_the_sorted_bins_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let spec = BinSpec::new(0.5, 10f64.to_radians());
+        let mut c = Clusterer::default();
+        for case in 0..300 {
+            let centres: Vec<Pose2> = (0..rng.gen_range(1..=5))
+                .map(|_| {
+                    Pose2::new(
+                        rng.gen_range(-20.0..20.0),
+                        rng.gen_range(-20.0..20.0),
+                        rng.gen_range(-3.2..3.2),
+                    )
+                })
+                .collect();
+            let n = rng.gen_range(1..2500);
+            let ps: Vec<Particle> = (0..n)
+                .map(|i| {
+                    let m = centres[i % centres.len()];
+                    let spread = if case % 3 == 0 { 0.05 } else { 1.5 };
+                    let mut pose = Pose2::new(
+                        m.x + rng.gen_range(-spread..spread),
+                        m.y + rng.gen_range(-spread..spread),
+                        m.theta + rng.gen_range(-0.3..0.3),
+                    );
+                    if rng.gen_bool(0.002) {
+                        pose.x = [f64::NAN, 1e30, -1e30][i % 3];
+                    }
+                    Particle {
+                        map_from_base: pose,
+                        weight: rng.gen_range(0.0..1.0),
+                    }
+                })
+                .collect();
+            let stats = c.heaviest(&ps, &spec);
+            let mut keyed: Vec<(BinKey, u32)> = ps
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (spec.key(p.map_from_base), i as u32))
+                .collect();
+            keyed.sort_unstable();
+            let mut bins: Vec<BinKey> = Vec::new();
+            let mut bin_of = vec![0u32; ps.len()];
+            for &(key, i) in &keyed {
+                if bins.last() != Some(&key) {
+                    bins.push(key);
+                }
+                bin_of[i as usize] = (bins.len() - 1) as u32;
+            }
+            assert_eq!(c.bins, bins, "case {case}");
+            assert_eq!(c.bin_of, bin_of, "case {case}");
+            assert!(stats.is_some(), "case {case}");
+        }
     }
 }

@@ -91,6 +91,7 @@ pub(crate) struct LikelihoodField {
     pz3: Vec<f32>,
     pz3_outside: f32,
     pz3_for: (f64, f64),
+    kernel: Kernel,
 }
 
 impl LikelihoodField {
@@ -188,6 +189,7 @@ impl LikelihoodField {
             pz3: Vec::new(),
             pz3_outside: 0.0,
             pz3_for: (f64::NAN, f64::NAN),
+            kernel: Kernel::detect(grid.width * grid.height),
         }
     }
 
@@ -233,13 +235,11 @@ impl LikelihoodField {
         }
     }
 
-    /// Nav2's particle likelihood `1 + Σ pz³` for beam end points `ends_in_base` (m, base
-    /// frame) seen from `map_from_base`, with the table of the last [`Self::prepare`].
-    /// Four partial sums break the addition's dependency chain; the order is fixed, so the
-    /// result is still bit-for-bit reproducible.
+    /// The lookup frame of [`Self::particle_likelihood`] at `map_from_base`: `(s, c, tx, ty)`,
+    /// the sine, cosine and translation of `grid_from_base` in cells, so that a beam end
+    /// `e` (m, base frame) falls at `(tx + c·e.x − s·e.y, ty + s·e.x + c·e.y)` cells.
     #[inline]
-    pub(crate) fn particle_likelihood(&self, map_from_base: Pose2, ends_in_base: &[Point2]) -> f64 {
-        debug_assert!(self.pz3.len() == self.gauss.len(), "prepare() not called");
+    fn lookup_frame(&self, map_from_base: Pose2) -> [f64; 4] {
         // `grid_from_map * map_from_base`, term for term, with the grid's sine and cosine
         // computed once per map rather than once per particle.
         let (gs, gc) = self.grid_sin_cos;
@@ -251,12 +251,60 @@ impl LikelihoodField {
         );
         let k = self.inv_resolution;
         let (s, c) = grid_from_base.theta.sin_cos();
-        let (s, c, tx, ty) = (s * k, c * k, grid_from_base.x * k, grid_from_base.y * k);
+        [s * k, c * k, grid_from_base.x * k, grid_from_base.y * k]
+    }
+
+    /// Nav2's particle likelihood `1 + Σ pz³` for beam end points `ends` (m, base frame)
+    /// seen from `map_from_base`, with the table of the last [`Self::prepare`].
+    /// Four partial sums break the addition's dependency chain: beam `j` goes to sum
+    /// `j mod 4` of the whole chunks of four, the last `len mod 4` beams to the first sums,
+    /// and the sums are added in a fixed order, so the result is bit-for-bit reproducible.
+    /// Where the CPU has AVX2 the whole chunks are four beams at once (the same operations
+    /// in the same order, so the same bits: test
+    /// `the_vector_kernel_sums_as_the_scalar_one_bit_for_bit`).
+    #[inline]
+    pub(crate) fn particle_likelihood(&self, map_from_base: Pose2, ends: &EndColumns) -> f64 {
+        debug_assert!(self.pz3.len() == self.gauss.len(), "prepare() not called");
+        let frame = self.lookup_frame(map_from_base);
+        let acc = match self.kernel {
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => {
+                let whole = ends.len() / 4 * 4;
+                // SAFETY: `Kernel::Avx2` is only chosen when the CPU reports AVX2 and the
+                // grid's cell count fits an `i32` (`Self::new`); `pz3` is one value per cell.
+                #[allow(unsafe_code)]
+                let mut acc = unsafe {
+                    avx2::sum_pz3(
+                        frame,
+                        [self.width as f64, self.height as f64],
+                        self.width as i32,
+                        &self.pz3,
+                        self.pz3_outside,
+                        &ends.xs[..whole],
+                        &ends.ys[..whole],
+                    )
+                };
+                self.sum_scalar(frame, &ends.xs[whole..], &ends.ys[whole..], &mut acc);
+                acc
+            }
+            Kernel::Scalar => {
+                let mut acc = [0f32; 4];
+                self.sum_scalar(frame, &ends.xs, &ends.ys, &mut acc);
+                acc
+            }
+        };
+        1.0 + ((acc[0] + acc[1]) + (acc[2] + acc[3])) as f64
+    }
+
+    /// Add each beam's `pz³` to `acc[j mod 4]` (the scalar kernel).
+    #[inline]
+    fn sum_scalar(&self, frame: [f64; 4], xs: &[f64], ys: &[f64], acc: &mut [f32; 4]) {
+        let [s, c, tx, ty] = frame;
         let (w, h) = (self.width as f64, self.height as f64);
         let (width, pz3, outside) = (self.width, &self.pz3[..], self.pz3_outside);
-        let lookup = |e: &Point2| {
-            let gx = tx + c * e.x - s * e.y;
-            let gy = ty + s * e.x + c * e.y;
+        let lookup = |x: f64, y: f64| {
+            let gx = tx + c * x - s * y;
+            let gy = ty + s * x + c * y;
             // Both in [0, dimension) here, and a grid side is far below 2³¹ cells, so the
             // `i32` casts truncate exactly like the `usize` ones (and need no range code).
             if (gx >= 0.0) & (gy >= 0.0) & (gx < w) & (gy < h) {
@@ -266,18 +314,157 @@ impl LikelihoodField {
                 outside
             }
         };
-        let mut acc = [0f32; 4];
-        let chunks = ends_in_base.chunks_exact(4);
-        let rest = chunks.remainder();
-        for q in chunks {
-            for (a, e) in acc.iter_mut().zip(q) {
-                *a += lookup(e);
+        for (j, (&x, &y)) in xs.iter().zip(ys).enumerate() {
+            acc[j % 4] += lookup(x, y);
+        }
+    }
+
+    /// Which kernel [`Self::particle_likelihood`] uses (tests compare the two).
+    #[cfg(test)]
+    pub(crate) fn set_kernel(&mut self, kernel: Kernel) {
+        self.kernel = kernel;
+    }
+}
+
+/// The kernels of [`LikelihoodField::particle_likelihood`]; they give the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Kernel {
+    Scalar,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Kernel {
+    /// The fastest kernel this CPU runs for a grid of `cells` cells.
+    fn detect(cells: usize) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if cells <= i32::MAX as usize && std::arch::is_x86_feature_detected!("avx2") {
+            return Kernel::Avx2;
+        }
+        let _ = cells;
+        Kernel::Scalar
+    }
+}
+
+/// Beam end points (m, base frame) as two columns, the layout the vector kernel loads.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct EndColumns {
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+}
+
+impl EndColumns {
+    /// Refill from `ends`.
+    pub(crate) fn assign(&mut self, ends: &[Point2]) {
+        self.xs.clear();
+        self.ys.clear();
+        self.xs.extend(ends.iter().map(|e| e.x));
+        self.ys.extend(ends.iter().map(|e| e.y));
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.xs.len()
+    }
+}
+
+impl From<&[Point2]> for EndColumns {
+    fn from(ends: &[Point2]) -> Self {
+        let mut c = Self::default();
+        c.assign(ends);
+        c
+    }
+}
+
+/// The AVX2 kernel: four beams per step, each lane the scalar kernel's operations in its
+/// order (no fused multiply-add), the table read by a masked gather.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod avx2 {
+    use std::arch::x86_64::*;
+
+    /// `[Σ pz³ over beams 4i + j]` for `j` in 0..4, beams `(xs[k], ys[k])`.
+    ///
+    /// # Safety
+    /// The CPU supports AVX2; `xs.len() == ys.len()`, a multiple of 4;
+    /// `pz3.len() == width · height` for the grid `size = [width, height]` (cells), and
+    /// `width · height ≤ i32::MAX`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn sum_pz3(
+        frame: [f64; 4],
+        size: [f64; 2],
+        width: i32,
+        pz3: &[f32],
+        outside: f32,
+        xs: &[f64],
+        ys: &[f64],
+    ) -> [f32; 4] {
+        debug_assert!(xs.len() == ys.len() && xs.len().is_multiple_of(4));
+        debug_assert!(pz3.len() as f64 == size[0] * size[1]);
+        let [s, c, tx, ty] = frame;
+        let (vs, vc) = (_mm256_set1_pd(s), _mm256_set1_pd(c));
+        let (vtx, vty) = (_mm256_set1_pd(tx), _mm256_set1_pd(ty));
+        let (vw, vh) = (_mm256_set1_pd(size[0]), _mm256_set1_pd(size[1]));
+        let zero = _mm256_setzero_pd();
+        let vwidth = _mm_set1_epi32(width);
+        let voutside = _mm_set1_ps(outside);
+        // The low halves of the four 64-bit lane masks, as four 32-bit lane masks.
+        let low_halves = _mm256_setr_epi32(0, 2, 4, 6, 0, 2, 4, 6);
+        let mut acc = _mm_setzero_ps();
+        for (x4, y4) in xs.chunks_exact(4).zip(ys.chunks_exact(4)) {
+            // SAFETY: each chunk is four f64s.
+            let (ex, ey) = unsafe { (_mm256_loadu_pd(x4.as_ptr()), _mm256_loadu_pd(y4.as_ptr())) };
+            let gx = _mm256_sub_pd(
+                _mm256_add_pd(vtx, _mm256_mul_pd(vc, ex)),
+                _mm256_mul_pd(vs, ey),
+            );
+            let gy = _mm256_add_pd(
+                _mm256_add_pd(vty, _mm256_mul_pd(vs, ex)),
+                _mm256_mul_pd(vc, ey),
+            );
+            // Ordered comparisons: a NaN coordinate is outside, as in the scalar kernel.
+            let inside = _mm256_and_pd(
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(gx, zero),
+                    _mm256_cmp_pd::<_CMP_GE_OQ>(gy, zero),
+                ),
+                _mm256_and_pd(
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(gx, vw),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(gy, vh),
+                ),
+            );
+            let mask = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(
+                _mm256_castpd_si256(inside),
+                low_halves,
+            ));
+            // Truncation, as the scalar `as i32`; lanes outside are masked off below (their
+            // index may be anything).
+            let idx = _mm_add_epi32(
+                _mm_mullo_epi32(_mm256_cvttpd_epi32(gy), vwidth),
+                _mm256_cvttpd_epi32(gx),
+            );
+            #[cfg(debug_assertions)]
+            {
+                let (mut lanes, mut on) = ([0i32; 4], [0i32; 4]);
+                // SAFETY: each array holds four i32s.
+                unsafe {
+                    _mm_storeu_si128(lanes.as_mut_ptr().cast(), idx);
+                    _mm_storeu_si128(on.as_mut_ptr().cast(), mask);
+                }
+                for (&i, &m) in lanes.iter().zip(&on) {
+                    debug_assert!(m == 0 || (i >= 0 && (i as usize) < pz3.len()), "lane {i}");
+                }
             }
+            // SAFETY: a lane inside has 0 ≤ gx < width and 0 ≤ gy < height, so its index
+            // is below width · height = pz3.len(); the other lanes are not read.
+            let v = unsafe {
+                _mm_mask_i32gather_ps::<4>(voutside, pz3.as_ptr(), idx, _mm_castsi128_ps(mask))
+            };
+            acc = _mm_add_ps(acc, v);
         }
-        for (a, e) in acc.iter_mut().zip(rest) {
-            *a += lookup(e);
-        }
-        1.0 + ((acc[0] + acc[1]) + (acc[2] + acc[3])) as f64
+        let mut out = [0f32; 4];
+        // SAFETY: `out` holds four f32s.
+        unsafe { _mm_storeu_ps(out.as_mut_ptr(), acc) };
+        out
     }
 }
 
@@ -301,9 +488,18 @@ mod tests {
         let mut f = LikelihoodField::new(&g, &g.distance_field(), 0.2, 2.0);
         f.prepare(0.5, 0.0);
         let wall_x = g.cell_center(CellIndex { ix: 60, iy: 0 }).x;
-        let on_wall = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x, 0.0)]);
-        let off = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(wall_x - 0.5, 0.0)]);
-        let outside = f.particle_likelihood(Pose2::IDENTITY, &[Point2::new(50.0, 0.0)]);
+        let on_wall = f.particle_likelihood(
+            Pose2::IDENTITY,
+            &EndColumns::from(&[Point2::new(wall_x, 0.0)][..]),
+        );
+        let off = f.particle_likelihood(
+            Pose2::IDENTITY,
+            &EndColumns::from(&[Point2::new(wall_x - 0.5, 0.0)][..]),
+        );
+        let outside = f.particle_likelihood(
+            Pose2::IDENTITY,
+            &EndColumns::from(&[Point2::new(50.0, 0.0)][..]),
+        );
         assert!((on_wall - (1.0 + 0.125)).abs() < 1e-6, "{on_wall}");
         assert!(on_wall > off && off > outside);
     }
@@ -381,5 +577,81 @@ mod surface_tests {
         let deep = f.gauss_at(Point2::new(2.5, 1.0));
         assert!(on_wall > 0.9, "{on_wall}");
         assert!(deep < 0.01, "{deep}");
+    }
+
+    /// The vector kernel (where this CPU has one) gives the scalar kernel's bits for every
+    /// pose and beam end: inside, outside, on the grid's edges, NaN and ±∞, and beam counts
+    /// with and without a remainder. Fails if a lane's arithmetic is reordered or fused.
+    #[test]
+    fn the_vector_kernel_sums_as_the_scalar_one_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let vector = Kernel::detect(1);
+        if vector == Kernel::Scalar {
+            eprintln!("no vector kernel on this CPU: nothing to compare");
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let mut compared = 0usize;
+        for grid_case in 0..6 {
+            let (w, h) = (37 + 29 * grid_case, 23 + 41 * (5 - grid_case));
+            let origin = Pose2::new(-2.0, -1.5, 0.3 * grid_case as f64 - 0.7);
+            let mut g = OccupancyGrid::new(w, h, 0.05, origin, OccupancyState::Free);
+            for _ in 0..(w * h / 8) {
+                let c = CellIndex {
+                    ix: rng.gen_range(0..w),
+                    iy: rng.gen_range(0..h),
+                };
+                g.set(c, OccupancyState::Occupied);
+            }
+            let mut f = LikelihoodField::new(&g, &g.distance_field(), 0.2, 2.0);
+            f.prepare(0.5, 0.01);
+            let odd = [
+                f64::NAN,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                -0.0,
+                1e300,
+                -1e-300,
+            ];
+            let (span_x, span_y) = (w as f64 * 0.05 + 4.0, h as f64 * 0.05 + 4.0);
+            for _ in 0..400 {
+                let n = rng.gen_range(0..70);
+                let pose = Pose2::new(
+                    rng.gen_range(-3.0..span_x),
+                    rng.gen_range(-3.0..span_y),
+                    rng.gen_range(-4.0..4.0),
+                );
+                let base_from_map = pose.inverse();
+                let ends: Vec<Point2> = (0..n)
+                    .map(|_| {
+                        if rng.gen_bool(0.5) {
+                            // On a cell corner (edges of the grid included), where the last
+                            // bit of the transform decides the cell.
+                            let corner = Point2::new(
+                                rng.gen_range(0..=w) as f64 * 0.05,
+                                rng.gen_range(0..=h) as f64 * 0.05,
+                            );
+                            return base_from_map * (origin * corner);
+                        }
+                        let mut v = || {
+                            if rng.gen_bool(0.03) {
+                                odd[rng.gen_range(0..odd.len())]
+                            } else {
+                                rng.gen_range(-span_x.max(span_y)..span_x.max(span_y))
+                            }
+                        };
+                        Point2::new(v(), v())
+                    })
+                    .collect();
+                let cols = EndColumns::from(&ends[..]);
+                f.set_kernel(Kernel::Scalar);
+                let scalar = f.particle_likelihood(pose, &cols);
+                f.set_kernel(vector);
+                let fast = f.particle_likelihood(pose, &cols);
+                assert_eq!(scalar.to_bits(), fast.to_bits(), "{pose:?} {ends:?}");
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, 2400);
     }
 }

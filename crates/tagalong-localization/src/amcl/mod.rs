@@ -26,7 +26,7 @@ mod motion;
 use crate::frame::Frame;
 use crate::scan_match::{fuse_pose, ScanMatchConfig, ScanMatcher};
 use kld::{kld_particle_bound, BinCounter, BinSpec, Clusterer};
-use likelihood::LikelihoodField;
+use likelihood::{EndColumns, LikelihoodField};
 use motion::OdomMotion;
 use rand::seq::SliceRandom;
 use rand::Rng;
@@ -183,6 +183,8 @@ pub struct Amcl {
     next: Vec<Particle>,
     candidates: Vec<usize>,
     ends_in_base: Vec<Point2>,
+    /// `ends_in_base` as the likelihood kernel's columns.
+    end_columns: EndColumns,
     valid_beams: Vec<usize>,
     beam_pz: Vec<f64>,
     counter: BinCounter,
@@ -265,6 +267,7 @@ impl Amcl {
             next: Vec::with_capacity(cfg.max_particles),
             candidates: Vec::with_capacity(cfg.max_particles),
             ends_in_base: Vec::with_capacity(cfg.max_beams),
+            end_columns: EndColumns::default(),
             valid_beams: Vec::new(),
             beam_pz: Vec::with_capacity(cfg.max_beams),
             counter: BinCounter::default(),
@@ -425,7 +428,8 @@ impl Amcl {
         self.force_update = false;
         self.sensor_updates += 1;
         self.field.prepare(self.cfg.z_hit, z_rand_term);
-        let ends = &self.ends_in_base;
+        self.end_columns.assign(&self.ends_in_base);
+        let ends = &self.end_columns;
         let mut total = 0.0;
         for p in &mut self.particles {
             p.weight *= self.field.particle_likelihood(p.map_from_base, ends);
