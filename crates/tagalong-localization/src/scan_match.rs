@@ -111,11 +111,17 @@ pub struct ScanMatcher {
     map_from_grid_rotation: Frame,
     inv_resolution: f64,
     width: usize,
-    height: usize,
+    /// `width − 1`, `height − 1` as floats: the last cell centre a bilinear lookup can start
+    /// from (converted once, not on every lookup).
+    last_x: f64,
+    last_y: f64,
     /// Signed distance at each cell centre to the nearest obstacle face, m, clamped to
     /// `±clamp`.
     sdf: Vec<f32>,
     clamp: f64,
+    /// Whether the correlative search gives up on a pose that cannot win (always, but in
+    /// the test that checks it changes nothing).
+    give_up_early: bool,
 }
 
 impl ScanMatcher {
@@ -174,9 +180,11 @@ impl ScanMatcher {
             map_from_grid_rotation: Frame::of(Pose2::new(0.0, 0.0, grid.origin.theta)),
             inv_resolution: 1.0 / grid.resolution,
             width: grid.width,
-            height: grid.height,
+            last_x: grid.width as f64 - 1.0,
+            last_y: grid.height as f64 - 1.0,
             sdf,
             clamp,
+            give_up_early: true,
             cfg,
         }
     }
@@ -219,11 +227,12 @@ impl ScanMatcher {
         let q = self.grid_from_map.apply(p);
         let gx = q.x * self.inv_resolution - 0.5;
         let gy = q.y * self.inv_resolution - 0.5;
-        let (w, h) = (self.width as f64, self.height as f64);
-        if !(gx >= 0.0 && gy >= 0.0 && gx < w - 1.0 && gy < h - 1.0) {
+        if !(gx >= 0.0 && gy >= 0.0 && gx < self.last_x && gy < self.last_y) {
             return None;
         }
-        let (ix, iy) = (gx as usize, gy as usize);
+        // In [0, side − 1) here: the signed conversion truncates as the unsigned one would,
+        // with fewer instructions than a saturating `as usize`.
+        let (ix, iy) = (gx as i64 as usize, gy as i64 as usize);
         let i = iy * self.width + ix;
         let at = |k: usize| self.sdf[k] as f64;
         Some((
@@ -234,22 +243,33 @@ impl ScanMatcher {
     }
 
     /// The correlative score of a pose: Σ exp(-r²/2σ²) over every `stride`-th point,
-    /// σ = the search step.
+    /// σ = the search step; `None` as soon as the points left cannot bring the score times
+    /// `prior` above `best` (each term is at most 1, so the sum can rise by at most the
+    /// number of points left; the bound carries a 2⁻³⁰ relative margin, far above the
+    /// rounding of 2²⁰ additions, so a pose given up on could not have beaten `best`).
+    /// `best = −∞` (or NaN) never gives up.
     fn correlative_score(
         &self,
         map_from_base: Frame,
         ends_in_base: &[Point2],
         stride: usize,
-    ) -> f64 {
+        prior: f64,
+        best: f64,
+    ) -> Option<f64> {
         let s2 = 2.0 * self.cfg.step_xy.max(1e-3).powi(2);
-        ends_in_base
-            .iter()
-            .step_by(stride)
-            .map(|&e| {
-                let r = self.distance_only(map_from_base.apply(e));
-                (-(r * r) / s2).exp()
-            })
-            .sum()
+        let n = ends_in_base.len().div_ceil(stride);
+        let give_up = best.is_finite() && n < 1 << 20;
+        let margin = 1.0 + 1.0 / (1u64 << 30) as f64;
+        let mut sum = 0.0;
+        for (k, &e) in ends_in_base.iter().step_by(stride).enumerate() {
+            let r = self.distance_only(map_from_base.apply(e));
+            sum += (-(r * r) / s2).exp();
+            let left = (n - 1 - k) as f64;
+            if give_up && ((sum + left) * margin) * prior <= best {
+                return None;
+            }
+        }
+        Some(sum)
     }
 
     /// Refine `initial` (map_from_base) against the map with the beam end points
@@ -271,10 +291,14 @@ impl ScanMatcher {
             .len()
             .div_ceil(cfg.correlative_points.max(1))
             .max(1);
-        let mut best = (
-            self.correlative_score(Frame::of(initial), ends_in_base, stride),
-            initial,
+        let whole = self.correlative_score(
+            Frame::of(initial),
+            ends_in_base,
+            stride,
+            1.0,
+            f64::NEG_INFINITY,
         );
+        let mut best = (whole.unwrap_or(f64::NAN), initial);
         let nxy = steps(cfg.window_xy, cfg.step_xy);
         let nth = steps(cfg.window_theta, cfg.step_theta);
         let prior = |ix: i64, iy: i64, it: i64| {
@@ -293,8 +317,14 @@ impl ScanMatcher {
                         initial.y + iy as f64 * cfg.step_xy,
                         wrap_angle(initial.theta + it as f64 * cfg.step_theta),
                     );
-                    let s = self.correlative_score(Frame::of(pose), ends_in_base, stride)
-                        * prior(ix, iy, it);
+                    let w = prior(ix, iy, it);
+                    let floor = if self.give_up_early { best.0 } else { f64::NAN };
+                    let Some(sum) =
+                        self.correlative_score(Frame::of(pose), ends_in_base, stride, w, floor)
+                    else {
+                        continue;
+                    };
+                    let s = sum * w;
                     if s > best.0 {
                         best = (s, pose);
                     }
@@ -574,6 +604,71 @@ mod tests {
                 r.covariance
             );
         }
+    }
+
+    /// Giving up on poses that cannot win changes no refinement: pose, covariance, inliers
+    /// and RMS bit for bit, or the same error, over corridors with and without doors,
+    /// offsets inside and beyond the window, clutter (people) among the points and
+    /// points off the map. Fails if the bound counts each point left at 0.7 instead of 1.
+    #[test]
+    fn giving_up_on_poses_that_cannot_win_changes_no_refinement_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let mut given_up = 0usize;
+        for doors in [true, false] {
+            let g = corridor(doors);
+            let mut m = ScanMatcher::new(ScanMatchConfig::default(), &g);
+            for _ in 0..120 {
+                let truth = Pose2::new(
+                    rng.gen_range(1.0..19.0),
+                    rng.gen_range(-0.6..0.6),
+                    rng.gen_range(-3.1..3.1),
+                );
+                let mut pts = scan_points(&g, truth, rng.gen_range(2.0..8.0));
+                for _ in 0..rng.gen_range(0..40) {
+                    let k = rng.gen_range(0..pts.len().max(1));
+                    if let Some(p) = pts.get_mut(k) {
+                        *p = *p * rng.gen_range(0.2..1.0);
+                    }
+                }
+                if rng.gen_bool(0.1) {
+                    pts.push(Point2::new(500.0, -300.0));
+                }
+                let init = Pose2::new(
+                    truth.x + rng.gen_range(-0.3..0.3),
+                    truth.y + rng.gen_range(-0.3..0.3),
+                    truth.theta + rng.gen_range(-0.1..0.1),
+                );
+                m.give_up_early = false;
+                let full = m.refine(init, &pts);
+                m.give_up_early = true;
+                let fast = m.refine(init, &pts);
+                match (&full, &fast) {
+                    (Ok(a), Ok(b)) => {
+                        let bits = |r: &ScanMatch| {
+                            let p = r.map_from_base;
+                            let mut v = vec![p.x.to_bits(), p.y.to_bits(), p.theta.to_bits()];
+                            v.extend(r.covariance.iter().flatten().map(|c| c.to_bits()));
+                            v.push(r.rms_m.to_bits());
+                            v.push(r.inliers as u64);
+                            v
+                        };
+                        assert_eq!(bits(a), bits(b), "{truth:?} from {init:?}");
+                    }
+                    _ => assert_eq!(full, fast),
+                }
+                // How often the bound bites (the search over the window, at the initial pose).
+                let stride = pts.len().div_ceil(m.cfg.correlative_points.max(1)).max(1);
+                let all = m
+                    .correlative_score(Frame::of(init), &pts, stride, 1.0, f64::NEG_INFINITY)
+                    .unwrap();
+                let off = Pose2::new(init.x + 0.1, init.y - 0.1, init.theta + 0.026);
+                given_up += m
+                    .correlative_score(Frame::of(off), &pts, stride, 0.9, all)
+                    .is_none() as usize;
+            }
+        }
+        assert!(given_up > 0, "the bound never gave up on a pose");
     }
 
     #[test]
