@@ -65,6 +65,9 @@ pub struct NavField {
     centres_x: Vec<f64>,
     #[serde(skip)]
     centres_y: Vec<f64>,
+    /// The static map's cell column under each column's centre (`None`: off that map).
+    #[serde(skip)]
+    field_cols: Vec<Option<usize>>,
 }
 
 impl NavField {
@@ -188,11 +191,43 @@ impl NavField {
             }
         }
         if let Some(field) = static_map {
-            for iy in 0..ny {
-                for ix in 0..nx {
-                    if let Some(d) = field.distance_at(centre(ix as isize, iy as isize)) {
-                        let slot = &mut self.clearance[iy * nx + ix];
-                        *slot = slot.min(d);
+            if field.origin.theta == 0.0 && field.distances.len() == field.width * field.height {
+                // `field.distance_at(centre(ix, iy))` for an unrotated field: its cell column
+                // depends on the centre's x alone and its row on y alone, so each is found
+                // once per column and row, by `distance_at`'s own arithmetic (`centre`'s
+                // coordinates are `centres_x` / `centres_y`, the same terms).
+                let cell = |v: f64, o: f64, n: usize| {
+                    let f = (v - o) / field.resolution;
+                    // `locate_cell`: finite, non-negative, below the side.
+                    (f.is_finite() && f >= 0.0)
+                        .then_some(f as usize)
+                        .filter(|&c| c < n)
+                };
+                self.field_cols.clear();
+                self.field_cols.extend(
+                    self.centres_x
+                        .iter()
+                        .map(|&x| cell(x, field.origin.x, field.width)),
+                );
+                for iy in 0..ny {
+                    let Some(row) = cell(self.centres_y[iy], field.origin.y, field.height) else {
+                        continue;
+                    };
+                    let distances = &field.distances[row * field.width..(row + 1) * field.width];
+                    let slots = &mut self.clearance[iy * nx..(iy + 1) * nx];
+                    for (slot, col) in slots.iter_mut().zip(&self.field_cols) {
+                        if let Some(c) = *col {
+                            *slot = slot.min(distances[c] as f64);
+                        }
+                    }
+                }
+            } else {
+                for iy in 0..ny {
+                    for ix in 0..nx {
+                        if let Some(d) = field.distance_at(centre(ix as isize, iy as isize)) {
+                            let slot = &mut self.clearance[iy * nx + ix];
+                            *slot = slot.min(d);
+                        }
                     }
                 }
             }
@@ -247,7 +282,7 @@ impl NavField {
             let (ix, iy) = ((i % self.nx) as isize, (i / self.nx) as isize);
             // Away from the border every neighbour exists: no per-step bounds tests.
             let interior = ix > 0 && iy > 0 && ix + 1 < nx as isize && iy + 1 < ny as isize;
-            for ((dx, dy, _), step) in STEPS.into_iter().zip(step_len) {
+            for (&(dx, dy, _), &step) in STEPS.iter().zip(&step_len) {
                 let (jx, jy) = (ix + dx, iy + dy);
                 if !interior && (jx < 0 || jy < 0 || jx >= nx as isize || jy >= ny as isize) {
                     continue;
@@ -446,6 +481,57 @@ mod tests {
             }
         }
         out
+    }
+
+    /// The static map's part of the clearance is `distance_at` of each cell centre, bit for
+    /// bit: maps of other resolutions, offset so that the local grid runs off them on some
+    /// sides, and rotated (the general path).
+    #[test]
+    fn the_static_maps_clearance_is_distance_at_each_centre_bit_for_bit() {
+        use tagalong_core::{CellIndex, OccupancyGrid, OccupancyState, Pose2};
+        let mut next = tagalong_core::test_rng::xorshift_below(91);
+        let mut uniform =
+            |lo: f64, hi: f64| lo + (hi - lo) * (next(1 << 30) as f64 / (1u64 << 30) as f64);
+        for case in 0..48 {
+            let mut p = params();
+            p.resolution = [0.1, 0.05, 0.13][case % 3];
+            let res = [0.05, 0.1, 0.07, 0.025][case % 4];
+            let theta = if case % 6 == 5 { 0.3 } else { 0.0 };
+            let origin = Pose2::new(uniform(-9.0, -2.0), uniform(-9.0, -2.0), theta);
+            let (w, h) = (uniform(40.0, 300.0) as usize, uniform(40.0, 300.0) as usize);
+            let mut g = OccupancyGrid::new(w, h, res, origin, OccupancyState::Free);
+            for _ in 0..(w * h / 40) {
+                let c = CellIndex {
+                    ix: uniform(0.0, w as f64) as usize,
+                    iy: uniform(0.0, h as f64) as usize,
+                };
+                g.set(c, OccupancyState::Occupied);
+            }
+            let field = g.distance_field();
+            let start = Point2::new(uniform(-3.0, 3.0), uniform(-3.0, 3.0));
+            let aim = Point2::new(uniform(-6.0, 6.0), uniform(-6.0, 6.0));
+            let obstacles: Vec<Point2> = (0..uniform(0.0, 100.0) as usize)
+                .map(|_| Point2::new(uniform(-9.0, 9.0), uniform(-9.0, 9.0)))
+                .collect();
+            let mut without = NavField::default();
+            without.rebuild(&p, start, aim, &obstacles, &[], None);
+            let mut with = NavField::default();
+            with.rebuild(&p, start, aim, &obstacles, &[], Some(&field));
+            assert_eq!(with.clearance.len(), without.clearance.len());
+            let (nx, lo) = (without.nx, without.corner);
+            for (i, (&a, &b)) in with.clearance.iter().zip(&without.clearance).enumerate() {
+                let (ix, iy) = (i % nx, i / nx);
+                let centre = Point2::new(
+                    lo.x + (ix as f64 + 0.5) * p.resolution,
+                    lo.y + (iy as f64 + 0.5) * p.resolution,
+                );
+                let want = match field.distance_at(centre) {
+                    Some(d) => b.min(d),
+                    None => b,
+                };
+                assert_eq!(a.to_bits(), want.to_bits(), "case {case} cell {i}");
+            }
+        }
     }
 
     #[test]

@@ -12,6 +12,9 @@ pub(crate) struct PointBuckets {
     n: usize,
     starts: Vec<u32>,
     items: Vec<Point2>,
+    /// `items`' coordinates as two columns (the nearest-point search's layout).
+    xs: Vec<f64>,
+    ys: Vec<f64>,
     kept: Vec<(u32, Point2)>,
     fill: Vec<u32>,
     /// The kept points rasterised at `FIELD_RES` and distance-transformed: an O(1) estimate
@@ -80,6 +83,10 @@ impl PointBuckets {
             self.items[*slot as usize] = p;
             *slot += 1;
         }
+        self.xs.clear();
+        self.ys.clear();
+        self.xs.extend(self.items.iter().map(|q| q.x));
+        self.ys.extend(self.items.iter().map(|q| q.y));
         self.rebuild_field(radius);
     }
 
@@ -166,21 +173,37 @@ impl PointBuckets {
             span(p.y - reach - self.corner.y),
             span(p.y + reach - self.corner.y),
         );
-        let mut best = cap * cap;
+        // The least squared distance, kept as four running minima over interleaved points
+        // (which the compiler turns into vector minima): a minimum of the same values in
+        // another order, so the same bits (every d² — `(q − p).norm_squared()`, the same
+        // terms — is a finite non-negative number or +∞, never NaN or −0, and the minimum
+        // of such numbers is exact).
+        let mut best = [cap * cap; 4];
         for iy in y0..=y1 {
             let row = iy * self.n;
             let (a, b) = (
                 self.starts[row + x0] as usize,
                 self.starts[row + x1 + 1] as usize,
             );
-            for q in &self.items[a..b] {
-                let d2 = (*q - p).norm_squared();
-                if d2 < best {
-                    best = d2;
+            let (xs, ys) = (&self.xs[a..b], &self.ys[a..b]);
+            let (qx, qy) = (xs.chunks_exact(4), ys.chunks_exact(4));
+            let (rx, ry) = (qx.remainder(), qy.remainder());
+            for (cx, cy) in qx.zip(qy) {
+                for k in 0..4 {
+                    let (dx, dy) = (cx[k] - p.x, cy[k] - p.y);
+                    let d2 = dx * dx + dy * dy;
+                    best[k] = if d2 < best[k] { d2 } else { best[k] };
                 }
             }
+            for (k, (&x, &y)) in rx.iter().zip(ry).enumerate() {
+                let (dx, dy) = (x - p.x, y - p.y);
+                let d2 = dx * dx + dy * dy;
+                best[k] = if d2 < best[k] { d2 } else { best[k] };
+            }
         }
-        best.sqrt()
+        let [a, b, c, d] = best;
+        let lower = |x: f64, y: f64| if y < x { y } else { x };
+        lower(lower(a, b), lower(c, d)).sqrt()
     }
 }
 
