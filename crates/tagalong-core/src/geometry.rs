@@ -286,8 +286,72 @@ pub fn point_segment_distance(p: Point2, a: Point2, b: Point2) -> (f64, f64) {
     ((a + ab * t).distance(p), t)
 }
 
+/// `x.floor()`, bit for bit (signed zeros, NaN and infinities included), without the libm
+/// call that `f64::floor` is on an x86-64 target without SSE4.1: below 2⁵² in magnitude the
+/// truncation toward zero is exact and one step down for a negative fraction is the floor;
+/// larger magnitudes (already integers), NaN and infinities take `f64::floor`.
+#[inline]
+pub fn floor_exact(x: f64) -> f64 {
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = x as i64;
+        let r = if t as f64 > x { t - 1 } else { t } as f64;
+        // The integer path gives +0 for x in [−0, 1); floor keeps the sign of a zero.
+        if r == 0.0 {
+            0.0f64.copysign(x)
+        } else {
+            r
+        }
+    } else {
+        x.floor()
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn floor_exact_is_floor_bit_for_bit() {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1e-300,
+            1e-300,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            -4_503_599_627_370_496.0,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            -f64::NAN,
+        ];
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200_000 {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            v.push(f64::from_bits(s));
+            v.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
+            v.push(((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0);
+        }
+        for x in v {
+            let (a, b) = (floor_exact(x), x.floor());
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{x:e}: {a:e} vs {b:e}"
+            );
+        }
+    }
+
     use super::*;
     use proptest::prelude::*;
 

@@ -10,7 +10,7 @@
 use serde::Serialize;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
-use tagalong_core::{DistanceField, Point2};
+use tagalong_core::{floor_exact, DistanceField, Point2};
 
 /// Parameters of the local navigation function.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,8 +136,8 @@ impl NavField {
                 || c.y < lo.y - reach
                 || c.y > hi.y + reach;
             (!outside).then(|| {
-                let cx = ((c.x - lo.x) / res).floor() as isize;
-                let cy = ((c.y - lo.y) / res).floor() as isize;
+                let cx = floor_exact((c.x - lo.x) / res) as isize;
+                let cy = floor_exact((c.y - lo.y) / res) as isize;
                 let rr = r_cells + (radius / res).ceil() as isize;
                 let xs = (cx - rr).max(0)..=(cx + rr).min(nx as isize - 1);
                 let ys = (cy - rr).max(0)..=(cy + rr).min(ny as isize - 1);
@@ -300,8 +300,8 @@ impl NavField {
     }
 
     fn cell_of(&self, p: Point2) -> Option<usize> {
-        let fx = ((p.x - self.corner.x) / self.resolution).floor();
-        let fy = ((p.y - self.corner.y) / self.resolution).floor();
+        let fx = floor_exact((p.x - self.corner.x) / self.resolution);
+        let fy = floor_exact((p.y - self.corner.y) / self.resolution);
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
             return None;
         }
@@ -320,8 +320,8 @@ impl NavField {
         if gx < -0.5 || gy < -0.5 || gx > self.nx as f64 - 0.5 || gy > self.ny as f64 - 0.5 {
             return None;
         }
-        let x0 = gx.floor().clamp(0.0, (self.nx - 1) as f64);
-        let y0 = gy.floor().clamp(0.0, (self.ny - 1) as f64);
+        let x0 = floor_exact(gx).clamp(0.0, (self.nx - 1) as f64);
+        let y0 = floor_exact(gy).clamp(0.0, (self.ny - 1) as f64);
         let (ix0, iy0) = (x0 as usize, y0 as usize);
         let (ix1, iy1) = ((ix0 + 1).min(self.nx - 1), (iy0 + 1).min(self.ny - 1));
         let (fx, fy) = ((gx - x0).clamp(0.0, 1.0), (gy - y0).clamp(0.0, 1.0));

@@ -1,7 +1,9 @@
 //! A small spatial hash of obstacle points around the robot, rebuilt once per cycle, so that a
 //! clearance query touches only the points near a rollout pose instead of the whole scan.
 
-use tagalong_core::{CellIndex, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2};
+use tagalong_core::{
+    floor_exact, CellIndex, DistanceField, OccupancyGrid, OccupancyState, Point2, Pose2,
+};
 
 /// Points bucketed into a square grid of `cell` metres centred on the robot (CSR layout:
 /// bucket `b` holds `items[starts[b]..starts[b + 1]]`). All buffers are reused across cycles.
@@ -136,8 +138,8 @@ impl PointBuckets {
     }
 
     fn bucket_of(&self, p: Point2) -> Option<usize> {
-        let fx = ((p.x - self.corner.x) / self.cell).floor();
-        let fy = ((p.y - self.corner.y) / self.cell).floor();
+        let fx = floor_exact((p.x - self.corner.x) / self.cell);
+        let fy = floor_exact((p.y - self.corner.y) / self.cell);
         if !(fx.is_finite() && fy.is_finite()) || fx < 0.0 || fy < 0.0 {
             return None;
         }
@@ -164,7 +166,7 @@ impl PointBuckets {
             return cap;
         }
         let reach = search.min(cap);
-        let span = |lo: f64| ((lo / self.cell).floor()).clamp(0.0, self.n as f64 - 1.0) as usize;
+        let span = |lo: f64| floor_exact(lo / self.cell).clamp(0.0, self.n as f64 - 1.0) as usize;
         let (x0, x1) = (
             span(p.x - reach - self.corner.x),
             span(p.x + reach - self.corner.x),

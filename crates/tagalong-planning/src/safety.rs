@@ -192,7 +192,9 @@ impl SafetySupervisor {
             return SafetyDecision::stop(SafetyState::UnverifiedCommand);
         };
         // Re-check the rollout independently of the planner's bucketed search.
-        if let Some(clearance_m) = self.contact(&chosen.trajectory, input) {
+        if let Some(clearance_m) =
+            self.contact(&chosen.trajectory, input.obstacles_in_map, input.static_map)
+        {
             return SafetyDecision::stop(SafetyState::Collision { clearance_m });
         }
         let command = self.cfg.robot.limits.clamp(plan.command);
@@ -274,7 +276,12 @@ impl SafetySupervisor {
     /// where it is nearer to that point (the map) than the start, so backing off or turning
     /// away from something already inside the footprint stays allowed. The static map's
     /// clearance is a lower bound ([`map_distance_bound`]).
-    fn contact(&self, trajectory: &[tagalong_core::Pose2], input: &SafetyInput<'_>) -> Option<f64> {
+    fn contact(
+        &self,
+        trajectory: &[tagalong_core::Pose2],
+        obstacles_in_map: &[Point2],
+        static_map: Option<&DistanceField>,
+    ) -> Option<f64> {
         let r = self.cfg.robot.footprint_radius_m;
         let mut worst: Option<f64> = None;
         let mut note = |c: f64, now: f64| {
@@ -286,16 +293,27 @@ impl SafetySupervisor {
             return Some(f64::NEG_INFINITY);
         }
         let start = trajectory.first()?.translation();
-        let map_now = input
-            .static_map
+        let map_now = static_map
             .and_then(|f| map_distance_bound(f, start))
             .map_or(f64::INFINITY, |d| d - r);
-        for pose in trajectory {
-            let p = pose.translation();
-            for q in input.obstacles_in_map.iter().filter(|q| q.is_finite()) {
-                note(p.distance(*q) - r, start.distance(*q) - r);
+        // Each scan point against every pose: `worst` is a minimum, which does not depend on
+        // the order the contacts are noted in, so the point's clearance from the start is
+        // taken once per point rather than once per pose, and a pose whose squared distance
+        // from it exceeds (r + 1 nm)² (clearance certainly > 0, never noted) skips the root.
+        let far2 = (r + 1e-9) * (r + 1e-9);
+        for q in obstacles_in_map.iter().filter(|q| q.is_finite()) {
+            let now = start.distance(*q) - r;
+            for pose in trajectory {
+                let d = pose.translation() - *q;
+                let d2 = d.x * d.x + d.y * d.y;
+                if d2 > far2 {
+                    continue;
+                }
+                note(d2.sqrt() - r, now);
             }
-            if let Some(d) = input.static_map.and_then(|f| map_distance_bound(f, p)) {
+        }
+        for pose in trajectory {
+            if let Some(d) = static_map.and_then(|f| map_distance_bound(f, pose.translation())) {
                 note(d - r, map_now);
             }
         }
@@ -313,4 +331,99 @@ pub fn map_distance_bound(field: &DistanceField, p: Point2) -> Option<f64> {
     let (gx, gy) = (q.x / res, q.y / res);
     let centre_offset = res * (gx - gx.floor() - 0.5).hypot(gy - gy.floor() - 0.5);
     Some(d - centre_offset - std::f64::consts::FRAC_1_SQRT_2 * res)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tagalong_core::{OccupancyGrid, OccupancyState, Pose2};
+
+    /// The contact check as first written (every point against every pose, the start's
+    /// clearance per pose): the reference.
+    fn contact_reference(
+        r: f64,
+        trajectory: &[Pose2],
+        obstacles: &[Point2],
+        static_map: Option<&DistanceField>,
+    ) -> Option<f64> {
+        let mut worst: Option<f64> = None;
+        let mut note = |c: f64, now: f64| {
+            if c <= 0.0 && c < now {
+                worst = Some(worst.map_or(c, |w: f64| w.min(c)));
+            }
+        };
+        if trajectory.iter().any(|p| !p.is_finite()) {
+            return Some(f64::NEG_INFINITY);
+        }
+        let start = trajectory.first()?.translation();
+        let map_now = static_map
+            .and_then(|f| map_distance_bound(f, start))
+            .map_or(f64::INFINITY, |d| d - r);
+        for pose in trajectory {
+            let p = pose.translation();
+            for q in obstacles.iter().filter(|q| q.is_finite()) {
+                note(p.distance(*q) - r, start.distance(*q) - r);
+            }
+            if let Some(d) = static_map.and_then(|f| map_distance_bound(f, p)) {
+                note(d - r, map_now);
+            }
+        }
+        worst
+    }
+
+    /// Points taken once each and far poses skipping the root change no verdict, bit for
+    /// bit: rollouts grazing, touching and crossing points (some exactly at the footprint's
+    /// radius), hostile points, with and without a static map.
+    #[test]
+    fn the_contact_check_is_the_first_versions_bit_for_bit() {
+        let mut next = tagalong_core::test_rng::xorshift_below(33);
+        let mut uniform =
+            |lo: f64, hi: f64| lo + (hi - lo) * (next(1 << 30) as f64 / (1u64 << 30) as f64);
+        let mut g = OccupancyGrid::new(
+            80,
+            80,
+            0.05,
+            Pose2::new(-2.0, -2.0, 0.0),
+            OccupancyState::Free,
+        );
+        for i in 0..80 {
+            g.set(
+                tagalong_core::CellIndex { ix: i, iy: 50 },
+                OccupancyState::Occupied,
+            );
+        }
+        let field = g.distance_field();
+        let sup = SafetySupervisor::default();
+        let r = sup.cfg.robot.footprint_radius_m;
+        let mut contacts = 0;
+        for case in 0..400 {
+            let start = Pose2::new(uniform(-0.5, 0.5), uniform(-0.5, 0.5), uniform(-3.0, 3.0));
+            let (v, w) = (uniform(-0.4, 0.4), uniform(-1.5, 1.5));
+            let trajectory: Vec<Pose2> = (0..20)
+                .map(|k| {
+                    let t = 0.1 * k as f64;
+                    start * Pose2::new(v * t, 0.0, w * t)
+                })
+                .collect();
+            let mut obstacles: Vec<Point2> = (0..uniform(0.0, 300.0) as usize)
+                .map(|_| Point2::new(uniform(-2.0, 2.0), uniform(-2.0, 2.0)))
+                .collect();
+            // Points at exactly the footprint's radius from a pose, and hostile ones.
+            for k in [0usize, 7, 19] {
+                let p = trajectory[k].translation();
+                let a = uniform(-3.0, 3.0);
+                obstacles.push(p + Point2::new(a.cos(), a.sin()) * r);
+            }
+            obstacles.extend([Point2::new(f64::NAN, 0.0), Point2::new(f64::INFINITY, 1.0)]);
+            let map = (case % 2 == 0).then_some(&field);
+            let got = sup.contact(&trajectory, &obstacles, map);
+            let want = contact_reference(r, &trajectory, &obstacles, map);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "case {case}");
+            contacts += got.is_some() as usize;
+        }
+        assert!(
+            contacts > 50,
+            "only {contacts} contacts: the cases test little"
+        );
+    }
 }
