@@ -322,22 +322,27 @@ pub fn nearest_to_seed(clusters: &[Cluster], seed: Point2, radius: f64) -> Optio
 }
 
 fn near_occupied(grid: &OccupancyGrid, p: Point2, dilation: usize) -> bool {
+    // `cell_of` is `Some` only inside the grid, so the grid has a cell and the clipped
+    // window below is never empty.
     let Some(c) = grid.cell_of(p) else {
         return false;
     };
-    let d = dilation as isize;
-    for dy in -d..=d {
-        for dx in -d..=d {
-            let (ix, iy) = (c.ix as isize + dx, c.iy as isize + dy);
-            if ix < 0 || iy < 0 || ix >= grid.width as isize || iy >= grid.height as isize {
-                continue;
-            }
-            if grid.cells[iy as usize * grid.width + ix as usize] == OccupancyState::Occupied {
-                return true;
-            }
-        }
-    }
-    false
+    // Any occupied cell in the (2·dilation + 1)² window clipped to the grid: row by row, each
+    // row's clipped run of cells as one slice.
+    let (w, h) = (grid.width, grid.height);
+    let (x0, x1) = (
+        c.ix.saturating_sub(dilation),
+        c.ix.saturating_add(dilation).min(w - 1),
+    );
+    let (y0, y1) = (
+        c.iy.saturating_sub(dilation),
+        c.iy.saturating_add(dilation).min(h - 1),
+    );
+    (y0..=y1).any(|iy| {
+        grid.cells[iy * w + x0..=iy * w + x1]
+            .iter()
+            .any(|&cell| cell == OccupancyState::Occupied)
+    })
 }
 
 /// Distance from `p` to the centre of the nearest occupied cell, searched up to `radius` m
@@ -498,6 +503,60 @@ pub mod synthetic {
 
 #[cfg(test)]
 mod tests {
+    /// The wall flag of the first version: every cell of the window, bounds-tested.
+    fn near_occupied_reference(grid: &OccupancyGrid, p: Point2, dilation: usize) -> bool {
+        let Some(c) = grid.cell_of(p) else {
+            return false;
+        };
+        let d = dilation as isize;
+        for dy in -d..=d {
+            for dx in -d..=d {
+                let (ix, iy) = (c.ix as isize + dx, c.iy as isize + dy);
+                if ix < 0 || iy < 0 || ix >= grid.width as isize || iy >= grid.height as isize {
+                    continue;
+                }
+                if grid.cells[iy as usize * grid.width + ix as usize] == OccupancyState::Occupied {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    #[test]
+    fn the_wall_flag_is_the_first_versions_on_every_cell_and_edge() {
+        let mut next = tagalong_core::test_rng::xorshift_below(57);
+        for case in 0..40 {
+            let (w, h) = (1 + next(30) as usize, 1 + next(30) as usize);
+            let mut g = OccupancyGrid::new(
+                w,
+                h,
+                0.1,
+                tagalong_core::Pose2::new(-1.0, -0.5, 0.0),
+                OccupancyState::Free,
+            );
+            for _ in 0..next(8) {
+                let c = tagalong_core::CellIndex {
+                    ix: next(w as u64) as usize,
+                    iy: next(h as u64) as usize,
+                };
+                g.set(c, OccupancyState::Occupied);
+            }
+            for k in 0..400 {
+                let p = Point2::new(
+                    -1.3 + (w as f64 * 0.1 + 0.6) * (next(10_000) as f64 / 10_000.0),
+                    -0.8 + (h as f64 * 0.1 + 0.6) * (next(10_000) as f64 / 10_000.0),
+                );
+                let d = [0usize, 1, 2, 3, 40][k % 5];
+                assert_eq!(
+                    near_occupied(&g, p, d),
+                    near_occupied_reference(&g, p, d),
+                    "case {case}: {p:?} dilation {d}"
+                );
+            }
+        }
+    }
+
     use super::synthetic::{corridor, scan};
     use super::*;
     use rand::SeedableRng;
