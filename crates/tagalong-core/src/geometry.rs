@@ -310,39 +310,7 @@ pub fn floor_exact(x: f64) -> f64 {
 mod tests {
     #[test]
     fn floor_exact_is_floor_bit_for_bit() {
-        let mut v = vec![
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.0,
-            -1.0,
-            -1e-300,
-            1e-300,
-            4_503_599_627_370_495.5,
-            -4_503_599_627_370_495.5,
-            4_503_599_627_370_496.0,
-            -4_503_599_627_370_496.0,
-            9.3e18,
-            -9.3e18,
-            1e300,
-            -1e300,
-            f64::MIN_POSITIVE,
-            -f64::MIN_POSITIVE,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            -f64::NAN,
-        ];
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        for _ in 0..200_000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            v.push(f64::from_bits(s));
-            v.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
-            v.push(((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0);
-        }
+        let v = crate::test_rng::awkward_f64s(200_000);
         for x in v {
             let (a, b) = (floor_exact(x), x.floor());
             assert!(

@@ -59,3 +59,43 @@ pub fn random_cells(
         set(ix, iy);
     }
 }
+
+/// Floats that break rounding code: signed zeros, halves, the edges of exact integer
+/// arithmetic (2⁵²), values past `i64`'s range, tiny and huge magnitudes, infinities and NaN,
+/// then `n` random bit patterns, `n` fractions in [−4096, 4096) and `n` in [−1.5, 1.5).
+pub fn awkward_f64s(n: usize) -> Vec<f64> {
+    let mut v = vec![
+        0.0,
+        -0.0,
+        0.5,
+        -0.5,
+        1.0,
+        -1.0,
+        -1e-300,
+        1e-300,
+        4_503_599_627_370_495.5,
+        -4_503_599_627_370_495.5,
+        4_503_599_627_370_496.0,
+        -4_503_599_627_370_496.0,
+        9.3e18,
+        -9.3e18,
+        1e300,
+        -1e300,
+        f64::MIN_POSITIVE,
+        -f64::MIN_POSITIVE,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        -f64::NAN,
+    ];
+    let mut s = 0x9e37_79b9_7f4a_7c15u64;
+    for _ in 0..n {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        v.push(f64::from_bits(s));
+        v.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
+        v.push(((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 3.0);
+    }
+    v
+}

@@ -364,33 +364,7 @@ mod tests {
 
     #[test]
     fn integer_floor_is_floor() {
-        let mut v = vec![
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.0,
-            -1.0,
-            -1e-300,
-            1e-300,
-            4_503_599_627_370_495.5,
-            -4_503_599_627_370_495.5,
-            4_503_599_627_370_496.0,
-            1e300,
-            -1e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-        ];
-        let mut s = 0x9e37_79b9_7f4a_7c15u64;
-        for _ in 0..100_000 {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let x = f64::from_bits(s);
-            v.push(x);
-            v.push((s >> 11) as f64 / (1u64 << 40) as f64 - 4096.0);
-        }
+        let v = tagalong_core::test_rng::awkward_f64s(100_000);
         for x in v {
             if x.abs() < 4_503_599_627_370_496.0 {
                 assert_eq!(floor_i64(x) as f64, x.floor(), "{x:e}");
