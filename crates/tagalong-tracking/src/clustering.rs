@@ -338,11 +338,7 @@ fn near_occupied(grid: &OccupancyGrid, p: Point2, dilation: usize) -> bool {
         c.iy.saturating_sub(dilation),
         c.iy.saturating_add(dilation).min(h - 1),
     );
-    (y0..=y1).any(|iy| {
-        grid.cells[iy * w + x0..=iy * w + x1]
-            .iter()
-            .any(|&cell| cell == OccupancyState::Occupied)
-    })
+    (y0..=y1).any(|iy| grid.cells[iy * w + x0..=iy * w + x1].contains(&OccupancyState::Occupied))
 }
 
 /// Distance from `p` to the centre of the nearest occupied cell, searched up to `radius` m

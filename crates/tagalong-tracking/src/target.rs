@@ -1316,6 +1316,7 @@ mod tests {
         let mut next = tagalong_core::test_rng::xorshift_below(13);
         let mut memo = SimilarityMemo::default();
         let (mut gallery, mut id) = (Gallery::default(), 0u64);
+        let mut distractors = Gallery::default();
         let mut window: VecDeque<Vec<f32>> = VecDeque::new();
         let mut restarts = 0;
         for frame in 0..1_500 {
@@ -1334,6 +1335,11 @@ mod tests {
                 id += 1;
                 gallery.push(&observe(&mut rng, &people[0]), id, 100);
             }
+            // The distractors: a second gallery whose ids interleave with the first's.
+            if next(4) == 0 {
+                id += 1;
+                distractors.push(&observe(&mut rng, &people[1 + who % 2]), id, 20);
+            }
             let cands: Vec<&[f32]> = window.iter().map(|v| v.as_slice()).collect();
             let k = [1, 5, 10, 1000][frame % 4];
             let want = appearance_score(&cands, gallery.slices(), k);
@@ -1343,6 +1349,13 @@ mod tests {
                 got.map(f64::to_bits),
                 want.map(f64::to_bits),
                 "frame {frame}"
+            );
+            let want = appearance_score(&cands, distractors.slices(), k);
+            let got = memo.score(&cands, &distractors, k);
+            assert_eq!(
+                got.map(f64::to_bits),
+                want.map(f64::to_bits),
+                "frame {frame}, distractors"
             );
             restarts += usize::from(memo.pairs.len() < before);
         }
