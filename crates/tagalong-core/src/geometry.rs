@@ -286,15 +286,27 @@ pub fn point_segment_distance(p: Point2, a: Point2, b: Point2) -> (f64, f64) {
     ((a + ab * t).distance(p), t)
 }
 
+/// `x.floor()` as an integer, for finite `|x| < 2⁵²` (the caller checks; outside that the
+/// value is unspecified but no panic): truncation toward zero is exact there and one step
+/// down for a negative fraction is the floor. No libm call, which `f64::floor` is on an
+/// x86-64 target without SSE4.1.
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if t as f64 > x {
+        t.wrapping_sub(1)
+    } else {
+        t
+    }
+}
+
 /// `x.floor()`, bit for bit (signed zeros, NaN and infinities included), without the libm
-/// call that `f64::floor` is on an x86-64 target without SSE4.1: below 2⁵² in magnitude the
-/// truncation toward zero is exact and one step down for a negative fraction is the floor;
-/// larger magnitudes (already integers), NaN and infinities take `f64::floor`.
+/// call: [`floor_i64`] below 2⁵² in magnitude; larger magnitudes (already integers), NaN and
+/// infinities take `f64::floor`.
 #[inline]
 pub fn floor_exact(x: f64) -> f64 {
     if x.abs() < 4_503_599_627_370_496.0 {
-        let t = x as i64;
-        let r = if t as f64 > x { t - 1 } else { t } as f64;
+        let r = floor_i64(x) as f64;
         // The integer path gives +0 for x in [−0, 1); floor keeps the sign of a zero.
         if r == 0.0 {
             0.0f64.copysign(x)
@@ -308,8 +320,11 @@ pub fn floor_exact(x: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
     #[test]
-    fn floor_exact_is_floor_bit_for_bit() {
+    fn floor_exact_and_floor_i64_are_floor_bit_for_bit() {
         let v = crate::test_rng::awkward_f64s(200_000);
         for x in v {
             let (a, b) = (floor_exact(x), x.floor());
@@ -317,11 +332,11 @@ mod tests {
                 a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
                 "{x:e}: {a:e} vs {b:e}"
             );
+            if x.abs() < 4_503_599_627_370_496.0 {
+                assert_eq!(floor_i64(x) as f64, b, "{x:e}");
+            }
         }
     }
-
-    use super::*;
-    use proptest::prelude::*;
 
     #[test]
     fn wrap_angle_stays_in_half_open_interval() {

@@ -258,6 +258,18 @@ fn locate_cell(
     (ix < width && iy < height).then_some(CellIndex { ix, iy })
 }
 
+/// [`locate_cell`] along one axis, for an axis-aligned grid: the index of the cell at
+/// `offset` metres from the corner when it is finite, non-negative and below `n` cells, so
+/// that `locate_cell` gives `(axis_cell(x), axis_cell(y))` whenever both are `Some` (kept
+/// beside it rather than under it: `locate_cell`'s single test is the cheaper hot path).
+#[inline]
+fn axis_cell(offset: f64, resolution: f64, n: usize) -> Option<usize> {
+    let f = offset / resolution;
+    (f.is_finite() && f >= 0.0)
+        .then_some(f as usize)
+        .filter(|&i| i < n)
+}
+
 /// Parameter along `dir` (grid units) where a ray from (gx, gy) enters [0,w)×[0,h).
 fn enter_box(gx: f64, gy: f64, dir: Point2, w: f64, h: f64) -> Option<f64> {
     let mut t0: f64 = 0.0;
@@ -427,6 +439,22 @@ impl DistanceField {
     pub fn distance_at(&self, p: Point2) -> Option<f64> {
         let c = locate_cell(self.origin, self.resolution, self.width, self.height, p)?;
         Some(self.distances[c.iy * self.width + c.ix] as f64)
+    }
+
+    /// For an axis-aligned field (`origin.theta == 0`): the column [`Self::distance_at`]
+    /// reads for every point with map-frame x `x` (`None`: off the field, or a rotated
+    /// field, whose column depends on y too).
+    pub fn column_of(&self, x: f64) -> Option<usize> {
+        (self.origin.theta == 0.0)
+            .then(|| axis_cell(x - self.origin.x, self.resolution, self.width))
+            .flatten()
+    }
+
+    /// [`Self::column_of`]'s row counterpart, for map-frame y `y`.
+    pub fn row_of(&self, y: f64) -> Option<usize> {
+        (self.origin.theta == 0.0)
+            .then(|| axis_cell(y - self.origin.y, self.resolution, self.height))
+            .flatten()
     }
 }
 

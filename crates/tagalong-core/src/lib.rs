@@ -21,7 +21,7 @@ pub mod time;
 pub mod topo;
 
 pub use command::{Twist, VelocityLimits};
-pub use geometry::{floor_exact, point_segment_distance, wrap_angle, Point2, Pose2};
+pub use geometry::{floor_exact, floor_i64, point_segment_distance, wrap_angle, Point2, Pose2};
 pub use grid::{
     CellIndex, DistanceField, OccupancyGrid, OccupancyState, GRID_RESOLUTION_RANGE_M,
     MAX_GRID_CELLS, MAX_MAP_COORDINATE_M,

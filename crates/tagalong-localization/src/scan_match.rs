@@ -243,11 +243,11 @@ impl ScanMatcher {
     }
 
     /// The correlative score of a pose: Σ exp(-r²/2σ²) over every `stride`-th point,
-    /// σ = the search step; `None` as soon as the points left cannot bring the score times
-    /// `prior` above `best` (each term is at most 1, so the sum can rise by at most the
-    /// number of points left; the bound carries a 2⁻³⁰ relative margin, far above the
+    /// σ = the search step; −∞ as soon as the points left cannot bring the score times
+    /// `prior` (> 0) above `best` (each term is at most 1, so the sum can rise by at most
+    /// the number of points left; the bound carries a 2⁻³⁰ relative margin, far above the
     /// rounding of 2²⁰ additions, so a pose given up on could not have beaten `best`).
-    /// `best = −∞` (or NaN) never gives up.
+    /// `best = −∞` never gives up.
     fn correlative_score(
         &self,
         map_from_base: Frame,
@@ -255,7 +255,7 @@ impl ScanMatcher {
         stride: usize,
         prior: f64,
         best: f64,
-    ) -> Option<f64> {
+    ) -> f64 {
         let s2 = 2.0 * self.cfg.step_xy.max(1e-3).powi(2);
         let n = ends_in_base.len().div_ceil(stride);
         let give_up = best.is_finite() && n < 1 << 20;
@@ -266,10 +266,10 @@ impl ScanMatcher {
             sum += (-(r * r) / s2).exp();
             let left = (n - 1 - k) as f64;
             if give_up && ((sum + left) * margin) * prior <= best {
-                return None;
+                return f64::NEG_INFINITY;
             }
         }
-        Some(sum)
+        sum
     }
 
     /// Refine `initial` (map_from_base) against the map with the beam end points
@@ -298,7 +298,7 @@ impl ScanMatcher {
             1.0,
             f64::NEG_INFINITY,
         );
-        let mut best = (whole.unwrap_or(f64::NAN), initial);
+        let mut best = (whole, initial);
         let nxy = steps(cfg.window_xy, cfg.step_xy);
         let nth = steps(cfg.window_theta, cfg.step_theta);
         let prior = |ix: i64, iy: i64, it: i64| {
@@ -318,13 +318,14 @@ impl ScanMatcher {
                         wrap_angle(initial.theta + it as f64 * cfg.step_theta),
                     );
                     let w = prior(ix, iy, it);
-                    let floor = if self.give_up_early { best.0 } else { f64::NAN };
-                    let Some(sum) =
-                        self.correlative_score(Frame::of(pose), ends_in_base, stride, w, floor)
-                    else {
-                        continue;
+                    let floor = if self.give_up_early {
+                        best.0
+                    } else {
+                        f64::NEG_INFINITY
                     };
-                    let s = sum * w;
+                    // A pose given up on scores −∞ · w = −∞: never above the best.
+                    let s =
+                        self.correlative_score(Frame::of(pose), ends_in_base, stride, w, floor) * w;
                     if s > best.0 {
                         best = (s, pose);
                     }
@@ -659,13 +660,11 @@ mod tests {
                 }
                 // How often the bound bites (the search over the window, at the initial pose).
                 let stride = pts.len().div_ceil(m.cfg.correlative_points.max(1)).max(1);
-                let all = m
-                    .correlative_score(Frame::of(init), &pts, stride, 1.0, f64::NEG_INFINITY)
-                    .unwrap();
+                let all =
+                    m.correlative_score(Frame::of(init), &pts, stride, 1.0, f64::NEG_INFINITY);
                 let off = Pose2::new(init.x + 0.1, init.y - 0.1, init.theta + 0.026);
-                given_up += m
-                    .correlative_score(Frame::of(off), &pts, stride, 0.9, all)
-                    .is_none() as usize;
+                given_up += (m.correlative_score(Frame::of(off), &pts, stride, 0.9, all)
+                    == f64::NEG_INFINITY) as usize;
             }
         }
         assert!(given_up > 0, "the bound never gave up on a pose");

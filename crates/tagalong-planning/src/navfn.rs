@@ -194,23 +194,13 @@ impl NavField {
             if field.origin.theta == 0.0 && field.distances.len() == field.width * field.height {
                 // `field.distance_at(centre(ix, iy))` for an unrotated field: its cell column
                 // depends on the centre's x alone and its row on y alone, so each is found
-                // once per column and row, by `distance_at`'s own arithmetic (`centre`'s
-                // coordinates are `centres_x` / `centres_y`, the same terms).
-                let cell = |v: f64, o: f64, n: usize| {
-                    let f = (v - o) / field.resolution;
-                    // `locate_cell`: finite, non-negative, below the side.
-                    (f.is_finite() && f >= 0.0)
-                        .then_some(f as usize)
-                        .filter(|&c| c < n)
-                };
+                // once per column and row (`centre`'s coordinates are `centres_x` /
+                // `centres_y`, the same terms).
                 self.field_cols.clear();
-                self.field_cols.extend(
-                    self.centres_x
-                        .iter()
-                        .map(|&x| cell(x, field.origin.x, field.width)),
-                );
+                self.field_cols
+                    .extend(self.centres_x.iter().map(|&x| field.column_of(x)));
                 for iy in 0..ny {
-                    let Some(row) = cell(self.centres_y[iy], field.origin.y, field.height) else {
+                    let Some(row) = field.row_of(self.centres_y[iy]) else {
                         continue;
                     };
                     let distances = &field.distances[row * field.width..(row + 1) * field.width];

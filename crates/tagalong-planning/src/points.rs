@@ -6,15 +6,16 @@ use tagalong_core::{
 };
 
 /// Points bucketed into a square grid of `cell` metres centred on the robot (CSR layout:
-/// bucket `b` holds `items[starts[b]..starts[b + 1]]`). All buffers are reused across cycles.
+/// bucket `b` holds the points `(xs[i], ys[i])` for `i` in `starts[b]..starts[b + 1]`). All
+/// buffers are reused across cycles.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct PointBuckets {
     corner: Point2,
     cell: f64,
     n: usize,
     starts: Vec<u32>,
-    items: Vec<Point2>,
-    /// `items`' coordinates as two columns (the nearest-point search's layout).
+    /// The kept points' coordinates, bucket by bucket, as two columns (the nearest-point
+    /// search's layout).
     xs: Vec<f64>,
     ys: Vec<f64>,
     kept: Vec<(u32, Point2)>,
@@ -40,7 +41,8 @@ impl PointBuckets {
     /// can reach don't matter) and bucket them.
     pub(crate) fn rebuild(&mut self, points: &[Point2], center: Point2, radius: f64, cell: f64) {
         self.kept.clear();
-        self.items.clear();
+        self.xs.clear();
+        self.ys.clear();
         self.starts.clear();
         let radius = if radius.is_finite() {
             radius.max(0.0)
@@ -77,18 +79,16 @@ impl PointBuckets {
         for i in 0..n * n {
             self.starts[i + 1] += self.starts[i];
         }
-        self.items.resize(self.kept.len(), Point2::ZERO);
+        self.xs.resize(self.kept.len(), 0.0);
+        self.ys.resize(self.kept.len(), 0.0);
         self.fill.clear();
         self.fill.extend_from_slice(&self.starts[..n * n]);
         for &(b, p) in &self.kept {
             let slot = &mut self.fill[b as usize];
-            self.items[*slot as usize] = p;
+            self.xs[*slot as usize] = p.x;
+            self.ys[*slot as usize] = p.y;
             *slot += 1;
         }
-        self.xs.clear();
-        self.ys.clear();
-        self.xs.extend(self.items.iter().map(|q| q.x));
-        self.ys.extend(self.items.iter().map(|q| q.y));
         self.rebuild_field(radius);
     }
 
@@ -110,8 +110,8 @@ impl PointBuckets {
         grid.resolution = FIELD_RES;
         grid.cells.clear();
         grid.cells.resize(side * side, OccupancyState::Free);
-        for p in &self.items {
-            if let Some(c) = grid.cell_of(*p) {
+        for p in self.points() {
+            if let Some(c) = grid.cell_of(p) {
                 grid.set(CellIndex { ix: c.ix, iy: c.iy }, OccupancyState::Occupied);
             }
         }
@@ -149,7 +149,15 @@ impl PointBuckets {
 
     /// Number of points kept by the last rebuild.
     pub(crate) fn len(&self) -> usize {
-        self.items.len()
+        self.xs.len()
+    }
+
+    /// The points kept by the last rebuild, bucket by bucket.
+    fn points(&self) -> impl Iterator<Item = Point2> + '_ {
+        self.xs
+            .iter()
+            .zip(&self.ys)
+            .map(|(&x, &y)| Point2::new(x, y))
     }
 
     /// Distance (m) from `p` to the nearest kept point, capped at `cap` (points farther than
@@ -162,7 +170,7 @@ impl PointBuckets {
     /// `p`: the same value whenever the nearest point is within `search` (or none is within
     /// `cap`), e.g. with `search` = an estimate + [`FIELD_ERR`].
     pub(crate) fn nearest_distance_searching(&self, p: Point2, cap: f64, search: f64) -> f64 {
-        if self.items.is_empty() || !p.is_finite() {
+        if self.xs.is_empty() || !p.is_finite() {
             return cap;
         }
         let reach = search.min(cap);
@@ -190,17 +198,17 @@ impl PointBuckets {
             let (xs, ys) = (&self.xs[a..b], &self.ys[a..b]);
             let (qx, qy) = (xs.chunks_exact(4), ys.chunks_exact(4));
             let (rx, ry) = (qx.remainder(), qy.remainder());
+            let take = |best: &mut f64, x: f64, y: f64| {
+                let d2 = Point2::new(x - p.x, y - p.y).norm_squared();
+                *best = if d2 < *best { d2 } else { *best };
+            };
             for (cx, cy) in qx.zip(qy) {
                 for k in 0..4 {
-                    let (dx, dy) = (cx[k] - p.x, cy[k] - p.y);
-                    let d2 = dx * dx + dy * dy;
-                    best[k] = if d2 < best[k] { d2 } else { best[k] };
+                    take(&mut best[k], cx[k], cy[k]);
                 }
             }
             for (k, (&x, &y)) in rx.iter().zip(ry).enumerate() {
-                let (dx, dy) = (x - p.x, y - p.y);
-                let d2 = dx * dx + dy * dy;
-                best[k] = if d2 < best[k] { d2 } else { best[k] };
+                take(&mut best[k], x, y);
             }
         }
         let [a, b, c, d] = best;
@@ -275,9 +283,8 @@ mod tests {
                 };
                 let cap = [0.750001, 0.3, 2.0, 0.45][case % 4];
                 let brute = b
-                    .items
-                    .iter()
-                    .map(|i| (*i - q).norm_squared())
+                    .points()
+                    .map(|i| (i - q).norm_squared())
                     .fold(cap * cap, |m, d2| if d2 < m { d2 } else { m })
                     .sqrt();
                 let full = b.nearest_distance(q, cap);

@@ -304,8 +304,7 @@ impl SafetySupervisor {
         for q in obstacles_in_map.iter().filter(|q| q.is_finite()) {
             let now = start.distance(*q) - r;
             for pose in trajectory {
-                let d = pose.translation() - *q;
-                let d2 = d.x * d.x + d.y * d.y;
+                let d2 = (pose.translation() - *q).norm_squared();
                 if d2 > far2 {
                     continue;
                 }

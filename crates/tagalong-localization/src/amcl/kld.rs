@@ -5,7 +5,7 @@
 use super::Particle;
 use std::collections::{HashMap, HashSet};
 use std::hash::{BuildHasherDefault, Hasher};
-use tagalong_core::{wrap_angle, Pose2};
+use tagalong_core::{floor_i64, wrap_angle, Pose2};
 
 /// A bin's integer coordinates `(ix, iy, iθ)`.
 pub(crate) type BinKey = (i64, i64, i64);
@@ -43,19 +43,13 @@ impl BinSpec {
     }
 }
 
-/// `v.floor().clamp(-MAX_BIN, MAX_BIN) as i64`, with an integer floor where `|v| < MAX_BIN`
-/// (the software `floor` of a target without SSE4.1 is a function call). There the
-/// truncation is exact and one step down for a negative fraction is the floor, which the
-/// clamp leaves alone; NaN, infinities and the rest take the original expression.
+/// `v.floor().clamp(-MAX_BIN, MAX_BIN) as i64`, with the integer floor ([`floor_i64`], no
+/// libm call) where `|v| < MAX_BIN` (< 2⁵², where it is exact and the clamp changes
+/// nothing); NaN, infinities and the rest take the original expression.
 #[inline]
 fn floor_bin(v: f64) -> i64 {
     if v.abs() < MAX_BIN {
-        let t = v as i64;
-        if (t as f64) > v {
-            t - 1
-        } else {
-            t
-        }
+        floor_i64(v)
     } else {
         v.floor().clamp(-MAX_BIN, MAX_BIN) as i64
     }

@@ -6,7 +6,7 @@ use super::{
 };
 use crate::plan::PlannerInput;
 use serde::{Deserialize, Serialize};
-use tagalong_core::{Point2, Pose2};
+use tagalong_core::{floor_i64, Point2, Pose2};
 
 /// Static-map clearance from the distance field. Raw cost ∈ [0, 1] as for scan points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -208,18 +208,6 @@ impl Bound {
     }
 }
 
-/// `x.floor()` as an integer for finite |x| < 2⁵², without the libm call (`floor` is not
-/// inlined without SSE4.1).
-#[inline]
-fn floor_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if t as f64 > x {
-        t - 1
-    } else {
-        t
-    }
-}
-
 impl StaticMapClearance {
     pub fn new(cfg: StaticMapClearanceConfig) -> Self {
         Self {
@@ -360,16 +348,6 @@ mod tests {
         let input = input(start, &goal, &[], field, &[]);
         let mut critic = StaticMapClearance::new(StaticMapClearanceConfig::default());
         score(&mut critic, &input, &cycle(start, AHEAD), twist)
-    }
-
-    #[test]
-    fn integer_floor_is_floor() {
-        let v = tagalong_core::test_rng::awkward_f64s(100_000);
-        for x in v {
-            if x.abs() < 4_503_599_627_370_496.0 {
-                assert_eq!(floor_i64(x) as f64, x.floor(), "{x:e}");
-            }
-        }
     }
 
     #[test]
