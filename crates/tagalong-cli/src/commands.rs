@@ -150,6 +150,13 @@ pub fn run_options(a: &SimArgs) -> Result<RunOptions> {
         .transpose()?;
     opts.trace_candidates = a.trace_candidates;
     opts.simulated_operator = a.serve.operator == crate::serve_args::OperatorArg::Sim;
+    if let Some(t) = a.serve.tag_at {
+        if !opts.simulated_operator {
+            bail!("--tag-at: with --operator none nobody tags in the simulator");
+        }
+        opts.first_tag_s =
+            crate::checks::finite_in("--tag-at", t, 0.0, crate::checks::MAX_DURATION_S, false)?;
+    }
     Ok(opts)
 }
 
@@ -196,9 +203,9 @@ fn run_title(run: &RunOutput) -> String {
 }
 
 pub fn sim(a: &SimArgs) -> Result<()> {
+    let opts = run_options(a)?;
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
-    let opts = run_options(a)?;
     if opts.driver == Driver::Truth {
         eprintln!(
             "note: the robot is driven by a placeholder that follows the TRUE target; the stack \

@@ -2,7 +2,6 @@
 //! back, its /cmd_vel compared) and `tagalong sim --ros` (the simulator on the wire).
 
 use crate::commands::{load_scenario, load_stack_config, run_options, write_run, SimArgs};
-use crate::serve_args::OperatorArg;
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -268,12 +267,11 @@ pub fn sim_ros(a: &SimArgs) -> Result<()> {
     if a.serve.serve.is_some() {
         bail!("--ros and --serve: the dashboard is not wired to the simulator on the wire");
     }
+    let opts = run_options(a)?;
     crate::checks::prepare_out_dir("--out", &a.out)?;
     // 0: as fast as the node answers (lockstep keeps the run the same).
     let rate = crate::checks::finite_in("--rate", a.serve.rate_or_real_time(), 0.0, 1000.0, false)?;
     let scenario = load_scenario(&a.scenario)?;
-    let mut opts = run_options(a)?;
-    opts.simulated_operator = a.serve.operator == OperatorArg::Sim;
     let world = scenario
         .resolve_world()
         .map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -26,6 +26,10 @@ pub struct ServeArgs {
     /// (`none`: tag it from the dashboard, or over the wire with --ros).
     #[arg(long, value_enum, default_value = "sim")]
     pub operator: OperatorArg,
+    /// The simulated operator's first tag no earlier than this, sim s (default 0: at the
+    /// first camera frame that shows the target).
+    #[arg(long, value_name = "S")]
+    pub tag_at: Option<f64>,
 }
 
 impl Default for ServeArgs {
@@ -35,6 +39,7 @@ impl Default for ServeArgs {
             rate: None,
             token: None,
             operator: OperatorArg::Sim,
+            tag_at: None,
         }
     }
 }

@@ -6,7 +6,7 @@
 
 use crate::commands::{load_scenario, run_options, write_run, SimArgs};
 use crate::page_commands;
-use crate::serve_args::{OperatorArg, ServeArgs};
+use crate::serve_args::ServeArgs;
 use anyhow::{bail, Context, Result};
 use std::time::{Duration, Instant};
 use tagalong_dashboard::snapshot::SimView;
@@ -211,10 +211,9 @@ pub fn sim_serve(a: &SimArgs) -> Result<()> {
     if !(rate.is_finite() && rate > 0.0 && rate <= 100.0) {
         bail!("--rate {rate}: must be a number in (0, 100]");
     }
+    let opts = run_options(a)?;
     crate::checks::prepare_out_dir("--out", &a.out)?;
     let scenario = load_scenario(&a.scenario)?;
-    let mut opts = run_options(a)?;
-    opts.simulated_operator = s.operator == OperatorArg::Sim;
     let world = scenario
         .resolve_world()
         .map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -263,6 +263,21 @@ fn sim_refuses_the_flags_its_mode_would_ignore() {
         e.contains("--rate") && e.contains("--serve") && e.contains("--ros"),
         "{e}"
     );
+    let e = fails(&[
+        "sim",
+        "--operator",
+        "none",
+        "--tag-at",
+        "3",
+        "--out",
+        "unused",
+    ]);
+    assert!(
+        e.contains("--tag-at") && e.contains("--operator none"),
+        "{e}"
+    );
+    let e = fails(&["sim", "--tag-at", "NaN", "--out", "unused"]);
+    assert!(e.contains("--tag-at") && e.contains("finite"), "{e}");
     let e = fails(&["sim", "--token", "T", "--out", "unused"]);
     assert!(e.contains("--token") && e.contains("--serve"), "{e}");
     let e = fails(&["sim", "--ros", "--token", "T", "--out", "unused"]);

@@ -48,6 +48,9 @@ pub struct RunOptions {
     /// `operator_retags`). False leaves tagging to someone else: a person at a dashboard,
     /// through [`run_scenario_observed`]'s observer. Default true.
     pub simulated_operator: bool,
+    /// The simulated operator's first tag comes no earlier than this, sim s (as an operator
+    /// on the wire who clicks a few seconds in: the robot stands until then). Default 0.
+    pub first_tag_s: f64,
 }
 
 impl RunOptions {
@@ -66,6 +69,7 @@ impl RunOptions {
             operator_retags: true,
             trace_candidates: false,
             simulated_operator: true,
+            first_tag_s: 0.0,
         }
     }
 }
@@ -445,7 +449,8 @@ fn run_loop<B: Brain>(
             && last_frame
                 .as_ref()
                 .is_some_and(|(_, ct)| ct.detection_person.contains(&Some(truth.target_id)));
-        if opts.simulated_operator && (!tagged || retag_due) {
+        let first_tag_due = !tagged && now.secs() >= opts.first_tag_s;
+        if opts.simulated_operator && (first_tag_due || retag_due) {
             if let Some((frame, ct)) = &last_frame {
                 if let Some((u, v)) = target_click(frame, ct, truth.target_id) {
                     let ok = stack.on_input(Input::TagAtPixel { u, v }).is_ok();

@@ -73,3 +73,23 @@ fn finish_ends_the_run_and_inputs_act_on_the_stack() {
         .iter()
         .all(|(_, s)| *s == tagalong_planning::SafetyState::OperatorStop));
 }
+
+#[test]
+fn the_first_tag_waits_for_first_tag_s() {
+    let scenario = Scenario::builtin("paper-6").expect("built-in");
+    let mut o = opts(6.0);
+    o.first_tag_s = 3.0;
+    let mut states = Vec::new();
+    run_scenario_observed(&scenario, &o, &mut |_| {}, &mut |v| {
+        states.push((v.tick.stamp.secs(), v.tick.target.state));
+        LoopControl::Continue
+    })
+    .expect("runs");
+    let first = states
+        .iter()
+        .find(|(_, s)| *s != TargetState::Untagged)
+        .map(|(t, _)| *t)
+        .expect("tagged within the run");
+    // Tagged at the first tick at or after 3 s (the click acts on the next tick).
+    assert!((3.0..3.35).contains(&first), "first held at {first} s");
+}

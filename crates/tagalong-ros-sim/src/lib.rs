@@ -117,8 +117,8 @@ impl WireBrain {
         let wire = Wire::new(opts.domain_id)?;
         let out = Out {
             scan: wire.writer(topics::SCAN, Qos::SensorData)?,
-            odom: wire.writer(topics::ODOM, Qos::SensorData)?,
-            imu: wire.writer(topics::IMU, Qos::SensorData)?,
+            odom: wire.writer(topics::ODOM, Qos::SensorStream)?,
+            imu: wire.writer(topics::IMU, Qos::SensorStream)?,
             camera_info: wire.writer(topics::CAMERA_INFO, Qos::SensorData)?,
             person_detections: wire.writer(topics::PERSON_DETECTIONS, Qos::SensorData)?,
             clock: wire.writer(topics::CLOCK, Qos::SensorData)?,

@@ -247,8 +247,8 @@ impl Readers {
         Ok(Self {
             scan: wire.reader(topics::SCAN, Qos::SensorData)?,
             points: wire.reader(topics::POINTS, Qos::SensorData)?,
-            odom: wire.reader(topics::ODOM, Qos::SensorData)?,
-            imu: wire.reader(topics::IMU, Qos::SensorData)?,
+            odom: wire.reader(topics::ODOM, Qos::SensorStream)?,
+            imu: wire.reader(topics::IMU, Qos::SensorStream)?,
             camera_info: wire.reader(topics::CAMERA_INFO, Qos::SensorData)?,
             detections: match camera {
                 false => Some(wire.reader(topics::DETECTIONS, Qos::SensorData)?),

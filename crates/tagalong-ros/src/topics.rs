@@ -47,6 +47,12 @@ pub const SIM_TARGET_TRUTH: &str = "/sim/target_truth";
 pub enum Qos {
     /// `rclcpp::SensorDataQoS`: best effort, volatile, keep last 5.
     SensorData,
+    /// A high-rate sensor stream (`/odom`, `/imu/data`): `SensorData` with keep last 100.
+    /// History depth is local to each endpoint (not matched between them), so this still
+    /// matches any sensor-data publisher; it keeps a burst whole (a tick's worth of 100 Hz
+    /// IMU messages from a lockstep simulator, or a reader that was busy ticking) where keep
+    /// last 5 dropped all but its last 5, and with them a third of the IMU.
+    SensorStream,
     /// The default: reliable, volatile, keep last 10.
     Default,
     /// A latched topic (`/map`): reliable, transient local, keep last 1.
@@ -64,6 +70,10 @@ impl Qos {
                 .reliability(Reliability::BestEffort)
                 .durability(Durability::Volatile)
                 .history(History::KeepLast { depth: 5 }),
+            Qos::SensorStream => b
+                .reliability(Reliability::BestEffort)
+                .durability(Durability::Volatile)
+                .history(History::KeepLast { depth: 100 }),
             Qos::Default => b
                 .reliability(reliable)
                 .durability(Durability::Volatile)

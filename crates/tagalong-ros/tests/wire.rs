@@ -268,3 +268,48 @@ fn camera_images_over_dds_come_back_as_detections_with_their_stamps() {
         },
     );
 }
+
+/// A lockstep simulator sends a control period's IMU messages (ten at 100 Hz) at once, and a
+/// reader busy ticking takes them late: the high-rate streams' QoS keeps such a burst whole
+/// (keep last 5 kept its last 5 and lost a third of the IMU over a run).
+#[test]
+fn a_burst_of_imu_messages_arrives_whole() {
+    in_network_namespace("a_burst_of_imu_messages_arrives_whole", || {
+        let tx = Wire::new(44).unwrap();
+        let rx = Wire::new(44).unwrap();
+        let imu = tx.writer::<Imu>(topics::IMU, Qos::SensorStream).unwrap();
+        let mut reader = rx.reader::<Imu>(topics::IMU, Qos::SensorStream).unwrap();
+        let t0 = Instant::now();
+        while imu.matched() == 0 {
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "the reader never matched"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // Discovery done both ways before the burst (best effort keeps nothing for a reader
+        // the writer does not know yet).
+        std::thread::sleep(Duration::from_millis(500));
+        const BURST: usize = 40;
+        for k in 0..BURST {
+            let sample = tagalong_core::ImuSample {
+                stamp: Stamp::from_secs(1.0 + 0.01 * k as f64),
+                yaw_rate: 0.1,
+                accel_x: 0.0,
+            };
+            imu.write(convert::imu_msg(&sample)).unwrap();
+        }
+        // Taken only after the whole burst is in (a reader busy elsewhere meanwhile).
+        std::thread::sleep(Duration::from_millis(500));
+        let got = reader.take();
+        let stamps: Vec<f64> = got
+            .iter()
+            .map(|m| m.header.stamp.sec as f64 + 1e-9 * m.header.stamp.nanosec as f64)
+            .collect();
+        assert_eq!(got.len(), BURST, "{stamps:?}");
+        assert!(
+            stamps.windows(2).all(|w| w[0] < w[1]),
+            "out of order: {stamps:?}"
+        );
+    });
+}
