@@ -226,7 +226,12 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
             .collect();
         let gt: Vec<(u64, Point2)> = (0..truth.people.len())
             .filter(|&i| beams[i] >= 3)
-            .map(|i| (truth.people[i].id as u64, truth.people[i].position))
+            .map(|i| {
+                (
+                    tagalong_harness::closed_loop::mot_id(&truth.people[i]),
+                    truth.people[i].position,
+                )
+            })
             .collect();
         let hyp: Vec<(u64, Point2)> = v.tick.people.iter().map(|p| (p.id, p.position)).collect();
         // A per-frame matching (≤ 0.5 m) for the classes; the counts come from

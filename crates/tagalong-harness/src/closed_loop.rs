@@ -278,6 +278,13 @@ pub fn deliver<B: Brain + ?Sized>(
     frame
 }
 
+/// A person's ground-truth trajectory for the tracking metrics: one per entry into the scene
+/// (a crowd member who strayed and came back out of sight is a new person to any tracker; the
+/// same `id` over both would charge IDF1 for not linking them).
+pub fn mot_id(p: &tagalong_sim_sensors::PersonTruth) -> u64 {
+    (u64::from(p.entries) << 32) | u64::from(p.id)
+}
+
 /// Where the operator clicks to tag `target_id`: the centre of its box in `frame`, if shown.
 pub fn target_click(
     frame: &DetectionFrame,
@@ -516,7 +523,7 @@ fn run_loop<B: Brain>(
             let robot = truth.robot;
             let gt: Vec<(u64, Point2)> = (0..truth.people.len())
                 .filter(|&i| lidar_beams_on(&lidar_cfg, &world.grid, &robot, &truth.people, i) >= 3)
-                .map(|i| (truth.people[i].id as u64, truth.people[i].position))
+                .map(|i| (mot_id(&truth.people[i]), truth.people[i].position))
                 .collect();
             // The tracker's claims of who stands where now: the people it sees, not the
             // coasting memories of people it no longer sees (the ground truth is the people
@@ -593,4 +600,40 @@ fn run_loop<B: Brain>(
         trace,
         timeline_score: score,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mot_id;
+    use tagalong_sim_sensors::PersonTruth;
+
+    #[test]
+    fn each_entry_is_its_own_ground_truth_trajectory() {
+        let first = PersonTruth {
+            id: 7,
+            position: tagalong_core::Point2::ZERO,
+            velocity: tagalong_core::Point2::ZERO,
+            radius: 0.2,
+            height: 1.7,
+            appearance: Vec::new(),
+            is_target: false,
+            entries: 0,
+        };
+        let again = PersonTruth {
+            entries: 1,
+            ..first.clone()
+        };
+        let other = PersonTruth {
+            id: 8,
+            ..first.clone()
+        };
+        // A person who never came back keeps their simulator id.
+        assert_eq!(mot_id(&first), 7);
+        let ids = [mot_id(&first), mot_id(&again), mot_id(&other)];
+        assert!(
+            ids[0] != ids[1] && ids[0] != ids[2] && ids[1] != ids[2],
+            "{ids:?}"
+        );
+        assert_eq!(mot_id(&again) & 0xffff_ffff, 7);
+    }
 }

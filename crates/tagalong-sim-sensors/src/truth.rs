@@ -30,4 +30,10 @@ pub struct PersonTruth {
     pub appearance: Vec<f32>,
     /// Whether this is the tagged target.
     pub is_target: bool,
+    /// Times this person has re-entered the scene: a crowd member who strays beyond the
+    /// respawn radius is put back somewhere out of the robot's sight, under the same `id` (and
+    /// appearance); put back more than 1 m from where they were, that is a new person to any
+    /// tracker (the tracking metrics score each entry as its own trajectory). 0 at the start.
+    #[serde(default)]
+    pub entries: u32,
 }

@@ -11,6 +11,10 @@ use std::collections::VecDeque;
 use tagalong_core::{LaneId, NodeId, OccupancyGrid, Point2, TopoMap};
 use tagalong_sim_sensors::PersonTruth;
 
+/// A respawn farther than this from where the person was makes them a new entry
+/// ([`PersonTruth::entries`]): no one walks it in a simulator step, and no tracker follows it, m.
+const NEW_ENTRY_JUMP_M: f64 = 1.0;
+
 /// Behaviour rates for one kind of person (all per second, durations in s).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Behaviour {
@@ -395,6 +399,11 @@ impl People {
         agent.mode = Mode::Walk;
         agent.turn_back_until = None;
         self.enter_lane(topo, &mut agent, placement.lane, rng);
+        // Placed elsewhere: a new person to any tracker. A placement next to where they were
+        // (a stray beyond the radius put back nearby, out of sight) continues their path.
+        if person.position.distance(placement.position) > NEW_ENTRY_JUMP_M {
+            person.entries += 1;
+        }
         person.position = placement.position;
         person.velocity = topo.lane_direction(placement.lane) * agent.cruise;
         self.agents[index] = agent;

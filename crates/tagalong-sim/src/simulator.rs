@@ -372,6 +372,7 @@ impl Simulator {
             height: s.target.height_m,
             appearance: target_look.clone(),
             is_target: true,
+            entries: 0,
         }];
         for i in 1..=s.crowd.count {
             let look = if i <= s.crowd.lookalikes {
@@ -389,6 +390,7 @@ impl Simulator {
                 height: h0 + (h1 - h0) * rng_spawn.gen::<f64>(),
                 appearance: look,
                 is_target: false,
+                entries: 0,
             });
             let keep_clear = robot_pose.translation();
             let placement = people

@@ -170,3 +170,37 @@ fn the_documented_example_parses_and_runs() {
     }
     assert_eq!(sim.truth().people.len(), 7);
 }
+
+/// A crowd member who strays beyond the respawn radius comes back out of sight under the
+/// same id: `entries` counts the comings-back (a new person to any tracker), changes exactly
+/// when the person jumps, and never for the target.
+#[test]
+fn a_respawn_counts_as_a_new_entry() {
+    let s = Scenario::builtin("paper-11").unwrap();
+    let world = s.resolve_world().unwrap();
+    let mut sim = Simulator::new(&s, world, 3).unwrap();
+    let mut last: Vec<_> = sim.truth().people.clone();
+    let mut jumps = 0;
+    // The robot stands still for 120 s while the crowd walks off and comes back.
+    for _ in 0..(120.0 / s.physics.dt_s) as usize {
+        sim.step(tagalong_core::Twist::STOP);
+        let now = &sim.truth().people;
+        for (before, after) in last.iter().zip(now) {
+            assert_eq!(before.id, after.id);
+            let jumped = before.position.distance(after.position) > 1.0;
+            assert_eq!(
+                after.entries,
+                before.entries + u32::from(jumped),
+                "person {}: entries {} → {}, moved {:.2} m",
+                after.id,
+                before.entries,
+                after.entries,
+                before.position.distance(after.position)
+            );
+            jumps += usize::from(jumped);
+        }
+        last = now.clone();
+    }
+    assert!(jumps > 0, "nobody came back in 120 s");
+    assert!(last.iter().all(|p| !p.is_target || p.entries == 0));
+}

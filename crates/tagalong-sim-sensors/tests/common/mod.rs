@@ -61,6 +61,7 @@ pub fn person(id: u32, x: f64, y: f64) -> PersonTruth {
         height: 1.75,
         appearance,
         is_target: id == 0,
+        entries: 0,
     }
 }
 
