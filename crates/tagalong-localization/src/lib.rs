@@ -14,5 +14,5 @@ pub mod odom_ekf;
 pub mod scan_match;
 
 pub use amcl::{Amcl, AmclConfig, LocalizationEstimate, Particle};
-pub use odom_ekf::{OdomBelief, OdomEkf, OdomEkfConfig, OdomError, OdomFusion};
+pub use odom_ekf::{Fusion, OdomBelief, OdomEkf, OdomEkfConfig, OdomError, OdomFusion};
 pub use scan_match::{ScanMatch, ScanMatchConfig, ScanMatchError, ScanMatcher};

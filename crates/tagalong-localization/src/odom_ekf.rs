@@ -85,6 +85,17 @@ pub struct OdomEkfConfig {
     pub max_speed: f64,
     /// Largest plausible yaw rate, rad/s, for wheel and gyro alike. Default 20.
     pub max_yaw_rate: f64,
+    /// A wheel or IMU message up to this much older than the newest fused one is fused in
+    /// its place, the messages after it fused again ([`OdomFusion`]; `robot_localization`'s
+    /// `smooth_lagged_data` with `history_length`), s. Two drivers' latencies differ (a gyro
+    /// over SPI, the wheels over a serial link 20 ms later), so across the two streams
+    /// messages arrive out of stamp order; older than this they are rejected. Default 0.25.
+    #[serde(default = "default_reorder_window_s")]
+    pub reorder_window_s: f64,
+}
+
+fn default_reorder_window_s() -> f64 {
+    0.25
 }
 
 impl Default for OdomEkfConfig {
@@ -102,6 +113,7 @@ impl Default for OdomEkfConfig {
             initial_variance: 1e-9,
             max_speed: 20.0,
             max_yaw_rate: 20.0,
+            reorder_window_s: default_reorder_window_s(),
         }
     }
 }
@@ -302,15 +314,58 @@ fn debug_assert_psd(p: &StateMatrix) {
 pub const MAX_PREDICT_GAP_S: f64 = 1e6;
 
 /// Orders stamped wheel and IMU messages into the EKF: predict to the message's stamp, then
-/// update. Messages older than the newest fused stamp, or carrying NaN, are rejected and the
-/// belief is unchanged, so a hostile stream can never make the pose jump back.
+/// update. A message older than the newest fused one but within
+/// [`OdomEkfConfig::reorder_window_s`] of it is fused in its place and the later ones fused
+/// again, so the belief is the in-order fusion's, bit for bit; older ones, and messages
+/// carrying NaN, are rejected and the belief is unchanged, so a hostile stream can never
+/// make the pose jump back by more than the window's re-fusion.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OdomFusion {
     ekf: OdomEkf,
+    state: FusionState,
+    /// The messages fused within the reorder window, oldest first, each with the state
+    /// before it.
+    lag: std::collections::VecDeque<Fused>,
+}
+
+/// What [`OdomFusion`] carries from one message to the next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FusionState {
     belief: OdomBelief,
     last_stamp: Option<Stamp>,
     /// The newest wheel message read the wheels at rest.
     at_rest: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum OdomMessage {
+    Wheel(WheelOdometry),
+    Imu(ImuSample),
+}
+
+impl OdomMessage {
+    fn stamp(&self) -> Stamp {
+        match self {
+            OdomMessage::Wheel(m) => m.stamp,
+            OdomMessage::Imu(m) => m.stamp,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Fused {
+    message: OdomMessage,
+    before: FusionState,
+}
+
+/// How [`OdomFusion`] took a message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fusion {
+    /// After every message fused so far.
+    InOrder,
+    /// In its place among the recent ones: the belief at and after `from` changed (wheel
+    /// poses kept at those stamps are to be replaced, [`OdomFusion::wheel_poses_since`]).
+    Refused { from: Stamp },
 }
 
 impl OdomFusion {
@@ -323,46 +378,139 @@ impl OdomFusion {
         let belief = ekf.initial_belief(odom_from_base);
         Self {
             ekf,
-            belief,
-            last_stamp: None,
-            at_rest: false,
+            state: FusionState {
+                belief,
+                last_stamp: None,
+                at_rest: false,
+            },
+            lag: std::collections::VecDeque::new(),
         }
     }
 
     /// Fuse the encoder velocities of a wheel odometry message (its integrated pose is ignored:
     /// the EKF integrates the fused velocities itself).
-    pub fn push_wheel(&mut self, m: &WheelOdometry) -> Result<(), OdomError> {
-        let prior = self.predicted_to(m.stamp)?;
-        self.belief = self.ekf.update_wheel(&prior, m.v, m.omega)?;
-        self.last_stamp = Some(m.stamp);
-        self.at_rest = self.ekf.at_rest(m.v, m.omega);
-        Ok(())
+    pub fn push_wheel(&mut self, m: &WheelOdometry) -> Result<Fusion, OdomError> {
+        self.push(OdomMessage::Wheel(*m))
     }
 
     /// Fuse the gyro yaw rate of an IMU sample (`accel_x` is not used). While the wheels
     /// read zero (see [`OdomEkfConfig::stationary_sigma`]) the gyro's reading is its
     /// bias, and only the time is advanced.
-    pub fn push_imu(&mut self, m: &ImuSample) -> Result<(), OdomError> {
-        let prior = self.predicted_to(m.stamp)?;
-        if self.at_rest {
-            if !m.yaw_rate.is_finite() {
-                return Err(OdomError::NonFinite);
-            }
-            self.belief = prior;
-            self.last_stamp = Some(m.stamp);
-            return Ok(());
+    pub fn push_imu(&mut self, m: &ImuSample) -> Result<Fusion, OdomError> {
+        self.push(OdomMessage::Imu(*m))
+    }
+
+    fn push(&mut self, message: OdomMessage) -> Result<Fusion, OdomError> {
+        let stamp = message.stamp();
+        let late = matches!(self.state.last_stamp, Some(last) if stamp.is_finite() && stamp < last);
+        if !late {
+            let before = self.state;
+            self.state = self.fused(&before, &message)?;
+            self.lag.push_back(Fused { message, before });
+            self.forget_old();
+            return Ok(Fusion::InOrder);
         }
-        self.belief = self.ekf.update_imu(&prior, m.yaw_rate)?;
-        self.last_stamp = Some(m.stamp);
-        Ok(())
+        // Late: fused after the kept messages of its stamp or older, the rest again.
+        let at = self.lag.partition_point(|f| f.message.stamp() <= stamp);
+        let window = self.ekf.cfg.reorder_window_s;
+        let last = self.state.last_stamp.unwrap_or(stamp);
+        let kept = at < self.lag.len()
+            && (at > 0 || self.lag[0].before.last_stamp.is_none_or(|s| s <= stamp));
+        if !(window > 0.0 && last.since(stamp) <= window && kept) {
+            return Err(OdomError::StaleStamp {
+                stamp: stamp.secs(),
+                last: last.secs(),
+            });
+        }
+        let before = self.lag[at].before;
+        let mut state = self.fused(&before, &message)?;
+        let mut redone = Vec::with_capacity(self.lag.len() - at + 1);
+        redone.push(Fused { message, before });
+        for f in self.lag.range(at..) {
+            // Fused before in this order, so fused again (a failure would leave it out).
+            if let Ok(next) = self.fused(&state, &f.message) {
+                redone.push(Fused {
+                    message: f.message,
+                    before: state,
+                });
+                state = next;
+            }
+        }
+        self.lag.truncate(at);
+        self.lag.extend(redone);
+        self.state = state;
+        self.forget_old();
+        Ok(Fusion::Refused { from: stamp })
+    }
+
+    /// `message` fused after `state` (which is left as it was).
+    fn fused(&self, state: &FusionState, message: &OdomMessage) -> Result<FusionState, OdomError> {
+        let prior = self.predicted_from(state, message.stamp())?;
+        let mut next = *state;
+        match message {
+            OdomMessage::Wheel(m) => {
+                next.belief = self.ekf.update_wheel(&prior, m.v, m.omega)?;
+                next.at_rest = self.ekf.at_rest(m.v, m.omega);
+            }
+            OdomMessage::Imu(m) => {
+                if state.at_rest {
+                    if !m.yaw_rate.is_finite() {
+                        return Err(OdomError::NonFinite);
+                    }
+                    next.belief = prior;
+                } else {
+                    next.belief = self.ekf.update_imu(&prior, m.yaw_rate)?;
+                }
+            }
+        }
+        next.last_stamp = Some(message.stamp());
+        Ok(next)
+    }
+
+    /// Keep only the messages within the reorder window of the newest.
+    fn forget_old(&mut self) {
+        let Some(last) = self.state.last_stamp else {
+            return;
+        };
+        let window = self.ekf.cfg.reorder_window_s;
+        // NaN ages (none reach here: stamps are checked) would be forgotten too.
+        let within = |age: f64| age <= window;
+        while self
+            .lag
+            .front()
+            .is_some_and(|f| !within(last.since(f.message.stamp())))
+        {
+            self.lag.pop_front();
+        }
+    }
+
+    /// The fused pose after each wheel message stamped at or after `from` (oldest first):
+    /// what a late message changed, for a history of wheel-time poses.
+    pub fn wheel_poses_since(&self, from: Stamp) -> impl Iterator<Item = (Stamp, Pose2)> + '_ {
+        let n = self.lag.len();
+        (0..n).filter_map(move |i| match self.lag[i].message {
+            OdomMessage::Wheel(m) if m.stamp >= from => {
+                let after = if i + 1 < n {
+                    self.lag[i + 1].before.belief
+                } else {
+                    self.state.belief
+                };
+                Some((m.stamp, after.odom_from_base()))
+            }
+            _ => None,
+        })
     }
 
     fn predicted_to(&self, stamp: Stamp) -> Result<OdomBelief, OdomError> {
+        self.predicted_from(&self.state, stamp)
+    }
+
+    fn predicted_from(&self, state: &FusionState, stamp: Stamp) -> Result<OdomBelief, OdomError> {
         if !stamp.is_finite() {
             return Err(OdomError::NonFinite);
         }
-        match self.last_stamp {
-            None => Ok(self.belief),
+        match state.last_stamp {
+            None => Ok(state.belief),
             Some(last) if stamp < last => Err(OdomError::StaleStamp {
                 stamp: stamp.secs(),
                 last: last.secs(),
@@ -371,23 +519,23 @@ impl OdomFusion {
             // over that bound: beyond it the covariance's dt² terms overflow to inf/NaN.
             Some(last) => Ok(self
                 .ekf
-                .predict(&self.belief, stamp.since(last).min(MAX_PREDICT_GAP_S))),
+                .predict(&state.belief, stamp.since(last).min(MAX_PREDICT_GAP_S))),
         }
     }
 
     /// The fused belief at the last fused stamp.
     pub fn belief(&self) -> &OdomBelief {
-        &self.belief
+        &self.state.belief
     }
 
     /// The stamp of the newest fused message, if any.
     pub fn stamp(&self) -> Option<Stamp> {
-        self.last_stamp
+        self.state.last_stamp
     }
 
     /// The fused, smooth base pose in the odom frame at the last fused stamp.
     pub fn odom_from_base(&self) -> Pose2 {
-        self.belief.odom_from_base()
+        self.state.belief.odom_from_base()
     }
 
     /// The pose extrapolated at the fused velocities to `stamp`, at most `max_s` seconds past
@@ -396,7 +544,7 @@ impl OdomFusion {
     /// tick time and a scan's capture time: the newest wheel message is up to one period
     /// (20 ms at 50 Hz) old, which would otherwise read as the estimate trailing the robot.
     pub fn odom_from_base_extrapolated(&self, stamp: Stamp, max_s: f64) -> Pose2 {
-        match self.last_stamp {
+        match self.state.last_stamp {
             Some(last) if stamp.is_finite() && stamp > last => {
                 let dt = stamp.since(last).min(max_s.max(0.0));
                 self.odom_from_base_at(last.offset(dt))
@@ -409,7 +557,7 @@ impl OdomFusion {
     /// filter; stamps before the last fused one return the last fused pose.
     pub fn odom_from_base_at(&self, stamp: Stamp) -> Pose2 {
         self.predicted_to(stamp)
-            .unwrap_or(self.belief)
+            .unwrap_or(self.state.belief)
             .odom_from_base()
     }
 }
@@ -538,6 +686,117 @@ mod tests {
         assert!(serde_json::from_str::<OdomEkfConfig>(r#"{"bogus": 1}"#).is_err());
     }
 
+    /// A 2 s drive: wheel messages at 50 Hz, IMU at 100 Hz, on distinct stamps, in stamp
+    /// order.
+    fn drive_messages() -> Vec<OdomMessage> {
+        let mut v = Vec::new();
+        for k in 0..100 {
+            let t = k as f64 * 0.02 + 0.001;
+            v.push(OdomMessage::Wheel(WheelOdometry {
+                stamp: Stamp(t),
+                odom_from_base: Pose2::IDENTITY,
+                v: 0.3 + 0.001 * k as f64,
+                omega: 0.2,
+            }));
+        }
+        for k in 0..200 {
+            v.push(OdomMessage::Imu(ImuSample {
+                stamp: Stamp(k as f64 * 0.01 + 0.004),
+                yaw_rate: 0.21 + 0.0005 * (k % 7) as f64,
+                accel_x: 0.0,
+            }));
+        }
+        v.sort_by(|a, b| a.stamp().secs().total_cmp(&b.stamp().secs()));
+        v
+    }
+
+    fn fuse_all(msgs: impl IntoIterator<Item = OdomMessage>) -> (OdomFusion, usize) {
+        let mut f = OdomFusion::new(OdomEkf::new(OdomEkfConfig::default()));
+        let mut late = 0;
+        for m in msgs {
+            let r = match m {
+                OdomMessage::Wheel(w) => f.push_wheel(&w),
+                OdomMessage::Imu(i) => f.push_imu(&i),
+            };
+            late += usize::from(matches!(r.unwrap(), Fusion::Refused { .. }));
+        }
+        (f, late)
+    }
+
+    /// The wheels' driver 30 ms behind the gyro's: every wheel message arrives after IMU
+    /// messages stamped later. Each is fused in its place, and the belief and the wheel-time
+    /// poses are the in-order fusion's, bit for bit (they were all rejected before the
+    /// reorder window).
+    #[test]
+    fn wheel_messages_arriving_late_are_fused_in_their_place() {
+        let msgs = drive_messages();
+        let (in_order, none) = fuse_all(msgs.iter().copied());
+        assert_eq!(none, 0);
+        let mut arrivals: Vec<(f64, OdomMessage)> = msgs
+            .iter()
+            .map(|m| match m {
+                OdomMessage::Wheel(w) => (w.stamp.secs() + 0.03, *m),
+                OdomMessage::Imu(i) => (i.stamp.secs(), *m),
+            })
+            .collect();
+        arrivals.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (delayed, late) = fuse_all(arrivals.into_iter().map(|(_, m)| m));
+        assert!(late >= 90, "{late} messages came late");
+        assert_eq!(delayed.belief(), in_order.belief());
+        assert_eq!(delayed.stamp(), in_order.stamp());
+        let poses = |f: &OdomFusion| f.wheel_poses_since(Stamp(1.8)).collect::<Vec<_>>();
+        assert_eq!(poses(&delayed), poses(&in_order));
+        assert_eq!(poses(&in_order).len(), 10);
+    }
+
+    #[test]
+    fn a_message_older_than_the_window_or_carrying_nan_is_rejected_and_changes_nothing() {
+        let (mut f, _) = fuse_all(drive_messages());
+        let before = f.clone();
+        let old = WheelOdometry {
+            stamp: Stamp(2.0 - 0.3),
+            odom_from_base: Pose2::IDENTITY,
+            v: 5.0,
+            omega: 0.0,
+        };
+        assert!(matches!(
+            f.push_wheel(&old),
+            Err(OdomError::StaleStamp { .. })
+        ));
+        let nan = ImuSample {
+            stamp: Stamp(1.95),
+            yaw_rate: f64::NAN,
+            accel_x: 0.0,
+        };
+        assert_eq!(f.push_imu(&nan), Err(OdomError::NonFinite));
+        assert_eq!(f, before);
+        // Within the window it is taken.
+        let recent = WheelOdometry {
+            stamp: Stamp(1.95),
+            ..old
+        };
+        assert_eq!(
+            f.push_wheel(&recent),
+            Ok(Fusion::Refused { from: Stamp(1.95) })
+        );
+        assert!(f.belief().v() > before.belief().v());
+        // With no window, late is stale as before.
+        let mut none = OdomFusion::new(OdomEkf::new(OdomEkfConfig {
+            reorder_window_s: 0.0,
+            ..OdomEkfConfig::default()
+        }));
+        for m in drive_messages() {
+            let _ = match m {
+                OdomMessage::Wheel(w) => none.push_wheel(&w),
+                OdomMessage::Imu(i) => none.push_imu(&i),
+            };
+        }
+        assert!(matches!(
+            none.push_wheel(&recent),
+            Err(OdomError::StaleStamp { .. })
+        ));
+    }
+
     proptest! {
         #[test]
         fn hostile_streams_never_panic_and_keep_covariance_psd(
@@ -560,6 +819,26 @@ mod tests {
                 prop_assert!((0..N).all(|i| p[(i, i)] >= 0.0));
                 prop_assert!(p.cholesky().is_some() || p.symmetric_eigenvalues().min() > -1e-9);
             }
+        }
+    }
+
+    proptest! {
+        /// Any arrival order in which no message is later than the window gives the in-order
+        /// fusion's belief bit for bit.
+        #[test]
+        fn any_arrival_within_the_window_is_the_in_order_fusion(
+            delays in proptest::collection::vec(0.0..0.2f64, 300)
+        ) {
+            let msgs = drive_messages();
+            let (in_order, _) = fuse_all(msgs.iter().copied());
+            let mut arrivals: Vec<(f64, OdomMessage)> = msgs
+                .iter()
+                .zip(&delays)
+                .map(|(m, d)| (m.stamp().secs() + d, *m))
+                .collect();
+            arrivals.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (shuffled, _) = fuse_all(arrivals.into_iter().map(|(_, m)| m));
+            prop_assert_eq!(shuffled.belief(), in_order.belief());
         }
     }
 }

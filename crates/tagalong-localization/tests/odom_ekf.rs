@@ -146,14 +146,16 @@ fn out_of_order_backwards_and_nan_messages_are_ignored() {
             last: 1.0
         })
     );
+    // Older than the newest by more than the reorder window (0.25 s): stale. (Within it a
+    // message is fused in its place, see the unit tests of `OdomFusion`.)
     assert_eq!(
         f.push_imu(&ImuSample {
-            stamp: Stamp(0.9),
+            stamp: Stamp(0.7),
             yaw_rate: 1.0,
             accel_x: 0.0
         }),
         Err(OdomError::StaleStamp {
-            stamp: 0.9,
+            stamp: 0.7,
             last: 1.0
         })
     );

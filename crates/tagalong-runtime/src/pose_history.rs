@@ -37,6 +37,13 @@ impl PoseHistory {
         self.poses.push_back((stamp, pose));
     }
 
+    /// Forget the poses stamped at or after `from` (a late message changed them; the caller
+    /// pushes their replacements).
+    pub fn truncate_from(&mut self, from: Stamp) {
+        let keep = self.poses.partition_point(|&(s, _)| s.secs() < from.secs());
+        self.poses.truncate(keep);
+    }
+
     /// The pose at `stamp`, interpolated; clamped to the oldest/newest pose outside the span.
     pub fn at(&self, stamp: Stamp) -> Option<Pose2> {
         let (first, last) = (self.poses.front()?, self.poses.back()?);
@@ -73,5 +80,10 @@ mod tests {
         let p = h.at(Stamp(0.25)).unwrap();
         assert!((p.x - 0.25).abs() < 1e-12 && (p.theta - 0.05).abs() < 1e-12);
         assert_eq!(h.at(Stamp(5.0)).unwrap().x, 1.0);
+        h.push(Stamp(2.0), Pose2::new(2.0, 0.0, 0.0));
+        h.truncate_from(Stamp(1.0));
+        assert_eq!(h.at(Stamp(5.0)).unwrap().x, 0.0);
+        h.push(Stamp(1.0), Pose2::new(5.0, 0.0, 0.0));
+        assert_eq!(h.at(Stamp(5.0)).unwrap().x, 5.0);
     }
 }

@@ -17,7 +17,7 @@ use tagalong_core::{
     DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2, PursuitGoal,
     Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
 };
-use tagalong_localization::{Amcl, LocalizationEstimate, OdomEkf, OdomFusion};
+use tagalong_localization::{Amcl, Fusion, LocalizationEstimate, OdomEkf, OdomFusion};
 use tagalong_planning::{
     follow_goal, Dwa, Plan, PlannerInput, SafetyInput, SafetyState, SafetySupervisor,
 };
@@ -230,15 +230,37 @@ impl Stack {
     }
 
     fn on_odometry(&mut self, m: &WheelOdometry) -> Result<(), InputError> {
-        self.odometry.push_wheel(m).map_err(InputError::Odometry)?;
-        self.last_odom_stamp = Some(m.stamp);
-        self.odom_history
-            .push(m.stamp, self.odometry.odom_from_base());
+        let fusion = self.odometry.push_wheel(m).map_err(InputError::Odometry)?;
+        self.last_odom_stamp = match self.last_odom_stamp {
+            Some(s) if s > m.stamp => Some(s),
+            _ => Some(m.stamp),
+        };
+        self.refresh_odom_history(fusion, m.stamp);
         Ok(())
     }
 
     fn on_imu(&mut self, m: &ImuSample) -> Result<(), InputError> {
-        self.odometry.push_imu(m).map_err(InputError::Imu)
+        let fusion = self.odometry.push_imu(m).map_err(InputError::Imu)?;
+        if let Fusion::Refused { from } = fusion {
+            self.refresh_odom_history(Fusion::Refused { from }, from);
+        }
+        Ok(())
+    }
+
+    /// The wheel-time poses after a fused message: the newest one in order, or every one a
+    /// late message changed.
+    fn refresh_odom_history(&mut self, fusion: Fusion, stamp: Stamp) {
+        match fusion {
+            Fusion::InOrder => self
+                .odom_history
+                .push(stamp, self.odometry.odom_from_base()),
+            Fusion::Refused { from } => {
+                self.odom_history.truncate_from(from);
+                for (s, pose) in self.odometry.wheel_poses_since(from) {
+                    self.odom_history.push(s, pose);
+                }
+            }
+        }
     }
 
     fn on_scan(&mut self, scan: LaserScan) -> Result<(), InputError> {

@@ -117,6 +117,7 @@ pub const RULES: &[(&str, Range)] = &[
     ("odometry.wheel_v_sigma", above(0.0, 1e4)),
     ("odometry.wheel_omega_sigma", above(0.0, 1e4)),
     ("odometry.imu_yaw_rate_sigma", above(0.0, 1e4)),
+    ("odometry.reorder_window_s", between(0.0, 10.0)),
     // AMCL.
     ("amcl.min_particles", above(0.0, 100_000.0)),
     ("amcl.max_particles", above(0.0, 100_000.0)),

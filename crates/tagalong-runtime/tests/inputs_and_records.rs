@@ -385,3 +385,71 @@ fn a_person_picked_by_its_lidar_id_becomes_the_target_under_that_id() {
     assert_eq!(s.on_input(Input::TagPerson(person.id)), Ok(()));
     assert_eq!(s.perception().target_person_id(), Some(person.id));
 }
+
+/// The robot drives down the corridor; one stack gets every message in stamp order, the other
+/// gets the wheel odometry 30 ms late (its driver's latency), after gyro messages stamped
+/// later. The late ones are fused in their place: none is rejected, and the localisation ends
+/// where the in-order stack's does. Without the reorder window each of them was stale.
+#[test]
+fn wheel_odometry_arriving_after_later_imu_messages_is_not_lost() {
+    let run = |latency: f64, window: f64| -> (u32, Pose2) {
+        let mut world = World::corridor(0, 3);
+        let mut cfg = StackConfig::default();
+        cfg.odometry.reorder_window_s = window;
+        let start = Pose2::new(1.0, 0.0, 0.0);
+        let mut s = Stack::new(cfg, world.grid.clone(), corridor_topo(), start);
+        let v = 0.3;
+        let at = |t: f64| Pose2::new(1.0 + v * t, 0.0, 0.0);
+        // (arrival, order, input): wheel at 50 Hz, IMU at 100 Hz, scans and ticks at 10 Hz.
+        let mut events: Vec<(f64, u8, Option<Input>)> = Vec::new();
+        for k in 1..=150 {
+            let t = k as f64 * 0.02 - 0.003;
+            let m = WheelOdometry {
+                stamp: Stamp(t),
+                odom_from_base: Pose2::new(v * t, 0.0, 0.0),
+                v,
+                omega: 0.0,
+            };
+            events.push((t + latency, 0, Some(Input::Odometry(m))));
+        }
+        for k in 1..=300 {
+            let t = k as f64 * 0.01 - 0.001;
+            let m = ImuSample {
+                stamp: Stamp(t),
+                yaw_rate: 0.0,
+                accel_x: 0.0,
+            };
+            events.push((t, 0, Some(Input::Imu(m))));
+        }
+        for k in 1..=30 {
+            let t = k as f64 * 0.1;
+            events.push((t, 1, None));
+        }
+        events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let (mut rejected, mut last) = (0, start);
+        for (t, _, input) in events {
+            match input {
+                Some(i) => {
+                    let _ = s.on_input(i);
+                }
+                None => {
+                    let _ = s.on_input(Input::Scan(world.scan(t, at(t), &[])));
+                    let r = s.tick(Stamp(t));
+                    rejected += r.rejected_inputs.odometry;
+                    last = r.map_from_base;
+                }
+            }
+        }
+        (rejected, last)
+    };
+    let (none, in_order) = run(0.0, 0.25);
+    assert_eq!(none, 0);
+    let (rejected, late) = run(0.03, 0.25);
+    assert_eq!(rejected, 0, "late wheel messages rejected");
+    assert!(
+        late.translation().distance(in_order.translation()) < 0.01,
+        "{late:?} vs {in_order:?}"
+    );
+    let (stale, _) = run(0.03, 0.0);
+    assert!(stale > 100, "without the window: {stale} rejected");
+}
