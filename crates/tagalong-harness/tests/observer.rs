@@ -93,3 +93,32 @@ fn the_first_tag_waits_for_first_tag_s() {
     // Tagged at the first tick at or after 3 s (the click acts on the next tick).
     assert!((3.0..3.35).contains(&first), "first held at {first} s");
 }
+
+/// The wheel driver 30 ms behind the gyro's (`[sensors.odometry] latency_s`): its messages
+/// reach the stack after gyro samples stamped later. The odometry filter fuses them in their
+/// place (`odometry.reorder_window_s`): none is rejected and the localisation holds; without
+/// the window nearly every one is thrown away (998 of 1 000; AMCL's scan matching then carries
+/// the pose alone).
+#[test]
+fn a_lagging_wheel_driver_loses_no_odometry() {
+    let mut scenario = Scenario::builtin("paper-6").expect("built-in");
+    scenario.sensors.odometry.latency_s = 0.03;
+    let run = |window: f64| {
+        let mut o = opts(20.0);
+        o.stack.odometry.reorder_window_s = window;
+        let mut rejected = 0u64;
+        let out = run_scenario_observed(&scenario, &o, &mut |_| {}, &mut |v| {
+            rejected += u64::from(v.tick.rejected_inputs.odometry);
+            LoopControl::Continue
+        })
+        .expect("runs");
+        (rejected, out.metrics.localization.ate_rmse_m)
+    };
+    let (rejected, ate) = run(0.25);
+    assert_eq!(rejected, 0);
+    // 2.5 mm; 12.6 mm when a scan between the newest wheel pose and the newest gyro sample
+    // took the wheel pose (30 ms stale) instead of the filter's motion since.
+    assert!(ate < 0.006, "ATE {ate} m");
+    let (lost, _) = run(0.0);
+    assert!(lost > 900, "without the window {lost} of 1 000 rejected");
+}

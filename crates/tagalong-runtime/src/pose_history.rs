@@ -56,15 +56,34 @@ impl PoseHistory {
         let k = self
             .poses
             .partition_point(|&(s, _)| s.secs() <= stamp.secs());
-        let (s0, p0) = self.poses[k - 1];
-        let (s1, p1) = self.poses[k];
-        let a = (stamp.since(s0) / s1.since(s0)).clamp(0.0, 1.0);
-        Some(Pose2::new(
-            p0.x + (p1.x - p0.x) * a,
-            p0.y + (p1.y - p0.y) * a,
-            wrap_angle(p0.theta + wrap_angle(p1.theta - p0.theta) * a),
-        ))
+        Some(lerp(self.poses[k - 1], self.poses[k], stamp))
     }
+
+    /// [`at`](Self::at), with `head` (a newer pose than any kept: the filter's at its newest
+    /// message) closing the span: a stamp between the newest kept pose and `head` is
+    /// interpolated toward `head` instead of clamped to the newest kept one.
+    pub fn at_toward(&self, stamp: Stamp, head: (Stamp, Pose2)) -> Option<Pose2> {
+        match self.poses.back() {
+            Some(&last) if stamp.secs() > last.0.secs() && head.0.secs() > last.0.secs() => {
+                Some(if stamp.secs() >= head.0.secs() {
+                    head.1
+                } else {
+                    lerp(last, head, stamp)
+                })
+            }
+            _ => self.at(stamp),
+        }
+    }
+}
+
+/// The pose at `stamp` on the straight blend of `(s0, p0)` and `(s1, p1)`.
+fn lerp((s0, p0): (Stamp, Pose2), (s1, p1): (Stamp, Pose2), stamp: Stamp) -> Pose2 {
+    let a = (stamp.since(s0) / s1.since(s0)).clamp(0.0, 1.0);
+    Pose2::new(
+        p0.x + (p1.x - p0.x) * a,
+        p0.y + (p1.y - p0.y) * a,
+        wrap_angle(p0.theta + wrap_angle(p1.theta - p0.theta) * a),
+    )
 }
 
 #[cfg(test)]
@@ -85,5 +104,13 @@ mod tests {
         assert_eq!(h.at(Stamp(5.0)).unwrap().x, 0.0);
         h.push(Stamp(1.0), Pose2::new(5.0, 0.0, 0.0));
         assert_eq!(h.at(Stamp(5.0)).unwrap().x, 5.0);
+        // Past the newest kept pose, toward a newer head: interpolated, then the head.
+        let head = (Stamp(2.0), Pose2::new(7.0, 0.0, 0.0));
+        assert_eq!(h.at_toward(Stamp(1.5), head).unwrap().x, 6.0);
+        assert_eq!(h.at_toward(Stamp(3.0), head).unwrap().x, 7.0);
+        assert_eq!(h.at_toward(Stamp(0.25), head), h.at(Stamp(0.25)));
+        // A head no newer than the kept poses changes nothing.
+        let old = (Stamp(1.0), Pose2::new(9.0, 0.0, 0.0));
+        assert_eq!(h.at_toward(Stamp(1.5), old), h.at(Stamp(1.5)));
     }
 }

@@ -247,6 +247,18 @@ impl Stack {
         Ok(())
     }
 
+    /// The odometry at `stamp`, at or before the newest fused message: the wheel-time poses
+    /// kept, and past the newest of them (the wheels' driver lags the gyro's) toward the
+    /// filter's pose at its newest message.
+    fn odom_at(&self, stamp: Stamp) -> Option<Pose2> {
+        match self.odometry.stamp() {
+            Some(s) => self
+                .odom_history
+                .at_toward(stamp, (s, self.odometry.odom_from_base())),
+            None => self.odom_history.at(stamp),
+        }
+    }
+
     /// The wheel-time poses after a fused message: the newest one in order, or every one a
     /// late message changed.
     fn refresh_odom_history(&mut self, fusion: Fusion, stamp: Stamp) {
@@ -334,7 +346,7 @@ impl Stack {
                 Some(s) if scan.stamp > s => {
                     self.odometry.odom_from_base_extrapolated(scan.stamp, 0.1)
                 }
-                _ => self.odom_history.at(scan.stamp).unwrap_or(odom_from_base),
+                _ => self.odom_at(scan.stamp).unwrap_or(odom_from_base),
             };
             self.localization = self.amcl.update(odom_at_scan, scan, &mut self.rng);
         }
@@ -344,7 +356,7 @@ impl Stack {
         // 2. Detect → project: DeepSORT on each camera frame, at the pose of its capture.
         for frame in std::mem::take(&mut self.pending_frames) {
             self.bridge_perception_gap(frame.stamp);
-            let odom_at_capture = self.odom_history.at(frame.stamp).unwrap_or(odom_from_base);
+            let odom_at_capture = self.odom_at(frame.stamp).unwrap_or(odom_from_base);
             self.perception
                 .on_detections(&frame, map_from_odom * odom_at_capture);
         }

@@ -23,6 +23,10 @@ pub struct ImuConfig {
     pub bias_walk: f64,
     /// Accelerometer white noise per sample, m/s². Default 0.05.
     pub accel_noise_std: f64,
+    /// The driver's delivery latency: a sample reaches the stack this long after its
+    /// stamp, s. Default 0.
+    #[serde(default)]
+    pub latency_s: f64,
 }
 
 impl Default for ImuConfig {
@@ -33,6 +37,7 @@ impl Default for ImuConfig {
             bias_std: 0.002,
             bias_walk: 1e-4,
             accel_noise_std: 0.05,
+            latency_s: 0.0,
         }
     }
 }

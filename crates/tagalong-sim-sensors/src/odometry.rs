@@ -31,6 +31,11 @@ pub struct OdometryConfig {
     pub slip_noise_std: f64,
     /// Distance between the wheels, m. Default 0.65 (paper §IV-A).
     pub track_width: f64,
+    /// The driver's delivery latency: a message reaches the stack this long after its
+    /// stamp, s. Default 0 (a wheel driver over a serial link: 0.01–0.03, so its messages
+    /// arrive after gyro messages stamped later).
+    #[serde(default)]
+    pub latency_s: f64,
 }
 
 impl Default for OdometryConfig {
@@ -42,6 +47,7 @@ impl Default for OdometryConfig {
             track_width_error_std: 0.02,
             slip_noise_std: 0.002,
             track_width: 0.65,
+            latency_s: 0.0,
         }
     }
 }

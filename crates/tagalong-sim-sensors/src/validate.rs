@@ -214,6 +214,7 @@ fn odometry(c: &mut Check, o: &OdometryConfig) {
     );
     c.range("odometry.slip_noise_std", o.slip_noise_std, 0.0, 1.0);
     c.positive("odometry.track_width", o.track_width, 10.0);
+    c.range("odometry.latency_s", o.latency_s, 0.0, 10.0);
 }
 
 fn imu(c: &mut Check, m: &ImuConfig) {
@@ -222,6 +223,7 @@ fn imu(c: &mut Check, m: &ImuConfig) {
     c.range("imu.bias_std", m.bias_std, 0.0, 10.0);
     c.range("imu.bias_walk", m.bias_walk, 0.0, 10.0);
     c.range("imu.accel_noise_std", m.accel_noise_std, 0.0, 100.0);
+    c.range("imu.latency_s", m.latency_s, 0.0, 10.0);
 }
 
 #[cfg(test)]

@@ -7,8 +7,8 @@ use tagalong_sim_sensors::CameraTruth;
 /// A message as the stack receives it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SensorMessage {
-    /// When the message reaches the stack (a camera frame arrives `latency_s` after its
-    /// capture stamp; everything else at its stamp).
+    /// When the message reaches the stack: its stamp plus its sensor's `latency_s` (the
+    /// camera's, the wheel odometry's, the IMU's; the LiDAR at its stamp).
     pub deliver_at: Stamp,
     pub payload: SensorPayload,
     /// Truth, for evaluation only (the stack must not see it): a `[[faults]]` entry was

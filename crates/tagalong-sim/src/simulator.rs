@@ -144,7 +144,8 @@ pub struct Simulator {
     odometry_schedule: Schedule,
     imu_schedule: Schedule,
     observe_schedule: Schedule,
-    pending_frames: VecDeque<SensorMessage>,
+    /// Messages captured but not yet delivered (their sensor's latency).
+    pending: VecDeque<SensorMessage>,
     people_contact: Vec<bool>,
     respawn_radius_m: f64,
     respawn_min_m: f64,
@@ -465,7 +466,7 @@ impl Simulator {
                 next: 1,
                 last: 0.0,
             },
-            pending_frames: VecDeque::new(),
+            pending: VecDeque::new(),
             people_contact: vec![false; n],
             respawn_radius_m: s.crowd.respawn_radius_m,
             respawn_min_m: s.crowd.respawn_min_m,
@@ -658,13 +659,17 @@ impl Simulator {
             let m = self
                 .odometer
                 .measure(stamp, &self.truth.robot, dt, &mut self.rng_odometry);
-            out.extend(self.deliver(now, stamp, SensorPayload::Odometry(m)));
+            let latency = self.sensors.odometry.latency_s;
+            let m = self.deliver(now, stamp.offset(latency), SensorPayload::Odometry(m));
+            self.hold_or_send(latency, m, &mut out);
         }
         if let Some(dt) = self.imu_schedule.due(now) {
             let m = self
                 .imu
                 .measure(stamp, &self.truth.robot, dt, &mut self.rng_imu);
-            out.extend(self.deliver(now, stamp, SensorPayload::Imu(m)));
+            let latency = self.sensors.imu.latency_s;
+            let m = self.deliver(now, stamp.offset(latency), SensorPayload::Imu(m));
+            self.hold_or_send(latency, m, &mut out);
         }
         if self.lidar_schedule.due(now).is_some() {
             let (scan, _) = self.lidar.scan(
@@ -684,18 +689,36 @@ impl Simulator {
             );
             let deliver_at = stamp.offset(self.sensors.camera.latency_s);
             let frame = self.deliver(now, deliver_at, SensorPayload::Detections(frame, truth));
-            self.pending_frames.extend(frame);
+            self.pending.extend(frame);
         }
-        while self
-            .pending_frames
-            .front()
-            .is_some_and(|m| m.deliver_at.secs() <= now + 1e-9)
+        // Held messages due now, in the order they were captured (each sensor's own in
+        // order; a slower driver's reach the stack after a faster one's later ones).
+        if self
+            .pending
+            .iter()
+            .any(|m| m.deliver_at.secs() <= now + 1e-9)
         {
-            if let Some(m) = self.pending_frames.pop_front() {
-                out.push(m);
-            }
+            let (due, held): (Vec<_>, Vec<_>) = std::mem::take(&mut self.pending)
+                .into_iter()
+                .partition(|m| m.deliver_at.secs() <= now + 1e-9);
+            self.pending = held.into();
+            out.extend(due);
         }
         out.sort_by(|a, b| a.deliver_at.secs().total_cmp(&b.deliver_at.secs()));
         out
+    }
+
+    /// A message with no latency goes out now; one with latency waits in `pending`.
+    fn hold_or_send(
+        &mut self,
+        latency_s: f64,
+        m: Option<SensorMessage>,
+        out: &mut Vec<SensorMessage>,
+    ) {
+        if latency_s > 0.0 {
+            self.pending.extend(m);
+        } else {
+            out.extend(m);
+        }
     }
 }
