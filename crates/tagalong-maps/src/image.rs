@@ -158,11 +158,38 @@ fn decode_pgm<T>(
     })
 }
 
+/// A `PLTE` chunk must hold 1–256 whole RGB triples (PNG spec §11.2.3). The `png` crate
+/// (0.17) expands a palette of another length by slicing past its end and panics, whatever the
+/// chunk's CRC says; so the chunks are walked here first and such a palette is an error.
+fn check_png_palette(bytes: &[u8]) -> Result<(), String> {
+    const SIGNATURE: usize = 8;
+    let mut at = SIGNATURE;
+    while let Some(head) = bytes.get(at..at + 8) {
+        let len = u32::from_be_bytes([head[0], head[1], head[2], head[3]]) as usize;
+        let kind = &head[4..8];
+        if kind == b"PLTE" && (len == 0 || len % 3 != 0 || len > 3 * 256) {
+            return Err(format!(
+                "PNG: PLTE chunk of {len} bytes (a palette is 1–256 RGB triples, 3 bytes each)"
+            ));
+        }
+        if kind == b"IEND" {
+            break;
+        }
+        // Length, type, data, CRC; a length past the end leaves the rest to the decoder.
+        match at.checked_add(12).and_then(|a| a.checked_add(len)) {
+            Some(next) => at = next,
+            None => break,
+        }
+    }
+    Ok(())
+}
+
 fn decode_png<T>(
     bytes: &[u8],
     max_pixels: usize,
     pixel: PixelFn<'_, T>,
 ) -> Result<Raster<T>, String> {
+    check_png_palette(bytes)?;
     let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     // Palette and low bit depths expand to 8-bit, 16-bit samples are stripped to 8.
     decoder.set_transformations(png::Transformations::normalize_to_color8());

@@ -214,6 +214,49 @@ fn images_claiming_huge_sizes_are_refused_before_allocating() {
     assert!(g.cells.iter().all(|&c| c == OccupancyState::Free));
 }
 
+/// The fuzzer's find (CI, session 13): a 4 × 1 palette PNG whose PLTE chunk is 13 bytes, four
+/// RGB triples and one byte more. With its CRC correct the `png` crate panicked expanding the
+/// palette; now it is an image error naming the chunk, and a whole palette still decodes.
+#[test]
+fn a_palette_of_a_broken_length_is_an_error_not_a_panic() {
+    let palette = |plte: &[u8]| -> Vec<u8> {
+        let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+        let mut chunk = |kind: &[u8], data: &[u8]| {
+            out.extend((data.len() as u32).to_be_bytes());
+            let mut body = kind.to_vec();
+            body.extend(data);
+            out.extend(&body);
+            out.extend(crc32(&body).to_be_bytes());
+        };
+        // 4 × 1, bit depth 2, colour type 3 (palette).
+        chunk(b"IHDR", &[0, 0, 0, 4, 0, 0, 0, 1, 2, 3, 0, 0, 0]);
+        chunk(b"PLTE", plte);
+        // One row: filter 0, four 2-bit indices 0, 1, 2, 3 (zlib stored block).
+        let raw = [0u8, 0b0001_1011];
+        let mut z = vec![0x78, 0x01, 0x01, 2, 0, 0xfd, 0xff];
+        z.extend(raw);
+        let (mut a, mut b) = (1u32, 0u32);
+        for &x in &raw {
+            a = (a + x as u32) % 65521;
+            b = (b + a) % 65521;
+        }
+        z.extend(((b << 16) | a).to_be_bytes());
+        chunk(b"IDAT", &z);
+        chunk(b"IEND", &[]);
+        out
+    };
+    let whole = [0, 0, 0, 254, 254, 254, 205, 205, 205, 128, 128, 128];
+    let g = parse_occupancy_grid(MAP_YAML, &palette(&whole), "palette.yaml").unwrap();
+    assert_eq!((g.width, g.height), (4, 1));
+    assert_eq!(g.cells[0], OccupancyState::Occupied);
+    assert_eq!(g.cells[1], OccupancyState::Free);
+    let mut broken = whole.to_vec();
+    broken.push(42);
+    let e = parse_occupancy_grid(MAP_YAML, &palette(&broken), "palette.yaml").unwrap_err();
+    let p = image_problem(e);
+    assert!(p.contains("PLTE chunk of 13 bytes"), "{p}");
+}
+
 #[test]
 fn a_device_or_folder_named_as_a_file_is_a_clear_error() {
     let dir = scratch("dev");
@@ -396,9 +439,13 @@ fn the_fuzz_seed_images_decode() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        // `seed-cmin-*` are the fuzzer's minimised corpus (mostly invalid images by design);
-        // the hand-made seeds are the other `seed-*` files.
-        if !name.starts_with("seed-") || name.starts_with("seed-cmin-") {
+        // `seed-cmin-*` are the fuzzer's minimised corpus (mostly invalid images by design),
+        // `seed-regression-*` inputs that once crashed a parser; the hand-made seeds are the
+        // other `seed-*` files.
+        if !name.starts_with("seed-")
+            || name.starts_with("seed-cmin-")
+            || name.starts_with("seed-regression-")
+        {
             continue;
         }
         let bytes = std::fs::read(&path).unwrap();
