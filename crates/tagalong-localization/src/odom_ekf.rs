@@ -363,9 +363,10 @@ struct Fused {
 pub enum Fusion {
     /// After every message fused so far.
     InOrder,
-    /// In its place among the recent ones: the belief at and after `from` changed (wheel
-    /// poses kept at those stamps are to be replaced, [`OdomFusion::wheel_poses_since`]).
-    Refused { from: Stamp },
+    /// In its place among the recent ones, the later ones fused again: the belief at and
+    /// after `from` changed (wheel poses kept at those stamps are to be replaced,
+    /// [`OdomFusion::wheel_poses_since`]).
+    Refiltered { from: Stamp },
 }
 
 impl OdomFusion {
@@ -410,19 +411,23 @@ impl OdomFusion {
             self.forget_old();
             return Ok(Fusion::InOrder);
         }
-        // Late: fused after the kept messages of its stamp or older, the rest again.
+        // Late: fused after the kept messages of its stamp or older, the rest again, from the
+        // state before the first newer one — if that state is not newer than it (the message
+        // is not older than what was forgotten).
         let at = self.lag.partition_point(|f| f.message.stamp() <= stamp);
         let window = self.ekf.cfg.reorder_window_s;
         let last = self.state.last_stamp.unwrap_or(stamp);
-        let kept = at < self.lag.len()
-            && (at > 0 || self.lag[0].before.last_stamp.is_none_or(|s| s <= stamp));
-        if !(window > 0.0 && last.since(stamp) <= window && kept) {
+        let resume = self
+            .lag
+            .get(at)
+            .map(|f| f.before)
+            .filter(|b| b.last_stamp.is_none_or(|s| s <= stamp));
+        let Some(before) = resume.filter(|_| window > 0.0 && last.since(stamp) <= window) else {
             return Err(OdomError::StaleStamp {
                 stamp: stamp.secs(),
                 last: last.secs(),
             });
-        }
-        let before = self.lag[at].before;
+        };
         let mut state = self.fused(&before, &message)?;
         let mut redone = Vec::with_capacity(self.lag.len() - at + 1);
         redone.push(Fused { message, before });
@@ -440,7 +445,7 @@ impl OdomFusion {
         self.lag.extend(redone);
         self.state = state;
         self.forget_old();
-        Ok(Fusion::Refused { from: stamp })
+        Ok(Fusion::Refiltered { from: stamp })
     }
 
     /// `message` fused after `state` (which is left as it was).
@@ -718,7 +723,7 @@ mod tests {
                 OdomMessage::Wheel(w) => f.push_wheel(&w),
                 OdomMessage::Imu(i) => f.push_imu(&i),
             };
-            late += usize::from(matches!(r.unwrap(), Fusion::Refused { .. }));
+            late += usize::from(matches!(r.unwrap(), Fusion::Refiltered { .. }));
         }
         (f, late)
     }
@@ -777,7 +782,7 @@ mod tests {
         };
         assert_eq!(
             f.push_wheel(&recent),
-            Ok(Fusion::Refused { from: Stamp(1.95) })
+            Ok(Fusion::Refiltered { from: Stamp(1.95) })
         );
         assert!(f.belief().v() > before.belief().v());
         // With no window, late is stale as before.

@@ -65,15 +65,15 @@ impl Qos {
             max_blocking_time: rustdds::Duration::from_millis(100),
         };
         let b = QosPolicyBuilder::new();
+        let sensor = |depth| {
+            b.clone()
+                .reliability(Reliability::BestEffort)
+                .durability(Durability::Volatile)
+                .history(History::KeepLast { depth })
+        };
         match self {
-            Qos::SensorData => b
-                .reliability(Reliability::BestEffort)
-                .durability(Durability::Volatile)
-                .history(History::KeepLast { depth: 5 }),
-            Qos::SensorStream => b
-                .reliability(Reliability::BestEffort)
-                .durability(Durability::Volatile)
-                .history(History::KeepLast { depth: 100 }),
+            Qos::SensorData => sensor(5),
+            Qos::SensorStream => sensor(100),
             Qos::Default => b
                 .reliability(reliable)
                 .durability(Durability::Volatile)

@@ -235,14 +235,19 @@ impl Stack {
             Some(s) if s > m.stamp => Some(s),
             _ => Some(m.stamp),
         };
-        self.refresh_odom_history(fusion, m.stamp);
+        match fusion {
+            Fusion::InOrder => self
+                .odom_history
+                .push(m.stamp, self.odometry.odom_from_base()),
+            Fusion::Refiltered { from } => self.rebuild_odom_history(from),
+        }
         Ok(())
     }
 
     fn on_imu(&mut self, m: &ImuSample) -> Result<(), InputError> {
-        let fusion = self.odometry.push_imu(m).map_err(InputError::Imu)?;
-        if let Fusion::Refused { from } = fusion {
-            self.refresh_odom_history(Fusion::Refused { from }, from);
+        // An IMU sample in order leaves the wheel-time poses as they are.
+        if let Fusion::Refiltered { from } = self.odometry.push_imu(m).map_err(InputError::Imu)? {
+            self.rebuild_odom_history(from);
         }
         Ok(())
     }
@@ -259,19 +264,11 @@ impl Stack {
         }
     }
 
-    /// The wheel-time poses after a fused message: the newest one in order, or every one a
-    /// late message changed.
-    fn refresh_odom_history(&mut self, fusion: Fusion, stamp: Stamp) {
-        match fusion {
-            Fusion::InOrder => self
-                .odom_history
-                .push(stamp, self.odometry.odom_from_base()),
-            Fusion::Refused { from } => {
-                self.odom_history.truncate_from(from);
-                for (s, pose) in self.odometry.wheel_poses_since(from) {
-                    self.odom_history.push(s, pose);
-                }
-            }
+    /// Replace the wheel-time poses from `from` on, which a late message changed.
+    fn rebuild_odom_history(&mut self, from: Stamp) {
+        self.odom_history.truncate_from(from);
+        for (s, pose) in self.odometry.wheel_poses_since(from) {
+            self.odom_history.push(s, pose);
         }
     }
 
