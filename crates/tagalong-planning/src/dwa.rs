@@ -264,6 +264,8 @@ impl Dwa {
             inflate: footprint,
             band: cfg.nav.band_m.max(0.0),
             aim_relief: 0.0,
+            // The rollouts' poses, where the critics read it.
+            exact_within: reach,
         };
         let here = start.translation();
         let nav = match goal {

@@ -31,6 +31,14 @@ pub struct NavParams {
     /// drives, keeping its standoff — must cost its length, not the inflation's, or the path
     /// cost is no distance to them.
     pub aim_relief: f64,
+    /// The path cost is wanted only within this distance of `start` (a planner's rollouts
+    /// reach no farther), m: [`NavField::cost_at`] anywhere in the square of that half-side
+    /// around `start`, and [`NavField::descent`] there, read only cells that the search
+    /// settles before it stops; it stops as soon as they are all settled, their costs bit for
+    /// bit those of the search run to its end (the same search, cut short). Elsewhere
+    /// `cost_at` answers `None` where a cell's cost is not final. `f64::INFINITY`: the
+    /// whole grid.
+    pub exact_within: f64,
 }
 
 /// Step-cost factor inside an inflated obstacle.
@@ -57,6 +65,10 @@ pub struct NavField {
     cost: Vec<f64>,
     /// The aim actually used (inside the grid).
     aim: Point2,
+    /// Every cell costing at most this is final (the search stopped after settling a cell
+    /// of this cost; `f64::INFINITY` when it ran to its end).
+    #[serde(skip)]
+    settled_to: f64,
     valid: bool,
     #[serde(skip)]
     heap: BinaryHeap<Reverse<(u64, usize)>>,
@@ -231,6 +243,23 @@ impl NavField {
         };
         self.cost[goal] = 0.0;
         self.heap.push(Reverse((0f64.to_bits(), goal)));
+        self.settled_to = f64::INFINITY;
+        // The cells `cost_at` and `descent` read for points within `exact_within` of the
+        // start (`descent` steps a cell further), with a cell to spare for rounding: once
+        // all are settled the rest of the search changes none of them.
+        let wanted = (params.exact_within + res).max(0.0);
+        let needed = wanted.is_finite().then(|| {
+            let span = |s: f64, c: f64, n: usize| {
+                let lo = floor_exact((s - wanted - c) / res - 0.5) - 1.0;
+                let hi = floor_exact((s + wanted - c) / res - 0.5) + 2.0;
+                let last = (n - 1) as f64;
+                (lo.clamp(0.0, last) as usize, hi.clamp(0.0, last) as usize)
+            };
+            (span(start.x, lo.x, nx), span(start.y, lo.y, ny))
+        });
+        let mut unsettled = needed.map_or(usize::MAX, |((x0, x1), (y0, y1))| {
+            (x1 - x0 + 1) * (y1 - y0 + 1)
+        });
         let factor = |clear: f64| step_factor(clear, params);
         // Once per cell rather than twice per relaxed edge (the same values).
         self.step_factor.clear();
@@ -270,6 +299,16 @@ impl NavField {
                 continue;
             }
             let (ix, iy) = ((i % self.nx) as isize, (i / self.nx) as isize);
+            if let Some(((x0, x1), (y0, y1))) = needed {
+                let (ux, uy) = (ix as usize, iy as usize);
+                if (x0..=x1).contains(&ux) && (y0..=y1).contains(&uy) {
+                    unsettled -= 1;
+                    if unsettled == 0 {
+                        self.settled_to = c;
+                        break;
+                    }
+                }
+            }
             // Away from the border every neighbour exists: no per-step bounds tests.
             let interior = ix > 0 && iy > 0 && ix + 1 < nx as isize && iy + 1 < ny as isize;
             for (&(dx, dy, _), &step) in STEPS.iter().zip(&step_len) {
@@ -316,6 +355,10 @@ impl NavField {
         let (ix1, iy1) = ((ix0 + 1).min(self.nx - 1), (iy0 + 1).min(self.ny - 1));
         let (fx, fy) = ((gx - x0).clamp(0.0, 1.0), (gy - y0).clamp(0.0, 1.0));
         let c = |ix: usize, iy: usize| self.cost[iy * self.nx + ix];
+        let corners = [c(ix0, iy0), c(ix1, iy0), c(ix0, iy1), c(ix1, iy1)];
+        if corners.iter().any(|&k| k > self.settled_to) {
+            return None;
+        }
         let v = (1.0 - fy) * ((1.0 - fx) * c(ix0, iy0) + fx * c(ix1, iy0))
             + fy * ((1.0 - fx) * c(ix0, iy1) + fx * c(ix1, iy1));
         v.is_finite().then_some(v)
@@ -354,6 +397,7 @@ mod tests {
             inflate: 0.45,
             band: 0.3,
             aim_relief: 0.0,
+            exact_within: f64::INFINITY,
         }
     }
 
@@ -430,6 +474,70 @@ mod tests {
                 .all(|(a, b)| a.to_bits() == b.to_bits());
             assert!(same && f.cost.len() == want.len(), "case {case}");
         }
+    }
+
+    #[test]
+    fn a_search_cut_short_answers_near_the_start_bit_for_bit() {
+        let mut state = 11u64;
+        let mut uniform = |lo: f64, hi: f64| {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let (mut cut_short, mut answered_outside) = (0, 0);
+        for case in 0..60 {
+            let mut p = params();
+            p.aim_relief = [0.0, 0.0, 1.2][case % 3];
+            // Rollout reach of 0 (standing), of a slow and of a fast window.
+            let within = [0.0, 0.3, 0.68, 1.1][case % 4];
+            let start = Point2::new(uniform(-2.0, 2.0), uniform(-2.0, 2.0));
+            let aim = Point2::new(uniform(-9.0, 9.0), uniform(-9.0, 9.0));
+            let obstacles: Vec<Point2> = (0..uniform(0.0, 400.0) as usize)
+                .map(|_| Point2::new(uniform(-9.0, 9.0), uniform(-9.0, 9.0)))
+                .collect();
+            let people: Vec<(Point2, f64)> = (0..uniform(0.0, 6.0) as usize)
+                .map(|_| (Point2::new(uniform(-5.0, 5.0), uniform(-5.0, 5.0)), 0.25))
+                .collect();
+            let mut whole = NavField::default();
+            whole.rebuild(&p, start, aim, &obstacles, &people, None);
+            let mut near = NavField::default();
+            let short = NavParams {
+                exact_within: within,
+                ..p
+            };
+            near.rebuild(&short, start, aim, &obstacles, &people, None);
+            assert!(whole.is_valid() && near.is_valid(), "case {case}");
+            cut_short += usize::from(near.settled_to.is_finite());
+            let bits = |v: Option<f64>| v.map(f64::to_bits);
+            let dir_bits = |v: Option<Point2>| v.map(|d| (d.x.to_bits(), d.y.to_bits()));
+            for q in 0..200 {
+                // Inside the square (its edges and corners among them), then anywhere.
+                let edge = |u: f64| if q % 5 == 0 { u.signum() * within } else { u };
+                let p_in = start
+                    + Point2::new(
+                        edge(uniform(-within, within)),
+                        edge(uniform(-within, within)),
+                    );
+                assert_eq!(
+                    bits(near.cost_at(p_in)),
+                    bits(whole.cost_at(p_in)),
+                    "case {case}"
+                );
+                assert_eq!(dir_bits(near.descent(p_in)), dir_bits(whole.descent(p_in)));
+                let p_any = Point2::new(uniform(-10.0, 10.0), uniform(-10.0, 10.0));
+                if let Some(c) = near.cost_at(p_any) {
+                    assert_eq!(Some(c.to_bits()), bits(whole.cost_at(p_any)));
+                    answered_outside += 1;
+                }
+            }
+        }
+        // The cut is taken in most cases, and beyond the square the field still answers
+        // where it knows.
+        assert!(cut_short >= 40, "{cut_short}");
+        assert!(answered_outside > 1000, "{answered_outside}");
     }
 
     /// The squared clearance of the scan points as first written (each cell centre from
