@@ -664,11 +664,11 @@ impl People {
         // Lane following: switch at the corner, steer to a look-ahead point.
         let (mut s, mut lateral) = lane_coords(topo, agent.lane, position);
         let width = topo.lanes[agent.lane].width;
-        if topo.lane_length(agent.lane) - s < (0.25 * width).max(0.3) {
-            let next = agent.next_lane;
-            let turn = topo
-                .lane_direction(agent.lane)
-                .dot(topo.lane_direction(next));
+        let next = agent.next_lane;
+        let turn = topo
+            .lane_direction(agent.lane)
+            .dot(topo.lane_direction(next));
+        if topo.lane_length(agent.lane) - s < switch_distance(width, turn, self.lookahead(agent)) {
             self.enter_lane(topo, agent, next, rng);
             if turn < 0.7 && agent.mode == Mode::Walk && rng.gen::<f64>() < b.corner_burst_prob {
                 agent.mode = Mode::Burst {
@@ -687,11 +687,7 @@ impl People {
                 }
             }
         }
-        let lookahead = if agent.abrupt {
-            0.35
-        } else {
-            self.physics.lookahead_m
-        };
+        let lookahead = self.lookahead(agent);
         let len = topo.lane_length(agent.lane);
         let (a, _) = topo.lane_line(agent.lane);
         let dir = topo.lane_direction(agent.lane);
@@ -725,6 +721,15 @@ impl People {
             .map_or(Point2::ZERO, |e| e * speed)
     }
 
+    /// How far ahead on its lanes a walker steers to, m: short for one who turns abruptly.
+    fn lookahead(&self, agent: &Agent) -> f64 {
+        if agent.abrupt {
+            0.35
+        } else {
+            self.physics.lookahead_m
+        }
+    }
+
     /// Change lane without consuming the script or redrawing the pace.
     fn enter_lane_keep_script(
         &self,
@@ -735,6 +740,21 @@ impl People {
     ) {
         agent.lane = lane;
         agent.next_lane = self.choose_next(topo, lane, agent.script.front().copied(), rng);
+    }
+}
+
+/// How near the end of a lane `width` m wide a walker steering `lookahead` m ahead takes the
+/// next lane, whose direction has cosine `turn` with this one's, m: a quarter of the width
+/// (at least 0.3 m), and at a dead end, where the next lane runs back beside this one, more
+/// than half the look-ahead. There the look-ahead point (on the lane back, as far past its
+/// start as the walker's own point is past this lane's end) comes level with a walker on the
+/// lane back half a look-ahead from the end: steering to it, they would stand there for ever.
+fn switch_distance(width: f64, turn: f64, lookahead: f64) -> f64 {
+    let corner = (0.25 * width).max(0.3);
+    if turn < -0.9 {
+        corner.max(0.5 * lookahead + 0.15)
+    } else {
+        corner
     }
 }
 

@@ -204,3 +204,81 @@ fn a_respawn_counts_as_a_new_entry() {
     assert!(jumps > 0, "nobody came back in 120 s");
     assert!(last.iter().all(|p| !p.is_target || p.entries == 0));
 }
+
+/// Walkers reaching a dead end turn back. The lane back runs beside the lane in, and its
+/// look-ahead point comes level with a walker half a look-ahead from the end: taking the lane
+/// back only nearer than that, a walker whose corridor is narrow (1.8 m here) stood there for
+/// good. The dead ends lie in the open, clear of any wall that might push them on.
+#[test]
+fn walkers_turn_back_at_a_dead_end_in_the_open() {
+    use tagalong_core::{LaneSpec, NodeKind, Point2, TopoMap, TopoNode, WalkingSide};
+    let text = "[world]\nkind = \"corridor\"\nlength_m = 18.0\nwidth_m = 6.0\n\
+        [robot.start]\nkind = \"pose\"\nx = 9.0\ny = 2.5\ntheta = 0.0\n\
+        [target.erratic]\nstop_rate_per_min = 0.0\nturn_back_rate_per_min = 0.0\n\
+        [crowd]\ncount = 4\nstop_rate_per_min = 0.0\nturn_back_rate_per_min = 0.0\n";
+    let s = Scenario::from_toml_str(text, "dead-end.toml").unwrap();
+    let mut world = s.resolve_world().unwrap();
+    let node = |name: &str, x: f64| TopoNode {
+        name: name.into(),
+        position: Point2::new(x, 0.0),
+        kind: NodeKind::End,
+    };
+    let lane = |a: &str, b: &str| LaneSpec {
+        from: a.into(),
+        to: b.into(),
+        width: 1.8,
+    };
+    world.topo = TopoMap::build(
+        WalkingSide::Left,
+        vec![node("A", 4.0), node("B", 14.0)],
+        vec![lane("A", "B"), lane("B", "A")],
+        Some(&world.grid),
+    )
+    .unwrap();
+    for seed in 1..=3 {
+        let mut sim = Simulator::new(&s, world.clone(), seed).unwrap();
+        let n = sim.truth().people.len();
+        let steps_per_5s = (5.0 / s.physics.dt_s) as usize;
+        // The crowd (the target walks at 0.3 m/s and stops to let the robot be).
+        let crowd: Vec<usize> = (0..n)
+            .filter(|&i| !sim.truth().people[i].is_target)
+            .collect();
+        assert_eq!(crowd.len(), 4);
+        let mut walked = vec![0.0f64; n];
+        let mut turns = vec![0usize; n];
+        let mut last_dx = vec![0.0f64; n];
+        // 90 s with the robot standing by the wall, out of the way: a walker at 1 m/s does
+        // several 10 m lengths.
+        for step in 1..=18 * steps_per_5s {
+            let before: Vec<_> = sim.truth().people.iter().map(|p| p.position).collect();
+            sim.step(tagalong_core::Twist::STOP);
+            for (i, p) in sim.truth().people.iter().enumerate() {
+                walked[i] += p.position.distance(before[i]);
+                let dx = p.position.x - before[i].x;
+                if dx.abs() > 3e-3 {
+                    turns[i] += usize::from(dx * last_dx[i] < 0.0);
+                    last_dx[i] = dx;
+                }
+            }
+            if step % steps_per_5s == 0 {
+                for &i in &crowd {
+                    let p = &sim.truth().people[i];
+                    // Standing at the end, a walker only sways (≈ 0.1 m in 5 s).
+                    assert!(
+                        walked[i] > 1.5,
+                        "seed {seed}, {:.0} s: person {} walked {:.2} m in 5 s, at {:?}",
+                        step as f64 * s.physics.dt_s,
+                        p.id,
+                        walked[i],
+                        p.position
+                    );
+                }
+                walked.iter_mut().for_each(|w| *w = 0.0);
+            }
+        }
+        assert!(
+            crowd.iter().all(|&i| turns[i] >= 2),
+            "seed {seed}: turns {turns:?}"
+        );
+    }
+}
