@@ -209,9 +209,9 @@ fn plan(p: &WarehouseParams, rng: &mut ChaCha8Rng) -> Plan {
             nodes.push(Point2::new(x, y));
         }
     }
-    for h in 0..ys.len() {
+    for (h, &width) in widths.iter().enumerate().take(ys.len()) {
         for i in 0..xs.len() - 1 {
-            corridors.push((id(i, h), id(i + 1, h), widths[h]));
+            corridors.push((id(i, h), id(i + 1, h), width));
         }
     }
     for i in 0..xs.len() {

@@ -12,7 +12,7 @@
 //!    its cells hold, and its path is re-timed with its cells' mean speed. The previous rule
 //!    (`filter = "branches"`) multiplies a whole branch whose nominal positions over a timing
 //!    window were all seen empty.
-//! 2b. The re-acquisition prior is the cells' positions now, grouped; groups without mass are
+//!    Then the re-acquisition prior is the cells' positions now, grouped; groups without mass are
 //!    left out, so a look-alike where the belief holds nothing is not admitted.
 //! 3. Goal: the likeliest branch as a timed path, kept until another branch outweighs it by
 //!    `viewpoint.switch_ratio`; optionally (`viewpoint.enabled`) the viewpoint that brings the
