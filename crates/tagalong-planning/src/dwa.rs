@@ -86,6 +86,11 @@ pub struct NavConfig {
     /// the corner. A target beyond the grid's reach is followed by
     /// straight-line distance as without it. Default false.
     pub follow: bool,
+    /// The most a step through the tracked people (their discs and their scan points) may
+    /// cost, as a factor of its length (`NavParams::people_factor`): below the walls' 50,
+    /// a person standing in an aisle is waited behind instead of walked round by a long
+    /// detour. 50 or more: people count as walls. Default 50.
+    pub people_factor: f64,
 }
 
 impl Default for NavConfig {
@@ -97,6 +102,7 @@ impl Default for NavConfig {
             max_side_m: 12.0,
             band_m: 0.3,
             follow: false,
+            people_factor: 50.0,
         }
     }
 }
@@ -266,6 +272,7 @@ impl Dwa {
             aim_relief: 0.0,
             // The rollouts' poses, where the critics read it.
             exact_within: reach,
+            people_factor: cfg.nav.people_factor,
         };
         let here = start.translation();
         let nav = match goal {

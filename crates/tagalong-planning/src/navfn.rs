@@ -39,10 +39,20 @@ pub struct NavParams {
     /// `cost_at` answers `None` where a cell's cost is not final. `f64::INFINITY`: the
     /// whole grid.
     pub exact_within: f64,
+    /// The most a step through a cell made expensive only by people may cost (a factor of
+    /// its length, like the walls' 50 inside their inflation): their discs, and the scan
+    /// points within their radius + [`PERSON_POINTS_M`] of one (their legs and bodies).
+    /// People walk on, so a path through one costs at most this and a long detour round a
+    /// person standing in an aisle never looks cheaper than waiting behind them. At or above
+    /// [`INSIDE_FACTOR`] people count as walls.
+    pub people_factor: f64,
 }
 
+/// Scan points within a person's radius plus this of their centre are theirs, m.
+pub const PERSON_POINTS_M: f64 = 0.2;
+
 /// Step-cost factor inside an inflated obstacle.
-const INSIDE_FACTOR: f64 = 50.0;
+pub const INSIDE_FACTOR: f64 = 50.0;
 /// Extra step-cost factor at the inner edge of the band (falls linearly to 0).
 const BAND_FACTOR: f64 = 3.0;
 
@@ -57,6 +67,11 @@ pub struct NavField {
     /// Distance to the nearest obstacle per cell, m (capped at inflate + band).
     #[serde(skip)]
     clearance: Vec<f64>,
+    /// Distance to the nearest person (their disc or scan points) per cell, m, when people
+    /// are softer than walls (`NavParams::people_factor`); else empty and people are in
+    /// `clearance`.
+    #[serde(skip)]
+    people_clearance: Vec<f64>,
     /// The step-cost factor per cell, from its clearance (a Dijkstra step costs the mean of
     /// its two cells' factors).
     #[serde(skip)]
@@ -164,8 +179,19 @@ impl NavField {
         self.centres_y.clear();
         self.centres_y
             .extend((0..ny).map(|iy| lo.y + (iy as f64 + 0.5) * res));
+        let soft_people = params.people_factor < INSIDE_FACTOR;
         self.clearance.clear();
         self.clearance.resize(n, cap * cap);
+        self.people_clearance.clear();
+        if soft_people {
+            self.people_clearance.resize(n, cap * cap);
+        }
+        let is_persons = |p: Point2| {
+            people.iter().any(|&(c, r)| {
+                let reach = r.clamp(0.0, 2.0) + PERSON_POINTS_M;
+                (p - c).norm_squared() <= reach * reach
+            })
+        };
         for &p in obstacles {
             let Some((xs, ys)) = cells_near(p, 0.0) else {
                 continue;
@@ -173,12 +199,17 @@ impl NavField {
             if xs.is_empty() {
                 continue;
             }
+            let field = if soft_people && is_persons(p) {
+                &mut self.people_clearance
+            } else {
+                &mut self.clearance
+            };
             let (x0, x1) = (*xs.start() as usize, *xs.end() as usize);
             for iy in ys {
                 let iy = iy as usize;
                 let dy = self.centres_y[iy] - p.y;
                 let dy2 = dy * dy;
-                let row = &mut self.clearance[iy * nx + x0..=iy * nx + x1];
+                let row = &mut field[iy * nx + x0..=iy * nx + x1];
                 for (slot, &cx) in row.iter_mut().zip(&self.centres_x[x0..=x1]) {
                     // `(centre - p).norm_squared()`: dx² + dy², the same terms.
                     let dx = cx - p.x;
@@ -186,7 +217,7 @@ impl NavField {
                 }
             }
         }
-        for c in &mut self.clearance {
+        for c in self.clearance.iter_mut().chain(&mut self.people_clearance) {
             *c = c.sqrt();
         }
         // People: discs of their body radius.
@@ -195,9 +226,14 @@ impl NavField {
             let Some((xs, ys)) = cells_near(c, radius) else {
                 continue;
             };
+            let field = if soft_people {
+                &mut self.people_clearance
+            } else {
+                &mut self.clearance
+            };
             for iy in ys {
                 for ix in xs.clone() {
-                    let slot = &mut self.clearance[iy as usize * nx + ix as usize];
+                    let slot = &mut field[iy as usize * nx + ix as usize];
                     *slot = slot.min((centre(ix, iy).distance(c) - radius).max(0.0));
                 }
             }
@@ -265,6 +301,12 @@ impl NavField {
         self.step_factor.clear();
         self.step_factor
             .extend(self.clearance.iter().map(|&c| factor(c)));
+        if soft_people {
+            let most = params.people_factor.max(1.0);
+            for (f, &c) in self.step_factor.iter_mut().zip(&self.people_clearance) {
+                *f = f.max(factor(c).min(most));
+            }
+        }
         if params.aim_relief > 0.0 {
             // Off an obstacle: farther than a cell from it (a line of scan points a cell apart
             // stays closed to 8-connected steps).
@@ -398,6 +440,7 @@ mod tests {
             band: 0.3,
             aim_relief: 0.0,
             exact_within: f64::INFINITY,
+            people_factor: INSIDE_FACTOR,
         }
     }
 
@@ -681,6 +724,79 @@ mod tests {
         assert!(c >= e - 0.15 && c <= e * 1.09 + 0.15, "{c} vs {e}");
         let d = f.descent(Point2::ZERO).unwrap();
         assert!(d.dot(Point2::new(3.0, 1.0).normalized().unwrap()) > 0.9);
+    }
+
+    /// Two parallel aisles, 2.2 m wide, joined only at openings 2 m behind the robot and 2 m
+    /// beyond the aim: a person standing in the robot's aisle between it and the aim. As a
+    /// wall (factor 50) they send the path round through the other aisle (≈ 16 m); softer,
+    /// the path waits behind them (through them at ≈ 4 m plus their zone's cost), and the
+    /// step aside that a wide aisle would allow is still preferred to walking into them.
+    #[test]
+    fn a_soft_person_is_waited_behind_rather_than_walked_round_the_block() {
+        let mut points = Vec::new();
+        for i in 0..=130 {
+            let x = -4.0 + 0.1 * i as f64;
+            points.push(Point2::new(x, -1.1));
+            points.push(Point2::new(x, 3.3));
+            // The wall between the aisles, open over x ∈ [-2.5, -1.5] and [5.5, 6.5].
+            if !(-2.5..=-1.5).contains(&x) && !(5.5..=6.5).contains(&x) {
+                points.push(Point2::new(x, 1.1));
+            }
+        }
+        let person = (Point2::new(2.0, 0.0), 0.25);
+        // The person's own scan points (their body's arc facing the robot).
+        points.extend((0..5).map(|k| {
+            let a = std::f64::consts::PI * (0.75 + 0.125 * k as f64);
+            person.0 + Point2::new(a.cos(), a.sin()) * 0.25
+        }));
+        let (start, aim) = (Point2::new(0.0, 0.0), Point2::new(4.0, 0.0));
+        let field = |people_factor: f64| {
+            let p = NavParams {
+                margin: 3.5,
+                people_factor,
+                ..params()
+            };
+            let mut f = NavField::default();
+            f.rebuild(&p, start, aim, &points, &[person], None);
+            assert!(f.is_valid());
+            f
+        };
+        let (wall, soft) = (field(INSIDE_FACTOR), field(4.0));
+        let (round, behind) = (wall.cost_at(start).unwrap(), soft.cost_at(start).unwrap());
+        assert!(
+            round > 12.0,
+            "as a wall the path goes round the block: {round}"
+        );
+        assert!(behind < 10.0 && behind > 4.0 + 0.5, "soft: {behind}");
+        // Down the aisle toward the person, not back toward the opening behind.
+        assert!(
+            soft.descent(start).unwrap().x > 0.9,
+            "{:?}",
+            soft.descent(start)
+        );
+        assert!(
+            wall.descent(start).unwrap().x < 0.0,
+            "{:?}",
+            wall.descent(start)
+        );
+        // With no wall at their side, stepping round a soft person still beats walking
+        // into them (`a_person_in_the_way_makes_the_detour_the_cheaper_way`, softer).
+        let mut f = NavField::default();
+        let p = NavParams {
+            people_factor: 4.0,
+            ..params()
+        };
+        f.rebuild(
+            &p,
+            start,
+            Point2::new(3.5, 0.0),
+            &[],
+            &[(Point2::new(1.5, 0.0), 0.25)],
+            None,
+        );
+        let aside = f.cost_at(Point2::new(0.5, 1.1)).unwrap();
+        let into = f.cost_at(Point2::new(0.9, 0.0)).unwrap();
+        assert!(into > aside, "aside {aside} into {into}");
     }
 
     #[test]

@@ -157,6 +157,7 @@ pub const RULES: &[(&str, Range)] = &[
     ("planner.nav.max_side_m", above(0.0, 100.0)),
     ("planner.nav.margin_m", between(0.0, 100.0)),
     ("planner.nav.band_m", between(0.0, 100.0)),
+    ("planner.nav.people_factor", between(1.0, 1000.0)),
     ("safety.scan_timeout_s", above(0.0, 100.0)),
     ("safety.odom_timeout_s", above(0.0, 100.0)),
     // Prediction: at most 1024 hypotheses of at most 10⁵ points.
