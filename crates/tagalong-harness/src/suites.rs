@@ -335,6 +335,26 @@ mod tests {
         );
     }
 
+    /// Building 169 is large for its crowd's reach (14 m round the robot): one search for
+    /// its eighth walker's first spot (120 lane points drawn over the whole building) found
+    /// none there, and the whole default hold-out bench (seeds 151–300) stopped on it.
+    #[test]
+    fn a_drawn_crowd_finds_its_spots_in_a_large_building() {
+        let case = generated_case(169);
+        let world = case
+            .scenario
+            .resolve_world()
+            .expect("building 169 resolves");
+        assert!(
+            case.scenario.crowd.count >= 8,
+            "{}",
+            case.scenario.crowd.count
+        );
+        let sim = tagalong_sim::Simulator::new(&case.scenario, world, case.seed)
+            .expect("the crowd of building 169 is placed");
+        assert_eq!(sim.truth().people.len(), case.scenario.crowd.count + 1);
+    }
+
     #[test]
     fn warehouse_suite_draws_valid_warehouses() {
         for c in suite_cases("warehouse", 6, 0).expect("warehouse suite") {

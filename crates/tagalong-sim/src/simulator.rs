@@ -19,6 +19,10 @@ use tagalong_sim_sensors::{
     CameraSim, ImuSim, LidarSim, PersonTruth, RobotTruth, SensorsConfig, WheelOdometer,
 };
 
+/// Searches for a crowd member's first spot before the crowd counts as not fitting
+/// ([`People::find_spawn`] draws 120 lane points each).
+const SPAWN_SEARCHES: usize = 20;
+
 /// Contacts counted once per episode over the whole run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct CollisionCounters {
@@ -394,19 +398,25 @@ impl Simulator {
                 entries: 0,
             });
             let keep_clear = robot_pose.translation();
-            let placement = people
-                .find_spawn(
-                    topo,
-                    &world.grid,
-                    &field,
-                    &truth_people,
-                    i,
-                    keep_clear,
-                    footprint + 1.5,
-                    s.crowd.respawn_radius_m,
-                    false,
-                    &mut rng_spawn,
-                )
+            // Each search draws lane points over the whole building and keeps one in reach
+            // of the robot: in a large building a search can miss by chance, so a few more
+            // are made before the crowd counts as not fitting (a case that found its spot in
+            // the first search draws exactly as before).
+            let placement = (0..SPAWN_SEARCHES)
+                .find_map(|_| {
+                    people.find_spawn(
+                        topo,
+                        &world.grid,
+                        &field,
+                        &truth_people,
+                        i,
+                        keep_clear,
+                        footprint + 1.5,
+                        s.crowd.respawn_radius_m,
+                        false,
+                        &mut rng_spawn,
+                    )
+                })
                 .ok_or_else(|| {
                     invalid(
                         s,
