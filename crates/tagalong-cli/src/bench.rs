@@ -189,6 +189,46 @@ fn run_one(
     })
 }
 
+/// Build every case's world and simulator that these runs use, before any run: a case that
+/// cannot be built (a drawn crowd with no room, a world that does not resolve) stops the bench
+/// at once, naming the case, instead of after every other run has been made and thrown away.
+fn check_cases(
+    cases: &[Case],
+    all: &[(usize, PredictorKind)],
+    positions: &[usize],
+    workers: usize,
+) -> Result<()> {
+    let mut used: Vec<usize> = positions.iter().map(|&k| all[k].0).collect();
+    used.sort_unstable();
+    used.dedup();
+    let checks = crate::progress::run_with_bar(
+        "check",
+        &used,
+        workers,
+        |&c| {
+            let case = &cases[c];
+            let world = case.scenario.resolve_world().map_err(|e| e.to_string())?;
+            tagalong_sim::Simulator::new(&case.scenario, world, case.seed)
+                .map(drop)
+                .map_err(|e| e.to_string())
+        },
+        |&c| format!("{} s{}", cases[c].scenario.name, cases[c].seed),
+    );
+    for (&c, r) in used.iter().zip(checks) {
+        let case = &cases[c];
+        match r {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => bail!(
+                "case {} seed {} cannot be run (checked before any run): {e}",
+                case.scenario.name,
+                case.seed
+            ),
+            Err(e) => bail!("case {} seed {}: {e}", case.scenario.name, case.seed),
+        }
+    }
+    Ok(())
+}
+
 pub fn main(cmd: &BenchCommand) -> Result<()> {
     match &cmd.sub {
         Some(BenchSub::Merge(m)) => merge(m),
@@ -219,6 +259,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
     let started = std::time::Instant::now();
+    check_cases(&cases, &all, &positions, workers)?;
     let results = crate::progress::run_with_bar(
         "bench",
         &positions,

@@ -364,3 +364,38 @@ fn a_bench_case_name_is_a_scenario_and_a_wrong_one_is_refused_by_name() {
         "{e}"
     );
 }
+
+/// A case that cannot be built stops the bench before any run, naming it: here a corridor
+/// with no room for its crowd, listed after a case that runs (in a debug build one 240 s run
+/// alone takes longer than `fails` allows).
+#[test]
+fn bench_names_a_case_that_cannot_be_built_before_any_run() {
+    let dir = scratch("bench-unbuildable");
+    let crowded = dir.join("crowded.toml");
+    std::fs::write(
+        &crowded,
+        "name = \"crowded\"\n[world]\nkind = \"corridor\"\nlength_m = 6.0\nwidth_m = 1.2\n\
+         [crowd]\ncount = 40\n",
+    )
+    .unwrap();
+    let out = dir.join("o");
+    let suite = format!("paper-4,{}", crowded.display());
+    let e = fails(&[
+        "bench",
+        "--suite",
+        &suite,
+        "--seeds",
+        "1",
+        "--predictors",
+        "map",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("crowded") && e.contains("seed 1") && e.contains("before any run"),
+        "{e}"
+    );
+    assert!(e.contains("crowd.count"), "{e}");
+    assert!(!out.join("report.md").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
