@@ -167,7 +167,7 @@ fn check_png_palette(bytes: &[u8]) -> Result<(), String> {
     while let Some(head) = bytes.get(at..at + 8) {
         let len = u32::from_be_bytes([head[0], head[1], head[2], head[3]]) as usize;
         let kind = &head[4..8];
-        if kind == b"PLTE" && (len == 0 || len % 3 != 0 || len > 3 * 256) {
+        if kind == b"PLTE" && (len == 0 || !len.is_multiple_of(3) || len > 3 * 256) {
             return Err(format!(
                 "PNG: PLTE chunk of {len} bytes (a palette is 1–256 RGB triples, 3 bytes each)"
             ));
