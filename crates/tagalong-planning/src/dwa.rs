@@ -89,7 +89,10 @@ pub struct NavConfig {
     /// The most a step through the tracked people (their discs and their scan points) may
     /// cost, as a factor of its length (`NavParams::people_factor`): below the walls' 50,
     /// a person standing in an aisle is waited behind instead of walked round by a long
-    /// detour. 50 or more: people count as walls. Default 50.
+    /// detour (crossing a person's 1.4 m zone at 4 costs ≈ 5.6 m: a step aside still wins,
+    /// a detour round a block does not). 50 or more: people count as walls (the behaviour
+    /// before session 14). Default 4 (docs/benchmarks.md, session 14: on a real warehouse
+    /// map `belief` 59 → 74 %, `map` 32 → 49 %; neutral on the paper and generated suites).
     pub people_factor: f64,
 }
 
@@ -102,7 +105,7 @@ impl Default for NavConfig {
             max_side_m: 12.0,
             band_m: 0.3,
             follow: false,
-            people_factor: 50.0,
+            people_factor: 4.0,
         }
     }
 }
