@@ -482,18 +482,22 @@ mod tests {
         cost
     }
 
-    #[test]
-    fn costs_equal_the_first_versions_dijkstra_bit_for_bit() {
-        // splitmix64: a uniform draw in [lo, hi) (the crate has no rand dependency).
-        let mut state = 5u64;
-        let mut uniform = |lo: f64, hi: f64| {
+    /// splitmix64 from `seed`: uniform draws in [lo, hi) (the crate has no rand dependency).
+    fn uniform_draws(seed: u64) -> impl FnMut(f64, f64) -> f64 {
+        let mut state = seed;
+        move |lo, hi| {
             state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
             let mut z = state;
             z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
             z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
             z ^= z >> 31;
             lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        }
+    }
+
+    #[test]
+    fn costs_equal_the_first_versions_dijkstra_bit_for_bit() {
+        let mut uniform = uniform_draws(5);
         for case in 0..40 {
             let mut p = params();
             p.band = [0.0, 0.3, 0.5][case % 3];
@@ -521,15 +525,7 @@ mod tests {
 
     #[test]
     fn a_search_cut_short_answers_near_the_start_bit_for_bit() {
-        let mut state = 11u64;
-        let mut uniform = |lo: f64, hi: f64| {
-            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = state;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-        };
+        let mut uniform = uniform_draws(11);
         let (mut cut_short, mut answered_outside) = (0, 0);
         for case in 0..60 {
             let mut p = params();
