@@ -14,8 +14,8 @@ use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 use tagalong_core::{
-    DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, Point2, Pose2, PursuitGoal,
-    Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
+    DetectionFrame, DistanceField, ImuSample, LaserScan, OccupancyGrid, OccupancyState, Point2,
+    Pose2, PursuitGoal, Stamp, TopoMap, TrackedPerson, Twist, WheelOdometry,
 };
 use tagalong_localization::{Amcl, Fusion, LocalizationEstimate, OdomEkf, OdomFusion};
 use tagalong_planning::{
@@ -33,9 +33,11 @@ pub struct Stack {
     cfg: StackConfig,
     grid: OccupancyGrid,
     topo: TopoMap,
-    /// The map's distance field: the planner's static map (shared with the scan matcher's
-    /// construction, and maybe with the simulator's walls).
-    static_field: Arc<DistanceField>,
+    /// The planner's and the safety supervisor's static map: the distance to every cell that
+    /// is not free, unknown ones too ([`keep_out_field`]); when the map has no unknown cell,
+    /// the map's distance field itself (AMCL's and the scan matcher's, shared with their
+    /// construction and maybe with the simulator's walls).
+    keep_out_field: Arc<DistanceField>,
     rng: ChaCha8Rng,
     odometry: OdomFusion,
     amcl: Amcl,
@@ -67,6 +69,24 @@ pub struct Stack {
     record_samples: bool,
     /// Whom the robot looked at while the target was lost (`[look]`).
     glances: Glances,
+}
+
+/// The distance to every cell of `grid` that is not free — occupied or unknown — for the
+/// planner and the safety supervisor: a map's unknown cells (shelving a SLAM run never saw
+/// into, the edges of racks above or below the scan plane) may hold what the LiDAR does not
+/// see, so the robot keeps out of them as out of walls. AMCL keeps `occupied` (the LiDAR
+/// sees only what is there): a map without unknown cells shares that one field.
+fn keep_out_field(grid: &OccupancyGrid, occupied: &Arc<DistanceField>) -> Arc<DistanceField> {
+    if !grid.cells.contains(&OccupancyState::Unknown) {
+        return Arc::clone(occupied);
+    }
+    let mut solid = grid.clone();
+    for c in &mut solid.cells {
+        if *c == OccupancyState::Unknown {
+            *c = OccupancyState::Occupied;
+        }
+    }
+    Arc::new(solid.distance_field())
 }
 
 /// Largest stamp magnitude perception accepts, s (≈ 31 700 years; Unix time is ≈ 1.7e9 s).
@@ -101,6 +121,7 @@ impl Stack {
         } else {
             Arc::new(grid.distance_field())
         };
+        let keep_out_field = keep_out_field(&grid, &static_field);
         let rng = ChaCha8Rng::seed_from_u64(cfg.rng_seed);
         let amcl = Amcl::with_distance_field(cfg.amcl, &grid, &static_field);
         let localization = amcl.estimate();
@@ -113,7 +134,7 @@ impl Stack {
             cfg,
             grid,
             topo,
-            static_field,
+            keep_out_field,
             rng,
             amcl,
             localization,
@@ -400,7 +421,7 @@ impl Stack {
             current: self.last_command,
             goal: &goal,
             obstacles_in_map: &self.scan_points_in_map,
-            static_map: Some(&self.static_field),
+            static_map: Some(&self.keep_out_field),
             people: &people,
         });
 
@@ -411,7 +432,7 @@ impl Stack {
             last_odom: self.last_odom_stamp,
             plan: &plan,
             obstacles_in_map: &self.scan_points_in_map,
-            static_map: Some(&self.static_field),
+            static_map: Some(&self.keep_out_field),
             operator_stop: self.operator_stop,
         });
         let mut decision = decision;
@@ -527,5 +548,54 @@ impl Stack {
         let goal = prediction.goal.clone();
         self.last_prediction = Some(prediction);
         goal
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tagalong_core::CellIndex;
+
+    /// A 6 m × 3 m free room walled round, with a 0.5 m square of unknown cells in the middle
+    /// (shelving a mapping run never saw into) when `unknown`.
+    fn room(unknown: bool) -> OccupancyGrid {
+        let mut g = OccupancyGrid::new(120, 60, 0.05, Pose2::IDENTITY, OccupancyState::Free);
+        for iy in 0..60 {
+            for ix in 0..120 {
+                let edge = ix == 0 || iy == 0 || ix == 119 || iy == 59;
+                let patch = (55..65).contains(&ix) && (25..35).contains(&iy);
+                let state = if edge {
+                    OccupancyState::Occupied
+                } else if patch && unknown {
+                    OccupancyState::Unknown
+                } else {
+                    continue;
+                };
+                g.set(CellIndex { ix, iy }, state);
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn the_planner_keeps_out_of_unknown_cells_and_amcl_does_not_see_them() {
+        let beside = Point2::new(2.5, 1.5); // 0.25 m from the patch's edge, 1.5 m from walls
+        let g = room(true);
+        let occupied = Arc::new(g.distance_field());
+        let keep_out = keep_out_field(&g, &occupied);
+        let d_keep_out = keep_out.distance_at(beside).unwrap();
+        let d_occupied = occupied.distance_at(beside).unwrap();
+        assert!(
+            d_keep_out < 0.35,
+            "unknown cells are obstacles: {d_keep_out}"
+        );
+        assert!(
+            d_occupied > 1.3,
+            "the LiDAR's map sees only walls: {d_occupied}"
+        );
+        // A map without unknown cells shares the one field.
+        let g = room(false);
+        let occupied = Arc::new(g.distance_field());
+        assert!(Arc::ptr_eq(&keep_out_field(&g, &occupied), &occupied));
     }
 }
