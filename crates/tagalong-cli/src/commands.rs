@@ -430,6 +430,9 @@ pub fn world(a: &WorldArgs) -> Result<()> {
                 w.topo.lanes.len(),
                 w.topo.walking_side
             );
+            for warning in lanes_through_unknown(&w) {
+                eprintln!("warning: {}: {warning}", topo.display());
+            }
         }
         WorldAction::Draw { name, out } => {
             crate::checks::prepare_out_file("OUT", out)?;
@@ -439,6 +442,35 @@ pub fn world(a: &WorldArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The lanes whose walking line runs over an unknown cell of the map, each with where it
+/// first does: lanes are refused only where they cross an occupied cell, but simulated people
+/// walk only on free cells and the planner keeps out of unknown ones too (a SLAM map's
+/// unknown cells may hold what the LiDAR does not see).
+fn lanes_through_unknown(w: &tagalong_maps::World) -> Vec<String> {
+    use tagalong_core::OccupancyState;
+    let step = 0.25 * w.grid.resolution;
+    let mut out = Vec::new();
+    for (id, lane) in w.topo.lanes.iter().enumerate() {
+        let (a, b) = w.topo.lane_line(id);
+        let n = ((b - a).norm() / step).ceil().clamp(1.0, 1e6) as usize;
+        let hit = (0..=n)
+            .map(|k| a.lerp(b, k as f64 / n as f64))
+            .find(|&p| w.grid.state_at(p) == OccupancyState::Unknown);
+        if let Some(p) = hit {
+            let name = |n: tagalong_core::NodeId| w.topo.nodes[n].name.as_str();
+            out.push(format!(
+                "lane from {:?} to {:?} runs over unknown cells near ({:.2}, {:.2}): simulated \
+                 people cannot walk there and the planner keeps out of them",
+                name(lane.from),
+                name(lane.to),
+                p.x,
+                p.y
+            ));
+        }
+    }
+    out
 }
 
 #[derive(Args)]

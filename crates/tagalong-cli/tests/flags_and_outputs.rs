@@ -399,3 +399,76 @@ fn bench_names_a_case_that_cannot_be_built_before_any_run() {
     assert!(!out.join("report.md").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `world check` accepts a lane over unknown cells (only occupied ones are walls) but warns
+/// about it, naming the lane and where: people cannot walk there and the planner keeps out.
+/// A world without such a lane gets no warning.
+#[test]
+fn world_check_warns_of_a_lane_over_unknown_cells() {
+    let dir = scratch("lane-unknown");
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    // 8 m × 3 m at 0.05 m, free, with a grey (unknown) patch at x 5.0–5.5 over both walking
+    // lines of the corridor A–B (2 m wide at y = 1.5 m: the lines at y = 1.0 and 2.0 m).
+    let (w, h) = (160usize, 60usize);
+    let mut pixels = vec![254u8; w * h];
+    for row in 0..h {
+        for col in 0..w {
+            let (x, y) = (col as f64 * 0.05, (h - 1 - row) as f64 * 0.05);
+            if (5.0..5.5).contains(&x) && (0.8..2.2).contains(&y) {
+                pixels[row * w + col] = 205;
+            }
+        }
+    }
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    pgm.extend_from_slice(&pixels);
+    std::fs::write(path("m.pgm"), pgm).unwrap();
+    std::fs::write(
+        path("m.yaml"),
+        "image: m.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    std::fs::write(
+        path("m.topo.yaml"),
+        "walking_side: left\nnodes:\n  - { id: A, x: 1.0, y: 1.5, kind: end }\n  - { id: B, x: 7.0, y: 1.5, kind: end }\ncorridors:\n  - { between: [A, B], width: 2.0 }\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tagalong"))
+        .args(["world", "check", &path("m.yaml"), &path("m.topo.yaml")])
+        .output()
+        .expect("run tagalong");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning: ")
+            && stderr.contains("lane from \"A\" to \"B\" runs over unknown cells near (5.0"),
+        "{stderr}"
+    );
+    // Both lanes cross the patch.
+    assert_eq!(
+        stderr.matches("runs over unknown cells").count(),
+        2,
+        "{stderr}"
+    );
+    // The built-in paper world's lanes are clear.
+    let paper = dir.join("paper");
+    let wrote = Command::new(env!("CARGO_BIN_EXE_tagalong"))
+        .args(["world", "write", "paper", paper.to_str().unwrap()])
+        .output()
+        .expect("run tagalong");
+    assert!(wrote.status.success());
+    let out = Command::new(env!("CARGO_BIN_EXE_tagalong"))
+        .args([
+            "world",
+            "check",
+            paper.join("paper.yaml").to_str().unwrap(),
+            paper.join("paper.topo.yaml").to_str().unwrap(),
+        ])
+        .output()
+        .expect("run tagalong");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && !stderr.contains("warning"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
