@@ -397,12 +397,11 @@ impl NavField {
         let (ix1, iy1) = ((ix0 + 1).min(self.nx - 1), (iy0 + 1).min(self.ny - 1));
         let (fx, fy) = ((gx - x0).clamp(0.0, 1.0), (gy - y0).clamp(0.0, 1.0));
         let c = |ix: usize, iy: usize| self.cost[iy * self.nx + ix];
-        let corners = [c(ix0, iy0), c(ix1, iy0), c(ix0, iy1), c(ix1, iy1)];
-        if corners.iter().any(|&k| k > self.settled_to) {
+        let [c00, c10, c01, c11] = [c(ix0, iy0), c(ix1, iy0), c(ix0, iy1), c(ix1, iy1)];
+        if [c00, c10, c01, c11].iter().any(|&k| k > self.settled_to) {
             return None;
         }
-        let v = (1.0 - fy) * ((1.0 - fx) * c(ix0, iy0) + fx * c(ix1, iy0))
-            + fy * ((1.0 - fx) * c(ix0, iy1) + fx * c(ix1, iy1));
+        let v = (1.0 - fy) * ((1.0 - fx) * c00 + fx * c10) + fy * ((1.0 - fx) * c01 + fx * c11);
         v.is_finite().then_some(v)
     }
 
