@@ -46,12 +46,25 @@ pub struct Perception {
     target: TargetTracker,
     views: Vec<ImageTrackView>,
     seeds: Vec<FrameSeed>,
-    /// Person-like cluster centres of the latest scan, map frame (for bearing seeds).
-    person_clusters: Vec<Point2>,
+    /// Person-like clusters of the latest scan, map frame (for bearing seeds).
+    person_clusters: Vec<BearingCluster>,
     last_frame: Option<Stamp>,
     last_scan: Option<Stamp>,
     now: Option<Stamp>,
 }
+
+/// A person-like cluster as the bearing seed reads it: its body centre and its first and last
+/// returns (map frame).
+#[derive(Debug, Clone, Copy)]
+struct BearingCluster {
+    centre: Point2,
+    ends: [Point2; 2],
+}
+
+/// How far outside a box a person's LiDAR returns may fall and still be inside it, as
+/// (fraction of the box's width, px): a detector's box is loose by a few per cent of its width
+/// and jitters by a few pixels (the simulated camera: 4 px σ per edge).
+const BOX_SLACK: (f64, f64) = (0.1, 8.0);
 
 impl Perception {
     pub fn new(cfg: PerceptionConfig) -> Self {
@@ -213,8 +226,12 @@ impl Perception {
     /// For a box cut by the image's bottom edge (a person closer than where the floor enters
     /// the view: ≈2 m with the default mount), the floor point under it only bounds the range
     /// from above; the bearing is still exact. The seed is then the person-like cluster of the
-    /// latest scan nearest to the box's bearing ray, inside the box's angular width and no
-    /// farther than that bound (+0.5 m). `None` when no cluster qualifies.
+    /// latest scan nearest to the box's bearing ray, no farther than that bound (+0.5 m), whose
+    /// returns the box covers: its centre and both its end returns inside the box's angular
+    /// extent (with [`BOX_SLACK`]), a side cut by the image's edge bounding nothing. The
+    /// returns of a body lie inside its own silhouette; someone standing nearer on the same
+    /// bearing (the person hidden from the LiDAR behind them) is wider than the box, or
+    /// outside it. `None` when no cluster qualifies.
     fn cluster_on_bearing(
         &self,
         bbox: &tagalong_core::PixelBox,
@@ -227,19 +244,55 @@ impl Perception {
         let u = 0.5 * (bbox.x_min + bbox.x_max);
         let bearing = map_from_cam.theta + ((cam.cx - u) / cam.fx).atan();
         let dir = Point2::from_angle(bearing);
-        let half_width = 0.5 * (bbox.x_max - bbox.x_min).abs() / cam.fx;
+        // Cut at a side as well: the box's middle is not the person's bearing, and its width
+        // bounds nothing.
+        let margin = self.cfg.fusion.truncation_margin_px;
+        if bbox.x_min <= margin || bbox.x_max >= cam.width as f64 - margin {
+            return None;
+        }
         let max_range = origin.distance(floor) + 0.5;
+        let covers = self.box_covers(bbox, map_from_cam);
         self.person_clusters
             .iter()
-            .filter_map(|&c| {
-                let rel = c - origin;
+            .filter_map(|c| {
+                let rel = c.centre - origin;
                 let along = rel.dot(dir);
                 let perp = (rel.x * dir.y - rel.y * dir.x).abs();
-                let allowed = (half_width * along).max(0.25);
-                (along > 0.3 && along <= max_range && perp <= allowed).then_some((perp, c))
+                let inside = covers(c.centre) && c.ends.iter().all(|&e| covers(e));
+                (along > 0.3 && along <= max_range && inside).then_some((perp, c.centre))
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, c)| c)
+    }
+
+    /// Whether a map point's bearing from the camera lies inside the box's horizontal extent,
+    /// widened by [`BOX_SLACK`] on each side; a side within `fusion.truncation_margin_px` of
+    /// the image's edge is cut and bounds nothing.
+    fn box_covers(
+        &self,
+        bbox: &tagalong_core::PixelBox,
+        map_from_cam: Pose2,
+    ) -> impl Fn(Point2) -> bool {
+        let cam = self.cfg.camera;
+        let margin = self.cfg.fusion.truncation_margin_px;
+        let slack = BOX_SLACK.0 * (bbox.x_max - bbox.x_min).abs() + BOX_SLACK.1;
+        // Bearings are positive to the left: the box's left edge (x_min) is its larger one.
+        let left = if bbox.x_min <= margin {
+            f64::INFINITY
+        } else {
+            ((cam.cx - (bbox.x_min - slack)) / cam.fx).atan()
+        };
+        let right = if bbox.x_max >= cam.width as f64 - margin {
+            f64::NEG_INFINITY
+        } else {
+            ((cam.cx - (bbox.x_max + slack)) / cam.fx).atan()
+        };
+        let cam_from_map = map_from_cam.inverse();
+        move |p| {
+            let q = cam_from_map * p;
+            let bearing = q.y.atan2(q.x);
+            q.x > 0.0 && bearing <= left && bearing >= right
+        }
     }
 
     /// Whether a map point is inside the camera's horizontal field of view.
@@ -277,7 +330,12 @@ impl Perception {
             clusters
                 .iter()
                 .filter(|c| c.is_person() && c.centre.is_finite())
-                .map(|c| c.centre),
+                .filter_map(|c| {
+                    Some(BearingCluster {
+                        centre: c.centre,
+                        ends: [*c.points.first()?, *c.points.last()?],
+                    })
+                }),
         );
         let max_age = self.cfg.fusion.seed_max_age;
         let seeds: Vec<Seed> = self
@@ -477,7 +535,7 @@ mod tests {
     use super::synthetic::World;
     use super::*;
     use crate::target::TargetState;
-    use tagalong_core::WeightedPoint;
+    use tagalong_core::{PixelBox, WeightedPoint};
 
     fn robot_at(t: f64) -> Pose2 {
         Pose2::new(0.5 * t, 0.0, 0.0)
@@ -599,6 +657,94 @@ mod tests {
             states.iter().all(|s| *s == TargetState::Tracking),
             "camera and LiDAR both hold the close target: {states:?}"
         );
+    }
+
+    /// A body of radius `r` at `centre` (map frame) as the bearing seed reads its cluster:
+    /// its centre and the two rim points the LiDAR at `lidar` sees last on either side.
+    fn body_cluster(centre: Point2, r: f64, lidar: Point2) -> BearingCluster {
+        let away = centre - lidar;
+        let d = away.norm();
+        let side = Point2::new(-away.y, away.x) * (1.0 / d);
+        let tangent = (r / d).asin().cos() * r;
+        let back = away * (r * (r / d) / d);
+        BearingCluster {
+            centre,
+            ends: [
+                centre - back + side * tangent,
+                centre - back - side * tangent,
+            ],
+        }
+    }
+
+    /// The box a body of radius `r` at `centre` fills, seen from the robot at `map_from_base`,
+    /// cut by the image's bottom row (the person is closer than where the floor enters view).
+    fn cut_box(cam: &CameraIntrinsics, map_from_base: Pose2, centre: Point2, r: f64) -> PixelBox {
+        let map_from_cam = map_from_base * cam.base_from_camera_planar();
+        let q = map_from_cam.inverse() * centre;
+        let (bearing, half) = (q.y.atan2(q.x), (r / q.norm()).asin());
+        let u = |a: f64| cam.cx - cam.fx * a.tan();
+        PixelBox::new(
+            u(bearing + half),
+            150.0,
+            u(bearing - half),
+            cam.height as f64,
+        )
+    }
+
+    #[test]
+    fn a_cut_box_is_not_seeded_by_someone_standing_in_front_of_the_person() {
+        // The target 2.2 m ahead of the camera, its box cut at the bottom; a bystander 0.7 m
+        // ahead on almost the same bearing hides the target from the LiDAR (the camera, higher
+        // up, still sees it). The bystander's cluster is the only one on the box's bearing, but
+        // their body is far wider than the box: not the target's seed (it reset the target's
+        // EKF onto the bystander, paper-7 seed 14 at 11 s).
+        let mut p = Perception::new(PerceptionConfig::default());
+        let cam = p.cfg.camera;
+        let robot = Pose2::new(1.0, 2.0, 0.3);
+        let ahead = |d: f64, lateral: f64| robot * Point2::new(0.2 + d, lateral);
+        let (target, bystander) = (ahead(2.2, 0.0), ahead(0.7, 0.05));
+        let bbox = cut_box(&cam, robot, target, 0.22);
+        let floor = ahead(2.4, 0.0);
+        p.person_clusters = vec![body_cluster(bystander, 0.22, robot.translation())];
+        assert_eq!(p.cluster_on_bearing(&bbox, robot, floor), None);
+        // The target's own cluster, once the LiDAR sees it, is the seed.
+        p.person_clusters
+            .push(body_cluster(target, 0.22, robot.translation()));
+        assert_eq!(p.cluster_on_bearing(&bbox, robot, floor), Some(target));
+        // And alone, slightly off its box (a loose detector box, a jittered edge).
+        let loose = PixelBox::new(bbox.x_min - 10.0, bbox.y_min, bbox.x_max + 14.0, bbox.y_max);
+        p.person_clusters = vec![body_cluster(target, 0.22, robot.translation())];
+        assert_eq!(p.cluster_on_bearing(&loose, robot, floor), Some(target));
+        let tight = PixelBox::new(bbox.x_min + 10.0, bbox.y_min, bbox.x_max - 10.0, bbox.y_max);
+        assert_eq!(p.cluster_on_bearing(&tight, robot, floor), Some(target));
+        // A cluster beside the box (the old rule let any within 0.25 m of the ray through).
+        p.person_clusters = vec![body_cluster(ahead(2.2, 0.45), 0.22, robot.translation())];
+        assert_eq!(p.cluster_on_bearing(&bbox, robot, floor), None);
+    }
+
+    #[test]
+    fn a_box_cut_at_the_bottom_and_a_side_has_no_bearing_seed() {
+        // Cut at the left edge too, the box's middle is not the person's bearing and its width
+        // says nothing: no cluster is trusted, whatever lies on that bearing.
+        let mut p = Perception::new(PerceptionConfig::default());
+        let cam = p.cfg.camera;
+        let robot = Pose2::new(0.0, 0.0, 0.0);
+        let body = robot * Point2::new(1.6, 0.95);
+        let bbox = cut_box(&cam, robot, body, 0.22);
+        assert!(
+            bbox.x_min < 0.0,
+            "the body pokes out of the image's left edge"
+        );
+        let clipped = PixelBox::new(0.0, bbox.y_min, bbox.x_max, bbox.y_max);
+        p.person_clusters = vec![body_cluster(body, 0.22, robot.translation())];
+        let floor = robot * Point2::new(2.3, 1.2);
+        assert_eq!(p.cluster_on_bearing(&clipped, robot, floor), None);
+        // The same body a little to the right, whole in width: seeded by its cluster.
+        let body = robot * Point2::new(1.6, 0.6);
+        let bbox = cut_box(&cam, robot, body, 0.22);
+        assert!(bbox.x_min > 2.0);
+        p.person_clusters = vec![body_cluster(body, 0.22, robot.translation())];
+        assert_eq!(p.cluster_on_bearing(&bbox, robot, floor), Some(body));
     }
 
     #[test]
