@@ -534,7 +534,7 @@ pub mod synthetic;
 mod tests {
     use super::synthetic::World;
     use super::*;
-    use crate::target::TargetState;
+    use crate::target::{LidarContinuity, TargetState};
     use tagalong_core::{PixelBox, WeightedPoint};
 
     fn robot_at(t: f64) -> Pose2 {
@@ -795,6 +795,65 @@ mod tests {
             tagged_id,
             "the wandering image track is no longer the target's"
         );
+    }
+
+    /// Walker 0 (tagged) and a look-alike with the same appearance walk side by side, 0.7 m
+    /// apart (nearer than the distractor gallery's 1 m, so it never learns them); the camera
+    /// loses both for 3 s, long enough for their image tracks to die, while the LiDAR keeps
+    /// both. Whether, 2.5 s after the camera sees them again, the target is on walker 0:
+    /// its estimate within 0.3 m of it and its matched detection walker 0's.
+    fn side_by_side_look_alike(rule: LidarContinuity, seed: u64) -> bool {
+        let mut w = World::corridor(2, seed);
+        w.walkers[1].start = w.walkers[0].start - Point2::new(0.0, 0.7);
+        w.walkers[1].velocity = w.walkers[0].velocity;
+        w.walkers[1].appearance = w.walkers[0].appearance.clone();
+        let mut cfg = PerceptionConfig::default();
+        cfg.target.lidar_continuity = rule;
+        let mut p = Perception::new(cfg);
+        let mut who = Vec::new();
+        let steps = 7 * 80;
+        for k in 0..steps {
+            let t = k as f64 / 80.0;
+            if k % 5 == 0 {
+                let hidden: &[usize] = if (1.5..4.5).contains(&t) {
+                    &[0, 1]
+                } else {
+                    &[]
+                };
+                let (f, seen) = w.frame(t, robot_at(t), hidden);
+                p.on_detections(&f, robot_at(t));
+                who = seen;
+            }
+            if k % 8 == 0 {
+                let sc = w.scan(t, robot_at(t), &[]);
+                p.on_scan(&sc, robot_at(t), &w.grid);
+            }
+            p.predict_to(Stamp(t));
+            if k == 79 {
+                tag_walker0(&mut p, &w, t);
+            }
+        }
+        let r = p.target();
+        let end = w.walkers[0].at((steps - 1) as f64 / 80.0);
+        r.estimate.is_some_and(|e| e.position.distance(end) < 0.3)
+            && r.matched_detection.and_then(|i| who.get(i).copied()) == Some(0)
+    }
+
+    #[test]
+    fn a_look_alike_beside_the_person_the_lidar_holds_is_not_taken_for_them() {
+        let on_target = |rule| {
+            (1..=12)
+                .filter(|&s| side_by_side_look_alike(rule, s))
+                .count()
+        };
+        let off = on_target(LidarContinuity::Off);
+        let prefer = on_target(LidarContinuity::Prefer);
+        let require = on_target(LidarContinuity::Require);
+        assert_eq!(require, 12, "require: on walker 0 in {require} of 12 seeds");
+        // Preferring fails only where the look-alike alone passed on the frame it was taken.
+        assert!(prefer >= 11, "prefer: {prefer} of 12");
+        // The test can fail: by appearance alone, the look-alike wins some of them.
+        assert!(off < prefer, "off: {off} of 12, prefer {prefer}");
     }
 
     /// The predictor's belief, in one hypothesis (σ 1 m), that walker 0 is where it truly is at `t`.

@@ -177,6 +177,10 @@ pub struct TargetConfig {
     /// `candidate_features` features made. False skips it for the track just taken.
     /// Default true.
     pub rejudge_just_reacquired: bool,
+    /// Motion continuity in re-acquisition, while the LiDAR holds the target on its own (its
+    /// track freshly measured, and vouched for by the camera since the LiDAR last kept it
+    /// alone: state `LidarOnly`). See [`LidarContinuity`]. Default `off`.
+    pub lidar_continuity: LidarContinuity,
 }
 
 impl Default for TargetConfig {
@@ -209,8 +213,29 @@ impl Default for TargetConfig {
             appearance_only_margin: 0.01,
             appearance_only_gate_sigmas: 6.0,
             rejudge_just_reacquired: true,
+            lidar_continuity: LidarContinuity::Off,
         }
     }
+}
+
+/// How re-acquiring an image track treats the target's own LiDAR track while the LiDAR holds
+/// the target on its own (`TargetConfig::lidar_continuity`). Without a rule the best-looking
+/// candidate anywhere inside the gates wins, and a look-alike a step beside the person the
+/// LiDAR holds (look-alikes score 0.83–0.89 against the target's 0.87–0.92) can outscore them
+/// and pull the target's LiDAR track onto itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LidarContinuity {
+    /// The best-looking candidate inside the gates (the behaviour before session 15).
+    #[default]
+    Off,
+    /// A passing candidate on the target's LiDAR track (within 0.6 m) is taken before any
+    /// candidate elsewhere; the best-looking of each.
+    Prefer,
+    /// Only a candidate on the target's LiDAR track is eligible. A LiDAR track that slid onto
+    /// someone else is let go by the appearance veto (`appearance_veto_frames`) or goes stale,
+    /// and the test is open again.
+    Require,
 }
 
 /// Where the position evidence for a candidate came from.
@@ -1001,6 +1026,18 @@ impl TargetTracker {
             .map(|t| t.belief.position().distance(seed.position))
     }
 
+    /// Whether the LiDAR holds the target on its own at `stamp` (false with
+    /// `lidar_continuity` off): its track freshly measured and vouched for by the camera since
+    /// the LiDAR last kept it alone (`lidar_confirmed`).
+    fn held_by_lidar(&self, stamp: Stamp, people: &PeopleTracker) -> bool {
+        self.config.lidar_continuity != LidarContinuity::Off
+            && self.lidar_confirmed
+            && self
+                .person_id
+                .and_then(|pid| people.track(pid))
+                .is_some_and(|t| self.lidar_fresh(t, stamp))
+    }
+
     /// The confirmed, freshly measured LiDAR track nearest to the camera seed within
     /// `CAMERA_LIDAR_AGREEMENT_M`, other than the target's, with its distance (m).
     fn fresh_track_under(&self, seed: Seed, people: &PeopleTracker) -> Option<(u64, f64)> {
@@ -1108,7 +1145,8 @@ impl TargetTracker {
     }
 
     /// Test every seeded image track of this frame; take the best-looking one that passes on
-    /// `confirm_frames` consecutive frames.
+    /// `confirm_frames` consecutive frames. While the LiDAR holds the target, candidates on
+    /// its track come first or alone (`lidar_continuity`).
     fn try_reacquire(
         &mut self,
         stamp: Stamp,
@@ -1116,7 +1154,13 @@ impl TargetTracker {
         deepsort: &DeepSort,
         people: &PeopleTracker,
     ) {
-        let mut best: Option<(u64, f64)> = None;
+        // (image track, on the target's LiDAR track, score)
+        let mut best: Option<(u64, bool, f64)> = None;
+        let held = self.held_by_lidar(stamp, people);
+        let require = self.config.lidar_continuity == LidarContinuity::Require;
+        let better = |on: bool, score: f64, best: Option<(u64, bool, f64)>| {
+            best.is_none_or(|(_, b_on, b)| (on && !b_on) || (on == b_on && score > b))
+        };
         let mut tentative = Vec::with_capacity(seeds.len());
         let mut appearance_only_runs = Vec::new();
         for fs in seeds {
@@ -1126,6 +1170,11 @@ impl TargetTracker {
                 continue;
             };
             self.last_decisions.push((id, d));
+            let on_track = held
+                && self
+                    .camera_lidar_gap(fs.seed, people)
+                    .is_some_and(|g| g <= CAMERA_LIDAR_AGREEMENT_M);
+            let eligible = on_track || !(held && require);
             // Appearance alone, on enough consecutive frames (a frame that fails restarts it).
             if d.appearance_only {
                 let run = self
@@ -1135,9 +1184,10 @@ impl TargetTracker {
                     .map_or(1, |(_, n)| n + 1);
                 appearance_only_runs.push((id, run));
                 if run >= self.config.appearance_only_frames
-                    && best.is_none_or(|(_, a)| d.appearance > a)
+                    && eligible
+                    && better(on_track, d.appearance, best)
                 {
-                    best = Some((id, d.appearance));
+                    best = Some((id, on_track, d.appearance));
                 }
             }
             // Tentative evidence: the appearance scores of the frames this track stood where
@@ -1156,8 +1206,8 @@ impl TargetTracker {
                 let enough = scores.len() >= keep;
                 let mean = scores.iter().sum::<f64>() / scores.len() as f64;
                 let passes = d.accepted && enough && mean >= self.config.min_mean_appearance;
-                if passes && best.is_none_or(|(_, a)| mean > a) {
-                    best = Some((id, mean));
+                if passes && eligible && better(on_track, mean, best) {
+                    best = Some((id, on_track, mean));
                 }
                 tentative.push((id, scores));
             }
@@ -1176,8 +1226,8 @@ impl TargetTracker {
         // passes one frame's test often, several in a row (moving where the belief says)
         // much less.
         self.pending_reacquisition = match (best, self.pending_reacquisition) {
-            (Some((id, _)), Some((p, n))) if p == id => Some((id, n + 1)),
-            (Some((id, _)), _) => Some((id, 1)),
+            (Some((id, _, _)), Some((p, n))) if p == id => Some((id, n + 1)),
+            (Some((id, _, _)), _) => Some((id, 1)),
             (None, _) => None,
         };
         let confirmed = self
