@@ -6,7 +6,8 @@
 //! arrive within one tick, only the second one's verdicts are printed.
 //!
 //! `cargo run --release -p tagalong-harness --example decision_probe -- SCENARIO SEED
-//! PREDICTOR T0 T1 [CONFIG.toml]`
+//! PREDICTOR T0 T1 [CONFIG.toml]`; with `PROBE_TRUTH=1` in the environment the truth driver
+//! drives (the robot's path of `--driver truth`), otherwise the stack.
 
 use tagalong_harness::closed_loop::{run_scenario_observed, LoopControl, RunOptions};
 use tagalong_runtime::StackConfig;
@@ -33,6 +34,9 @@ fn main() {
         predictor: kind,
         ..base
     };
+    if std::env::var_os("PROBE_TRUTH").is_some() {
+        opts.driver = tagalong_harness::closed_loop::Driver::Truth;
+    }
     opts.duration_s = Some(t1);
     run_scenario_observed(&scenario, &opts, &mut |_| {}, &mut |view| {
         let t = view.tick.stamp.secs();
