@@ -228,10 +228,11 @@ impl Perception {
     /// from above; the bearing is still exact. The seed is then the person-like cluster of the
     /// latest scan nearest to the box's bearing ray, no farther than that bound (+0.5 m), whose
     /// returns the box covers: its centre and both its end returns inside the box's angular
-    /// extent (with [`BOX_SLACK`]), a side cut by the image's edge bounding nothing. The
-    /// returns of a body lie inside its own silhouette; someone standing nearer on the same
-    /// bearing (the person hidden from the LiDAR behind them) is wider than the box, or
-    /// outside it. `None` when no cluster qualifies.
+    /// extent (with [`BOX_SLACK`]). The returns of a body lie inside its own silhouette;
+    /// someone standing nearer on the same bearing (the person hidden from the LiDAR behind
+    /// them) is wider than the box, or outside it. `None` for a box cut at the left or right
+    /// edge too (its middle is not the person's bearing, its width bounds nothing), and when
+    /// no cluster qualifies.
     fn cluster_on_bearing(
         &self,
         bbox: &tagalong_core::PixelBox,
@@ -239,17 +240,15 @@ impl Perception {
         floor: Point2,
     ) -> Option<Point2> {
         let cam = &self.cfg.camera;
+        let margin = self.cfg.fusion.truncation_margin_px;
+        if bbox.x_min <= margin || bbox.x_max >= cam.width as f64 - margin {
+            return None;
+        }
         let map_from_cam = map_from_base * cam.base_from_camera_planar();
         let origin = map_from_cam.translation();
         let u = 0.5 * (bbox.x_min + bbox.x_max);
         let bearing = map_from_cam.theta + ((cam.cx - u) / cam.fx).atan();
         let dir = Point2::from_angle(bearing);
-        // Cut at a side as well: the box's middle is not the person's bearing, and its width
-        // bounds nothing.
-        let margin = self.cfg.fusion.truncation_margin_px;
-        if bbox.x_min <= margin || bbox.x_max >= cam.width as f64 - margin {
-            return None;
-        }
         let max_range = origin.distance(floor) + 0.5;
         let covers = self.box_covers(bbox, map_from_cam);
         self.person_clusters
@@ -266,27 +265,17 @@ impl Perception {
     }
 
     /// Whether a map point's bearing from the camera lies inside the box's horizontal extent,
-    /// widened by [`BOX_SLACK`] on each side; a side within `fusion.truncation_margin_px` of
-    /// the image's edge is cut and bounds nothing.
+    /// widened by [`BOX_SLACK`] on each side.
     fn box_covers(
         &self,
         bbox: &tagalong_core::PixelBox,
         map_from_cam: Pose2,
     ) -> impl Fn(Point2) -> bool {
         let cam = self.cfg.camera;
-        let margin = self.cfg.fusion.truncation_margin_px;
         let slack = BOX_SLACK.0 * (bbox.x_max - bbox.x_min).abs() + BOX_SLACK.1;
         // Bearings are positive to the left: the box's left edge (x_min) is its larger one.
-        let left = if bbox.x_min <= margin {
-            f64::INFINITY
-        } else {
-            ((cam.cx - (bbox.x_min - slack)) / cam.fx).atan()
-        };
-        let right = if bbox.x_max >= cam.width as f64 - margin {
-            f64::NEG_INFINITY
-        } else {
-            ((cam.cx - (bbox.x_max + slack)) / cam.fx).atan()
-        };
+        let left = ((cam.cx - (bbox.x_min - slack)) / cam.fx).atan();
+        let right = ((cam.cx - (bbox.x_max + slack)) / cam.fx).atan();
         let cam_from_map = map_from_cam.inverse();
         move |p| {
             let q = cam_from_map * p;
