@@ -66,17 +66,14 @@ fn main() {
     let probe = ProbeArgs::parse(&args, "paper-11");
     let config = args.get(3).filter(|a| !a.starts_with("--")).cloned();
     let series = args.iter().any(|a| a == "--series");
-    let base: StackConfig = match &config {
-        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
-            .expect("stack configuration"),
-        None => StackConfig::default(),
-    };
+    let switches = args.iter().any(|a| a == "--switches");
+    let base: StackConfig = common::stack_config(config.as_deref());
     println!("| scenario | MOTA | FN | FP | IDSW | IDF1 | FN: tentative / offset / merged / none in view / none outside | FP: occluded person / duplicate / offset / ghost | target RMSE visible | on another person | RMSE on target | > 0.5 m, on nobody |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for name in &probe.scenarios {
         let mut tally = Tally::default();
         for seed in probe.seed_range() {
-            run(name, seed, &base, &mut tally, series);
+            run(name, seed, &base, &mut tally, series, switches);
         }
         let g = tally.gt.max(1) as f64;
         let (fnn, fp, idsw): (usize, usize, usize) = tally.runs.iter().fold((0, 0, 0), |a, m| {
@@ -149,7 +146,7 @@ fn main() {
     }
 }
 
-fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: bool) {
+fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: bool, switches: bool) {
     let scenario = Scenario::builtin(name).expect("built-in scenario");
     let world = scenario.resolve_world().expect("world");
     let lidar = Simulator::new(&scenario, world.clone(), seed)
@@ -294,6 +291,38 @@ fn run(name: &str, seed: u64, base: &StackConfig, tally: &mut Tally, series: boo
                     } else {
                         "gap >2s"
                     };
+                    if switches {
+                        let g = gt[gi].1;
+                        let old_at = tracks
+                            .iter()
+                            .find(|t| t.id == old)
+                            .map_or(f64::NAN, |t| t.belief.position().distance(g));
+                        let (other, d_other) = gt
+                            .iter()
+                            .filter(|(o, _)| *o != gid)
+                            .map(|(o, p)| (*o, p.distance(g)))
+                            .min_by(|a, b| a.1.total_cmp(&b.1))
+                            .unwrap_or((u64::MAX, f64::NAN));
+                        let was = last_hyp
+                            .iter()
+                            .find(|(_, &(h, _))| h == hid)
+                            .map_or("-".to_string(), |(p, (_, t))| format!("p{p}@{t:.1}"));
+                        let gi_truth = truth
+                            .people
+                            .iter()
+                            .position(|p| tagalong_harness::closed_loop::mot_id(p) == gid);
+                        let (range, nbeams) = gi_truth.map_or((f64::NAN, 0), |i| {
+                            (
+                                truth.people[i]
+                                    .position
+                                    .distance(robot.map_from_base.translation()),
+                                beams[i],
+                            )
+                        });
+                        println!(
+                            "  SW {name} s{seed} t={now:.1} p{gid} {old}->{hid} [{old_state} | {new_from} | {gap_class}] gap={gap:.1} old_off={old_at:.2} new_age={new_age:.1} was={was} nearest=p{other}@{d_other:.2} range={range:.1} beams={nbeams}"
+                        );
+                    }
                     *tally
                         .sw_class
                         .entry(format!("{old_state} | {new_from} | {gap_class}"))

@@ -11,24 +11,18 @@
 
 use tagalong_harness::closed_loop::{run_scenario_observed, LoopControl, RunOptions};
 use tagalong_runtime::StackConfig;
-use tagalong_sim::Scenario;
+
+mod common;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let usage = "decision_probe SCENARIO SEED PREDICTOR T0 T1 [CONFIG.toml]";
     let arg = |i: usize| args.get(i).unwrap_or_else(|| panic!("usage: {usage}"));
-    // A built-in scenario, or a drawn bench case by its report name (`generated-tree-s28`).
-    let scenario = Scenario::builtin(arg(1))
-        .or_else(|| tagalong_harness::suites::case_by_name(arg(1)).map(|c| c.scenario))
-        .expect("a built-in scenario or a drawn case's name");
+    let scenario = common::scenario_named(arg(1));
     let seed: u64 = arg(2).parse().expect("seed");
     let kind = arg(3).parse().expect("predictor name");
     let (t0, t1): (f64, f64) = (arg(4).parse().expect("T0"), arg(5).parse().expect("T1"));
-    let base: StackConfig = match args.get(6) {
-        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
-            .expect("stack configuration"),
-        None => StackConfig::default(),
-    };
+    let base: StackConfig = common::stack_config(args.get(6).map(String::as_str));
     let mut opts = RunOptions::new(seed, kind);
     opts.stack = StackConfig {
         predictor: kind,

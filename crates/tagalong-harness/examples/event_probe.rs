@@ -212,6 +212,8 @@ fn probe(ev: &OcclusionEvent, trace: &[TraceSample], hfov: f64, c: &mut Counts) 
     )
 }
 
+mod common;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let suite = args.get(1).map_or("generated", String::as_str);
@@ -223,11 +225,7 @@ fn main() {
         .split(',')
         .map(|k| k.parse().expect("predictor name"))
         .collect();
-    let base: StackConfig = match args.get(5) {
-        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
-            .expect("stack configuration"),
-        None => StackConfig::default(),
-    };
+    let base: StackConfig = common::stack_config(args.get(5).map(String::as_str));
     let cases = suite_cases(suite, seeds, offset).expect("built-in suite");
     let workers: usize = std::env::var("PROBE_JOBS")
         .ok()

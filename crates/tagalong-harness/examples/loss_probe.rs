@@ -9,6 +9,8 @@ use tagalong_runtime::{Input, Stack, StackConfig};
 use tagalong_sim::{Scenario, SensorPayload, Simulator};
 use tagalong_tracking::clustering::Clusterer;
 
+mod common;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let name = args.get(1).map_or("paper-6", String::as_str);
@@ -22,11 +24,7 @@ fn main() {
     let scenario = Scenario::builtin(name).expect("built-in scenario");
     let world = scenario.resolve_world().expect("world");
     let mut sim = Simulator::new(&scenario, world.clone(), seed).expect("sim");
-    let base: StackConfig = match args.get(6) {
-        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
-            .expect("stack configuration"),
-        None => StackConfig::default(),
-    };
+    let base: StackConfig = common::stack_config(args.get(6).map(String::as_str));
     let cfg = StackConfig {
         predictor: pred,
         ..base

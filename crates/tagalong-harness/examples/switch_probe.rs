@@ -89,11 +89,7 @@ fn run(
     let lookalikes = scenario.crowd.lookalikes as u32;
     let world = scenario.resolve_world().expect("world");
     let mut sim = Simulator::new(&scenario, world.clone(), seed).expect("sim");
-    let base: StackConfig = match config {
-        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
-            .expect("stack configuration"),
-        None => StackConfig::default(),
-    };
+    let base: StackConfig = common::stack_config(config.as_deref());
     let cfg = StackConfig {
         predictor: pred,
         robot: scenario.robot.description(base.robot.control_period_s),

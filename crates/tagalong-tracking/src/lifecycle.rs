@@ -44,9 +44,24 @@ pub struct TrackLifecycleConfig {
     /// rays, lands in or next to the wall (0.11–0.17 m measured with 0.3 m of along-track
     /// localisation error). Default 0.2.
     pub min_wall_distance: f64,
-    /// A confirmed track accepts clusters without evidence of a person only within this many
-    /// seconds of its last cluster with evidence, s. Default 1.0.
+    /// With `shape_memory_updates` = 0, a confirmed track accepts clusters without evidence of
+    /// a person only within this many seconds of its last cluster with evidence, s. Default 1.0.
     pub shape_memory: f64,
+    /// A confirmed track accepts clusters without evidence while it has taken fewer than this
+    /// many of them since its last cluster with evidence (10 ≈ 1 s of scans at 10 Hz). Time
+    /// spent coasting does not count: a person who walked behind someone and comes back as a
+    /// partly hidden arc (not body-shaped) is still their track's. 0: the session-4 rule,
+    /// within `shape_memory` seconds of the last evidence whatever happened since — which
+    /// refused a track its returning person's arc, and the assignment then handed it a
+    /// neighbour's cluster (an identity swap). Default 10.
+    pub shape_memory_updates: u32,
+    /// With `shape_memory_updates`, a track whose last evidence is older than `shape_memory`
+    /// (it coasted) takes an evidence-less cluster only this close to its prediction, m;
+    /// ≤ 0: anywhere in its gate. Default 0.
+    pub shape_memory_return_m: f64,
+    /// With `shape_memory_updates`, the target's own track keeps the time rule
+    /// (`PeopleTracker::hold_to_evidence_time`). Default false.
+    pub target_time_rule: bool,
     /// Observation-centric recovery: a confirmed track unseen for at least `recovery_min_gap`
     /// s takes an evidenced cluster left unmatched within `recovery_speed` × gap (at most
     /// `recovery_max_distance`) of where it was last measured, before a new track is born
@@ -77,6 +92,9 @@ impl Default for TrackLifecycleConfig {
             seed_confirms: true,
             min_wall_distance: 0.2,
             shape_memory: 1.0,
+            shape_memory_updates: 0,
+            shape_memory_return_m: 0.0,
+            target_time_rule: false,
             recovery_min_gap: 0.3,
             confirmed_first: true,
             recovery_speed: 1.5,

@@ -107,6 +107,9 @@ pub struct PersonTrack {
     pub last_evidence: Option<Stamp>,
     /// The latest cluster centre that updated it (map frame, m).
     pub last_z: Option<Point2>,
+    /// Updates by clusters without evidence since the last one with evidence: how long the
+    /// track has lived on evidence-less clusters alone (coasting does not count).
+    pub evidence_free_updates: u32,
     first: Option<(Point2, Stamp)>,
 }
 
@@ -154,6 +157,9 @@ pub struct PeopleTracker {
     pub config: FusionConfig,
     tracks: Vec<PersonTrack>,
     next_id: u64,
+    /// A track held to the time rule of `shape_memory` whatever `shape_memory_updates` says
+    /// (the target's: [`Self::hold_to_evidence_time`]).
+    time_rule_track: Option<u64>,
 }
 
 impl PeopleTracker {
@@ -163,6 +169,7 @@ impl PeopleTracker {
             config,
             tracks: Vec::new(),
             next_id: 1,
+            time_rule_track: None,
         }
     }
 
@@ -246,6 +253,7 @@ impl PeopleTracker {
             misses: 0,
             last_evidence: None,
             last_z: None,
+            evidence_free_updates: 0,
             first: None,
         });
         self.bind(id, image_track_id);
@@ -264,6 +272,15 @@ impl PeopleTracker {
                 t.stamp = stamp;
             }
         }
+    }
+
+    /// Hold track `id` (the target's) to the session-4 rule for evidence-less clusters —
+    /// within `shape_memory` seconds of its last evidence — whatever `shape_memory_updates`
+    /// says. A bystander's track that takes a wrong arc after coasting costs one identity; the
+    /// target's costs the pursuit, and re-acquisition (camera, appearance, the predictor's
+    /// prior) is there to find the target again, so its LiDAR track does not guess.
+    pub fn hold_to_evidence_time(&mut self, id: Option<u64>) {
+        self.time_rule_track = id;
     }
 
     /// Drop tracks without a LiDAR update for `prune_after` seconds.
@@ -337,10 +354,24 @@ impl PeopleTracker {
             if gated && !evidence[c] {
                 // No evidence of a person (not body-shaped, or against a wall): only a
                 // confirmed track that had evidence lately takes it (a grazing or occluded
-                // view of its person), never a hypothesis.
-                let recent = tr
+                // view of its person), never a hypothesis. "Lately": within `shape_memory`
+                // seconds, or with `shape_memory_updates`, fewer evidence-less updates in a
+                // row than that (a coasted track only within `shape_memory_return_m`).
+                let within_memory = tr
                     .last_evidence
                     .is_some_and(|s| stamp.since(s) <= lc.shape_memory);
+                let recent = if lc.shape_memory_updates > 0
+                    && !(lc.target_time_rule && self.time_rule_track == Some(tr.id))
+                {
+                    let close = lc.shape_memory_return_m <= 0.0
+                        || tr.belief.position().distance(people[c].centre)
+                            <= lc.shape_memory_return_m;
+                    tr.last_evidence.is_some()
+                        && tr.evidence_free_updates < lc.shape_memory_updates
+                        && (within_memory || close)
+                } else {
+                    within_memory
+                };
                 if !(tr.confirmed && recent) {
                     return f64::INFINITY;
                 }
@@ -493,6 +524,9 @@ impl PeopleTracker {
                 t.last_z = Some(z);
                 if evidence[ci] {
                     t.last_evidence = Some(stamp);
+                    t.evidence_free_updates = 0;
+                } else {
+                    t.evidence_free_updates = t.evidence_free_updates.saturating_add(1);
                 }
                 if !t.confirmed && evidence[ci] {
                     t.hits += 1;
@@ -545,6 +579,7 @@ impl PeopleTracker {
                 misses: 0,
                 last_evidence: Some(stamp),
                 last_z: Some(z),
+                evidence_free_updates: 0,
                 first: Some((z, stamp)),
             });
             if let Some(img) = cluster_seed[ci] {
@@ -945,5 +980,72 @@ mod tests {
         assert_eq!(pt.tracks().len(), 1);
         assert_eq!(pt.people().len(), 1);
         assert!(pt.bound_to(3).is_some());
+    }
+
+    #[test]
+    fn a_person_back_from_behind_someone_as_a_partial_arc_keeps_their_track() {
+        // Two walkers in file at 1 m/s, 0.75 m apart (paper-11 seed 3, 117 s): the rear one
+        // walks behind the front one for 2 s (no cluster), then reappears as a partly hidden
+        // arc — not body-shaped, no evidence. Counted from the last evidence (the session-4
+        // rule) the rear track may not take that arc, and the assignment hands it the front
+        // walker's cluster, the front track the arc: both identities swap. Counted over
+        // evidence-less updates, coasting is no reason to refuse — except for the track held
+        // to the time rule (the target's, `hold_to_evidence_time`).
+        let run = |updates: u32, hold_rear: bool| {
+            let mut pt = tracker();
+            pt.config.lifecycle.shape_memory_updates = updates;
+            let front = |t: f64| Point2::new(0.75 + t, 0.0);
+            let rear = |t: f64| Point2::new(t, 0.1);
+            for k in 0..=20 {
+                let t = k as f64 * 0.1;
+                pt.update(
+                    Stamp(t),
+                    &[cluster(front(t)), cluster(rear(t))],
+                    &[],
+                    &|_| false,
+                );
+            }
+            let id_of = |pt: &PeopleTracker, p: Point2| {
+                pt.tracks()
+                    .iter()
+                    .min_by(|a, b| {
+                        a.belief
+                            .position()
+                            .distance(p)
+                            .total_cmp(&b.belief.position().distance(p))
+                    })
+                    .map(|t| t.id)
+            };
+            let (f0, r0) = (id_of(&pt, front(2.0)), id_of(&pt, rear(2.0)));
+            if hold_rear {
+                pt.config.lifecycle.target_time_rule = true;
+                pt.hold_to_evidence_time(r0);
+            }
+            for k in 21..=40 {
+                let t = k as f64 * 0.1;
+                pt.update(Stamp(t), &[cluster(front(t))], &[], &|_| false);
+            }
+            let t = 4.1;
+            let mut arc = cluster(rear(t));
+            arc.body_shaped = false;
+            pt.update(Stamp(t), &[cluster(front(t)), arc], &[], &|_| false);
+            let holds = |id: Option<u64>, p: Point2| {
+                pt.track(id.unwrap()).is_some_and(|tr| {
+                    tr.measured && tr.last_z.is_some_and(|z| z.distance(p) < 1e-9)
+                })
+            };
+            (holds(f0, front(t)), holds(r0, rear(t)))
+        };
+        assert_eq!(
+            run(0, false),
+            (false, false),
+            "set-up: the session-4 rule swaps them"
+        );
+        assert_eq!(run(10, false), (true, true), "each keeps their own");
+        assert_eq!(
+            run(10, true),
+            (false, false),
+            "a track held to the time rule (the target's) is refused the arc"
+        );
     }
 }

@@ -1,7 +1,28 @@
-//! What the diagnostic probes (`crowd_probe`, `switch_probe`) read from their command line in
-//! common: `SCENARIOS` (comma-separated, first positional), `SEEDS` (second) and
-//! `--seed-offset K` anywhere, so a probe runs seeds `K+1 ..= K+SEEDS` (tune on some seeds,
-//! report on others).
+//! What the diagnostic probes read from their command line in common: `SCENARIOS`
+//! (comma-separated, first positional), `SEEDS` (second) and `--seed-offset K` anywhere, so a
+//! probe runs seeds `K+1 ..= K+SEEDS` (tune on some seeds, report on others) (`crowd_probe`,
+//! `switch_probe`); a scenario by name and a stack configuration file (every probe). Each
+//! probe compiles this module on its own and uses a part of it.
+#![allow(dead_code)]
+
+use tagalong_runtime::StackConfig;
+use tagalong_sim::Scenario;
+
+/// A built-in scenario, or a drawn bench case by its report name (`generated-tree-s28`).
+pub fn scenario_named(name: &str) -> Scenario {
+    Scenario::builtin(name)
+        .or_else(|| tagalong_harness::suites::case_by_name(name).map(|c| c.scenario))
+        .expect("a built-in scenario or a drawn case's name")
+}
+
+/// The stack configuration in the TOML file at `path`, or the default without one.
+pub fn stack_config(path: Option<&str>) -> StackConfig {
+    match path {
+        Some(path) => toml::from_str(&std::fs::read_to_string(path).expect("config file"))
+            .expect("stack configuration"),
+        None => StackConfig::default(),
+    }
+}
 
 /// The scenarios, the seed count and the seed offset of a probe's command line.
 pub struct ProbeArgs {
