@@ -53,14 +53,16 @@ pub struct TrackLifecycleConfig {
     /// partly hidden arc (not body-shaped) is still their track's. 0: the session-4 rule,
     /// within `shape_memory` seconds of the last evidence whatever happened since — which
     /// refused a track its returning person's arc, and the assignment then handed it a
-    /// neighbour's cluster (an identity swap). Default 10.
+    /// neighbour's cluster (an identity swap). Default 0: 10 cuts the truth driver's MOT ID
+    /// switches by a fifth and loses re-acquisition in closed loop (docs/benchmarks.md,
+    /// session 16).
     pub shape_memory_updates: u32,
     /// With `shape_memory_updates`, a track whose last evidence is older than `shape_memory`
     /// (it coasted) takes an evidence-less cluster only this close to its prediction, m;
     /// ≤ 0: anywhere in its gate. Default 0.
     pub shape_memory_return_m: f64,
-    /// With `shape_memory_updates`, the target's own track keeps the time rule
-    /// (`PeopleTracker::hold_to_evidence_time`). Default false.
+    /// With `shape_memory_updates`, the target's own track keeps the time rule (`Perception`
+    /// hands it to `PeopleTracker::hold_to_evidence_time`). Default false.
     pub target_time_rule: bool,
     /// Observation-centric recovery: a confirmed track unseen for at least `recovery_min_gap`
     /// s takes an evidenced cluster left unmatched within `recovery_speed` × gap (at most

@@ -360,9 +360,7 @@ impl PeopleTracker {
                 let within_memory = tr
                     .last_evidence
                     .is_some_and(|s| stamp.since(s) <= lc.shape_memory);
-                let recent = if lc.shape_memory_updates > 0
-                    && !(lc.target_time_rule && self.time_rule_track == Some(tr.id))
-                {
+                let recent = if lc.shape_memory_updates > 0 && self.time_rule_track != Some(tr.id) {
                     let close = lc.shape_memory_return_m <= 0.0
                         || tr.belief.position().distance(people[c].centre)
                             <= lc.shape_memory_return_m;
@@ -1018,7 +1016,6 @@ mod tests {
             };
             let (f0, r0) = (id_of(&pt, front(2.0)), id_of(&pt, rear(2.0)));
             if hold_rear {
-                pt.config.lifecycle.target_time_rule = true;
                 pt.hold_to_evidence_time(r0);
             }
             for k in 21..=40 {

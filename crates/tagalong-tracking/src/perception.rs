@@ -338,7 +338,9 @@ impl Perception {
             map_from_base,
             self.cfg.fusion.max_seed_range,
         );
-        self.people.hold_to_evidence_time(self.target.person_id());
+        let held = self.cfg.fusion.lifecycle.target_time_rule;
+        self.people
+            .hold_to_evidence_time(self.target.person_id().filter(|_| held));
         self.people.update(stamp, &clusters, &seeds, &in_view);
         // Identities: pruned people go dormant, new tracks may take a dormant id (never the
         // target's own track: its re-acquisition is the target tracker's).
