@@ -89,7 +89,7 @@ fn run(
     let lookalikes = scenario.crowd.lookalikes as u32;
     let world = scenario.resolve_world().expect("world");
     let mut sim = Simulator::new(&scenario, world.clone(), seed).expect("sim");
-    let base: StackConfig = common::stack_config(config.as_deref());
+    let base: StackConfig = common::stack_config(config);
     let cfg = StackConfig {
         predictor: pred,
         robot: scenario.robot.description(base.robot.control_period_s),
