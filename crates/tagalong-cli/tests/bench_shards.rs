@@ -5,11 +5,16 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const SUITE: [&str; 8] = [
+/// Seed 6 of both: each run has scored events in its first 45 s, so the report compares the
+/// predictors (seed 1 of paper-6 and paper-7 had none once walkers stepped round a waiting
+/// robot, session 17).
+const SUITE: [&str; 10] = [
     "--suite",
-    "paper-6,paper-7",
+    "paper-7,paper-11",
     "--seeds",
     "1",
+    "--seed-offset",
+    "5",
     "--predictors",
     "map,belief",
     "--duration",
@@ -181,9 +186,11 @@ fn three_shards_in_separate_processes_merge_into_the_unsharded_result() {
     let o = tagalong(&[
         "bench",
         "--suite",
-        "paper-6,paper-7",
+        "paper-7,paper-11",
         "--seeds",
         "1",
+        "--seed-offset",
+        "5",
         "--predictors",
         "map",
         "--duration",

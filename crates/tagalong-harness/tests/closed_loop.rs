@@ -189,11 +189,13 @@ fn none_predictor_holds_still_when_lost() {
 
 #[test]
 fn looking_turns_the_robot_toward_someone_the_lidar_sees_while_the_target_is_lost() {
-    // paper-11 seed 16 (`belief`) loses the target at 11.7 s in a crowd, with people beside
-    // and behind the robot (docs/benchmarks.md, session 11). Every tick recorded.
+    // paper-11 seed 22 (`belief`) loses the target in its first 25 s in a crowd, with people
+    // the LiDAR tracks round the robot: 28 glancing ticks, 24 of them turning (seed 16,
+    // docs/benchmarks.md session 11, was the case until walkers stepped round a waiting
+    // robot, session 17). Every tick recorded.
     let run_with = |look: bool| {
         let scenario = Scenario::builtin("paper-11").expect("built-in scenario");
-        let mut opts = RunOptions::new(16, PredictorKind::Belief);
+        let mut opts = RunOptions::new(22, PredictorKind::Belief);
         opts.duration_s = Some(25.0);
         opts.trace_period_s = 0.1;
         opts.stack.look.enabled = look;

@@ -493,7 +493,18 @@ impl People {
                     mag += p.contact_stiffness * (r - d);
                 }
                 f = f + diff * (mag / d);
-                f = f + give_way(p, diff, me.velocity - robot_velocity, r, heading);
+                // Someone held up (below HELD_UP_PACE of their intended pace) foresees the
+                // meeting by where they mean to go, not by how they move now: stopped face
+                // to face, their own velocity is nought and would foresee nothing.
+                let intent = if me.velocity.norm() < HELD_UP_PACE * desired[i].norm() {
+                    desired[i]
+                } else {
+                    me.velocity
+                };
+                // A side has room when a body can stand there, beside the robot's footprint,
+                // clear of the walls.
+                let room = |offset: Point2| field.distance(robot_position + offset) >= me.radius;
+                f = f + give_way(p, diff, intent - robot_velocity, r, heading, room);
             }
             // Walls: along the distance field's gradient.
             let dw = field.distance(me.position);
@@ -758,17 +769,30 @@ fn switch_distance(width: f64, turn: f64, lookahead: f64) -> f64 {
     }
 }
 
+/// A walker moving slower than this share of their intended speed is held up: they foresee
+/// meeting the robot by their intended velocity. At half, people slowed by the crowd swerved
+/// so early that closed-loop occlusions fell by three quarters (session 17); at a fifth,
+/// face-offs still lasted 5 s.
+const HELD_UP_PACE: f64 = 0.3;
+
+/// How far past contact with the robot's footprint a passing body is placed when
+/// `give_way` asks whether a side has room, m.
+const PASSING_MARGIN_M: f64 = 0.05;
+
 /// The anticipated part of giving way to the robot, as people do: extrapolate the relative
 /// motion (`rel_position` = person − robot, `rel_velocity` likewise) to the closest approach
 /// within `robot_anticipation_s`; if the gap there falls short of `robot_passing_gap_m`,
 /// sidestep across the relative velocity — to the side the person already passes on, to
-/// their right when dead ahead — and slow down, the more the sooner and the closer.
+/// their right when dead ahead, but to the other side when only that one has room
+/// (`room(offset)`: can a body stand at the robot's position + `offset`, just past contact)
+/// — and slow down, the more the sooner and the closer.
 fn give_way(
     p: &PhysicsConfig,
     rel_position: Point2,
     rel_velocity: Point2,
     contact_m: f64,
     heading: Option<Point2>,
+    room: impl Fn(Point2) -> bool,
 ) -> Point2 {
     let horizon = p.robot_anticipation_s;
     let uu = rel_velocity.norm_squared();
@@ -789,7 +813,7 @@ fn give_way(
     let along = rel_velocity * (1.0 / speed);
     let left = Point2::new(-along.y, along.x);
     let side = closest.dot(left);
-    let sign = if side.abs() > 1e-3 {
+    let mut sign = if side.abs() > 1e-3 {
         side.signum()
     } else {
         // Dead ahead: keep right of one's own heading.
@@ -800,6 +824,11 @@ fn give_way(
             -1.0
         }
     };
+    // Squeezed between the robot and a wall: go round the other side.
+    let past = contact_m + PASSING_MARGIN_M;
+    if !room(left * (sign * past)) && room(left * (-sign * past)) {
+        sign = -sign;
+    }
     let a = p.robot_give_way_mps2 * urgency;
     left * (sign * a) - along * (0.5 * a)
 }
@@ -812,36 +841,54 @@ mod tests {
     fn people_foresee_the_robot_and_sidestep_to_the_side_they_pass_on() {
         let p = PhysicsConfig::default();
         let contact = 0.25 + 0.45;
+        let open = |_: Point2| true;
         // Walking at 1.2 m/s along −x straight at a standing robot 2 m ahead (the person is
         // at +x of the robot): dead ahead, so keep right of one's heading (+y here) and slow.
         let rel = Point2::new(2.0, 0.0);
         let u = Point2::new(-1.2, 0.0);
-        let f = give_way(&p, rel, u, contact, Some(Point2::new(-1.0, 0.0)));
+        let f = give_way(&p, rel, u, contact, Some(Point2::new(-1.0, 0.0)), open);
         assert!(f.y > 0.0 && f.x > 0.0, "{f:?}");
         // Already passing a little to the robot's −y side: sidestep further that way.
-        let f = give_way(&p, Point2::new(2.0, -0.2), u, contact, None);
+        let f = give_way(&p, Point2::new(2.0, -0.2), u, contact, None, open);
         assert!(f.y < 0.0, "{f:?}");
         // Moving apart, or passing wide, or far in the future: nothing.
         assert_eq!(
-            give_way(&p, rel, Point2::new(1.2, 0.0), contact, None),
+            give_way(&p, rel, Point2::new(1.2, 0.0), contact, None, open),
             Point2::ZERO
         );
         assert_eq!(
-            give_way(&p, Point2::new(2.0, 2.0), u, contact, None),
+            give_way(&p, Point2::new(2.0, 2.0), u, contact, None, open),
             Point2::ZERO
         );
         assert_eq!(
-            give_way(&p, Point2::new(30.0, 0.0), u, contact, None),
+            give_way(&p, Point2::new(30.0, 0.0), u, contact, None, open),
             Point2::ZERO
         );
         // A robot driving at the person makes the same encounter more urgent.
-        let calm = give_way(&p, rel, u, contact, None).norm();
-        let urgent = give_way(&p, rel, u - Point2::new(0.4, 0.0), contact, None).norm();
+        let calm = give_way(&p, rel, u, contact, None, open).norm();
+        let urgent = give_way(&p, rel, u - Point2::new(0.4, 0.0), contact, None, open).norm();
         assert!(urgent > calm, "{urgent} vs {calm}");
         let off = PhysicsConfig {
             robot_anticipation_s: 0.0,
             ..PhysicsConfig::default()
         };
-        assert_eq!(give_way(&off, rel, u, contact, None), Point2::ZERO);
+        assert_eq!(give_way(&off, rel, u, contact, None, open), Point2::ZERO);
+        // Dead ahead with a wall on one's right (+y here): round the robot's other side.
+        let wall_at_plus_y = |offset: Point2| offset.y < 0.5;
+        let f = give_way(
+            &p,
+            rel,
+            u,
+            contact,
+            Some(Point2::new(-1.0, 0.0)),
+            wall_at_plus_y,
+        );
+        assert!(f.y < 0.0, "{f:?}");
+        // Passing on the side with no room, the other side open: switch.
+        let f = give_way(&p, Point2::new(2.0, 0.2), u, contact, None, wall_at_plus_y);
+        assert!(f.y < 0.0, "{f:?}");
+        // No room on either side: keep to the side one is on.
+        let f = give_way(&p, Point2::new(2.0, 0.2), u, contact, None, |_| false);
+        assert!(f.y > 0.0, "{f:?}");
     }
 }

@@ -253,7 +253,8 @@ fn occlusions_happen_in_paper_11() {
         );
         total += episodes.len();
     }
-    // 11 at the time of writing; the paper saw 7 in ~16 min of crowded trials.
+    // 18 at the time of writing (11 before walkers held up by the robot stepped round it,
+    // session 17); the paper saw 7 in ~16 min of crowded trials.
     assert!(total >= 6, "only {total} occlusions of ≥ 1 s in 3 × 240 s");
 }
 
@@ -381,4 +382,65 @@ fn the_erratic_target_stops_and_leaves_its_walking_line() {
         max_off_line > 0.2,
         "the target never weaved off its walking line ({max_off_line:.2} m)"
     );
+}
+
+/// Longest time any walker (not the target) stood within `near_m` of a robot that never
+/// moves, in front of or beside it, s — with stops and turn-backs switched off, so every
+/// standstill is the robot's doing.
+fn longest_stand_before_a_standing_robot(
+    scenario: &str,
+    seed: u64,
+    at: Point2,
+    near_m: f64,
+) -> f64 {
+    let mut s = Scenario::builtin(scenario).unwrap();
+    s.crowd.count = 10;
+    s.crowd.stop_rate_per_min = 0.0;
+    s.crowd.turn_back_rate_per_min = 0.0;
+    s.crowd.cut_in_prob = 0.0;
+    s.robot.start = RobotStart::Pose {
+        x: at.x,
+        y: at.y,
+        theta: 0.0,
+    };
+    let w = s.resolve_world().unwrap();
+    let mut sim = Simulator::new(&s, w, seed).unwrap();
+    let steps = (180.0 / sim.dt()).round() as usize;
+    let mut since: std::collections::HashMap<u32, f64> = Default::default();
+    let mut longest: f64 = 0.0;
+    for _ in 0..steps {
+        sim.step(Twist::default());
+        let t = sim.truth();
+        let now = t.stamp.secs();
+        let robot = t.robot.map_from_base.translation();
+        for p in t.people.iter().filter(|p| p.id != t.target_id) {
+            if p.position.distance(robot) < near_m && p.velocity.norm() < 0.1 {
+                let t0 = *since.entry(p.id).or_insert(now);
+                longest = longest.max(now - t0);
+            } else {
+                since.remove(&p.id);
+            }
+        }
+    }
+    longest
+}
+
+#[test]
+fn walkers_get_round_a_robot_that_stands_in_the_corridor() {
+    // The robot stands in the middle of the paper world's 2.4 m corridors, where a walker
+    // who has sidestepped to the narrow side of it has no room to pass there: they must
+    // step back round the other side, not stand against it (the face-off that froze
+    // walkers for tens of seconds in front of a robot that waited for them).
+    let mut worst: f64 = 0.0;
+    for (seed, at) in [
+        (1, Point2::new(16.3, 5.5)),
+        (2, Point2::new(16.3, 5.5)),
+        (3, Point2::new(10.0, 5.35)),
+        (4, Point2::new(10.0, 5.35)),
+    ] {
+        let stood = longest_stand_before_a_standing_robot("paper-7", seed, at, 1.3);
+        eprintln!("seed {seed} at {at:?}: longest stand {stood:.1} s");
+        worst = worst.max(stood);
+    }
+    assert!(worst < 5.0, "a walker stood {worst:.1} s at the robot");
 }

@@ -46,6 +46,9 @@ pub struct StaticMapClearance {
     local: LocalField,
     /// The cost of the clearance where the robot stands ([`Critic::cost_floor`]).
     floor: f64,
+    /// The robot starts the cycle inside the padding by the bound: poses there are judged
+    /// by their exact distance ([`LocalField::exact_distance`]).
+    refine: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -177,6 +180,45 @@ impl LocalField {
     }
 }
 
+impl LocalField {
+    /// The distance from the pose of `c` to the nearest occupied cell's square, exactly, m;
+    /// `None` where that square could lie outside the copied window (or no cell is
+    /// occupied), where the bound must stand. The nearest occupied square is no farther than
+    /// the nearest occupied centre, `d + |p − c|` ≤ `d + res/√2`, so only squares whose
+    /// centres lie within another half diagonal of that are searched. Near contact this is
+    /// what the bound's slack hides: moving away from a wall can lower the bound by up to a
+    /// cell's diagonal while the true distance grows (a robot that started inside the
+    /// padding then found every way out "closer than now" and stood by the wall for good).
+    fn exact_distance(&self, c: Lookup) -> Option<f64> {
+        if !c.d.is_finite() {
+            return None;
+        }
+        let reach = c.d / self.resolution + 1.5;
+        let (x0, x1) = ((c.gx - reach).floor(), (c.gx + reach).floor());
+        let (y0, y1) = ((c.gy - reach).floor(), (c.gy + reach).floor());
+        let (wx0, wy0) = (self.ix0 as f64, self.iy0 as f64);
+        let inside = x0 >= wx0 && y0 >= wy0 && x1 < wx0 + self.w as f64 && y1 < wy0 + self.h as f64;
+        if !inside {
+            return None;
+        }
+        let mut best = f64::INFINITY;
+        for iy in (y0 as i64)..=(y1 as i64) {
+            let row = (iy as usize - self.iy0) * self.w;
+            let fy = iy as f64;
+            let dy = (fy - c.gy).max(c.gy - (fy + 1.0)).max(0.0);
+            for ix in (x0 as i64)..=(x1 as i64) {
+                if self.distances[row + ix as usize - self.ix0] != 0.0 {
+                    continue;
+                }
+                let fx = ix as f64;
+                let dx = (fx - c.gx).max(c.gx - (fx + 1.0)).max(0.0);
+                best = best.min(dx.hypot(dy));
+            }
+        }
+        best.is_finite().then_some(best * self.resolution)
+    }
+}
+
 /// [`LocalField::lookup`]'s answer: the pose's cell distance and grid coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Lookup {
@@ -227,7 +269,25 @@ impl StaticMapClearance {
     /// its exact value (it cannot reject, cannot lower the floor below the padding, and adds
     /// 0 to the cost, which only counts clearances below the margin), so it gets a cheaper
     /// lower bound instead.
+    ///
+    /// In a cycle that starts inside the padding, a pose inside it too gets its exact
+    /// distance ([`LocalField::exact_distance`], never below the bound): judged by the bound
+    /// alone, whose slack varies from pose to pose by up to a cell's diagonal, every way out
+    /// but turning on the spot could look "closer than now", and a robot that had come that
+    /// near a wall (a corner cut while following) stood there for good. Elsewhere the bound
+    /// stands, and with it the margin its slack keeps from the walls.
     fn clearance(&self, c: Lookup) -> f64 {
+        let bound = self.bound_clearance(c);
+        if self.refine && bound <= self.cfg.padding_m.max(0.0) {
+            if let Some(exact) = self.local.exact_distance(c) {
+                return (exact - self.footprint).max(bound);
+            }
+        }
+        bound
+    }
+
+    /// The footprint's clearance by the bound alone (with the far shortcut), m.
+    fn bound_clearance(&self, c: Lookup) -> f64 {
         let far_above = self.far() + self.footprint;
         self.local.bound_at(c, far_above).value() - self.footprint
     }
@@ -254,12 +314,12 @@ impl Critic for StaticMapClearance {
             self.local
                 .copy_window(field, cycle.start.translation(), radius);
         }
-        self.floor = self
-            .local
-            .lookup(cycle.start.translation())
-            .map_or(0.0, |c| {
-                cost_floor_at(self.clearance(c), self.cfg.margin_m.max(0.0))
-            });
+        let here = self.local.lookup(cycle.start.translation());
+        let padding = self.cfg.padding_m.max(0.0);
+        self.refine = here.is_some_and(|c| self.bound_clearance(c) <= padding);
+        self.floor = here.map_or(0.0, |c| {
+            cost_floor_at(self.clearance(c), self.cfg.margin_m.max(0.0))
+        });
     }
     fn score(&self, r: &Rollout<'_>) -> CriticResult {
         if !self.local.valid {
@@ -275,17 +335,26 @@ impl Critic for StaticMapClearance {
         // `score_clearance` with the same `clearance`, evaluated only where it can matter.
         // Each pose's clearance lies in [lo, hi] = [(d − 1.5 res) − fp, (d − res/√2) − fp]
         // (the centre offset is between 0 and res/√2; floating-point subtraction is
-        // monotone, and 1.5 res leaves 0.08 res for rounding, for d below 2²⁰ cells). A pose
-        // with lo ≥ the floor and lo > 0 cannot reject, and one with lo above the least hi
-        // of the rollout cannot be its minimum: neither is evaluated (most of a rollout
-        // along a wall), and the verdict is the same, bit for bit.
+        // monotone, and 1.5 res leaves 0.08 res for rounding, for d below 2²⁰ cells), or
+        // where the exact distance may replace the bound (lo ≤ the padding) up to
+        // (d + res/√2) − fp. A pose with lo ≥ the floor and lo > 0 cannot reject, and one
+        // with lo above the least hi of the rollout cannot be its minimum: neither is
+        // evaluated (most of a rollout along a wall), and the verdict is the same, bit for
+        // bit.
         let mut cells = [None; MAX_PRUNED_POSES];
         let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.local.resolution;
         let mut least_hi = f64::INFINITY;
+        let padding = self.cfg.padding_m.max(0.0);
         for (slot, pose) in cells.iter_mut().zip(r.poses) {
             *slot = self.local.lookup(pose.translation());
             if let Some(c) = slot {
-                least_hi = least_hi.min((c.d - half_diagonal) - self.footprint);
+                let lo = (c.d - 1.5 * self.local.resolution) - self.footprint;
+                let hi = if self.refine && lo <= padding {
+                    (c.d + half_diagonal) - self.footprint
+                } else {
+                    (c.d - half_diagonal) - self.footprint
+                };
+                least_hi = least_hi.min(hi);
             }
         }
         let reliable = self.local.resolution * 1_048_576.0;
@@ -380,7 +449,7 @@ mod tests {
         // critic's verdict equals `score_clearance` over every pose's clearance.
         let mut raw = tagalong_core::test_rng::xorshift64(0xa54f_f53a_5f1d_36f1);
         let mut next = move || (raw() >> 11) as f64 / (1u64 << 53) as f64;
-        let (mut rejects, mut costs, mut nonzero) = (0, 0, 0);
+        let (mut rejects, mut costs, mut nonzero, mut refined) = (0, 0, 0, 0);
         for case in 0..60 {
             let res = 0.05;
             let mut grid = OccupancyGrid::new(
@@ -441,12 +510,17 @@ mod tests {
                 };
                 let margin = cfg.margin_m.max(0.0);
                 let far = margin.max(cfg.padding_m).max(0.0) + 1e-6;
+                // Outside the padding, the bound alone, as before the exact distance; inside
+                // it, the critic's own clearance.
                 let want = score_clearance(&rollout, margin, cfg.padding_m, |pose| {
-                    let b = critic
-                        .local
-                        .bound_unless_far(pose.translation(), far + critic.footprint)?;
+                    let c = critic.local.lookup(pose.translation())?;
+                    if critic.refine {
+                        return Some(critic.clearance(c));
+                    }
+                    let b = critic.local.bound_at(c, far + critic.footprint);
                     Some(b.value() - critic.footprint)
                 });
+                refined += usize::from(critic.refine);
                 let got = critic.score(&rollout);
                 match (got, want) {
                     (CriticResult::Cost(a), CriticResult::Cost(b)) => {
@@ -462,9 +536,110 @@ mod tests {
             }
         }
         assert!(
-            rejects > 100 && costs > 100 && nonzero > 100,
-            "{rejects} {costs} {nonzero}"
+            rejects > 100 && costs > 100 && nonzero > 100 && refined > 50,
+            "{rejects} {costs} {nonzero} {refined}"
         );
+    }
+
+    #[test]
+    fn the_exact_distance_is_the_nearest_occupied_square_and_never_below_the_bound() {
+        let mut raw = tagalong_core::test_rng::xorshift64(0x51d3_77a0_c4e1_9b25);
+        let mut next = move || (raw() >> 11) as f64 / (1u64 << 53) as f64;
+        let (mut found, mut window_edge) = (0, 0);
+        for case in 0..24 {
+            let res = 0.05;
+            let mut grid = OccupancyGrid::new(
+                60,
+                60,
+                res,
+                Pose2::new(-1.5, -1.5, [0.0, 0.4][case % 2]),
+                OccupancyState::Free,
+            );
+            let mut occupied = Vec::new();
+            for _ in 0..(1 + case % 4) {
+                let (x0, y0) = ((next() * 60.0) as usize, (next() * 60.0) as usize);
+                for iy in y0..(y0 + 1 + (next() * 8.0) as usize).min(60) {
+                    for ix in x0..(x0 + 1 + (next() * 8.0) as usize).min(60) {
+                        grid.set(CellIndex { ix, iy }, OccupancyState::Occupied);
+                        occupied.push((ix, iy));
+                    }
+                }
+            }
+            let f = DistanceField::from_grid(&grid);
+            let mut local = LocalField::default();
+            local.copy_window(&f, Point2::ZERO, 1.2);
+            for _ in 0..200 {
+                let p = Point2::new(-1.0 + 2.0 * next(), -1.0 + 2.0 * next());
+                let Some(c) = local.lookup(p) else { continue };
+                let Some(exact) = local.exact_distance(c) else {
+                    window_edge += 1;
+                    continue;
+                };
+                found += 1;
+                // Brute force in the grid's frame: every occupied square.
+                let q = grid.origin.inverse() * p;
+                let brute = occupied
+                    .iter()
+                    .map(|&(ix, iy)| {
+                        let (x0, y0) = (ix as f64 * res, iy as f64 * res);
+                        let dx = (x0 - q.x).max(q.x - (x0 + res)).max(0.0);
+                        let dy = (y0 - q.y).max(q.y - (y0 + res)).max(0.0);
+                        dx.hypot(dy)
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!((exact - brute).abs() < 1e-9, "{p:?}: {exact} vs {brute}");
+                let bound = local.distance_bound(p).unwrap();
+                assert!(bound <= exact + 1e-9, "{p:?}: bound {bound} > {exact}");
+            }
+        }
+        assert!(found > 1000 && window_edge > 20, "{found} {window_edge}");
+    }
+
+    #[test]
+    fn a_robot_inside_the_padding_can_always_drive_straight_away_from_the_wall() {
+        // Wall squares from x = 1.0; the robot faces away from it (−x) with 0–2 cm of true
+        // clearance, at every offset within a cell. Driving straight away raises the true
+        // clearance with every pose, but the bound alone dips where a pose leaves its
+        // cell's centre: that rule rejected the way out from some of these starts.
+        let f = field(1.0);
+        let wall_x = -2.5 + 70.0 * 0.05;
+        let away = Twist::new(0.08, 0.0);
+        let footprint = 0.45; // `testing::cycle`'s
+        let mut bound_alone_rejects = 0;
+        for i in 0..40 {
+            let clearance = 0.0005 * f64::from(i);
+            let start = Pose2::new(
+                wall_x - footprint - clearance,
+                0.011 * f64::from(i),
+                std::f64::consts::PI,
+            );
+            let verdict = scored(Some(&f), start, away);
+            assert!(
+                matches!(verdict, CriticResult::Cost(_)),
+                "{start:?}: {verdict:?}"
+            );
+            // The same rollout judged by the bound alone.
+            let mut local = LocalField::default();
+            local.copy_window(&f, start.translation(), 2.0);
+            let rule = ContactRule::new(
+                local
+                    .distance_bound(start.translation())
+                    .map(|b| b - footprint),
+                StaticMapClearanceConfig::default().padding_m,
+            );
+            let poses = crate::critics::testing::arc(start, away);
+            bound_alone_rejects += usize::from(poses.iter().any(|p| {
+                let b = local.distance_bound(p.translation()).unwrap() - footprint;
+                rule.reject(b, 0.1).is_some()
+            }));
+            // Into the wall stays rejected.
+            let into = Pose2::new(start.x, start.y, 0.0);
+            assert!(matches!(
+                scored(Some(&f), into, away),
+                CriticResult::Reject(RejectReason::Contact { .. })
+            ));
+        }
+        assert!(bound_alone_rejects > 5, "{bound_alone_rejects}");
     }
 
     #[test]
