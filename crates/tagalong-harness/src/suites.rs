@@ -23,10 +23,10 @@ pub struct Case {
     pub group: String,
 }
 
-/// Seeds a suite runs by default: `paper` 24 (≥ 240 scored events of 1–7 s per predictor),
-/// `generated` 150 buildings (≈ 2.2 scored events per building and predictor were measured on
-/// buildings 1–24, so ≈ 330 ≥ 300), `warehouse` 48; anything
-/// else 24.
+/// Seeds a suite runs by default: `paper` 24, `generated` 150 buildings, `warehouse` 48;
+/// anything else 24. Chosen for ≥ 240 and ≥ 300 scored events per predictor; since walkers
+/// step round a waiting robot (session 17) they give ≈ 150–185 and ≈ 205–250
+/// (docs/benchmarks.md, "Where it stands after session 17").
 pub fn default_seeds(suite: &str) -> u64 {
     match suite {
         "generated" => 150,

@@ -84,7 +84,9 @@ pub struct NavConfig {
     /// the standoff of them stepping at cost 1 (the path cost is the distance to them):
     /// following a person round a corner then goes round it instead of straight at them into
     /// the corner. A target beyond the grid's reach is followed by
-    /// straight-line distance as without it. Default false.
+    /// straight-line distance as without it. Default true since session 17 (with the
+    /// tracker's `shape_memory_updates`; docs/benchmarks.md): it also goes round a walker
+    /// who stands in the straight line, where the straight-line follower stood behind them.
     pub follow: bool,
     /// The most a step through the tracked people (their discs and their scan points) may
     /// cost, as a factor of its length (`NavParams::people_factor`): below the walls' 50,
@@ -104,7 +106,7 @@ impl Default for NavConfig {
             margin_m: 1.5,
             max_side_m: 12.0,
             band_m: 0.3,
-            follow: false,
+            follow: true,
             people_factor: 4.0,
         }
     }

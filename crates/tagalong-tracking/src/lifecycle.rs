@@ -53,9 +53,10 @@ pub struct TrackLifecycleConfig {
     /// partly hidden arc (not body-shaped) is still their track's. 0: the session-4 rule,
     /// within `shape_memory` seconds of the last evidence whatever happened since — which
     /// refused a track its returning person's arc, and the assignment then handed it a
-    /// neighbour's cluster (an identity swap). Default 0: 10 cuts the truth driver's MOT ID
-    /// switches by a fifth and loses re-acquisition in closed loop (docs/benchmarks.md,
-    /// session 16).
+    /// neighbour's cluster (an identity swap). Default 10 since session 17, with
+    /// `[planner.nav] follow`: alone it cut the truth driver's MOT ID switches by a fifth and
+    /// lost re-acquisition in closed loop; with the follower that goes round what blocks it,
+    /// it gains (docs/benchmarks.md, sessions 16 and 17).
     pub shape_memory_updates: u32,
     /// With `shape_memory_updates`, a track whose last evidence is older than `shape_memory`
     /// (it coasted) takes an evidence-less cluster only this close to its prediction, m;
@@ -94,7 +95,7 @@ impl Default for TrackLifecycleConfig {
             seed_confirms: true,
             min_wall_distance: 0.2,
             shape_memory: 1.0,
-            shape_memory_updates: 0,
+            shape_memory_updates: 10,
             shape_memory_return_m: 0.0,
             target_time_rule: false,
             recovery_min_gap: 0.3,
