@@ -59,8 +59,8 @@ pub struct BenchArgs {
     #[arg(long, default_value = "paper")]
     pub suite: String,
     /// Seeds (1..=K; in `generated` and `warehouse` each seed is its own building). Default
-    /// per suite: paper 24 (≈ 150–185 scored events per predictor), generated 150 (≈ 1.4–1.7
-    /// scored events per building and predictor, ≈ 205–250), warehouse 48, lists 24.
+    /// per suite: paper 24 (≈ 130–170 scored events per predictor), generated 150 (≈ 1.2–1.7
+    /// scored events per building and predictor, ≈ 180–250), warehouse 48, lists 24.
     #[arg(long)]
     pub seeds: Option<u64>,
     /// Run seeds OFFSET+1 ..= OFFSET+K instead of 1..=K (report on seeds not tuned on).

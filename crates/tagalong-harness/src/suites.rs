@@ -25,7 +25,7 @@ pub struct Case {
 
 /// Seeds a suite runs by default: `paper` 24, `generated` 150 buildings, `warehouse` 48;
 /// anything else 24. Chosen for ≥ 240 and ≥ 300 scored events per predictor; since walkers
-/// step round a waiting robot (session 17) they give ≈ 150–185 and ≈ 205–250
+/// step round a waiting robot (session 17) they give ≈ 130–170 and ≈ 180–250
 /// (docs/benchmarks.md, "Where it stands after session 17").
 pub fn default_seeds(suite: &str) -> u64 {
     match suite {

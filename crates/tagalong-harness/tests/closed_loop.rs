@@ -155,11 +155,12 @@ fn lost(s: &TraceSample) -> bool {
 
 #[test]
 fn none_predictor_holds_still_when_lost() {
-    // paper-7 seed 6 loses the target for good within 32 s (found with
-    // `tagalong sim --scenario paper-7 --seed N --predictor none --duration 32` over seeds
-    // 1–30 after people started giving way to the robot — the only one that does; it was
-    // seed 28 before). Every tick recorded (trace period = control period).
-    let out = run("paper-7", 6, PredictorKind::None, 32.0, 0.1);
+    // paper-11 seed 28 loses the target in a crowd at 4.7 s for 3 s (found with
+    // `tagalong sim --scenario S --seed N --predictor none --duration 32` over `paper-7`,
+    // `paper-6` and `paper-11` seeds 1–30 once the follower planned round what blocks it,
+    // session 17: the only two that lose it for more than 1.5 s; before, `paper-7` seed 6
+    // lost it for good). Every tick recorded (trace period = control period).
+    let out = run("paper-11", 28, PredictorKind::None, 12.0, 0.1);
     // The base decelerates within the acceleration limits (0.4 m/s at 0.8 m/s², 1.5 rad/s at
     // 3 rad/s²: 0.5 s); after that, a lost target means a standing robot.
     let settle = 0.6;

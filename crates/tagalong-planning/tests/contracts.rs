@@ -125,10 +125,18 @@ fn goes_around_a_static_person() {
     );
 }
 
-/// Follow a target walking along +x at `speed` that stops after `walk_s`; returns the
-/// distances robot–target per cycle, the plan outcomes and the commands.
-fn follow_loop(speed: f64, walk_s: f64, total_s: f64) -> (Vec<f64>, Vec<PlanOutcome>, Vec<Twist>) {
-    let mut dwa = Dwa::new(DwaConfig::default());
+/// Follow a target walking along +x at `speed` that stops after `walk_s`, measuring the
+/// standoff along the navigation function (`nav_follow`, the default) or in a straight line;
+/// returns the distances robot–target per cycle, the plan outcomes and the commands.
+fn follow_loop(
+    speed: f64,
+    walk_s: f64,
+    total_s: f64,
+    nav_follow: bool,
+) -> (Vec<f64>, Vec<PlanOutcome>, Vec<Twist>) {
+    let mut cfg = DwaConfig::default();
+    cfg.nav.follow = nav_follow;
+    let mut dwa = Dwa::new(cfg);
     let fcfg = dwa.config().follow;
     let (mut pose, mut current) = (Pose2::IDENTITY, Twist::STOP);
     let mut target = Point2::new(2.5, 0.0);
@@ -163,23 +171,34 @@ fn follow_loop(speed: f64, walk_s: f64, total_s: f64) -> (Vec<f64>, Vec<PlanOutc
 
 #[test]
 fn follow_keeps_the_standoff_from_a_walking_target() {
-    let (dist, _, cmds) = follow_loop(0.3, 1e9, 40.0);
-    let settled = &dist[150..];
-    let mean = settled.iter().sum::<f64>() / settled.len() as f64;
-    assert!((mean - 1.2).abs() < 0.2, "mean distance {mean}");
-    assert!(
-        dist.iter().all(|d| *d >= 0.8),
-        "closer than min_distance: {:?}",
-        dist.iter().cloned().fold(f64::INFINITY, f64::min)
-    );
-    // It matches the target's pace once settled.
-    let v_mean = cmds[150..].iter().map(|c| c.v).sum::<f64>() / (cmds.len() - 150) as f64;
-    assert!((v_mean - 0.3).abs() < 0.05, "mean speed {v_mean}");
+    // Along the navigation function too: it leads to where the target is now, and a rollout's
+    // end 1.7 s ahead is judged with the target's progress by then, without which the robot
+    // trailed a 0.3 m/s walker by 0.5 m (1.70 m mean, session 17).
+    for nav_follow in [true, false] {
+        let (dist, _, cmds) = follow_loop(0.3, 1e9, 40.0, nav_follow);
+        let settled = &dist[150..];
+        let mean = settled.iter().sum::<f64>() / settled.len() as f64;
+        assert!(
+            (mean - 1.2).abs() < 0.2,
+            "nav.follow {nav_follow}: mean distance {mean}"
+        );
+        assert!(
+            dist.iter().all(|d| *d >= 0.8),
+            "nav.follow {nav_follow}: closer than min_distance: {:?}",
+            dist.iter().cloned().fold(f64::INFINITY, f64::min)
+        );
+        // It matches the target's pace once settled.
+        let v_mean = cmds[150..].iter().map(|c| c.v).sum::<f64>() / (cmds.len() - 150) as f64;
+        assert!(
+            (v_mean - 0.3).abs() < 0.05,
+            "nav.follow {nav_follow}: mean speed {v_mean}"
+        );
+    }
 }
 
 #[test]
 fn follow_stops_when_the_target_stops() {
-    let (dist, outcomes, cmds) = follow_loop(0.3, 10.0, 25.0);
+    let (dist, outcomes, cmds) = follow_loop(0.3, 10.0, 25.0, true);
     assert_eq!(*outcomes.last().unwrap(), PlanOutcome::Holding);
     assert!(cmds.iter().rev().take(30).all(|c| *c == Twist::STOP));
     let d = *dist.last().unwrap();

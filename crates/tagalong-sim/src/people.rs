@@ -796,7 +796,8 @@ fn give_way(
 ) -> Point2 {
     let horizon = p.robot_anticipation_s;
     let uu = rel_velocity.norm_squared();
-    if !(horizon > 0.0) || uu < 1e-6 || !(p.robot_passing_gap_m > 0.0) {
+    let positive = |x: f64| x > 0.0; // NaN is not
+    if !positive(horizon) || uu < 1e-6 || !positive(p.robot_passing_gap_m) {
         return Point2::ZERO;
     }
     let t_star = (-rel_position.dot(rel_velocity) / uu).clamp(0.0, horizon);

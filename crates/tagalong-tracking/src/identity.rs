@@ -397,7 +397,8 @@ impl IdentityLayer {
     fn link_cost(&self, n: &Live, c: &Candidate<'_>) -> f64 {
         let cfg = &self.config;
         let gap = n.born.since(c.last_seen);
-        if !(gap > 0.0) {
+        // NaN fails too.
+        if gap.is_nan() || gap <= 0.0 {
             return f64::INFINITY;
         }
         let mut reach = cfg.walk_speed * gap + cfg.reach_slack_m;
@@ -405,7 +406,7 @@ impl IdentityLayer {
             reach = reach.min(cfg.max_link_distance_m);
         }
         let d = c.last_pos.distance(n.first_pos);
-        if !(d <= reach) {
+        if d.is_nan() || d > reach {
             return f64::INFINITY;
         }
         let geometry = (d / reach).powi(2);

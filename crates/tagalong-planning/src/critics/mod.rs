@@ -94,12 +94,29 @@ pub struct CycleInfo<'a> {
 
 impl CycleInfo<'_> {
     /// Path cost to the goal from `p` at time `t`: along the navigation function when there is
-    /// one (for `Follow`, the standoff error along it: |path cost to where the target is now −
-    /// standoff|), else the goal's own error (straight-line distance or standoff error).
+    /// one, else the goal's own error (straight-line distance or standoff error). For `Follow`
+    /// along the function, the standoff error at `t`: |path cost to where the target is now +
+    /// how far it walks away from the robot by `t` − standoff|. The function leads to where
+    /// the target is now (its prediction `t` ahead is often in a wall), so without the
+    /// target's own progress a robot `t` ahead would be judged against a target that stood
+    /// still, and trail a walking one by its speed × `t` (0.5 m at 0.3 m/s over 1.7 s).
     pub fn goal_cost(&self, p: Point2, t: f64) -> f64 {
         let along = self.nav.and_then(|nav| nav.cost_at(p));
         match (self.goal, along) {
-            (GoalView::Follow { standoff, .. }, Some(c)) => (c - standoff).abs(),
+            (
+                GoalView::Follow {
+                    position,
+                    velocity,
+                    standoff,
+                },
+                Some(c),
+            ) => {
+                // The target's speed away from the robot now, as the speed critic reads it.
+                let away = (position - self.start.translation())
+                    .normalized()
+                    .map_or(0.0, |u| velocity.dot(u));
+                (c + away * t - standoff).abs()
+            }
             (_, Some(c)) => c,
             (_, None) => self.goal.error(p, t),
         }
