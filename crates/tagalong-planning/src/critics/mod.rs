@@ -93,6 +93,19 @@ pub struct CycleInfo<'a> {
 }
 
 impl CycleInfo<'_> {
+    /// The followed target's speed away from the robot now (its velocity along the line
+    /// from the robot to it), m/s; 0 for other goals or a target where the robot stands.
+    pub fn target_speed_away(&self) -> f64 {
+        match self.goal {
+            GoalView::Follow {
+                position, velocity, ..
+            } => (position - self.start.translation())
+                .normalized()
+                .map_or(0.0, |u| velocity.dot(u)),
+            _ => 0.0,
+        }
+    }
+
     /// Path cost to the goal from `p` at time `t`: along the navigation function when there is
     /// one, else the goal's own error (straight-line distance or standoff error). For `Follow`
     /// along the function, the standoff error at `t`: |path cost to where the target is now +
@@ -103,19 +116,8 @@ impl CycleInfo<'_> {
     pub fn goal_cost(&self, p: Point2, t: f64) -> f64 {
         let along = self.nav.and_then(|nav| nav.cost_at(p));
         match (self.goal, along) {
-            (
-                GoalView::Follow {
-                    position,
-                    velocity,
-                    standoff,
-                },
-                Some(c),
-            ) => {
-                // The target's speed away from the robot now, as the speed critic reads it.
-                let away = (position - self.start.translation())
-                    .normalized()
-                    .map_or(0.0, |u| velocity.dot(u));
-                (c + away * t - standoff).abs()
+            (GoalView::Follow { standoff, .. }, Some(c)) => {
+                (c + self.target_speed_away() * t - standoff).abs()
             }
             (_, Some(c)) => c,
             (_, None) => self.goal.error(p, t),

@@ -78,13 +78,9 @@ impl Critic for Speed {
                 v_max * ramp.min(1.0) * cos.max(0.0)
             }
             GoalView::Follow {
-                position,
-                velocity,
-                standoff,
+                position, standoff, ..
             } => {
-                let away = (position - here)
-                    .normalized()
-                    .map_or(0.0, |u| velocity.dot(u));
+                let away = c.target_speed_away();
                 // The gap along the navigation function when there is one, and the speed
                 // wanted in the path's direction; else straight at the target.
                 let d = c

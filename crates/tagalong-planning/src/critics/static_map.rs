@@ -278,12 +278,23 @@ impl StaticMapClearance {
     /// stands, and with it the margin its slack keeps from the walls.
     fn clearance(&self, c: Lookup) -> f64 {
         let bound = self.bound_clearance(c);
-        if self.refine && bound <= self.cfg.padding_m.max(0.0) {
+        if self.refine && bound <= self.padding() {
             if let Some(exact) = self.local.exact_distance(c) {
                 return (exact - self.footprint).max(bound);
             }
         }
         bound
+    }
+
+    /// The padding, never negative, m.
+    fn padding(&self) -> f64 {
+        self.cfg.padding_m.max(0.0)
+    }
+
+    /// The least clearance the pose of `c` can have by the bound: (d − 1.5 res) − footprint
+    /// (see `score`'s pruning).
+    fn least_clearance(&self, c: Lookup) -> f64 {
+        (c.d - 1.5 * self.local.resolution) - self.footprint
     }
 
     /// The footprint's clearance by the bound alone (with the far shortcut), m.
@@ -315,8 +326,7 @@ impl Critic for StaticMapClearance {
                 .copy_window(field, cycle.start.translation(), radius);
         }
         let here = self.local.lookup(cycle.start.translation());
-        let padding = self.cfg.padding_m.max(0.0);
-        self.refine = here.is_some_and(|c| self.bound_clearance(c) <= padding);
+        self.refine = here.is_some_and(|c| self.bound_clearance(c) <= self.padding());
         self.floor = here.map_or(0.0, |c| {
             cost_floor_at(self.clearance(c), self.cfg.margin_m.max(0.0))
         });
@@ -344,11 +354,11 @@ impl Critic for StaticMapClearance {
         let mut cells = [None; MAX_PRUNED_POSES];
         let half_diagonal = std::f64::consts::FRAC_1_SQRT_2 * self.local.resolution;
         let mut least_hi = f64::INFINITY;
-        let padding = self.cfg.padding_m.max(0.0);
+        let padding = self.padding();
         for (slot, pose) in cells.iter_mut().zip(r.poses) {
             *slot = self.local.lookup(pose.translation());
-            if let Some(c) = slot {
-                let lo = (c.d - 1.5 * self.local.resolution) - self.footprint;
+            if let Some(c) = *slot {
+                let lo = self.least_clearance(c);
                 let hi = if self.refine && lo <= padding {
                     (c.d + half_diagonal) - self.footprint
                 } else {
@@ -365,7 +375,7 @@ impl Critic for StaticMapClearance {
             let Some(c) = *c else {
                 continue;
             };
-            let lo = (c.d - 1.5 * self.local.resolution) - self.footprint;
+            let lo = self.least_clearance(c);
             let safe = lo >= rule.floor && lo > 0.0;
             if safe && lo > least_hi && c.d < reliable {
                 continue;
